@@ -1,0 +1,37 @@
+# planner: A* (eq. 10) then the dynamic window.
+#   ros2 run uv_navigation planner --ros-args --params-file config/planner.yaml
+planner:
+  ros__parameters:
+    use_sim_time: false            # true when vehicle_sim owns /clock
+    heuristic: "octile"                 # A* heuristic: octile, euclidean, paper, dijkstra
+    allow_corner_cutting: false         # let diagonal steps cut the corner of a blocked cell
+    unknown_cost: 1.0                   # step-cost multiplier of unknown cells (1 = free) [1 .. 100]
+    soft_cost_weight: 2.0               # step-cost multiplier added at soft cost 97 [0 .. 100]
+    escape_penalty: 50.0                # step-cost multiplier inside a virtual obstacle when the vehicle must leave it [1 .. 1e+06]
+    goal_tolerance_m: 0.5               # goal reached within this distance [m] [0.01 .. 100]
+    max_expansions: 5000000             # A* expansion budget (then Timeout) [1 .. 2.14748e+09]
+    goal_x: .nan                        # goal at start-up, east [m] in map (NaN = wait for /goal_pose)
+    goal_y: .nan                        # goal at start-up, north [m] in map (NaN = wait for /goal_pose)
+    depth_m: 2.0                        # depth of the published paths [m], positive down [0 .. 11000]
+    replan_rate_hz: 1.0                 # periodic replanning at most this often [Hz]; 0 = off [0 .. 100]
+    replan_deviation_m: 1.0             # replan when farther than this from the path [m] [0.01 .. 100]
+    switch_margin: 0.1                  # a periodic plan must be this fraction cheaper to replace the path [0 .. 1]
+    control_rate_hz: 10.0               # /local_plan rate [Hz] [0.1 .. 100]
+    max_speed_mps: 1.0                  # DWA speed limit [m/s] [0.01 .. 10]
+    max_yaw_rate_radps: 0.8             # DWA yaw-rate limit [rad/s] [0.01 .. 10]
+    accel_mps2: 0.5                     # DWA surge acceleration [m/s²] [0.01 .. 10]
+    yaw_accel_radps2: 2.0               # DWA yaw acceleration [rad/s²] [0.01 .. 100]
+    predict_time_s: 3.0                 # DWA rollout horizon [s] [0.1 .. 30]
+    rollout_dt_s: 0.1                   # DWA rollout step [s] [0.01 .. 1]
+    v_samples: 21                       # DWA speed samples [1 .. 200]
+    w_samples: 41                       # DWA yaw-rate samples [1 .. 400]
+    passing_distance_m: 2.0             # no rollout passes a sensed obstacle closer [m] [0 .. 100]
+    clearance_margin_m: 0.15            # added to the passing distance for rollouts [m] [0 .. 10]
+    lookahead_m: 2.0                    # DWA lookahead along the A* path [m] [0.1 .. 50]
+    weight_clearance: 0.5               # DWA critic weight (0 = off) [0 .. 100]
+    weight_path_distance: 1.0           # DWA critic weight (0 = off) [0 .. 100]
+    weight_heading: 0.6                 # DWA critic weight (0 = off) [0 .. 100]
+    weight_speed: 0.4                   # DWA critic weight (0 = off) [0 .. 100]
+    weight_progress: 1.0                # DWA critic weight (0 = off) [0 .. 100]
+    stuck_timeout_s: 3.0                # no admissible rollout this long starts a recovery [s] [0.1 .. 600]
+    recovery_duration_s: 6.0            # turn in place this long, then replan [s] [0.1 .. 600]

@@ -1,0 +1,29 @@
+# regulator: the discrete PD position-path regulator (eqs. 4-9) -> /thrusters/rpm.
+#   ros2 run uv_navigation regulator --ros-args --params-file config/regulator.yaml
+regulator:
+  ros__parameters:
+    use_sim_time: false            # true when vehicle_sim owns /clock
+    control_rate_hz: 20.0               # regulator rate [Hz]; T of eqs. 5–7 is the measured period [1 .. 1000]
+    v_max_mps: 1.0                      # V_max of eq. 8 [m/s] [0.01 .. 10]
+    lookahead_m: 1.0                    # distance along the path to the point steered at [m] [0.05 .. 50]
+    arrival_radius_m: 0.25              # brake and hold inside this distance of the final point [m] [0 .. 10]
+    a: 3.0                              # eq. 9 sigmoid steepness a [1/m] [0.01 .. 100]
+    b: 1.5                              # eq. 9 offset b: speed halves at b/a metres from the final point [0 .. 100]
+    k_p1: 40.0                          # surge P gain [N/(m/s)] [0 .. 100000]
+    k_d1: 0.0                           # surge D gain [N/(m/s²)] [0 .. 100000]
+    k_p2: 20.0                          # depth P gain [N/m] [0 .. 100000]
+    k_d2: 30.0                          # depth D gain [N/(m/s)] [0 .. 100000]
+    k_p3: 8.0                           # yaw P gain [N·m/rad] [0 .. 100000]
+    k_d3: 3.0                           # yaw D gain [N·m/(rad/s)] [0 .. 100000]
+    derivative_filter_s: 0.1            # first-order filter on the D-components [s]; 0 = none [0 .. 10]
+    depth_m: 2.0                        # depth held before the first path and when a path has no depth [m] [0 .. 11000]
+    use_path_depth: true                # hold the depth of the path poses (z = −depth)
+    max_rpm: 2500.0                     # thruster limit [rev/min] [1 .. 100000]
+    thrust_coeff_n_per_rpm2: 3.5e-06    # b in thrust = b n |n| [N/rpm²] [1e-12 .. 1]
+    net_weight_n: -2.0                  # W − B [N] (negative = positively buoyant) [-100000 .. 100000]
+    surge_drag_linear: 4.03             # surge drag −X_u [N/(m/s)] [0 .. 100000]
+    surge_drag_quadratic: 18.18         # surge drag −X_u|u| [N/(m/s)²] [0 .. 100000]
+    thruster_arm_m: 0.2                 # lateral offset of each horizontal thruster [m] [0.01 .. 10]
+    odom_timeout_s: 0.5                 # stop the thrusters after this long without /odom [s] [0.01 .. 60]
+    plan_timeout_s: 1.0                 # stop the thrusters after this long without /local_plan [s] [0.01 .. 60]
+    stale_stop_all: false               # on stale inputs stop the vertical thruster too

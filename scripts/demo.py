@@ -1,0 +1,32 @@
+"""The README's main job: the paper's hardest scene (fig3d) end to end, each node its own process.
+
+The same commands as ``ros2 run uv_navigation <node> --ros-args --params-file config/<node>.yaml``,
+with the simulator owning /clock at ten times real time.  Prints the metrics JSON and where the
+node logs are.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from uv_sim.scenario import run_as_processes  # noqa: E402
+
+
+def main() -> int:
+    out = ROOT / 'out' / 'demo'
+    print('demo: fig3d (the U-shaped trap the paper failed) as four processes, sim at 10x real time',
+          file=sys.stderr)
+    r = run_as_processes(ROOT / 'config' / 'scenes' / 'fig3d.yaml', real_time_factor=10.0,
+                         params_dir=ROOT / 'config', quiet=False, log_dir=out)
+    print(r.to_json())
+    print(f'demo: {"REACHED" if r.exit_code == 0 else "NOT REACHED"} ({r.end_reason}); '
+          f'min clearance {r.min_clearance_m:.2f} m; node logs in {out}', file=sys.stderr)
+    return r.exit_code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""ament_python package uv_navigation: executables in lib/uv_navigation, data in share/."""
+
+from glob import glob
+
+from setuptools import setup
+
+PACKAGE = 'uv_navigation'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=['uv_sim', 'uv_planning', 'uv_control'],
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config/scenes', glob('config/scenes/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'rosbags'],
+    extras_require={'test': ['pytest', 'ruff']},
+    zip_safe=True,
+    maintainer='uv_navigation developers',
+    maintainer_email='uv-navigation@example.com',
+    description='A* + dynamic window path planning and a PD path regulator for an underwater vehicle',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'vehicle_sim = uv_sim.vehicle_sim_node:main',
+            'mapper = uv_planning.mapper_node:main',
+            'planner = uv_planning.planner_node:main',
+            'regulator = uv_control.regulator_node:main',
+            'run_scenario = uv_sim.scenario:main',
+        ],
+    },
+)

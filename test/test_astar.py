@@ -1,0 +1,141 @@
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from uv_planning import astar as A
+from uv_planning.grid import LETHAL, VIRTUAL, VISITED
+
+
+def dijkstra_cost(mult, start, goal, corner_cutting=False):
+    """The optimum on the same 8-connected graph: step 10/14 × multiplier of the entered cell."""
+    h, w = mult.shape
+    rows, cols, wts = [], [], []
+    ok = np.isfinite(mult)
+    for dr, dc in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]:
+        for r in range(h):
+            for c in range(w):
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < h and 0 <= nc < w) or not ok[r, c] or not ok[nr, nc]:
+                    continue
+                diag = dr != 0 and dc != 0
+                if diag and not corner_cutting and not (ok[r, nc] and ok[nr, c]):
+                    continue
+                rows.append(r * w + c)
+                cols.append(nr * w + nc)
+                wts.append((14.0 if diag else 10.0) * mult[nr, nc])
+    g = coo_matrix((wts, (rows, cols)), shape=(h * w, h * w)).tocsr()
+    return dijkstra(g, indices=start[0] * w + start[1])[goal[0] * w + goal[1]]
+
+
+def random_grid(seed, n=30, density=0.25, soft=False):
+    rng = np.random.default_rng(seed)
+    mult = np.where(rng.random((n, n)) < density, np.inf, 1.0)
+    if soft:
+        mult = np.where(np.isfinite(mult), 1.0 + rng.integers(0, 3, (n, n)), mult)
+    mult[0, 0] = mult[-1, -1] = 1.0
+    return mult
+
+
+@pytest.mark.parametrize('heuristic', ['octile', 'euclidean', 'dijkstra'])
+def test_astar_cost_equals_dijkstra_on_random_grids(heuristic):
+    solved = 0
+    for seed in range(30):
+        mult = random_grid(seed, density=0.2, soft=seed % 2 == 1)
+        best = dijkstra_cost(mult, (0, 0), (29, 29))
+        if not np.isfinite(best):
+            with pytest.raises(A.NoPath):
+                A.astar(mult, (0, 0), (29, 29), heuristic)
+            continue
+        res = A.astar(mult, (0, 0), (29, 29), heuristic)
+        assert res.cost == pytest.approx(best)
+        assert A.path_cost(mult, res.cells) == pytest.approx(best)
+        solved += 1
+    assert solved >= 20
+
+
+def test_paper_heuristic_paths_are_valid_and_reported_against_the_optimum():
+    ratios = []
+    for seed in range(20):
+        mult = random_grid(seed, density=0.2)
+        best = dijkstra_cost(mult, (0, 0), (29, 29))
+        if not np.isfinite(best):
+            continue
+        res = A.astar(mult, (0, 0), (29, 29), 'paper')
+        steps = np.abs(np.diff(res.cells, axis=0))
+        assert np.all(steps.max(axis=1) == 1)                       # 8-connected steps
+        assert np.all(np.isfinite(mult[res.cells[:, 0], res.cells[:, 1]]))
+        assert res.cost >= best - 1e-9
+        ratios.append(res.cost / best)
+    assert len(ratios) >= 15 and max(ratios) < 1.5
+
+
+def test_no_corner_cutting():
+    mult = np.ones((3, 3))
+    mult[0, 1] = np.inf
+    res = A.astar(mult, (0, 0), (1, 1))
+    assert res.cost == 20.0                                     # round the corner, not across it
+    mult[1, 0] = np.inf
+    with pytest.raises(A.NoPath):
+        A.astar(mult, (0, 0), (1, 1))
+    assert A.astar(mult, (0, 0), (1, 1), allow_corner_cutting=True).cost == 14.0
+
+
+def test_typed_failures():
+    free = np.zeros((10, 10), np.int8)
+    cfg = A.AStarConfig(goal_tolerance_m=0.25)
+    cm = free.copy()
+    cm[5, 5] = LETHAL
+    with pytest.raises(A.StartOccupied):
+        A.plan_on_costmap(cm, (5, 5), (0, 0), 0.1, cfg)
+    cm = free.copy()
+    cm[6:10, 6:10] = VIRTUAL
+    with pytest.raises(A.GoalOccupied):
+        A.plan_on_costmap(cm, (0, 0), (8, 8), 0.1, cfg)
+    cm = free.copy()
+    cm[:, 5] = LETHAL
+    with pytest.raises(A.NoPath):
+        A.plan_on_costmap(cm, (0, 0), (0, 9), 0.1, cfg)
+    with pytest.raises(A.Timeout):
+        A.plan_on_costmap(free, (0, 0), (9, 9), 0.1, A.AStarConfig(max_expansions=5))
+    with pytest.raises(A.GoalOccupied):
+        A.plan_on_costmap(free, (0, 0), (20, 20), 0.1, cfg)
+
+
+def test_goal_blocked_takes_nearest_free_cell_within_tolerance():
+    cm = np.zeros((20, 20), np.int8)
+    cm[10:13, 10:13] = VIRTUAL
+    res = A.plan_on_costmap(cm, (0, 0), (11, 11), 0.1, A.AStarConfig(goal_tolerance_m=0.25))
+    assert res.goal_cell != (11, 11)
+    assert max(abs(res.goal_cell[0] - 11), abs(res.goal_cell[1] - 11)) <= 2
+    assert cm[res.goal_cell] == 0
+
+
+def test_start_inside_virtual_obstacle_leaves_by_the_cheapest_way():
+    cm = np.zeros((30, 30), np.int8)
+    cm[10:20, 0:30] = VIRTUAL                                   # a band around a wall
+    cm[15, :] = LETHAL
+    res = A.plan_on_costmap(cm, (12, 15), (0, 15), 0.1, A.AStarConfig())
+    assert res.escaped_start
+    inside = cm[res.cells[:, 0], res.cells[:, 1]] == VIRTUAL
+    assert inside.sum() == 3                                    # rows 12, 11, 10: straight out
+    assert not np.any(cm[res.cells[:, 0], res.cells[:, 1]] == LETHAL)
+
+
+def test_visit_marks_never_cut_off_the_goal():
+    cm = np.zeros((20, 20), np.int8)
+    cm[:, 10] = VISITED
+    res = A.plan_on_costmap(cm, (0, 0), (0, 19), 0.1, A.AStarConfig())
+    assert res.ignored_visit_marks
+    cm[19, 10] = 0                                              # a gap: the marks hold
+    res = A.plan_on_costmap(cm, (0, 0), (0, 19), 0.1, A.AStarConfig())
+    assert not res.ignored_visit_marks
+    assert not np.any(cm[res.cells[:, 0], res.cells[:, 1]] == VISITED)
+
+
+def test_soft_cost_makes_paths_keep_away():
+    cm = np.zeros((21, 41), np.int8)
+    cm[10, 15:26] = LETHAL
+    cm[8:13, 13:28] = np.maximum(cm[8:13, 13:28], 60)
+    res = A.plan_on_costmap(cm, (10, 0), (10, 40), 0.1, A.AStarConfig(soft_cost_weight=5.0))
+    assert not np.any(cm[res.cells[:, 0], res.cells[:, 1]] > 0)

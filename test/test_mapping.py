@@ -1,0 +1,129 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from uv_planning.grid import LETHAL, VIRTUAL, VISITED, GridSpec
+from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
+from uv_sim.radar import Radar, RadarConfig
+from uv_sim.scene import parse_scene
+
+SPEC = GridSpec.from_bounds(0.0, 0.0, 10.0, 10.0, 0.1)
+
+
+def wall_scene(x=6.05):
+    return parse_scene({'bounds': {'x_min': 0, 'y_min': 0, 'x_max': 10, 'y_max': 10},
+                        'start': {'x': 2, 'y': 5}, 'goal': {'x': 9, 'y': 5},
+                        'obstacles': [{'type': 'polyline', 'points': [[x, 2], [x, 8]],
+                                       'thickness': 0.02}]})
+
+
+def scan(mapper, geometry, pose=(2.0, 5.0, 0.0), radar=None):
+    radar = radar or Radar(RadarConfig(beams=720, range_max_m=8.0))
+    r = radar.scan(geometry, *pose)
+    return mapper.integrate_scan(*pose, radar.body_angles_rad, r, 8.0)
+
+
+def test_grid_round_trip_and_message_convention():
+    r, c = SPEC.world_to_cell(np.array([0.05, 9.95]), np.array([0.05, 0.15]))
+    assert list(r) == [0, 1] and list(c) == [0, 99]
+    x, y = SPEC.cell_to_world(1, 99)
+    assert (x, y) == pytest.approx((9.95, 0.15))
+
+
+def test_wall_scan_marks_the_wall_and_frees_up_to_it():
+    m = OccupancyMapper(SPEC, MapperConfig())
+    g = wall_scene().geometry
+    scan(m, g)
+    assert not m.occupied.any()                             # one return is not an obstacle
+    scan(m, g)
+    occ = m.occupancy()
+    rows, cols = np.nonzero(occ == LETHAL)
+    assert len(rows) > 30
+    assert np.all(np.abs(cols - 60) <= 1)                   # the wall is in column 60 (x 6.0-6.1)
+    row = 50
+    assert np.all(occ[row, 21:59] == 0)                     # free from the vehicle up to the wall
+
+
+def test_wall_removed_is_cleared_after_the_expected_misses():
+    cfg = MapperConfig()
+    m = OccupancyMapper(SPEC, cfg)
+    g = wall_scene().geometry
+    for _ in range(10):
+        scan(m, g)                                          # saturate at log_odds_max
+    empty = parse_scene({'bounds': {'x_min': 0, 'y_min': 0, 'x_max': 10, 'y_max': 10},
+                         'start': {'x': 2, 'y': 5}, 'goal': {'x': 9, 'y': 5}}).geometry
+    needed = int(np.floor((cfg.log_odds_max - cfg.occupied_threshold) / -cfg.log_odds_miss)) + 1
+    for k in range(needed):
+        assert m.occupied[50, 60], f'cleared too early, after {k} misses'
+        scan(m, empty)
+    assert not m.occupied[50, 60]
+
+
+def test_virtual_obstacles_are_exactly_the_cells_within_the_passing_distance():
+    spec = GridSpec.from_bounds(0, 0, 4, 4, 0.1)
+    cfg = MapperConfig(passing_distance_m=0.75, soft_cost_distance_m=0.0)
+    m = OccupancyMapper(spec, cfg)
+    rng = np.random.default_rng(4)
+    occ = rng.random(spec.shape) < 0.01
+    m.occupied[:] = occ
+    m._update_distance(0, spec.height, 0, spec.width)
+    cost = m.costmap()
+    orr, occ_c = np.nonzero(occ)
+    for r, c in itertools.product(range(spec.height), range(spec.width)):
+        d = np.min(np.hypot(orr - r, occ_c - c)) * spec.resolution
+        want = LETHAL if d == 0 else (VIRTUAL if d < cfg.passing_distance_m else None)
+        if want is None:
+            assert cost[r, c] < VISITED
+        else:
+            assert cost[r, c] == want, (r, c, d)
+
+
+def test_windowed_distance_update_equals_full_recompute():
+    m = OccupancyMapper(SPEC, MapperConfig())
+    g = wall_scene().geometry
+    for pose in [(2.0, 5.0, 0.0), (3.0, 2.0, 0.5), (4.0, 8.0, -0.5)]:
+        scan(m, g, pose)
+        scan(m, g, pose)
+    windowed = m.distance_m.copy()
+    m._update_distance(0, SPEC.height, 0, SPEC.width)
+    np.testing.assert_allclose(windowed, m.distance_m, atol=1e-6)
+
+
+def test_nan_and_inf_beams():
+    m = OccupancyMapper(SPEC, MapperConfig())
+    ang = np.array([0.0, 0.5, 1.0])
+    assert not m.integrate_scan(2, 5, 0, ang, np.array([np.nan, np.nan, np.nan]), 5.0)
+    m.integrate_scan(2, 5, 0, ang, np.array([np.inf, np.nan, -np.inf]), 5.0)
+    assert m.log_odds[50, 60] < 0 and m.log_odds[50, 69] < 0      # inf clears to range_max
+    assert m.log_odds[50, 71] == 0
+
+
+def test_visit_marks_after_threshold_entries_never_on_the_current_cell():
+    cfg = MapperConfig(visit_cell_size_m=1.0, visit_mark_threshold=3)
+    m = OccupancyMapper(SPEC, cfg)
+    # Go back and forth between cells (5, 5) and (6, 5) of 1 m.
+    for k in range(6):
+        m.update_pose(5.5 if k % 2 == 0 else 6.5, 5.5)
+    # Entered (5,5) three times, (6,5) three times; the vehicle is in (6,5) now.
+    cost = m.costmap()
+    assert np.all(cost[50:60, 50:60] == VISITED)
+    assert not np.any(cost[50:60, 60:70] == VISITED)
+    m.update_pose(7.5, 5.5)
+    assert np.all(m.costmap()[50:60, 60:70] == VISITED)
+    # Wobbling on a border does not count.
+    m2 = OccupancyMapper(SPEC, cfg)
+    for k in range(20):
+        m2.update_pose(2.99 if k % 2 else 3.01, 5.5)
+    assert m2.visits.counts.max() <= 2
+
+
+def test_pose_history_interpolates_and_refuses_far_stamps():
+    h = PoseHistory()
+    h.add(1.0, 0.0, 0.0, 3.0)
+    h.add(2.0, 2.0, 4.0, -3.0)
+    x, y, yaw = h.at(1.5, 0.1)
+    assert (x, y) == pytest.approx((1.0, 2.0))
+    assert abs(yaw) == pytest.approx(np.pi, abs=0.15)                   # wrapped through ±π
+    assert h.at(2.05, 0.1) == (2.0, 4.0, -3.0)
+    assert h.at(3.0, 0.1) is None

@@ -1,0 +1,232 @@
+import math
+import time
+
+import numpy as np
+import pytest
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from conftest import CONFIG, SCENES
+
+
+def sim_node(ros, **params):
+    from uv_sim.vehicle_sim_node import VehicleSimNode
+    over = [Parameter('scene_file', value=str(SCENES / 'fig3d.yaml'))]
+    over += [Parameter(k, value=v) for k, v in params.items()]
+    return ros.add(VehicleSimNode(context=ros.context, parameter_overrides=over,
+                                  cli_args=['--ros-args', '--params-file', str(CONFIG / 'vehicle_sim.yaml')]))
+
+
+@pytest.mark.parametrize('name, module, cls', [
+    ('mapper', 'uv_planning.mapper_node', 'MapperNode'),
+    ('planner', 'uv_planning.planner_node', 'PlannerNode'),
+    ('regulator', 'uv_control.regulator_node', 'RegulatorNode'),
+])
+def test_config_files_load_through_params_file(ros, name, module, cls):
+    import importlib
+    import yaml
+    node_cls = getattr(importlib.import_module(module), cls)
+    node = ros.add(node_cls(context=ros.context,
+                            cli_args=['--ros-args', '--params-file', str(CONFIG / f'{name}.yaml')]))
+    values = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())[name]['ros__parameters']
+    for k, v in values.items():
+        got = node.get_parameter(k).value
+        assert got == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got)), k
+
+
+def test_vehicle_sim_config_loads(ros):
+    node = sim_node(ros)
+    assert node.get_parameter('radar_range_max_m').value == 10.0
+
+
+def test_out_of_range_parameter_is_refused_at_start_and_at_set(ros, tmp_path):
+    from uv_control.regulator_node import RegulatorNode
+    f = tmp_path / 'bad.yaml'
+    f.write_text('regulator:\n  ros__parameters:\n    v_max_mps: -1.0\n')
+    with pytest.raises(InvalidParameterValueException, match='v_max_mps'):
+        RegulatorNode(context=ros.context, cli_args=['--ros-args', '--params-file', str(f)])
+    node = ros.add(RegulatorNode(context=ros.context))
+    res = node.set_parameters([Parameter('k_p1', value=-5.0)])
+    assert not res[0].successful and 'k_p1' in res[0].reason or 'range' in res[0].reason
+    assert node.get_parameter('k_p1').value == 40.0
+    assert node.set_parameters([Parameter('k_p1', value=55.0)])[0].successful
+    assert node.regulator.cfg.k_p1 == 55.0
+
+
+def test_vehicle_sim_publishes_odom_scan_clock_fast(ros):
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import LaserScan
+    from std_msgs.msg import Float64MultiArray
+    from uv_sim.ros_common import RELIABLE_1, SENSOR
+    sim_node(ros, publish_clock=True, real_time_factor=0.0)
+    h = ros.node('probe')
+    got = {'odom': [], 'scan': [], 'clock': []}
+    h.create_subscription(Odometry, '/odom', got['odom'].append, 50)
+    h.create_subscription(LaserScan, '/scan', got['scan'].append, SENSOR)
+    h.create_subscription(Clock, '/clock', got['clock'].append, 50)
+    pub = h.create_publisher(Float64MultiArray, '/thrusters/rpm', RELIABLE_1)
+    t0 = time.monotonic()
+    assert ros.spin_until(lambda: len(got['scan']) >= 3, 20.0)
+    pub.publish(Float64MultiArray(data=[1500.0, -750.0, 1500.0]))
+    assert ros.spin_until(lambda: got['odom'] and got['odom'][-1].twist.twist.linear.x > 0.2, 20.0)
+    wall = time.monotonic() - t0
+    od, sc = got['odom'][-1], got['scan'][-1]
+    assert (od.header.frame_id, od.child_frame_id, sc.header.frame_id) == ('map', 'base_link', 'base_link')
+    stamp_ns = od.header.stamp.sec * 10**9 + od.header.stamp.nanosec
+    ros.spin_until(lambda: max(c.clock.sec * 10**9 + c.clock.nanosec for c in got['clock']) >= stamp_ns, 5)
+    clock_ns = {c.clock.sec * 10**9 + c.clock.nanosec for c in got['clock']}
+    assert stamp_ns in clock_ns                                                  # stamps from /clock
+    r = np.array(sc.ranges)
+    assert np.isposinf(r).any() and np.all((r >= sc.range_min) | np.isinf(r))   # REP-117
+    t1 = time.monotonic()
+    ros.spin_until(lambda: got['clock'][-1].clock.sec >= 10, 30)
+    sim_s = got['clock'][-1].clock.sec + got['clock'][-1].clock.nanosec * 1e-9
+    wall = time.monotonic() - t0
+    assert sim_s / wall >= 20.0, f'{sim_s:.1f} s simulated in {wall:.2f} s (from {t1 - t0:.2f} s)'
+
+
+def test_malformed_rpm_command_is_dropped(ros):
+    from std_msgs.msg import Float64MultiArray
+    node = sim_node(ros)
+    node.on_rpm(Float64MultiArray(data=[1.0, float('nan'), 2.0]))
+    node.on_rpm(Float64MultiArray(data=[1.0, 2.0]))
+    assert np.all(node.cmd == 0.0)
+
+
+def make_scan(ranges, frame='base_link', stamp=(1, 0)):
+    from sensor_msgs.msg import LaserScan
+    m = LaserScan()
+    m.header.frame_id = frame
+    m.header.stamp.sec, m.header.stamp.nanosec = stamp
+    m.angle_min, m.angle_increment = -math.pi, 2 * math.pi / len(ranges)
+    m.angle_max = m.angle_min + m.angle_increment * (len(ranges) - 1)
+    m.range_min, m.range_max = 0.1, 10.0
+    m.ranges = [float(v) for v in ranges]
+    return m
+
+
+def make_odom(x, y, yaw=0.0, stamp=(1, 0)):
+    from nav_msgs.msg import Odometry
+    m = Odometry()
+    m.header.frame_id, m.child_frame_id = 'map', 'base_link'
+    m.header.stamp.sec, m.header.stamp.nanosec = stamp
+    m.pose.pose.position.x, m.pose.pose.position.y = x, y
+    m.pose.pose.orientation.z, m.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    return m
+
+
+def test_mapper_node_publishes_latched_maps_and_survives_bad_scans(ros):
+    from nav_msgs.msg import OccupancyGrid
+    from uv_planning.mapper_node import MapperNode
+    from uv_sim.ros_common import LATCHED, RELIABLE_10, SENSOR
+    from sensor_msgs.msg import LaserScan
+    from nav_msgs.msg import Odometry
+    mapper = ros.add(MapperNode(context=ros.context, parameter_overrides=[
+        Parameter('publish_rate_hz', value=20.0)]))
+    h = ros.node('feeder')
+    scan_pub = h.create_publisher(LaserScan, '/scan', SENSOR)
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    assert ros.spin_until(lambda: mapper.count_publishers('/scan') and scan_pub.get_subscription_count(), 5)
+    ranges = np.full(360, np.inf)
+    ranges[170:190] = 3.0                                        # a wall 3 m behind (angle ±π)
+    for k in range(3):
+        odom_pub.publish(make_odom(5.0, 5.0, stamp=(1, k)))
+    ros.spin_until(lambda: len(mapper.poses._t) >= 3, 5)
+    bad = make_scan(ranges[:100])
+    bad.angle_max = 3.0                                          # 100 ranges for other angles
+    sent = [bad, make_scan(np.full(360, np.nan), stamp=(1, 1)), make_scan(ranges, frame='laser')]
+    sent += [make_scan(ranges, stamp=(1, 1)) for _ in range(3)]
+    for k, msg in enumerate(sent):                               # one at a time: best effort
+        scan_pub.publish(msg)
+        assert ros.spin_until(lambda: mapper.scans + mapper.dropped > k, 5)
+    assert mapper.scans == 4 and mapper.mapper.occupied.any()
+    assert mapper.dropped == 2
+    ros.spin_until(lambda: not mapper.changed, 5)
+    late = ros.node('late')
+    maps = []
+    late.create_subscription(OccupancyGrid, '/costmap', maps.append, LATCHED)
+    assert ros.spin_until(lambda: maps, 10)
+    assert maps[-1].header.frame_id == 'map' and 100 in np.asarray(maps[-1].data)
+
+
+def test_planner_node_plans_and_reports_unreachable(ros):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import OccupancyGrid, Odometry, Path
+    from uv_planning.conversions import grid_to_msg
+    from uv_planning.grid import LETHAL, GridSpec
+    from uv_planning.planner_node import PlannerNode
+    from uv_sim.ros_common import LATCHED, RELIABLE_1, RELIABLE_10
+    planner = ros.add(PlannerNode(context=ros.context))
+    h = ros.node('feeder')
+    cost_pub = h.create_publisher(OccupancyGrid, '/costmap', LATCHED)
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    goal_pub = h.create_publisher(PoseStamped, '/goal_pose', RELIABLE_1)
+    plans, local, diags = [], [], []
+    h.create_subscription(Path, '/plan', plans.append, LATCHED)
+    h.create_subscription(Path, '/local_plan', local.append, RELIABLE_1)
+    h.create_subscription(DiagnosticArray, '/diagnostics', diags.append, RELIABLE_10)
+    spec = GridSpec.from_bounds(0, 0, 10, 10, 0.1)
+    cm = np.zeros(spec.shape, np.int8)
+    cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
+    assert ros.spin_until(lambda: goal_pub.get_subscription_count() and planner.costmap is not None, 5)
+    odom_pub.publish(make_odom(1.0, 1.0))
+    goal = PoseStamped()
+    goal.header.frame_id = 'map'
+    goal.pose.position.x, goal.pose.position.y = 8.0, 8.0
+    ros.spin_until(lambda: planner.pose is not None, 5)
+    goal_pub.publish(goal)
+    assert ros.spin_until(lambda: plans and len(plans[-1].poses) > 10 and local and local[-1].poses, 10)
+    assert plans[-1].header.frame_id == 'map' and local[-1].header.frame_id == 'map'
+    end = plans[-1].poses[-1].pose.position
+    assert (end.x, end.y) == pytest.approx((8.0, 8.0))
+    cm[:, 50] = LETHAL                                           # wall off the goal
+    cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
+    assert ros.spin_until(lambda: plans and len(plans[-1].poses) == 0, 10)
+    assert ros.spin_until(lambda: any(s.name == 'planner' and s.level == s.ERROR for d in diags for s in d.status), 10)
+    assert planner.failure == 'NoPath'
+    assert ros.spin_until(lambda: local and len(local[-1].poses) == 0, 5)
+
+
+def test_regulator_stops_thrusters_on_stale_odometry(ros):
+    from rosgraph_msgs.msg import Clock
+    from nav_msgs.msg import Odometry, Path
+    from std_msgs.msg import Float64MultiArray
+    from uv_control.regulator_node import RegulatorNode
+    from uv_planning.conversions import path_to_msg
+    from uv_sim.ros_common import RELIABLE_1, RELIABLE_10
+    reg = ros.add(RegulatorNode(context=ros.context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)]))
+    h = ros.node('world')
+    clock_pub = h.create_publisher(Clock, '/clock', 10)
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    path_pub = h.create_publisher(Path, '/local_plan', RELIABLE_1)
+    cmds = []
+    h.create_subscription(Float64MultiArray, '/thrusters/rpm', lambda m: cmds.append((sim['t'], list(m.data))), 10)
+    sim = {'t': 1.0}
+    assert ros.spin_until(lambda: clock_pub.get_subscription_count() and odom_pub.get_subscription_count(), 5)
+
+    def advance(seconds, with_odom):
+        end = sim['t'] + seconds
+        while sim['t'] < end - 1e-9:
+            sim['t'] += 0.01
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = int(sim['t']), int(round((sim['t'] % 1) * 1e9)) % 1000000000
+            clock_pub.publish(c)
+            if with_odom:
+                odom_pub.publish(make_odom(0.0, 0.0, stamp=(c.clock.sec, c.clock.nanosec)))
+                path_pub.publish(path_to_msg(np.array([[0, 0, -2], [10, 0, -2]], float), 'map',
+                                             c.clock))
+            ros.spin_until(lambda: reg.now_s() >= sim['t'] - 1e-6, 2)
+            for _ in range(4):
+                ros.executor.spin_once(timeout_sec=0.002)
+
+    advance(1.0, True)
+    assert ros.spin_until(lambda: cmds and cmds[-1][1][0] > 100, 5)   # following: thrust ahead
+    stop_at = sim['t']
+    advance(1.0, False)
+    ros.spin_until(lambda: False, 0.2)
+    later = [c for t, c in cmds if t >= stop_at + 0.5 + 0.06]
+    assert later and all(c[0] == 0.0 and c[2] == 0.0 for c in later)
+    assert reg.state == 'stale odometry'

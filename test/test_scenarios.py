@@ -1,0 +1,43 @@
+"""The closed loop end to end: the paper's four scenes, a walled-off goal, separate processes."""
+
+import pytest
+
+from conftest import SCENES, TEST_SCENES
+from uv_sim.scenario import BadInput, parse_overrides, run_as_processes, run_scenario
+
+
+@pytest.mark.parametrize('scene', ['fig3a', 'fig3b', 'fig3c', 'fig3d'])
+def test_paper_scene_is_reached_with_clearance(scene):
+    r = run_scenario(SCENES / f'{scene}.yaml', timeout_s=200.0)
+    assert r.reached_goal, r.to_json()
+    assert not r.collision
+    assert r.min_clearance_m >= 1.9, r.to_json()
+    assert r.time_to_goal_s is not None and r.time_to_goal_s > 20.0
+    assert r.exit_code == 0
+
+
+def test_walled_off_goal_is_not_reached_and_the_vehicle_stops():
+    r = run_scenario(TEST_SCENES / 'walled_goal.yaml', timeout_s=200.0)
+    assert not r.reached_goal and not r.collision, r.to_json()
+    assert r.end_reason.startswith('unreachable'), r.to_json()
+    assert r.final_speed_mps < 0.1
+    assert r.exit_code == 1
+
+
+def test_bad_input_is_refused(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('bounds: {x_min: 0}\n')
+    with pytest.raises(BadInput, match='bad.yaml'):
+        run_scenario(bad)
+    with pytest.raises(BadInput, match='NODE.PARAM=VALUE'):
+        parse_overrides(['nonsense'])
+    with pytest.raises(BadInput, match='planner'):
+        run_scenario(SCENES / 'fig3a.yaml', overrides={'planner': {'max_speed_mps': -1.0}})
+
+
+def test_separate_processes_with_the_real_config_files(tmp_path):
+    r = run_as_processes(SCENES / 'fig3a.yaml', real_time_factor=5.0, timeout_s=200.0,
+                         log_dir=tmp_path)
+    logs = {p.name: p.read_text()[-2000:] for p in tmp_path.glob('*.log')}
+    assert r.reached_goal and not r.collision, (r.to_json(), logs)
+    assert r.min_clearance_m >= 1.9

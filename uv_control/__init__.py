@@ -1,0 +1,1 @@
+"""The PD position-path regulator and thruster mixing (paper section III.A)."""

@@ -1,0 +1,208 @@
+"""The paper's position-path regulator (section III.A, eqs. 4–9), no rclpy.
+
+What the paper says
+    The regulator's control variables are the yaw angle and the longitudinal velocity; it outputs
+    the desired rotation speeds of the screws.  Eq. (4) mixes three channel outputs into the
+    thrusters; eqs. (5)–(7) are discrete PD laws for the longitudinal velocity V_x, the depth y and
+    the lateral velocity V_z; eq. (6) carries a feed-forward ``sqrt(g / 4b)``; eq. (8) sets the
+    desired velocity ``V₃ = V_max [cos φ, 0, sin φ]`` toward the next path point, φ being the angle
+    between the vehicle's X axis and the line to that point; eq. (9) slows down near the goal with
+    ``V₃ₓ = V_max cos φ · sgn(x₃ − x) / (1 + e^(−a x + b))``.  The paper's frame has Y up and Z
+    lateral.
+
+What the extracted text garbles, and what is implemented
+    * Eq. (4) reads ``w_c = w_xc − w_zc/2 w_cx + w_zc/2``: it is the vector
+      ``[w_x − w_z/2, w_y, w_x + w_z/2]`` for left, vertical, right (:func:`uv_control.mixer.mix`).
+    * Eqs. (5)–(7) read ``k_p e(i) + k_d e(i) − (e(i) − e(i−1))/T``: the D term lost its
+      parentheses.  Implemented as ``k_p e(i) + D(i)`` with D by the trapezoid rule, the paper's own
+      words (:class:`uv_control.pd.DiscretePD`).
+    * Eq. (7) drives the differential thrust from the lateral velocity error
+      ``V_max sin φ − V_z``.  For a vehicle with little sway that is a measure of the yaw error, and
+      the paper names the *yaw angle* as the control variable, so channel 3 here acts on the yaw
+      error ``φ = wrap(bearing − ψ)`` directly: it has the same sign and zero, without the
+      sin φ fold-over that makes a target behind the vehicle look like no error.
+    * Eq. (6)'s ``sqrt(g / 4b)`` is the RPM whose thrust ``b n²`` balances the weight.  Here it is
+      computed from the net weight W − B [N] and the thruster coefficient, signed, so a positively
+      buoyant vehicle is pushed down (:meth:`RegulatorConfig.hover_rpm`).
+    * Eq. (5) with P and D alone leaves a steady speed error (thrust needs an error to exist), so
+      the same kind of feed-forward is added to channel 1: the thrust that balances the surge drag
+      at the desired speed.
+    * Thrust is ``b n |n|``, so a PD whose output is RPM has a loop gain that changes with the
+      operating point; worst, the yaw moment of a difference w_z is ``4 b·arm·w_x·w_z/2``, which
+      vanishes as the vehicle slows for a turn (seen in simulation as a yaw limit cycle).  So each
+      PD computes a force or moment (gains in N or N·m per unit error), and its output becomes RPM
+      through the inverse thruster curve before the mixer of eq. (4): channel 1 gives
+      w_x = sgn(F)·sqrt(|F| / 2b), channel 2 w_y = sgn(F)·sqrt(|F| / b) (eq. 6's square root, with
+      the weight inside), and channel 3 the difference w_z whose moment, at the current w_x, is
+      exactly the PD's (:func:`yaw_difference_rpm`).  Mixing and saturation stay in RPM.
+    * Eq. (9): x there is the distance d [m] to the final path point.  ``1/(1 + e^(−a d + b))`` is
+      a sigmoid in d: ``a`` [1/m] sets how sharp the slow-down is and ``b/a`` [m] is the distance at
+      which the speed is halved.  ``sgn(x₃ − x)`` becomes "the final point is ahead" (cos of its
+      bearing), so the vehicle backs up when it overshoots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uv_control.mixer import ThrusterCommand, mix
+from uv_control.pd import DiscretePD, wrap_angle
+
+
+@dataclass
+class RegulatorConfig:
+    """Gains named as in the paper (RPM per unit error), limits and the vehicle's constants."""
+
+    v_max_mps: float = 1.0
+    lookahead_m: float = 1.0
+    arrival_radius_m: float = 0.25       # inside it: brake and hold (the end of eq. 9's slow-down)
+    slowdown_a_per_m: float = 3.0
+    slowdown_b: float = 1.5
+    k_p1: float = 40.0       # surge   [N / (m/s)]
+    k_d1: float = 0.0        # surge   [N / (m/s²)]
+    k_p2: float = 20.0       # depth   [N / m]
+    k_d2: float = 30.0       # depth   [N / (m/s)]
+    k_p3: float = 8.0        # yaw     [N·m / rad]
+    k_d3: float = 3.0        # yaw     [N·m / (rad/s)]
+    derivative_filter_s: float = 0.1
+    max_rpm: float = 2500.0
+    thrust_coeff_n_per_rpm2: float = 3.5e-6
+    net_weight_n: float = -2.0           # W − B; negative = positively buoyant
+    surge_drag_linear: float = 4.03      # −X_u [N/(m/s)]
+    surge_drag_quadratic: float = 18.18  # −X_u|u| [N/(m/s)²]
+
+    thruster_arm_m: float = 0.2          # lateral offset of each horizontal thruster
+
+    def hover_rpm(self) -> float:
+        """Eq. (6)'s feed-forward: vertical RPM whose thrust cancels W − B (positive = up)."""
+        return thrust_to_rpm(self.net_weight_n, self.thrust_coeff_n_per_rpm2)
+
+    def surge_drag_n(self, speed_mps: float) -> float:
+        """Surge drag [N] at a speed: the thrust that holds it."""
+        return self.surge_drag_linear * speed_mps + self.surge_drag_quadratic * speed_mps * abs(speed_mps)
+
+
+def thrust_to_rpm(thrust_n: float, b: float) -> float:
+    """Inverse thruster curve: the n [rev/min] with b n |n| = thrust [N]."""
+    return math.copysign(math.sqrt(abs(thrust_n) / b), thrust_n)
+
+
+def yaw_difference_rpm(moment_nm: float, w_x_rpm: float, b: float, arm_m: float) -> float:
+    """The difference w_z [rev/min] of eq. (4) whose yaw moment at common speed w_x is ``moment_nm``.
+
+    With n_R = w_x + h, n_L = w_x − h the moment is arm·b·(n_R|n_R| − n_L|n_L|), an odd,
+    increasing function of h that depends on |w_x| only: 4|w_x| h while |h| ≤ |w_x|, then
+    2(w_x² + h²).
+    """
+    q = abs(moment_nm) / (arm_m * b)
+    wx = abs(w_x_rpm)
+    h = q / (4.0 * wx) if q <= 4.0 * wx * wx and wx > 0.0 else math.sqrt(max(q / 2.0 - wx * wx, 0.0))
+    return math.copysign(2.0 * h, moment_nm)
+
+
+def desired_velocity(phi_rad: float, v_max_mps: float) -> tuple[float, float]:
+    """Eq. (8): V₃ = V_max [cos φ, sin φ] (longitudinal, lateral) [m/s] toward the next point."""
+    return v_max_mps * math.cos(phi_rad), v_max_mps * math.sin(phi_rad)
+
+
+def slowdown_factor(distance_m: float, a_per_m: float, b: float) -> float:
+    """Eq. (9)'s sigmoid 1 / (1 + e^(−a d + b)) of the distance d [m] to the final point."""
+    z = -a_per_m * distance_m + b
+    return 0.0 if z > 700.0 else 1.0 / (1.0 + math.exp(z))
+
+
+def approach_speed(phi_final_rad: float, distance_m: float, cfg: RegulatorConfig) -> float:
+    """Eq. (9): V₃ₓ = V_max cos φ sgn(ahead) / (1 + e^(−a d + b)) [m/s] near the final point."""
+    # cos φ carries sgn(x₃ − x): negative once the final point is behind.
+    return (cfg.v_max_mps * math.cos(phi_final_rad)
+            * slowdown_factor(distance_m, cfg.slowdown_a_per_m, cfg.slowdown_b))
+
+
+def lookahead_target(path_xy: np.ndarray, x: float, y: float, lookahead_m: float) -> np.ndarray:
+    """The point of the path polyline ``lookahead_m`` of arc length beyond the vehicle's projection
+    onto it (the path's end when the rest is shorter).
+    """
+    if len(path_xy) == 1:
+        return path_xy[0]
+    a, d = path_xy[:-1], np.diff(path_xy, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / np.maximum(seg ** 2, 1e-12),
+                0.0, 1.0)
+    dist = np.hypot(a[:, 0] + t * d[:, 0] - x, a[:, 1] + t * d[:, 1] - y)
+    k = int(np.argmin(dist))
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    s_target = arc[k] + t[k] * seg[k] + lookahead_m
+    if s_target >= arc[-1]:
+        return path_xy[-1]
+    j = int(np.searchsorted(arc, s_target, side='right')) - 1
+    return a[j] + (s_target - arc[j]) / max(seg[j], 1e-12) * d[j]
+
+
+@dataclass
+class VehicleFeedback:
+    """What the regulator measures: ENU position [m], yaw [rad], body surge speed [m/s]."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float
+    surge_mps: float
+
+
+class PositionPathRegulator:
+    """Channels 1 (surge), 2 (depth), 3 (yaw) and the mixer, stepped once per control period."""
+
+    def __init__(self, cfg: RegulatorConfig) -> None:
+        self.cfg = cfg
+        tau = cfg.derivative_filter_s
+        self.surge = DiscretePD(cfg.k_p1, cfg.k_d1, tau)
+        self.depth = DiscretePD(cfg.k_p2, cfg.k_d2, tau)
+        self.yaw = DiscretePD(cfg.k_p3, cfg.k_d3, tau, angular=True)
+        self.hold_yaw: float | None = None
+
+    def follow(self, fb: VehicleFeedback, path_xy: np.ndarray, depth_m: float,
+               period_s: float) -> ThrusterCommand:
+        """One step along a path (N, 2) [m] in ``map`` at ``depth_m`` (positive down)."""
+        cfg = self.cfg
+        target = lookahead_target(path_xy, fb.x, fb.y, cfg.lookahead_m)
+        phi = wrap_angle(math.atan2(target[1] - fb.y, target[0] - fb.x) - fb.yaw)
+        final = path_xy[-1]
+        d_final = math.hypot(final[0] - fb.x, final[1] - fb.y)
+        if d_final <= cfg.arrival_radius_m:
+            return self.stop(fb, depth_m, period_s)
+        self.hold_yaw = None
+        if d_final <= cfg.lookahead_m:
+            # The final point is the target: slow down on it, eq. (9).
+            phi_final = wrap_angle(math.atan2(final[1] - fb.y, final[0] - fb.x) - fb.yaw)
+            v_des = approach_speed(phi_final, d_final, cfg)
+        else:
+            v_des = max(desired_velocity(phi, cfg.v_max_mps)[0], 0.0)               # eq. (8)
+        return self._channels(fb, v_des, phi, depth_m, period_s)
+
+    def stop(self, fb: VehicleFeedback, depth_m: float, period_s: float) -> ThrusterCommand:
+        """Brake to zero surge, hold the yaw the stop began with, and hold depth."""
+        if self.hold_yaw is None:
+            self.hold_yaw = fb.yaw
+        return self._channels(fb, 0.0, wrap_angle(self.hold_yaw - fb.yaw), depth_m, period_s)
+
+    def _channels(self, fb: VehicleFeedback, v_des: float, yaw_error: float, depth_m: float,
+                  period_s: float) -> ThrusterCommand:
+        cfg = self.cfg
+        b = cfg.thrust_coeff_n_per_rpm2
+        f_x = cfg.surge_drag_n(v_des) + self.surge.update(v_des - fb.surge_mps, period_s)   # eq. 5
+        f_z = cfg.net_weight_n + self.depth.update(-depth_m - fb.z, period_s)               # eq. 6
+        m_z = self.yaw.update(yaw_error, period_s)                                          # eq. 7
+        w_x = thrust_to_rpm(f_x / 2.0, b)
+        w_y = thrust_to_rpm(f_z, b)
+        w_z = yaw_difference_rpm(m_z, w_x, b, cfg.thruster_arm_m)
+        return mix(w_x, w_y, w_z, cfg.max_rpm)                                              # eq. 4
+
+    def hover_only(self, all_zero: bool) -> ThrusterCommand:
+        """Stale inputs: horizontal thrusters off; vertical at the hover feed-forward or off."""
+        self.surge.reset()
+        self.depth.reset()
+        self.yaw.reset()
+        return ThrusterCommand(0.0, 0.0 if all_zero else self.cfg.hover_rpm(), 0.0, False)

@@ -1,0 +1,157 @@
+"""``regulator``: the PD position-path regulator, ``/local_plan`` + ``/odom`` → ``/thrusters/rpm``.
+
+Safety: no ``/odom`` for ``odom_timeout_s`` or no ``/local_plan`` for ``plan_timeout_s`` turns the
+horizontal thrusters off (the vertical one keeps the hover feed-forward, or stops too with
+``stale_stop_all``), with a diagnostic and a throttled warning.  An empty ``/local_plan`` means stop
+and hold depth.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from uv_control.mixer import ThrusterCommand
+from uv_control.regulator import PositionPathRegulator, RegulatorConfig, VehicleFeedback
+from uv_planning.conversions import msg_to_path
+from uv_sim import ros_common as rc
+from uv_sim.dynamics import yaw_from_quaternion
+
+PARAMS = [
+    rc.Param('control_rate_hz', 20.0, 'regulator rate [Hz]; T of eqs. 5–7 is the measured period',
+             1.0, 1000.0),
+    rc.Param('v_max_mps', 1.0, 'V_max of eq. 8 [m/s]', 0.01, 10.0),
+    rc.Param('lookahead_m', 1.0, 'distance along the path to the point steered at [m]', 0.05, 50.0),
+    rc.Param('arrival_radius_m', 0.25, 'brake and hold inside this distance of the final point [m]',
+             0.0, 10.0),
+    rc.Param('a', 3.0, 'eq. 9 sigmoid steepness a [1/m]', 0.01, 100.0),
+    rc.Param('b', 1.5, 'eq. 9 offset b: speed halves at b/a metres from the final point', 0.0, 100.0),
+    rc.Param('k_p1', 40.0, 'surge P gain [N/(m/s)]', 0.0, 1e5),
+    rc.Param('k_d1', 0.0, 'surge D gain [N/(m/s²)]', 0.0, 1e5),
+    rc.Param('k_p2', 20.0, 'depth P gain [N/m]', 0.0, 1e5),
+    rc.Param('k_d2', 30.0, 'depth D gain [N/(m/s)]', 0.0, 1e5),
+    rc.Param('k_p3', 8.0, 'yaw P gain [N·m/rad]', 0.0, 1e5),
+    rc.Param('k_d3', 3.0, 'yaw D gain [N·m/(rad/s)]', 0.0, 1e5),
+    rc.Param('derivative_filter_s', 0.1, 'first-order filter on the D-components [s]; 0 = none',
+             0.0, 10.0),
+    rc.Param('depth_m', 2.0, 'depth held before the first path and when a path has no depth [m]',
+             0.0, 11000.0),
+    rc.Param('use_path_depth', True, 'hold the depth of the path poses (z = −depth)'),
+    rc.Param('max_rpm', 2500.0, 'thruster limit [rev/min]', 1.0, 1e5),
+    rc.Param('thrust_coeff_n_per_rpm2', 3.5e-6, 'b in thrust = b n |n| [N/rpm²]', 1e-12, 1.0),
+    rc.Param('net_weight_n', -2.0, 'W − B [N] (negative = positively buoyant)', -1e5, 1e5),
+    rc.Param('surge_drag_linear', 4.03, 'surge drag −X_u [N/(m/s)]', 0.0, 1e5),
+    rc.Param('surge_drag_quadratic', 18.18, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5),
+    rc.Param('thruster_arm_m', 0.2, 'lateral offset of each horizontal thruster [m]', 0.01, 10.0),
+    rc.Param('odom_timeout_s', 0.5, 'stop the thrusters after this long without /odom [s]',
+             0.01, 60.0),
+    rc.Param('plan_timeout_s', 1.0, 'stop the thrusters after this long without /local_plan [s]',
+             0.01, 60.0),
+    rc.Param('stale_stop_all', False, 'on stale inputs stop the vertical thruster too'),
+]
+
+_CONFIG_KEYS = {'a': 'slowdown_a_per_m', 'b': 'slowdown_b'}
+
+
+class RegulatorNode(Node):
+    """Runs :class:`PositionPathRegulator` on a timer."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('regulator', **kwargs)
+        rc.declare_parameters(self, PARAMS)
+        self.load_parameters()
+        self.fb: VehicleFeedback | None = None
+        self.odom_s = -math.inf
+        self.path: np.ndarray | None = None
+        self.path_s = -math.inf
+        self.depth_target_m = self.p['depth_m']
+        self.last_tick_s: float | None = None
+        self.state = 'waiting'
+        self.last_cmd = ThrusterCommand(0.0, 0.0, 0.0, False)
+        self.rpm_pub = self.create_publisher(Float64MultiArray, '/thrusters/rpm', rc.RELIABLE_1)
+        self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10)
+        self.create_subscription(Path, '/local_plan', self.on_path, rc.RELIABLE_1)
+        self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
+        self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
+        self.add_post_set_parameters_callback(lambda _: self.load_parameters())
+        self.get_logger().info(f'V_max {self.p["v_max_mps"]:g} m/s, hover feed-forward '
+                               f'{self.regulator.cfg.hover_rpm():.0f} rpm')
+
+    def load_parameters(self) -> None:
+        """Rebuild the regulator from the parameters (keeps nothing but the gains' history)."""
+        self.p = rc.parameter_values(self, PARAMS)
+        fields = RegulatorConfig.__dataclass_fields__
+        cfg = RegulatorConfig(**{_CONFIG_KEYS.get(k, k): v for k, v in self.p.items()
+                                 if _CONFIG_KEYS.get(k, k) in fields})
+        self.regulator = PositionPathRegulator(cfg)
+
+    def now_s(self) -> float:
+        """Node time [s] (sim time under use_sim_time)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_odom(self, msg: Odometry) -> None:
+        """Feedback: position, yaw, surge speed."""
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        u = msg.twist.twist.linear.x
+        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, p.z, q.x, q.y, q.z, q.w, u):
+            self.get_logger().warning('dropping /odom: wrong frame or non-finite values',
+                                      throttle_duration_sec=5.0)
+            return
+        self.fb = VehicleFeedback(p.x, p.y, p.z, yaw_from_quaternion(q.x, q.y, q.z, q.w), u)
+        self.odom_s = self.now_s()
+
+    def on_path(self, msg: Path) -> None:
+        """The path to follow; empty = stop and hold depth."""
+        pts = msg_to_path(msg)
+        if msg.header.frame_id != 'map' or not np.all(np.isfinite(pts)):
+            self.get_logger().warning(f'dropping /local_plan: frame "{msg.header.frame_id}" (want '
+                                      '"map") or non-finite poses', throttle_duration_sec=5.0)
+            return
+        self.path_s = self.now_s()
+        self.path = pts if len(pts) else None
+        if self.path is not None and self.p['use_path_depth']:
+            self.depth_target_m = float(-pts[-1, 2])
+
+    def tick(self) -> None:
+        """One control period."""
+        now = self.now_s()
+        period = now - self.last_tick_s if self.last_tick_s is not None else 1.0 / self.p['control_rate_hz']
+        self.last_tick_s = now
+        odom_stale = now - self.odom_s > self.p['odom_timeout_s']
+        plan_stale = now - self.path_s > self.p['plan_timeout_s']
+        if self.fb is None or odom_stale or (plan_stale and self.path is not None):
+            state = 'stale odometry' if self.fb is None or odom_stale else 'stale plan'
+            if state != self.state and self.fb is not None:
+                self.get_logger().warning(f'{state}: horizontal thrusters off',
+                                          throttle_duration_sec=5.0)
+            self.state = state
+            cmd = self.regulator.hover_only(self.p['stale_stop_all'])
+        elif self.path is None:
+            self.state = 'holding'
+            cmd = self.regulator.stop(self.fb, self.depth_target_m, period)
+        else:
+            self.state = 'following'
+            cmd = self.regulator.follow(self.fb, self.path[:, :2], self.depth_target_m, period)
+        self.last_cmd = cmd
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label='left,vertical,right', size=3, stride=3)]
+        msg.data = [float(v) for v in cmd.as_list()]
+        self.rpm_pub.publish(msg)
+
+    def publish_diagnostics(self) -> None:
+        """State, saturation, stale inputs."""
+        stale = self.state.startswith('stale')
+        level = rc.WARN if stale or self.last_cmd.saturated else rc.OK
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(
+            self, level, self.state, saturated=self.last_cmd.saturated,
+            rpm=[round(v, 1) for v in self.last_cmd.as_list()], depth_target_m=self.depth_target_m)]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run uv_navigation regulator``."""
+    rc.exit_with(rc.spin_main(lambda: RegulatorNode(), args))

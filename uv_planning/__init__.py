@@ -1,0 +1,1 @@
+"""Mapping, A*, the dynamic window and the planner (paper section III.B)."""

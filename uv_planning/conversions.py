@@ -1,0 +1,69 @@
+"""Grids to and from nav_msgs/OccupancyGrid, paths to nav_msgs/Path (messages only, no rclpy)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Path
+
+from uv_planning.grid import GridSpec
+
+
+def grid_to_msg(values: np.ndarray, spec: GridSpec, frame_id: str, stamp) -> OccupancyGrid:
+    """An OccupancyGrid of int8 ``values`` (H, W), row-major, origin at the lower-left corner."""
+    msg = OccupancyGrid()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.info.map_load_time = stamp
+    msg.info.resolution = float(spec.resolution)
+    msg.info.width, msg.info.height = spec.width, spec.height
+    msg.info.origin.position.x = float(spec.origin_x)
+    msg.info.origin.position.y = float(spec.origin_y)
+    msg.info.origin.orientation.w = 1.0
+    msg.data = np.ascontiguousarray(values, np.int8).ravel().tobytes()
+    return msg
+
+
+def msg_to_grid(msg: OccupancyGrid) -> tuple[np.ndarray, GridSpec]:
+    """Values (H, W) int8 and grid geometry of an OccupancyGrid (rotated origins are refused).
+
+    Raises:
+        ValueError: data size does not match width × height, or the origin is rotated.
+    """
+    info = msg.info
+    q = info.origin.orientation
+    if abs(q.x) > 1e-6 or abs(q.y) > 1e-6 or abs(q.z) > 1e-6:
+        raise ValueError('rotated grid origins are not supported')
+    data = np.asarray(msg.data, np.int8).ravel()
+    if data.size != info.width * info.height:
+        raise ValueError(f'data has {data.size} cells, width × height = {info.width * info.height}')
+    spec = GridSpec(info.origin.position.x, info.origin.position.y, info.resolution,
+                    info.width, info.height)
+    return data.reshape(info.height, info.width).copy(), spec
+
+
+def path_to_msg(points_xyz: np.ndarray, frame_id: str, stamp) -> Path:
+    """A Path of poses at (N, 3) points [m], each oriented along the path."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    n = len(points_xyz)
+    for i in range(n):
+        j = min(i + 1, n - 1)
+        k = j - 1 if j == i else i
+        yaw = math.atan2(points_xyz[j][1] - points_xyz[k][1], points_xyz[j][0] - points_xyz[k][0]) \
+            if n > 1 else 0.0
+        ps = PoseStamped()
+        ps.header = msg.header
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in points_xyz[i])
+        ps.pose.orientation.z, ps.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        msg.poses.append(ps)
+    return msg
+
+
+def msg_to_path(msg: Path) -> np.ndarray:
+    """(N, 3) positions [m] of a Path."""
+    return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses],
+                    float).reshape(-1, 3)

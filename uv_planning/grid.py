@@ -1,0 +1,83 @@
+"""The grid: one indexing convention for every map in the package (no rclpy).
+
+Arrays are ``(height, width)`` = ``(rows, cols)``; row ``r`` spans y in
+``[origin_y + r·res, origin_y + (r+1)·res)`` and column ``c`` spans x likewise, so a row-major
+flattening is exactly ``nav_msgs/OccupancyGrid.data`` (origin at the lower-left cell's corner).
+Cells are named ``(row, col)`` everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# Costmap values (interfaces.md).
+UNKNOWN = -1
+FREE = 0
+SOFT_MAX = 97
+VISITED = 98
+VIRTUAL = 99
+LETHAL = 100
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """Geometry of a grid: origin [m] of the lower-left corner, resolution [m/cell], size [cells]."""
+
+    origin_x: float
+    origin_y: float
+    resolution: float
+    width: int
+    height: int
+
+    @classmethod
+    def from_bounds(cls, x_min: float, y_min: float, x_max: float, y_max: float,
+                    resolution: float) -> GridSpec:
+        """The smallest grid of ``resolution`` [m] covering the bounds [m]."""
+        if resolution <= 0.0 or x_max <= x_min or y_max <= y_min:
+            raise ValueError('bounds must be non-empty and resolution > 0')
+        w = int(math.ceil((x_max - x_min) / resolution - 1e-9))
+        h = int(math.ceil((y_max - y_min) / resolution - 1e-9))
+        return cls(x_min, y_min, resolution, w, h)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width) [cells]."""
+        return self.height, self.width
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) [m]."""
+        return (self.origin_x, self.origin_y, self.origin_x + self.width * self.resolution,
+                self.origin_y + self.height * self.resolution)
+
+    def world_to_cell(self, x: np.ndarray | float, y: np.ndarray | float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """(row, col) integer indices of world points [m]; may lie outside the grid."""
+        col = np.floor((np.asarray(x, float) - self.origin_x) / self.resolution).astype(np.int64)
+        row = np.floor((np.asarray(y, float) - self.origin_y) / self.resolution).astype(np.int64)
+        return row, col
+
+    def cell_to_world(self, row: np.ndarray | int, col: np.ndarray | int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """World coordinates [m] of cell centres."""
+        x = self.origin_x + (np.asarray(col, float) + 0.5) * self.resolution
+        y = self.origin_y + (np.asarray(row, float) + 0.5) * self.resolution
+        return x, y
+
+    def in_bounds(self, row: np.ndarray | int, col: np.ndarray | int) -> np.ndarray:
+        """True for cells inside the grid."""
+        row, col = np.asarray(row), np.asarray(col)
+        return (row >= 0) & (row < self.height) & (col >= 0) & (col < self.width)
+
+    def contains(self, x: float, y: float) -> bool:
+        """True when the world point [m] lies on the grid."""
+        r, c = self.world_to_cell(x, y)
+        return bool(self.in_bounds(r, c))
+
+    def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """(X, Y) [m] of every cell centre, each (height, width)."""
+        x, y = self.cell_to_world(np.arange(self.height)[:, None], np.arange(self.width)[None, :])
+        return np.broadcast_to(x, self.shape), np.broadcast_to(y, self.shape)

@@ -1,0 +1,151 @@
+"""``mapper``: occupancy grid and costmap from the radar.
+
+Subscribes ``/scan`` (sensor-data QoS) and ``/odom``; publishes ``/map`` and ``/costmap``
+(transient local, at most ``publish_rate_hz``, only when something changed) and ``/diagnostics``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan
+
+from uv_planning.conversions import grid_to_msg
+from uv_planning.grid import GridSpec
+from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
+from uv_sim import ros_common as rc
+from uv_sim.dynamics import yaw_from_quaternion
+
+PARAMS = [
+    rc.Param('resolution_m', 0.1, 'cell size [m]', 0.01, 10.0, read_only=True),
+    rc.Param('x_min', -2.5, 'scene bounds, west edge [m] in map', -1e5, 1e5, read_only=True),
+    rc.Param('y_min', -2.5, 'scene bounds, south edge [m] in map', -1e5, 1e5, read_only=True),
+    rc.Param('x_max', 22.5, 'scene bounds, east edge [m] in map', -1e5, 1e5, read_only=True),
+    rc.Param('y_max', 22.5, 'scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True),
+    rc.Param('passing_distance_m', 2.0, 'minimum passing distance: closer cells are virtual '
+             'obstacles [m]', 0.0, 100.0),
+    rc.Param('soft_cost_distance_m', 1.0, 'soft cost decays over this distance beyond the passing '
+             'distance [m]; 0 = off', 0.0, 100.0),
+    rc.Param('log_odds_hit', 0.85, 'log-odds added at a return', 0.01, 10.0),
+    rc.Param('log_odds_miss', -0.4, 'log-odds added where a beam passes', -10.0, -0.01),
+    rc.Param('log_odds_min', -2.0, 'log-odds clamp, low', -100.0, 0.0),
+    rc.Param('log_odds_max', 3.5, 'log-odds clamp, high', 0.0, 100.0),
+    rc.Param('occupied_threshold', 1.2, 'log-odds above which a cell is occupied', 0.0, 100.0),
+    rc.Param('free_threshold', -0.3, 'log-odds below which a cell is free', -100.0, 0.0),
+    rc.Param('visit_cell_size_m', 1.0, 'size of the cells whose entries are counted [m]', 0.05, 100.0,
+             read_only=True),
+    rc.Param('visit_mark_threshold', 3, 'entries that mark a cell (paper: "several"); 0 = off',
+             0, 1000),
+    rc.Param('publish_rate_hz', 2.0, 'most /map and /costmap publications per second [Hz]',
+             0.01, 100.0),
+    rc.Param('pose_tolerance_s', 0.2, 'a scan without odometry this close to its stamp is dropped '
+             '[s]', 0.0, 10.0),
+]
+
+
+class MapperNode(Node):
+    """Feeds scans and poses to :class:`OccupancyMapper` and publishes its grids."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('mapper', **kwargs)
+        rc.declare_parameters(self, PARAMS)
+        p = rc.parameter_values(self, PARAMS)
+        self.spec = GridSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'],
+                                         p['resolution_m'])
+        self.mapper = OccupancyMapper(self.spec, self.mapper_config(p))
+        self.p = p
+        self.poses = PoseHistory()
+        self.changed = True
+        self.scans = 0
+        self.dropped = 0
+        self.update_ms: list[float] = []
+        self.map_pub = self.create_publisher(OccupancyGrid, '/map', rc.LATCHED)
+        self.cost_pub = self.create_publisher(OccupancyGrid, '/costmap', rc.LATCHED)
+        self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        self.create_subscription(LaserScan, '/scan', self.on_scan, rc.SENSOR)
+        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10)
+        self.timer = self.create_timer(1.0 / p['publish_rate_hz'], self.publish)
+        self.add_post_set_parameters_callback(self.on_parameters)
+        self.get_logger().info(
+            f'grid {self.spec.width}×{self.spec.height} cells of {self.spec.resolution:g} m over '
+            f'x [{p["x_min"]:g}, {p["x_max"]:g}], y [{p["y_min"]:g}, {p["y_max"]:g}]; passing '
+            f'distance {p["passing_distance_m"]:g} m')
+
+    @staticmethod
+    def mapper_config(p: dict) -> MapperConfig:
+        """The pure module's configuration from parameter values."""
+        return MapperConfig(**{k: p[k] for k in MapperConfig.__dataclass_fields__})
+
+    def on_parameters(self, params) -> None:
+        """Apply changed tunables (ranges were checked by rclpy)."""
+        self.p = rc.parameter_values(self, PARAMS)
+        cfg = self.mapper_config(self.p)
+        distances_changed = (cfg.passing_distance_m, cfg.soft_cost_distance_m) != (
+            self.mapper.config.passing_distance_m, self.mapper.config.soft_cost_distance_m)
+        self.mapper.config = cfg
+        if distances_changed:
+            self.mapper.max_distance_m = cfg.passing_distance_m + cfg.soft_cost_distance_m
+            self.mapper.distance_m[:] = self.mapper.max_distance_m
+            self.mapper._update_distance(0, self.spec.height, 0, self.spec.width)
+        self.changed = True
+
+    def on_odom(self, msg: Odometry) -> None:
+        """Keep the pose history and count cell entries."""
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, q.x, q.y, q.z, q.w):
+            self.get_logger().warning(f'dropping /odom: frame "{msg.header.frame_id}" (want "map") '
+                                      'or non-finite pose', throttle_duration_sec=5.0)
+            return
+        self.poses.add(rc.stamp_to_sec(msg.header.stamp), p.x, p.y,
+                       yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        if self.mapper.update_pose(p.x, p.y):
+            self.changed = True
+
+    def on_scan(self, msg: LaserScan) -> None:
+        """Integrate a scan at the pose of its stamp."""
+        n = len(msg.ranges)
+        expected = int(round((msg.angle_max - msg.angle_min) / msg.angle_increment)) + 1 \
+            if msg.angle_increment != 0.0 and math.isfinite(msg.angle_increment) else -1
+        if msg.header.frame_id != 'base_link' or n == 0 or n != expected \
+                or not rc.all_finite(msg.angle_min, msg.range_max):
+            self.dropped += 1
+            self.get_logger().warning(
+                f'dropping /scan: frame "{msg.header.frame_id}" (want "base_link"), {n} ranges for '
+                f'{expected} angles', throttle_duration_sec=5.0)
+            return
+        pose = self.poses.at(rc.stamp_to_sec(msg.header.stamp), self.p['pose_tolerance_s'])
+        if pose is None:
+            self.dropped += 1
+            self.get_logger().warning('dropping /scan: no odometry near its stamp',
+                                      throttle_duration_sec=5.0)
+            return
+        t0 = time.perf_counter()
+        angles = msg.angle_min + msg.angle_increment * np.arange(n)
+        if self.mapper.integrate_scan(*pose, angles, np.asarray(msg.ranges, float), msg.range_max):
+            self.changed = True
+        self.update_ms.append((time.perf_counter() - t0) * 1e3)
+        self.update_ms = self.update_ms[-100:]
+        self.scans += 1
+
+    def publish(self) -> None:
+        """Publish /map and /costmap when something changed, and the diagnostics."""
+        if self.changed:
+            self.changed = False
+            stamp = self.get_clock().now().to_msg()
+            self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', stamp))
+            self.cost_pub.publish(grid_to_msg(self.mapper.costmap(), self.spec, 'map', stamp))
+        ms = self.update_ms
+        level = rc.WARN if self.dropped and not self.scans else rc.OK
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(
+            self, level, 'mapping', scans=self.scans, dropped_scans=self.dropped,
+            update_ms_median=float(np.median(ms)) if ms else 0.0,
+            update_ms_max=max(ms) if ms else 0.0)]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run uv_navigation mapper``."""
+    rc.exit_with(rc.spin_main(lambda: MapperNode(), args, fatal=(ValueError,)))

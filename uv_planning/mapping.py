@@ -1,0 +1,245 @@
+"""The paper's map (section III.B): occupancy from the radar, virtual obstacles, visited marks.
+
+No rclpy here.  :class:`OccupancyMapper` keeps
+
+* a log-odds occupancy grid updated from each scan: cells a beam passes are "misses", the cell at
+  its return a "hit"; one noisy return neither creates nor erases an obstacle because a cell is
+  occupied only above ``occupied_threshold`` and the hit/miss steps are smaller than the margins;
+* the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, by
+  scipy's exact Euclidean distance transform, recomputed only in the window a scan changed;
+* a :class:`VisitCounter` that counts entries into coarse cells.
+
+:meth:`OccupancyMapper.costmap` turns them into the values of ``interfaces.md``: 100 sensed obstacle,
+99 virtual obstacle (closer than ``passing_distance_m``), 98 visited-too-often mark, 1–97 soft
+cost decaying over ``soft_cost_distance_m`` beyond the passing distance, 0 free, −1 unknown.
+
+Visited marks never cover the coarse cell the vehicle is in (the mapper leaves it out).  They are
+never allowed to cut the vehicle off from the goal either: the mapper does not know the goal, so the
+planner, which does, retries without marks when they leave no path
+(:func:`uv_planning.astar.plan_on_costmap`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec
+
+
+@dataclass
+class MapperConfig:
+    """Parameters of the map; distances in metres, log-odds dimensionless."""
+
+    passing_distance_m: float = 2.0
+    soft_cost_distance_m: float = 1.0
+    log_odds_hit: float = 0.85
+    log_odds_miss: float = -0.4
+    log_odds_min: float = -2.0
+    log_odds_max: float = 3.5
+    occupied_threshold: float = 1.2
+    free_threshold: float = -0.3
+    visit_cell_size_m: float = 1.0
+    visit_mark_threshold: int = 3
+
+
+class VisitCounter:
+    """Counts entries into coarse cells of ``cell_size_m`` (not time spent in them).
+
+    A cell counts as entered when the vehicle is at least ``hysteresis`` × size inside it, so
+    wobbling on a border does not count twice.
+    """
+
+    def __init__(self, spec: GridSpec, cell_size_m: float, hysteresis: float = 0.15) -> None:
+        self.spec = spec
+        self.size = cell_size_m
+        self.hysteresis = hysteresis
+        x0, y0, x1, y1 = spec.bounds
+        self.shape = (int(math.ceil((y1 - y0) / cell_size_m)), int(math.ceil((x1 - x0) / cell_size_m)))
+        self.counts = np.zeros(self.shape, np.int32)
+        self.current: tuple[int, int] | None = None
+        fx, fy = spec.cell_to_world(np.arange(spec.height)[:, None], np.arange(spec.width)[None, :])
+        self._fine_row = np.clip(((fy - y0) // cell_size_m).astype(np.int64), 0, self.shape[0] - 1)
+        self._fine_col = np.clip(((fx - x0) // cell_size_m).astype(np.int64), 0, self.shape[1] - 1)
+
+    def update(self, x_m: float, y_m: float) -> bool:
+        """Feed a vehicle position [m]; True when it counted an entry into a new cell."""
+        x0, y0, _, _ = self.spec.bounds
+        fx, fy = (x_m - x0) / self.size, (y_m - y0) / self.size
+        r, c = int(math.floor(fy)), int(math.floor(fx))
+        if not (0 <= r < self.shape[0] and 0 <= c < self.shape[1]) or (r, c) == self.current:
+            return False
+        h = self.hysteresis
+        if self.current is not None and not (h <= fx - c <= 1 - h and h <= fy - r <= 1 - h):
+            return False
+        self.current = (r, c)
+        self.counts[r, c] += 1
+        return True
+
+    def marks(self, threshold: int) -> np.ndarray:
+        """Fine-grid mask of cells in coarse cells entered ``threshold`` times, current excluded."""
+        if threshold <= 0:
+            return np.zeros(self.spec.shape, bool)
+        coarse = self.counts >= threshold
+        if self.current is not None:
+            coarse[self.current] = False
+        return coarse[self._fine_row, self._fine_col]
+
+
+class OccupancyMapper:
+    """Log-odds occupancy grid with a windowed distance field and visit counts."""
+
+    def __init__(self, spec: GridSpec, config: MapperConfig) -> None:
+        self.spec = spec
+        self.config = config
+        self.log_odds = np.zeros(spec.shape, np.float32)
+        self.occupied = np.zeros(spec.shape, bool)
+        self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
+        self.distance_m = np.full(spec.shape, self.max_distance_m, np.float32)
+        self.visits = VisitCounter(spec, config.visit_cell_size_m)
+
+    # ---- scan integration ------------------------------------------------------------------
+
+    def integrate_scan(self, x_m: float, y_m: float, yaw_rad: float, body_angles_rad: np.ndarray,
+                       ranges_m: np.ndarray, range_max_m: float) -> bool:
+        """Trace every beam of one scan taken at pose (x, y, yaw) [m, rad] in the map.
+
+        ``+inf`` beams clear up to ``range_max_m``; NaN and ``-inf`` beams are ignored.
+        Returns True when the occupancy (occupied/not) of some cell changed.
+        """
+        spec, cfg = self.spec, self.config
+        ranges_m = np.asarray(ranges_m, float)
+        valid = ~np.isnan(ranges_m) & (ranges_m != -np.inf)
+        if not valid.any():
+            return False
+        ang = np.asarray(body_angles_rad, float)[valid] + yaw_rad
+        r = ranges_m[valid]
+        hit = np.isfinite(r) & (r <= range_max_m)
+        free_len = np.minimum(np.where(np.isfinite(r), r, range_max_m), range_max_m)
+        # The window the scan can touch.
+        res = spec.resolution
+        reach = range_max_m + res
+        r0, c0 = spec.world_to_cell(x_m - reach, y_m - reach)
+        r1, c1 = spec.world_to_cell(x_m + reach, y_m + reach)
+        r0, c0 = max(int(r0), 0), max(int(c0), 0)
+        r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
+        if r0 >= r1 or c0 >= c1:
+            return False
+        win = (slice(r0, r1), slice(c0, c1))
+        miss = np.zeros((r1 - r0, c1 - c0), bool)
+        step = res / 2.0
+        t = np.arange(int(math.ceil(free_len.max() / step)) + 1) * step
+        cos, sin = np.cos(ang), np.sin(ang)
+        along = t[None, :] < free_len[:, None]
+        px = x_m + cos[:, None] * t[None, :]
+        py = y_m + sin[:, None] * t[None, :]
+        self._mark(miss, px[along], py[along], r0, c0)
+        hits = np.zeros_like(miss)
+        self._mark(hits, x_m + cos[hit] * r[hit], y_m + sin[hit] * r[hit], r0, c0)
+        miss &= ~hits
+        lo = self.log_odds[win]
+        lo += cfg.log_odds_miss * miss + cfg.log_odds_hit * hits
+        np.clip(lo, cfg.log_odds_min, cfg.log_odds_max, out=lo)
+        occ = lo > cfg.occupied_threshold
+        changed = occ != self.occupied[win]
+        if not changed.any():
+            return False
+        self.occupied[win] = occ
+        rows, cols = np.nonzero(changed)
+        self._update_distance(r0 + rows.min(), r0 + rows.max() + 1, c0 + cols.min(), c0 + cols.max() + 1)
+        return True
+
+    def _mark(self, mask: np.ndarray, x: np.ndarray, y: np.ndarray, r0: int, c0: int) -> None:
+        """Set the cells of window ``mask`` (top-left cell r0, c0) under world points [m]."""
+        rows, cols = self.spec.world_to_cell(x, y)
+        rows, cols = rows - r0, cols - c0
+        ok = (rows >= 0) & (rows < mask.shape[0]) & (cols >= 0) & (cols < mask.shape[1])
+        mask[rows[ok], cols[ok]] = True
+
+    def _update_distance(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """Recompute the distance field where cells in rows [r0, r1) × cols [c0, c1) changed.
+
+        Distances below ``max_distance_m`` depend only on obstacles closer than that, so the
+        field is exact in the changed box grown by that radius when computed on a box grown by
+        twice the radius.
+        """
+        spec = self.spec
+        k = int(math.ceil(self.max_distance_m / spec.resolution)) + 1
+        out = (slice(max(r0 - k, 0), min(r1 + k, spec.height)),
+               slice(max(c0 - k, 0), min(c1 + k, spec.width)))
+        inp = (slice(max(r0 - 2 * k, 0), min(r1 + 2 * k, spec.height)),
+               slice(max(c0 - 2 * k, 0), min(c1 + 2 * k, spec.width)))
+        occ = self.occupied[inp]
+        if occ.any():
+            d = ndimage.distance_transform_edt(~occ) * spec.resolution
+        else:
+            d = np.full(occ.shape, self.max_distance_m)
+        sub = d[out[0].start - inp[0].start:out[0].stop - inp[0].start,
+                out[1].start - inp[1].start:out[1].stop - inp[1].start]
+        self.distance_m[out] = np.minimum(sub, self.max_distance_m)
+
+    # ---- visits and outputs ------------------------------------------------------------------
+
+    def update_pose(self, x_m: float, y_m: float) -> bool:
+        """Feed the vehicle position [m]; True when a visit count changed."""
+        return self.visits.update(x_m, y_m)
+
+    def occupancy(self) -> np.ndarray:
+        """``/map`` values (int8, (H, W)): −1 unknown, 0 free, 100 occupied."""
+        out = np.full(self.spec.shape, UNKNOWN, np.int8)
+        out[self.log_odds < self.config.free_threshold] = 0
+        out[self.occupied] = LETHAL
+        return out
+
+    def costmap(self) -> np.ndarray:
+        """``/costmap`` values (int8, (H, W)) as in the module docstring."""
+        cfg = self.config
+        out = self.occupancy()
+        d = self.distance_m
+        if cfg.soft_cost_distance_m > 0.0:
+            frac = (d - cfg.passing_distance_m) / cfg.soft_cost_distance_m
+            soft = (d >= cfg.passing_distance_m) & (frac < 1.0)
+            out[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
+        marks = self.visits.marks(cfg.visit_mark_threshold)
+        out[marks] = VISITED
+        out[d < cfg.passing_distance_m] = VIRTUAL
+        out[self.occupied] = LETHAL
+        return out
+
+
+class PoseHistory:
+    """Recent (t [s], x [m], y [m], yaw [rad]) samples, to find the pose at a scan's stamp."""
+
+    def __init__(self, horizon_s: float = 2.0) -> None:
+        self.horizon_s = horizon_s
+        self._t: list[float] = []
+        self._pose: list[tuple[float, float, float]] = []
+
+    def add(self, t_s: float, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """Append a sample (out-of-order samples are ignored) and forget old ones."""
+        if self._t and t_s <= self._t[-1]:
+            return
+        self._t.append(t_s)
+        self._pose.append((x_m, y_m, yaw_rad))
+        while self._t and self._t[0] < t_s - self.horizon_s:
+            self._t.pop(0)
+            self._pose.pop(0)
+
+    def at(self, t_s: float, tolerance_s: float) -> tuple[float, float, float] | None:
+        """Pose interpolated at ``t_s``; the nearest sample if within ``tolerance_s`` outside the
+        history; None when no sample is that close.
+        """
+        if not self._t:
+            return None
+        i = int(np.searchsorted(self._t, t_s))
+        if 0 < i < len(self._t):
+            t0, t1 = self._t[i - 1], self._t[i]
+            a = (t_s - t0) / (t1 - t0)
+            (x0, y0, w0), (x1, y1, w1) = self._pose[i - 1], self._pose[i]
+            dw = (w1 - w0 + math.pi) % (2 * math.pi) - math.pi
+            return x0 + a * (x1 - x0), y0 + a * (y1 - y0), w0 + a * dw
+        j = 0 if i == 0 else len(self._t) - 1
+        return self._pose[j] if abs(self._t[j] - t_s) <= tolerance_s else None

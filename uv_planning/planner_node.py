@@ -1,0 +1,335 @@
+"""``planner``: A* on the costmap, then the dynamic window, for the regulator to follow.
+
+Subscribes ``/costmap``, ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient
+local, on change), ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and
+``/diagnostics``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from rclpy.node import Node
+from scipy import ndimage
+
+from uv_planning import astar as A
+from uv_planning.conversions import msg_to_grid, path_to_msg
+from uv_planning.dwa import Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step, stitch_to_path
+from uv_planning.grid import LETHAL, GridSpec
+from uv_planning.replanning import ReplanPolicy, path_blocked
+from uv_sim import ros_common as rc
+from uv_sim.dynamics import yaw_from_quaternion
+
+PARAMS = [
+    rc.Param('heuristic', 'octile', 'A* heuristic: octile, euclidean, paper, dijkstra'),
+    rc.Param('allow_corner_cutting', False, 'let diagonal steps cut the corner of a blocked cell'),
+    rc.Param('unknown_cost', 1.0, 'step-cost multiplier of unknown cells (1 = free)', 1.0, 100.0),
+    rc.Param('soft_cost_weight', 2.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0),
+    rc.Param('escape_penalty', 50.0, 'step-cost multiplier inside a virtual obstacle when the '
+             'vehicle must leave it', 1.0, 1e6),
+    rc.Param('goal_tolerance_m', 0.5, 'goal reached within this distance [m]', 0.01, 100.0),
+    rc.Param('max_expansions', 5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1),
+    rc.Param('goal_x', math.nan, 'goal at start-up, east [m] in map (NaN = wait for /goal_pose)'),
+    rc.Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)'),
+    rc.Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
+    rc.Param('replan_rate_hz', 1.0, 'periodic replanning at most this often [Hz]; 0 = off',
+             0.0, 100.0),
+    rc.Param('replan_deviation_m', 1.0, 'replan when farther than this from the path [m]',
+             0.01, 100.0),
+    rc.Param('switch_margin', 0.1, 'a periodic plan must be this fraction cheaper to replace the '
+             'path', 0.0, 1.0),
+    rc.Param('control_rate_hz', 10.0, '/local_plan rate [Hz]', 0.1, 100.0),
+    rc.Param('max_speed_mps', 1.0, 'DWA speed limit [m/s]', 0.01, 10.0),
+    rc.Param('max_yaw_rate_radps', 0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0),
+    rc.Param('accel_mps2', 0.5, 'DWA surge acceleration [m/s²]', 0.01, 10.0),
+    rc.Param('yaw_accel_radps2', 2.0, 'DWA yaw acceleration [rad/s²]', 0.01, 100.0),
+    rc.Param('predict_time_s', 3.0, 'DWA rollout horizon [s]', 0.1, 30.0),
+    rc.Param('rollout_dt_s', 0.1, 'DWA rollout step [s]', 0.01, 1.0),
+    rc.Param('v_samples', 21, 'DWA speed samples', 1, 200),
+    rc.Param('w_samples', 41, 'DWA yaw-rate samples', 1, 400),
+    rc.Param('passing_distance_m', 2.0, 'no rollout passes a sensed obstacle closer [m]',
+             0.0, 100.0),
+    rc.Param('clearance_margin_m', 0.15, 'added to the passing distance for rollouts [m]',
+             0.0, 10.0),
+    rc.Param('lookahead_m', 2.0, 'DWA lookahead along the A* path [m]', 0.1, 50.0),
+    rc.Param('weight_clearance', 0.5, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('weight_path_distance', 1.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('weight_heading', 0.6, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('weight_speed', 0.4, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('weight_progress', 1.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('stuck_timeout_s', 3.0, 'no admissible rollout this long starts a recovery [s]',
+             0.1, 600.0),
+    rc.Param('recovery_duration_s', 6.0, 'turn in place this long, then replan [s]', 0.1, 600.0),
+]
+
+
+class PlannerNode(Node):
+    """Event-driven A* and the dynamic window."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('planner', **kwargs)
+        rc.declare_parameters(self, PARAMS)
+        self.load_parameters()
+        self.costmap: np.ndarray | None = None
+        self.spec: GridSpec | None = None
+        self.mult: np.ndarray | None = None
+        self.critics: Critics | None = None
+        self.pose: tuple[float, float, float, float, float] | None = None   # x, y, yaw, v, w
+        self.goal: np.ndarray | None = None
+        self.goal_changed = False
+        self.cells = np.zeros((0, 2), np.int64)
+        self.planned_values = np.zeros(0, np.int8)
+        self.reference: PathReference | None = None
+        self.failure: str | None = None
+        self.force = False
+        self.reached = False
+        self.stuck_since: float | None = None
+        self.recovery_until: float | None = None
+        self.replans = 0
+        self.planning_ms: list[float] = []
+        if math.isfinite(self.p['goal_x']) and math.isfinite(self.p['goal_y']):
+            self.set_goal(self.p['goal_x'], self.p['goal_y'])
+        self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
+        self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
+        self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        self.create_subscription(OccupancyGrid, '/costmap', self.on_costmap, rc.LATCHED)
+        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10)
+        self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.RELIABLE_1)
+        self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
+        self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
+        self.add_post_set_parameters_callback(lambda _: self.load_parameters())
+        self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
+                               f'{self.p["passing_distance_m"]:g} m, replanning at '
+                               f'{self.p["replan_rate_hz"]:g} Hz')
+
+    def load_parameters(self) -> None:
+        """Read parameters into the pure modules' configurations."""
+        p = rc.parameter_values(self, PARAMS)
+        if p['heuristic'] not in A.HEURISTICS:
+            raise ValueError(f'parameter heuristic: {p["heuristic"]!r} is not one of '
+                             f'{sorted(A.HEURISTICS)}')
+        self.p = p
+        self.astar_cfg = A.AStarConfig(
+            heuristic=p['heuristic'], allow_corner_cutting=p['allow_corner_cutting'],
+            unknown_cost=p['unknown_cost'], soft_cost_weight=p['soft_cost_weight'],
+            escape_penalty=p['escape_penalty'], goal_tolerance_m=p['goal_tolerance_m'],
+            max_expansions=p['max_expansions'])
+        self.dwa_cfg = DwaConfig(
+            max_speed_mps=p['max_speed_mps'], max_yaw_rate_radps=p['max_yaw_rate_radps'],
+            accel_mps2=p['accel_mps2'], yaw_accel_radps2=p['yaw_accel_radps2'],
+            control_period_s=1.0 / p['control_rate_hz'], predict_time_s=p['predict_time_s'],
+            rollout_dt_s=p['rollout_dt_s'], v_samples=p['v_samples'], w_samples=p['w_samples'],
+            passing_distance_m=p['passing_distance_m'], clearance_margin_m=p['clearance_margin_m'],
+            lookahead_m=p['lookahead_m'],
+            weights={k: p[f'weight_{k}'] for k in ('clearance', 'path_distance', 'heading',
+                                                    'speed', 'progress')})
+        last = getattr(self, 'policy', None)
+        self.policy = ReplanPolicy(p['replan_rate_hz'], p['replan_deviation_m'], p['switch_margin'])
+        if last is not None:
+            self.policy.last_plan_s = last.last_plan_s
+        if getattr(self, 'spec', None) is not None and self.costmap is not None:
+            self.critics = Critics(self.dwa_cfg, self.spec, self.critics.distance_m)
+
+    def now_s(self) -> float:
+        """Node time [s] (sim time under use_sim_time)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ---- inputs -----------------------------------------------------------------------------
+
+    def set_goal(self, x: float, y: float) -> None:
+        """A new goal [m] in map: plan at once."""
+        self.goal = np.array([x, y])
+        self.goal_changed = True
+        self.reached = False
+        self.failure = None
+        self.get_logger().info(f'goal ({x:.2f}, {y:.2f})')
+
+    def on_goal(self, msg: PoseStamped) -> None:
+        """``/goal_pose`` in frame map."""
+        p = msg.pose.position
+        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y):
+            self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
+                                      f'"map") or non-finite position', throttle_duration_sec=5.0)
+            return
+        self.set_goal(p.x, p.y)
+        self.replan()
+
+    def on_odom(self, msg: Odometry) -> None:
+        """Vehicle pose and body velocity."""
+        p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, q.z, q.w, t.linear.x,
+                                                            t.angular.z):
+            self.get_logger().warning('dropping /odom: wrong frame or non-finite values',
+                                      throttle_duration_sec=5.0)
+            return
+        self.pose = (p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), t.linear.x, t.angular.z)
+
+    def on_costmap(self, msg: OccupancyGrid) -> None:
+        """A new costmap: distance field for the critics, and a replan if the path is blocked."""
+        try:
+            values, spec = msg_to_grid(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'dropping /costmap: {exc}', throttle_duration_sec=5.0)
+            return
+        if msg.header.frame_id != 'map':
+            self.get_logger().warning('dropping /costmap: frame is not "map"', throttle_duration_sec=5.0)
+            return
+        self.costmap, self.spec = values, spec
+        self.mult = None
+        sensed = values == LETHAL
+        dist = (ndimage.distance_transform_edt(~sensed) * spec.resolution if sensed.any()
+                else np.full(values.shape, np.inf))
+        self.critics = Critics(self.dwa_cfg, spec, dist)
+        self.replan()
+
+    # ---- A* ---------------------------------------------------------------------------------
+
+    def progress_index(self) -> int:
+        """Index of the path point nearest to the vehicle."""
+        if self.reference is None or self.pose is None:
+            return 0
+        return self.reference.nearest_index(self.pose[0], self.pose[1])
+
+    def replan(self) -> None:
+        """Plan if a trigger says so; publish /plan when the path changes."""
+        if self.goal is None or self.costmap is None or self.pose is None or self.reached:
+            return
+        now = self.now_s()
+        i = self.progress_index()
+        blocked = path_blocked(self.costmap, self.cells, self.planned_values, i)
+        deviation = 0.0
+        if self.reference is not None:
+            deviation = float(self.reference.tree.query(self.pose[:2])[0])
+        forced = self.force or self.failure is not None or self.reference is None
+        reasons = self.policy.reasons(now, self.goal_changed, blocked, deviation, forced)
+        if not reasons:
+            return
+        self.policy.last_plan_s = now
+        self.force = False
+        start = tuple(int(v) for v in self.spec.world_to_cell(self.pose[0], self.pose[1]))
+        goal = tuple(int(v) for v in self.spec.world_to_cell(self.goal[0], self.goal[1]))
+        t0 = time.perf_counter()
+        try:
+            result = A.plan_on_costmap(self.costmap, start, goal, self.spec.resolution, self.astar_cfg)
+        except A.PlanningError as exc:
+            self.planning_ms.append((time.perf_counter() - t0) * 1e3)
+            self.fail(type(exc).__name__, str(exc))
+            return
+        self.planning_ms.append((time.perf_counter() - t0) * 1e3)
+        self.planning_ms = self.planning_ms[-1000:]
+        mult = A.step_multipliers(self.costmap, self.astar_cfg)
+        current = A.path_cost(mult, self.cells[i:]) if len(self.cells) and not blocked else math.inf
+        self.goal_changed = False
+        if not self.policy.accept(reasons, current, result.cost):
+            return
+        if self.failure is not None:
+            self.get_logger().info('path found again')
+        self.failure = None
+        self.cells = result.cells
+        self.planned_values = self.costmap[result.cells[:, 0], result.cells[:, 1]]
+        x, y = self.spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
+        pts = np.stack([x, y], axis=1)
+        pts[-1] = self.goal if result.goal_cell == goal else pts[-1]
+        self.reference = PathReference(pts)
+        self.replans += 1
+        self.publish_plan(pts)
+        self.get_logger().debug(f'plan ({", ".join(reasons)}): {len(pts)} cells, cost {result.cost:.0f}, '
+                                f'{result.expansions} expansions')
+
+    def fail(self, kind: str, text: str) -> None:
+        """A typed planning failure: log, diagnostic, empty /plan and /local_plan."""
+        if self.failure != kind:
+            self.get_logger().error(f'no plan: {text}')
+        self.failure = kind
+        self.cells = np.zeros((0, 2), np.int64)
+        self.planned_values = np.zeros(0, np.int8)
+        self.reference = None
+        self.publish_plan(np.zeros((0, 2)))
+        self.local_pub.publish(path_to_msg(np.zeros((0, 3)), 'map', self.get_clock().now().to_msg()))
+        self.publish_diagnostics()
+
+    def publish_plan(self, pts: np.ndarray) -> None:
+        """``/plan`` at the planning depth."""
+        z = np.full((len(pts), 1), -self.p['depth_m'])
+        self.plan_pub.publish(path_to_msg(np.hstack([pts, z]), 'map',
+                                          self.get_clock().now().to_msg()))
+
+    # ---- the dynamic window -----------------------------------------------------------------
+
+    def control(self) -> None:
+        """Each control period: replan if due, then one DWA step → /local_plan."""
+        if self.goal is None or self.pose is None or self.critics is None:
+            return
+        x, y, yaw, v, w = self.pose
+        now = self.now_s()
+        if not self.reached and math.hypot(self.goal[0] - x, self.goal[1] - y) <= self.p['goal_tolerance_m']:
+            self.reached = True
+            self.get_logger().info(f'goal reached at ({x:.2f}, {y:.2f})')
+            self.publish_diagnostics()
+        if self.reached or self.failure is not None:
+            self.publish_local(np.zeros((0, 2)))
+            return
+        self.replan()
+        if self.reference is None:
+            self.publish_local(np.zeros((0, 2)))
+            return
+        if self.recovery_until is not None:
+            if now < self.recovery_until:
+                # Turn in place: a target 1 m away, 120° to the left, pulled round every period.
+                a = yaw + 2.0 * math.pi / 3.0
+                self.publish_local(np.array([[x, y], [x + math.cos(a), y + math.sin(a)]]))
+                return
+            self.recovery_until = None
+            self.force = True
+            self.get_logger().info('recovery done, replanning')
+            self.replan()
+        try:
+            res = dwa_step(x, y, yaw, v, w, self.reference, self.critics, self.goal)
+        except NoAdmissibleRollout as exc:
+            self.publish_local(np.zeros((0, 2)))
+            self.force = True
+            if self.stuck_since is None:
+                self.stuck_since = now
+                self.get_logger().warning(f'no admissible rollout: {exc}')
+                self.publish_diagnostics()
+            elif now - self.stuck_since >= self.p['stuck_timeout_s']:
+                self.stuck_since = None
+                self.recovery_until = now + self.p['recovery_duration_s']
+                self.get_logger().warning(
+                    f'stuck for {self.p["stuck_timeout_s"]:g} s: recovery, turning in place for '
+                    f'{self.p["recovery_duration_s"]:g} s to look around')
+            return
+        self.stuck_since = None
+        self.publish_local(stitch_to_path(res.trajectory[:, :2], self.reference, self.goal))
+
+    def publish_local(self, pts: np.ndarray) -> None:
+        """``/local_plan`` at the planning depth (empty = stop and hold depth)."""
+        z = np.full((len(pts), 1), -self.p['depth_m'])
+        self.local_pub.publish(path_to_msg(np.hstack([pts, z]), 'map', self.get_clock().now().to_msg()))
+
+    def publish_diagnostics(self) -> None:
+        """State of the planner: result, replans, planning time."""
+        if self.failure is not None:
+            level, text = rc.ERROR, f'no path: {self.failure}'
+        elif self.reached:
+            level, text = rc.OK, 'goal reached'
+        elif self.stuck_since is not None or self.recovery_until is not None:
+            level, text = rc.WARN, 'no admissible rollout'
+        elif self.goal is None:
+            level, text = rc.OK, 'waiting for a goal'
+        else:
+            level, text = rc.OK, 'following path'
+        ms = self.planning_ms
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(
+            self, level, text, result=self.failure or ('reached' if self.reached else 'ok'),
+            replans=self.replans, planning_ms_median=float(np.median(ms)) if ms else 0.0,
+            planning_ms_max=max(ms) if ms else 0.0, plans=len(ms))]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run uv_navigation planner``."""
+    rc.exit_with(rc.spin_main(lambda: PlannerNode(), args, fatal=(ValueError,)))

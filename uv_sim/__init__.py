@@ -1,0 +1,1 @@
+"""Vehicle simulator, fake radar, scenes, shared node helpers and the scenario runner."""

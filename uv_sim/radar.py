@@ -1,0 +1,85 @@
+"""Fake radar: ray casting against the true scene geometry (no rclpy).
+
+Ranges follow REP-117: ``+inf`` when nothing is hit within ``range_max_m``, ``-inf`` when the hit is
+closer than ``range_min_m``.  All beams are cast at once with numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uv_sim.scene import Geometry
+
+
+def cast_rays(geometry: Geometry, origin_xy: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
+    """Distance [m] along each ray from ``origin_xy`` at world angles ``angles_rad`` to the first
+    surface; ``+inf`` where a ray hits nothing.  An origin inside an obstacle gives 0.
+    """
+    o = np.asarray(origin_xy, float)
+    d = np.stack([np.cos(angles_rad), np.sin(angles_rad)], axis=1)          # (B, 2)
+    best = np.full(len(angles_rad), np.inf)
+    if len(geometry.circles):
+        c = geometry.circles
+        oc = o[None, :] - c[:, :2]                                           # (C, 2)
+        b = d @ oc.T                                                         # (B, C)
+        cc = np.einsum('ij,ij->i', oc, oc) - c[:, 2] ** 2                    # (C,)
+        disc = b ** 2 - cc[None, :]
+        with np.errstate(invalid='ignore'):
+            sq = np.sqrt(disc)
+        t1, t2 = -b - sq, -b + sq
+        t = np.where(t1 >= 0.0, t1, np.where(t2 >= 0.0, 0.0, np.inf))       # inside -> 0
+        t = np.where(disc >= 0.0, t, np.inf)
+        best = np.minimum(best, t.min(axis=1))
+    edges = geometry.edges
+    if len(edges):
+        a = edges[:, 0:2]
+        e = edges[:, 2:4] - a                                                # (E, 2)
+        denom = d[:, 0:1] * e[None, :, 1] - d[:, 1:2] * e[None, :, 0]        # cross(d, e)
+        ao = a - o[None, :]                                                  # (E, 2)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t = (ao[None, :, 0] * e[None, :, 1] - ao[None, :, 1] * e[None, :, 0]) / denom
+            s = (ao[None, :, 0] * d[:, 1:2] - ao[None, :, 1] * d[:, 0:1]) / denom
+        ok = (np.abs(denom) > 1e-12) & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
+        best = np.minimum(best, np.where(ok, t, np.inf).min(axis=1))
+    return best
+
+
+@dataclass
+class RadarConfig:
+    """Radar parameters: beams, field of view [rad], ranges [m], noise σ [m], seed."""
+
+    beams: int = 360
+    fov_rad: float = 2.0 * np.pi
+    range_min_m: float = 0.1
+    range_max_m: float = 10.0
+    noise_sigma_m: float = 0.0
+    seed: int = 0
+
+
+class Radar:
+    """A planar scanning radar mounted at the vehicle origin, beams in ``base_link`` (FLU)."""
+
+    def __init__(self, config: RadarConfig) -> None:
+        self.config = config
+        self._rng = np.random.default_rng(config.seed)
+        full_circle = abs(config.fov_rad - 2.0 * np.pi) < 1e-9
+        n = config.beams
+        self.angle_min_rad = -config.fov_rad / 2.0 if not full_circle else -np.pi
+        self.angle_increment_rad = config.fov_rad / (n if full_circle else max(n - 1, 1))
+        self.body_angles_rad = self.angle_min_rad + self.angle_increment_rad * np.arange(n)
+
+    @property
+    def angle_max_rad(self) -> float:
+        """Angle of the last beam [rad] in ``base_link``."""
+        return float(self.body_angles_rad[-1])
+
+    def scan(self, geometry: Geometry, x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:
+        """Ranges [m] of one sweep from pose (x, y, yaw) in ``map``, REP-117 coded."""
+        cfg = self.config
+        r = cast_rays(geometry, np.array([x_m, y_m]), self.body_angles_rad + yaw_rad)
+        if cfg.noise_sigma_m > 0.0:
+            r = r + self._rng.normal(0.0, cfg.noise_sigma_m, r.shape)
+        r = np.where(r > cfg.range_max_m, np.inf, r)
+        return np.where(r < cfg.range_min_m, -np.inf, r)
