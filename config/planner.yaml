@@ -6,7 +6,7 @@ planner:
     heuristic: "octile"                 # A* heuristic: octile, euclidean, paper, dijkstra
     allow_corner_cutting: false         # let diagonal steps cut the corner of a blocked cell
     unknown_cost: 1.0                   # step-cost multiplier of unknown cells (1 = free) [1 .. 100]
-    soft_cost_weight: 2.0               # step-cost multiplier added at soft cost 97 [0 .. 100]
+    soft_cost_weight: 5.0               # step-cost multiplier added at soft cost 97 [0 .. 100]
     escape_penalty: 50.0                # step-cost multiplier inside a virtual obstacle when the vehicle must leave it [1 .. 1e+06]
     goal_tolerance_m: 0.5               # goal reached within this distance [m] [0.01 .. 100]
     max_expansions: 5000000             # A* expansion budget (then Timeout) [1 .. 2.14748e+09]

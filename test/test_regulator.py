@@ -6,8 +6,13 @@ from scipy import signal
 
 from uv_control.mixer import mix
 from uv_control.pd import DiscretePD
-from uv_control.regulator import (PositionPathRegulator, RegulatorConfig, VehicleFeedback,
-                                  slowdown_factor, yaw_difference_rpm)
+from uv_control.regulator import (
+    PositionPathRegulator,
+    RegulatorConfig,
+    VehicleFeedback,
+    slowdown_factor,
+    yaw_difference_rpm,
+)
 from uv_sim.dynamics import VehicleModel, VehicleParams
 
 

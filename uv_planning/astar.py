@@ -73,7 +73,7 @@ class AStarConfig:
     heuristic: str = 'octile'
     allow_corner_cutting: bool = False
     unknown_cost: float = 1.0
-    soft_cost_weight: float = 2.0
+    soft_cost_weight: float = 5.0
     escape_penalty: float = 50.0
     goal_tolerance_m: float = 0.5
     max_expansions: int = 5_000_000

@@ -28,7 +28,7 @@ PARAMS = [
     rc.Param('heuristic', 'octile', 'A* heuristic: octile, euclidean, paper, dijkstra'),
     rc.Param('allow_corner_cutting', False, 'let diagonal steps cut the corner of a blocked cell'),
     rc.Param('unknown_cost', 1.0, 'step-cost multiplier of unknown cells (1 = free)', 1.0, 100.0),
-    rc.Param('soft_cost_weight', 2.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0),
+    rc.Param('soft_cost_weight', 5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0),
     rc.Param('escape_penalty', 50.0, 'step-cost multiplier inside a virtual obstacle when the '
              'vehicle must leave it', 1.0, 1e6),
     rc.Param('goal_tolerance_m', 0.5, 'goal reached within this distance [m]', 0.01, 100.0),
