@@ -230,7 +230,7 @@ def test_regulator_stops_thrusters_on_stale_odometry(ros):
     assert ros.spin_until(lambda: cmds and cmds[-1][1][0] > 100, 5)   # following: thrust ahead
     stop_at = sim['t']
     advance(1.0, False)
-    ros.spin_until(lambda: False, 0.2)
+    assert ros.spin_until(lambda: cmds and cmds[-1][0] >= stop_at + 0.9, 5)
     later = [c for t, c in cmds if t >= stop_at + 0.5 + 0.06]
     assert later and all(c[0] == 0.0 and c[2] == 0.0 for c in later)
     assert reg.state == 'stale odometry'

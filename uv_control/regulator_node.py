@@ -19,7 +19,6 @@ from uv_control.mixer import ThrusterCommand
 from uv_control.regulator import PositionPathRegulator, RegulatorConfig, VehicleFeedback
 from uv_planning.conversions import msg_to_path
 from uv_sim import ros_common as rc
-from uv_sim.dynamics import yaw_from_quaternion
 
 PARAMS = [
     rc.Param('control_rate_hz', 20.0, 'regulator rate [Hz]; T of eqs. 5–7 is the measured period',
@@ -96,13 +95,10 @@ class RegulatorNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         """Feedback: position, yaw, surge speed."""
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        u = msg.twist.twist.linear.x
-        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, p.z, q.x, q.y, q.z, q.w, u):
-            self.get_logger().warning('dropping /odom: wrong frame or non-finite values',
-                                      throttle_duration_sec=5.0)
+        o = rc.read_odometry(self, msg)
+        if o is None:
             return
-        self.fb = VehicleFeedback(p.x, p.y, p.z, yaw_from_quaternion(q.x, q.y, q.z, q.w), u)
+        self.fb = VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps)
         self.odom_s = self.now_s()
 
     def on_path(self, msg: Path) -> None:

@@ -140,10 +140,6 @@ class Critics:
         out[inside] = self.distance_m[r[inside], c[inside]]
         return out
 
-    def min_clearance(self, ro: Rollouts) -> np.ndarray:
-        """Smallest distance [m] to a sensed obstacle along each rollout."""
-        return self.sample_distance(ro.x, ro.y).min(axis=1)
-
     def clearance(self, ro: Rollouts, ctx: dict) -> np.ndarray:
         """Prefer room beyond the required clearance (saturates one lookahead beyond it); a rollout
         that would cross the passing distance later in its horizon scores worst.

@@ -18,7 +18,6 @@ from uv_planning.conversions import grid_to_msg
 from uv_planning.grid import GridSpec
 from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
 from uv_sim import ros_common as rc
-from uv_sim.dynamics import yaw_from_quaternion
 
 PARAMS = [
     rc.Param('resolution_m', 0.1, 'cell size [m]', 0.01, 10.0, read_only=True),
@@ -95,14 +94,11 @@ class MapperNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         """Keep the pose history and count cell entries."""
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, q.x, q.y, q.z, q.w):
-            self.get_logger().warning(f'dropping /odom: frame "{msg.header.frame_id}" (want "map") '
-                                      'or non-finite pose', throttle_duration_sec=5.0)
+        o = rc.read_odometry(self, msg)
+        if o is None:
             return
-        self.poses.add(rc.stamp_to_sec(msg.header.stamp), p.x, p.y,
-                       yaw_from_quaternion(q.x, q.y, q.z, q.w))
-        if self.mapper.update_pose(p.x, p.y):
+        self.poses.add(o.t_s, o.x, o.y, o.yaw)
+        if self.mapper.update_pose(o.x, o.y):
             self.changed = True
 
     def on_scan(self, msg: LaserScan) -> None:

@@ -22,7 +22,6 @@ from uv_planning.dwa import Critics, DwaConfig, NoAdmissibleRollout, PathReferen
 from uv_planning.grid import LETHAL, GridSpec
 from uv_planning.replanning import ReplanPolicy, path_blocked
 from uv_sim import ros_common as rc
-from uv_sim.dynamics import yaw_from_quaternion
 
 PARAMS = [
     rc.Param('heuristic', 'octile', 'A* heuristic: octile, euclidean, paper, dijkstra'),
@@ -76,7 +75,6 @@ class PlannerNode(Node):
         self.load_parameters()
         self.costmap: np.ndarray | None = None
         self.spec: GridSpec | None = None
-        self.mult: np.ndarray | None = None
         self.critics: Critics | None = None
         self.pose: tuple[float, float, float, float, float] | None = None   # x, y, yaw, v, w
         self.goal: np.ndarray | None = None
@@ -160,13 +158,9 @@ class PlannerNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         """Vehicle pose and body velocity."""
-        p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y, q.z, q.w, t.linear.x,
-                                                            t.angular.z):
-            self.get_logger().warning('dropping /odom: wrong frame or non-finite values',
-                                      throttle_duration_sec=5.0)
-            return
-        self.pose = (p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), t.linear.x, t.angular.z)
+        o = rc.read_odometry(self, msg)
+        if o is not None:
+            self.pose = (o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps)
 
     def on_costmap(self, msg: OccupancyGrid) -> None:
         """A new costmap: distance field for the critics, and a replan if the path is blocked."""
@@ -179,7 +173,6 @@ class PlannerNode(Node):
             self.get_logger().warning('dropping /costmap: frame is not "map"', throttle_duration_sec=5.0)
             return
         self.costmap, self.spec = values, spec
-        self.mult = None
         sensed = values == LETHAL
         dist = (ndimage.distance_transform_edt(~sensed) * spec.resolution if sensed.any()
                 else np.full(values.shape, np.inf))

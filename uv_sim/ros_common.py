@@ -21,6 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from uv_sim.dynamics import yaw_from_quaternion
+
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 RELIABLE_1 = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -96,6 +98,33 @@ def stamp_to_sec(stamp: Any) -> float:
 def all_finite(*values: float) -> bool:
     """True when every value is a finite float."""
     return all(math.isfinite(v) for v in values)
+
+
+@dataclass(frozen=True)
+class OdomSample:
+    """What nodes read from ``/odom``: time [s], ENU position [m], yaw [rad], surge [m/s] and
+    yaw rate [rad/s] in ``base_link``.
+    """
+
+    t_s: float
+    x: float
+    y: float
+    z: float
+    yaw: float
+    surge_mps: float
+    yaw_rate_radps: float
+
+
+def read_odometry(node: Node, msg: Any) -> OdomSample | None:
+    """Validate an Odometry (frame ``map``, all finite); None, with a throttled warning, if not."""
+    p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    if msg.header.frame_id != 'map' or not all_finite(p.x, p.y, p.z, q.x, q.y, q.z, q.w,
+                                                       t.linear.x, t.angular.z):
+        node.get_logger().warning(f'dropping /odom: frame "{msg.header.frame_id}" (want "map") or '
+                                  'non-finite values', throttle_duration_sec=5.0)
+        return None
+    return OdomSample(stamp_to_sec(msg.header.stamp), p.x, p.y, p.z,
+                      yaw_from_quaternion(q.x, q.y, q.z, q.w), t.linear.x, t.angular.z)
 
 
 def spin_main(factory: Callable[..., Node], args: list[str] | None = None,

@@ -227,8 +227,7 @@ def _goal_tolerance(params_dir: Path, params: dict[str, dict[str, Any]]) -> floa
 
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                  overrides: dict[str, dict[str, Any]] | None = None, timeout_s: float = 240.0,
-                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0,
-                 on_node_ready: Any = None) -> ScenarioResult:
+                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0) -> ScenarioResult:
     """Run a scene end to end in this process under simulated time; see the module docstring.
 
     Raises:
@@ -268,8 +267,6 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
         nodes.append(mon_node)
         executor.add_node(mon_node)
         monitor = Monitor(mon_node, scene, nodes[2].p['goal_tolerance_m'], unreachable_s=unreachable_s)
-        if on_node_ready is not None:
-            on_node_ready(nodes)
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
         executor.shutdown()
