@@ -8,8 +8,10 @@ planner:
     unknown_cost: 1.0                   # step-cost multiplier of unknown cells (1 = free) [1 .. 100]
     soft_cost_weight: 5.0               # step-cost multiplier added at soft cost 97 [0 .. 100]
     escape_penalty: 50.0                # step-cost multiplier inside a virtual obstacle when the vehicle must leave it [1 .. 1e+06]
-    goal_tolerance_m: 0.5               # goal reached within this distance [m] [0.01 .. 100]
+    goal_tolerance_m: 0.5               # goal reached within this distance [m] ... [0.01 .. 100]
+    goal_settle_speed_mps: 0.1          # ... and below this speed [m/s] [0 .. 10]
     max_expansions: 5000000             # A* expansion budget (then Timeout) [1 .. 2.14748e+09]
+    planning_margin_m: 0.3              # A* also keeps this far beyond the passing distance from sensed obstacles [m] [0 .. 10]
     goal_x: .nan                        # goal at start-up, east [m] in map (NaN = wait for /goal_pose)
     goal_y: .nan                        # goal at start-up, north [m] in map (NaN = wait for /goal_pose)
     depth_m: 2.0                        # depth of the published paths [m], positive down [0 .. 11000]
@@ -29,7 +31,7 @@ planner:
     clearance_margin_m: 0.15            # added to the passing distance for rollouts [m] [0 .. 10]
     lookahead_m: 2.0                    # DWA lookahead along the A* path [m] [0.1 .. 50]
     weight_clearance: 0.5               # DWA critic weight (0 = off) [0 .. 100]
-    weight_path_distance: 1.0           # DWA critic weight (0 = off) [0 .. 100]
+    weight_path_distance: 3.0           # DWA critic weight (0 = off) [0 .. 100]
     weight_heading: 0.6                 # DWA critic weight (0 = off) [0 .. 100]
     weight_speed: 0.4                   # DWA critic weight (0 = off) [0 .. 100]
     weight_progress: 1.0                # DWA critic weight (0 = off) [0 .. 100]

@@ -5,7 +5,7 @@ regulator:
     use_sim_time: false            # true when vehicle_sim owns /clock
     control_rate_hz: 20.0               # regulator rate [Hz]; T of eqs. 5–7 is the measured period [1 .. 1000]
     v_max_mps: 1.0                      # V_max of eq. 8 [m/s] [0.01 .. 10]
-    lookahead_m: 1.0                    # distance along the path to the point steered at [m] [0.05 .. 50]
+    lookahead_m: 1.5                    # distance along the path to the point steered at [m] [0.05 .. 50]
     arrival_radius_m: 0.25              # brake and hold inside this distance of the final point [m] [0 .. 10]
     a: 3.0                              # eq. 9 sigmoid steepness a [1/m] [0.01 .. 100]
     b: 1.5                              # eq. 9 offset b: speed halves at b/a metres from the final point [0 .. 100]

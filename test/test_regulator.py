@@ -10,8 +10,8 @@ from uv_control.regulator import (
     PositionPathRegulator,
     RegulatorConfig,
     VehicleFeedback,
+    allocate,
     slowdown_factor,
-    yaw_difference_rpm,
 )
 from uv_sim.dynamics import VehicleModel, VehicleParams
 
@@ -63,11 +63,13 @@ def test_mixer_surge_yaw_and_saturation():
     assert max(abs(c.left_rpm), abs(c.right_rpm)) == pytest.approx(2500.0) and c.vertical_rpm == 2500.0
 
 
-def test_yaw_difference_gives_the_asked_moment():
+def test_allocation_gives_the_asked_force_and_moment():
     b, arm = 3.5e-6, 0.2
-    for wx, m in [(1500.0, 2.0), (300.0, -3.0), (0.0, 1.0)]:
-        h = yaw_difference_rpm(m, wx, b, arm) / 2
-        nr, nl = wx + h, wx - h
+    for fx, m in [(20.0, 2.0), (2.0, -3.0), (0.0, 1.0), (-5.0, 0.5)]:
+        w_x, w_z = allocate(fx, m, b, arm)
+        c = mix(w_x, 0.0, w_z, 1e9)
+        nl, nr = c.left_rpm, c.right_rpm
+        assert b * (nr * abs(nr) + nl * abs(nl)) == pytest.approx(fx, abs=1e-9)
         assert arm * b * (nr * abs(nr) - nl * abs(nl)) == pytest.approx(m, rel=1e-9)
 
 

@@ -31,10 +31,11 @@ What the extracted text garbles, and what is implemented
       operating point; worst, the yaw moment of a difference w_z is ``4 b·arm·w_x·w_z/2``, which
       vanishes as the vehicle slows for a turn (seen in simulation as a yaw limit cycle).  So each
       PD computes a force or moment (gains in N or N·m per unit error), and its output becomes RPM
-      through the inverse thruster curve before the mixer of eq. (4): channel 1 gives
-      w_x = sgn(F)·sqrt(|F| / 2b), channel 2 w_y = sgn(F)·sqrt(|F| / b) (eq. 6's square root, with
-      the weight inside), and channel 3 the difference w_z whose moment, at the current w_x, is
-      exactly the PD's (:func:`yaw_difference_rpm`).  Mixing and saturation stay in RPM.
+      through the inverse thruster curve before the mixer of eq. (4): channel 2 gives
+      w_y = sgn(F)·sqrt(|F| / b) (eq. 6's square root, with the weight inside); channels 1 and 3
+      give the common part w_x and difference w_z whose two thrusts produce exactly the surge
+      force and yaw moment asked (:func:`allocate`; an RPM difference alone would also change the
+      surge thrust once a thruster reverses).  Mixing and saturation stay in RPM.
     * Eq. (9): x there is the distance d [m] to the final path point.  ``1/(1 + e^(−a d + b))`` is
       a sigmoid in d: ``a`` [1/m] sets how sharp the slow-down is and ``b/a`` [m] is the distance at
       which the speed is halved.  ``sgn(x₃ − x)`` becomes "the final point is ahead" (cos of its
@@ -57,7 +58,7 @@ class RegulatorConfig:
     """Gains named as in the paper (RPM per unit error), limits and the vehicle's constants."""
 
     v_max_mps: float = 1.0
-    lookahead_m: float = 1.0
+    lookahead_m: float = 1.5
     arrival_radius_m: float = 0.25       # inside it: brake and hold (the end of eq. 9's slow-down)
     slowdown_a_per_m: float = 3.0
     slowdown_b: float = 1.5
@@ -90,17 +91,15 @@ def thrust_to_rpm(thrust_n: float, b: float) -> float:
     return math.copysign(math.sqrt(abs(thrust_n) / b), thrust_n)
 
 
-def yaw_difference_rpm(moment_nm: float, w_x_rpm: float, b: float, arm_m: float) -> float:
-    """The difference w_z [rev/min] of eq. (4) whose yaw moment at common speed w_x is ``moment_nm``.
-
-    With n_R = w_x + h, n_L = w_x − h the moment is arm·b·(n_R|n_R| − n_L|n_L|), an odd,
-    increasing function of h that depends on |w_x| only: 4|w_x| h while |h| ≤ |w_x|, then
-    2(w_x² + h²).
+def allocate(surge_force_n: float, yaw_moment_nm: float, b: float, arm_m: float
+             ) -> tuple[float, float]:
+    """The common speed w_x and difference w_z [rev/min] of eq. (4) whose thrusts give exactly a
+    surge force [N] and a yaw moment [N·m]: each side's thrust F_x/2 ∓ M_z/(2·arm) through the
+    inverse thruster curve, then w_x = (n_R + n_L)/2, w_z = n_R − n_L.
     """
-    q = abs(moment_nm) / (arm_m * b)
-    wx = abs(w_x_rpm)
-    h = q / (4.0 * wx) if q <= 4.0 * wx * wx and wx > 0.0 else math.sqrt(max(q / 2.0 - wx * wx, 0.0))
-    return math.copysign(2.0 * h, moment_nm)
+    n_left = thrust_to_rpm(surge_force_n / 2.0 - yaw_moment_nm / (2.0 * arm_m), b)
+    n_right = thrust_to_rpm(surge_force_n / 2.0 + yaw_moment_nm / (2.0 * arm_m), b)
+    return (n_right + n_left) / 2.0, n_right - n_left
 
 
 def desired_velocity(phi_rad: float, v_max_mps: float) -> tuple[float, float]:
@@ -195,9 +194,8 @@ class PositionPathRegulator:
         f_x = cfg.surge_drag_n(v_des) + self.surge.update(v_des - fb.surge_mps, period_s)   # eq. 5
         f_z = cfg.net_weight_n + self.depth.update(-depth_m - fb.z, period_s)               # eq. 6
         m_z = self.yaw.update(yaw_error, period_s)                                          # eq. 7
-        w_x = thrust_to_rpm(f_x / 2.0, b)
+        w_x, w_z = allocate(f_x, m_z, b, cfg.thruster_arm_m)
         w_y = thrust_to_rpm(f_z, b)
-        w_z = yaw_difference_rpm(m_z, w_x, b, cfg.thruster_arm_m)
         return mix(w_x, w_y, w_z, cfg.max_rpm)                                              # eq. 4
 
     def hover_only(self, all_zero: bool) -> ThrusterCommand:

@@ -24,7 +24,7 @@ PARAMS = [
     rc.Param('control_rate_hz', 20.0, 'regulator rate [Hz]; T of eqs. 5–7 is the measured period',
              1.0, 1000.0),
     rc.Param('v_max_mps', 1.0, 'V_max of eq. 8 [m/s]', 0.01, 10.0),
-    rc.Param('lookahead_m', 1.0, 'distance along the path to the point steered at [m]', 0.05, 50.0),
+    rc.Param('lookahead_m', 1.5, 'distance along the path to the point steered at [m]', 0.05, 50.0),
     rc.Param('arrival_radius_m', 0.25, 'brake and hold inside this distance of the final point [m]',
              0.0, 10.0),
     rc.Param('a', 3.0, 'eq. 9 sigmoid steepness a [1/m]', 0.01, 100.0),

@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from uv_planning.grid import UNKNOWN, VIRTUAL, VISITED
+from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 HEURISTICS = {'octile': 0, 'euclidean': 1, 'paper': 2, 'dijkstra': 3}
 STRAIGHT_COST = 10.0
@@ -272,9 +272,9 @@ def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block
     return mult
 
 
-def _escape_region(costmap: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """The 8-connected patch of virtual/visited cells (98, 99) holding the start."""
-    labels, _ = ndimage.label((costmap == VIRTUAL) | (costmap == VISITED), structure=np.ones((3, 3)))
+def _escape_region(blocked: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The 8-connected patch of blocked (but not sensed) cells holding the start."""
+    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3)))
     return labels == labels[start]
 
 
@@ -297,12 +297,15 @@ def nearest_passable(mult: np.ndarray, cell: tuple[int, int], radius_cells: int
 
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
-                    resolution_m: float, config: AStarConfig) -> PlanResult:
+                    resolution_m: float, config: AStarConfig,
+                    extra_blocked: np.ndarray | None = None) -> PlanResult:
     """Plan from ``start`` to ``goal`` (cells) on ``/costmap`` values.
 
     * Start on a virtual obstacle or visited mark (the vehicle drifted inside the passing
       distance): the patch of such cells around it is passable at ``escape_penalty`` × cost, so
       the path leaves it by the cheapest way out.  Start on a sensed obstacle: StartOccupied.
+    * ``extra_blocked`` (a mask) is impassable too, like a virtual obstacle (the planner uses it
+      for a safety margin beyond the passing distance).
     * Goal impassable: the nearest passable cell within ``goal_tolerance_m`` is used instead, else
       GoalOccupied.
     * Visited marks that leave no path are ignored (so they never cut the vehicle off).
@@ -318,9 +321,12 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
     has_marks = bool((costmap == VISITED).any())
     for marks_block in ((True, False) if has_marks else (True,)):
         mult = step_multipliers(costmap, config, marks_block)
+        if extra_blocked is not None:
+            mult[extra_blocked] = IMPASSABLE
         escaped = not np.isfinite(mult[start])
         if escaped:
-            mult[_escape_region(costmap, start) & ~np.isfinite(mult)] = config.escape_penalty
+            blocked = ~np.isfinite(mult) & (costmap != LETHAL)
+            mult[_escape_region(blocked, start)] = config.escape_penalty
         target = goal
         if not np.isfinite(mult[goal]):
             target = nearest_passable(mult, goal, int(config.goal_tolerance_m / resolution_m))

@@ -49,7 +49,7 @@ class DwaConfig:
     clearance_margin_m: float = 0.15
     lookahead_m: float = 2.0
     weights: dict[str, float] = field(default_factory=lambda: {
-        'clearance': 0.5, 'path_distance': 1.0, 'heading': 0.6, 'speed': 0.4, 'progress': 1.0})
+        'clearance': 0.5, 'path_distance': 3.0, 'heading': 0.6, 'speed': 0.4, 'progress': 1.0})
 
 
 @dataclass

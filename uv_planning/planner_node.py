@@ -30,8 +30,11 @@ PARAMS = [
     rc.Param('soft_cost_weight', 5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0),
     rc.Param('escape_penalty', 50.0, 'step-cost multiplier inside a virtual obstacle when the '
              'vehicle must leave it', 1.0, 1e6),
-    rc.Param('goal_tolerance_m', 0.5, 'goal reached within this distance [m]', 0.01, 100.0),
+    rc.Param('goal_tolerance_m', 0.5, 'goal reached within this distance [m] ...', 0.01, 100.0),
+    rc.Param('goal_settle_speed_mps', 0.1, '... and below this speed [m/s]', 0.0, 10.0),
     rc.Param('max_expansions', 5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1),
+    rc.Param('planning_margin_m', 0.3, 'A* also keeps this far beyond the passing distance from '
+             'sensed obstacles [m]', 0.0, 10.0),
     rc.Param('goal_x', math.nan, 'goal at start-up, east [m] in map (NaN = wait for /goal_pose)'),
     rc.Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)'),
     rc.Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
@@ -56,7 +59,7 @@ PARAMS = [
              0.0, 10.0),
     rc.Param('lookahead_m', 2.0, 'DWA lookahead along the A* path [m]', 0.1, 50.0),
     rc.Param('weight_clearance', 0.5, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('weight_path_distance', 1.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
+    rc.Param('weight_path_distance', 3.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
     rc.Param('weight_heading', 0.6, 'DWA critic weight (0 = off)', 0.0, 100.0),
     rc.Param('weight_speed', 0.4, 'DWA critic weight (0 = off)', 0.0, 100.0),
     rc.Param('weight_progress', 1.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
@@ -76,6 +79,7 @@ class PlannerNode(Node):
         self.costmap: np.ndarray | None = None
         self.spec: GridSpec | None = None
         self.critics: Critics | None = None
+        self.margin_mask: np.ndarray | None = None
         self.pose: tuple[float, float, float, float, float] | None = None   # x, y, yaw, v, w
         self.goal: np.ndarray | None = None
         self.goal_changed = False
@@ -177,6 +181,7 @@ class PlannerNode(Node):
         dist = (ndimage.distance_transform_edt(~sensed) * spec.resolution if sensed.any()
                 else np.full(values.shape, np.inf))
         self.critics = Critics(self.dwa_cfg, spec, dist)
+        self.margin_mask = dist < self.p['passing_distance_m'] + self.p['planning_margin_m']
         self.replan()
 
     # ---- A* ---------------------------------------------------------------------------------
@@ -207,7 +212,8 @@ class PlannerNode(Node):
         goal = tuple(int(v) for v in self.spec.world_to_cell(self.goal[0], self.goal[1]))
         t0 = time.perf_counter()
         try:
-            result = A.plan_on_costmap(self.costmap, start, goal, self.spec.resolution, self.astar_cfg)
+            result = A.plan_on_costmap(self.costmap, start, goal, self.spec.resolution, self.astar_cfg,
+                                       self.margin_mask)
         except A.PlanningError as exc:
             self.planning_ms.append((time.perf_counter() - t0) * 1e3)
             self.fail(type(exc).__name__, str(exc))
@@ -259,7 +265,8 @@ class PlannerNode(Node):
             return
         x, y, yaw, v, w = self.pose
         now = self.now_s()
-        if not self.reached and math.hypot(self.goal[0] - x, self.goal[1] - y) <= self.p['goal_tolerance_m']:
+        if not self.reached and math.hypot(self.goal[0] - x, self.goal[1] - y) <= self.p['goal_tolerance_m'] \
+                and abs(v) < self.p['goal_settle_speed_mps']:
             self.reached = True
             self.get_logger().info(f'goal reached at ({x:.2f}, {y:.2f})')
             self.publish_diagnostics()

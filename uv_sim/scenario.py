@@ -43,6 +43,7 @@ class ScenarioResult:
     planning_ms: dict[str, float] = field(default_factory=lambda: {'median': 0.0, 'max': 0.0})
     end_reason: str = ''
     final_speed_mps: float = 0.0
+    trajectory: list = field(default_factory=list, repr=False)   # (t, x, y, speed); not in JSON
 
     @property
     def exit_code(self) -> int:
@@ -52,6 +53,7 @@ class ScenarioResult:
     def to_json(self) -> str:
         """One line of JSON, numbers rounded for reading."""
         d = asdict(self)
+        d.pop('trajectory')
         for k, v in d.items():
             if isinstance(v, float):
                 d[k] = round(v, 3) if math.isfinite(v) else None
@@ -125,6 +127,7 @@ class Monitor:
         tw = msg.twist.twist.linear
         self.speed = math.hypot(tw.x, tw.y)
         self.t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.result.trajectory.append((self.t, p.x, p.y, self.speed))
         self.result.min_clearance_m = min(self.result.min_clearance_m,
                                           float(distance(self.scene.geometry, xy)[0]))
 
@@ -377,3 +380,7 @@ def main(argv: list[str] | None = None) -> None:
               file=sys.stderr)
     print(result.to_json())
     sys.exit(result.exit_code)
+
+
+if __name__ == '__main__':
+    main()
