@@ -61,6 +61,7 @@ class MapperNode(Node):
         self.changed = True
         self.scans = 0
         self.dropped = 0
+        self.pending_scan: LaserScan | None = None
         self.update_ms: list[float] = []
         self.map_pub = self.create_publisher(OccupancyGrid, '/map', rc.LATCHED)
         self.cost_pub = self.create_publisher(OccupancyGrid, '/costmap', rc.LATCHED)
@@ -100,6 +101,9 @@ class MapperNode(Node):
         self.poses.add(o.t_s, o.x, o.y, o.yaw)
         if self.mapper.update_pose(o.x, o.y):
             self.changed = True
+        scan, self.pending_scan = self.pending_scan, None
+        if scan is not None:
+            self.on_scan(scan)
 
     def on_scan(self, msg: LaserScan) -> None:
         """Integrate a scan at the pose of its stamp."""
@@ -113,7 +117,16 @@ class MapperNode(Node):
                 f'dropping /scan: frame "{msg.header.frame_id}" (want "base_link"), {n} ranges for '
                 f'{expected} angles', throttle_duration_sec=5.0)
             return
-        pose = self.poses.at(rc.stamp_to_sec(msg.header.stamp), self.p['pose_tolerance_s'])
+        stamp_s = rc.stamp_to_sec(msg.header.stamp)
+        if self.poses.latest_s is None or stamp_s > self.poses.latest_s:
+            self.pending_scan = msg                 # odometry has not caught up yet: wait for it
+            return
+        self.integrate(msg, stamp_s)
+
+    def integrate(self, msg: LaserScan, stamp_s: float) -> None:
+        """Integrate a validated scan at the pose interpolated at its stamp."""
+        n = len(msg.ranges)
+        pose = self.poses.at(stamp_s, self.p['pose_tolerance_s'])
         if pose is None:
             self.dropped += 1
             self.get_logger().warning('dropping /scan: no odometry near its stamp',

@@ -228,6 +228,11 @@ class PoseHistory:
             self._t.pop(0)
             self._pose.pop(0)
 
+    @property
+    def latest_s(self) -> float | None:
+        """Time [s] of the newest sample, None when empty."""
+        return self._t[-1] if self._t else None
+
     def at(self, t_s: float, tolerance_s: float) -> tuple[float, float, float] | None:
         """Pose interpolated at ``t_s``; the nearest sample if within ``tolerance_s`` outside the
         history; None when no sample is that close.

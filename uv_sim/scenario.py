@@ -141,6 +141,8 @@ class Monitor:
                 self.result.planning_ms = {'median': float(values.get('planning_ms_median', 0.0)),
                                            'max': float(values.get('planning_ms_max', 0.0))}
                 self.planner_has_goal = st.message != 'waiting for a goal'
+                if st.message == 'goal reached' and not self.result.reached_goal:
+                    self.result.reached_goal, self.result.time_to_goal_s = True, self.t
                 self.failure = st.message if st.level == ERROR_LEVEL else None
 
     def send_goal(self) -> None:
@@ -167,8 +169,9 @@ class Monitor:
         if r.collision:
             return 'collision'
         if self.last is not None and float(np.hypot(*(self.goal - self.last))) <= self.tol \
-                and self.speed < self.settle:
+                and self.speed < self.settle and not r.reached_goal:
             r.reached_goal, r.time_to_goal_s = True, self.t
+        if r.reached_goal:
             return 'reached'
         if self.failure is not None:
             self.unreachable_since = self.t if self.unreachable_since is None else self.unreachable_since
