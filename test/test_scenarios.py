@@ -5,12 +5,7 @@ from conftest import SCENES, TEST_SCENES
 
 from uv_sim.scenario import BadInput, parse_overrides, run_as_processes, run_scenario
 
-CLOSED_LOOP_UNRELIABLE = pytest.mark.xfail(
-    strict=False, reason='closed loop not yet reliable run to run (issue 7 stays open): seen stuck '
-    'after a spurious StartOccupied, a timeout in fig3d, and a 1.64 m pass in fig3b')
 
-
-@CLOSED_LOOP_UNRELIABLE
 @pytest.mark.parametrize('scene', ['fig3a', 'fig3b', 'fig3c', 'fig3d'])
 def test_paper_scene_is_reached_with_clearance(scene):
     r = run_scenario(SCENES / f'{scene}.yaml', timeout_s=200.0)
@@ -40,7 +35,6 @@ def test_bad_input_is_refused(tmp_path):
         run_scenario(SCENES / 'fig3a.yaml', overrides={'planner': {'max_speed_mps': -1.0}})
 
 
-@CLOSED_LOOP_UNRELIABLE
 def test_separate_processes_with_the_real_config_files(tmp_path):
     r = run_as_processes(SCENES / 'fig3a.yaml', real_time_factor=5.0, timeout_s=200.0,
                          log_dir=tmp_path)
