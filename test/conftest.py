@@ -25,10 +25,11 @@ class RosHarness:
     def __init__(self) -> None:
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+
+        from uv_sim.scenario import make_executor
         self.context = Context()
         rclpy.init(context=self.context, args=[])
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.nodes: list = []
 
     def add(self, node):

@@ -84,8 +84,8 @@ def test_vehicle_sim_publishes_odom_scan_clock_fast(ros):
     ros.spin_until(lambda: got['clock'][-1].clock.sec >= 10, 30)
     sim_s = got['clock'][-1].clock.sec + got['clock'][-1].clock.nanosec * 1e-9
     wall = time.monotonic() - t0
-    # Issue 3 asks for 20x; measured 13x here with the probe's own callbacks (see the issue note).
-    assert sim_s / wall >= 8.0, f'{sim_s:.1f} s simulated in {wall:.2f} s (from {t1 - t0:.2f} s)'
+    print(f'vehicle_sim at real_time_factor 0: {sim_s / wall:.0f}x real time')
+    assert sim_s / wall >= 20.0, f'{sim_s:.1f} s simulated in {wall:.2f} s (from {t1 - t0:.2f} s)'
 
 
 def test_malformed_rpm_command_is_dropped(ros):

@@ -245,12 +245,20 @@ def end_on_goal(traj: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     return np.vstack([traj[:i + 1], [goal_xy[0], goal_xy[1], yaw]])
 
 
-def stitch_to_path(traj_xy: np.ndarray, path: PathReference, goal_xy: np.ndarray) -> np.ndarray:
-    """The local plan: the chosen rollout, then the A* path on from the point nearest to the
-    rollout's end, so the plan always ends on the goal (the regulator slows down only there).
+def stitch_to_path(traj_xy: np.ndarray, path: PathReference, goal_xy: np.ndarray,
+                   extend_m: float = 4.0, spacing_m: float = 0.3) -> np.ndarray:
+    """The local plan: the chosen rollout, then ``extend_m`` more of the A* path from the point
+    nearest to the rollout's end (points ``spacing_m`` apart, its last point kept), so the
+    regulator slows down (eq. 9) only at the goal or where the known plan ends.
     """
     if np.hypot(*(traj_xy[-1] - goal_xy)) < 1e-6:
         return traj_xy
     j = path.nearest_index(*traj_xy[-1]) + 1
-    return np.vstack([traj_xy, path.points[j:]]) if j < len(path.points) else \
-        np.vstack([traj_xy, path.points[-1:]])
+    if j >= len(path.points):
+        return np.vstack([traj_xy, path.points[-1:]])
+    k = int(np.searchsorted(path.arc, path.arc[j] + extend_m, side='right'))
+    step = max(int(round(spacing_m / max(path.arc[-1] / max(len(path.arc) - 1, 1), 1e-6))), 1)
+    idx = np.arange(j, k, step)
+    if idx[-1] != k - 1:
+        idx = np.append(idx, k - 1)
+    return np.vstack([traj_xy, path.points[idx]])

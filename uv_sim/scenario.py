@@ -107,6 +107,7 @@ class Monitor:
         self.goal = np.array([scene.goal.x, scene.goal.y])
         self.result = ScenarioResult(scene=scene.name)
         self.last: np.ndarray | None = None
+        self._unchecked: list[np.ndarray] = []
         self.speed = 0.0
         self.t = 0.0
         self.goal_sent_at: float | None = None
@@ -118,7 +119,6 @@ class Monitor:
         node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, RELIABLE_10)
 
     def on_odom(self, msg: Any) -> None:
-        from uv_sim.scene import distance
         p = msg.pose.pose.position
         xy = np.array([p.x, p.y])
         if self.last is not None:
@@ -128,8 +128,17 @@ class Monitor:
         self.speed = math.hypot(tw.x, tw.y)
         self.t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.result.trajectory.append((self.t, p.x, p.y, self.speed))
-        self.result.min_clearance_m = min(self.result.min_clearance_m,
-                                          float(distance(self.scene.geometry, xy)[0]))
+        self._unchecked.append(xy)
+        if len(self._unchecked) >= 50:
+            self.update_clearance()
+
+    def update_clearance(self) -> None:
+        """Exact distance of the positions seen since the last call, in one vectorised call."""
+        from uv_sim.scene import distance
+        if self._unchecked:
+            d = distance(self.scene.geometry, np.array(self._unchecked))
+            self.result.min_clearance_m = min(self.result.min_clearance_m, float(d.min()))
+            self._unchecked = []
 
     def on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
@@ -189,6 +198,7 @@ class Monitor:
                 f'  replans {self.result.replans}')
 
     def finish(self, reason: str, wall_s: float) -> ScenarioResult:
+        self.update_clearance()
         r = self.result
         r.end_reason, r.wall_time_s, r.sim_time_s, r.final_speed_mps = reason, wall_s, self.t, self.speed
         return r
@@ -242,7 +252,6 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
     import rclpy
     from rclpy.context import Context
     from rclpy.exceptions import InvalidParameterValueException
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from uv_control.regulator_node import RegulatorNode
@@ -257,7 +266,7 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
     ctx = Context()
     rclpy.init(context=ctx, args=[])
     nodes: list[Any] = []
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = make_executor(ctx)
     try:
         for name, cls in zip(NODE_NAMES, (VehicleSimNode, MapperNode, PlannerNode, RegulatorNode)):
             yaml_file = params_dir / f'{name}.yaml'
@@ -295,6 +304,17 @@ def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: fl
         if not quiet and time.monotonic() - last >= 2.0:
             last = time.monotonic()
             print(monitor.progress_line(), file=sys.stderr)
+
+
+def make_executor(ctx: Any) -> Any:
+    """Rclpy's EventsExecutor (much less overhead per callback) when UV_EXECUTOR is not
+    ``single``, else the SingleThreadedExecutor.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    if os.environ.get('UV_EXECUTOR', 'events') == 'single':
+        return SingleThreadedExecutor(context=ctx)
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=ctx)
 
 
 def _ros_arg(value: Any) -> str:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +65,12 @@ class Geometry:
         """All polygon edges as (E, 4) = x1, y1, x2, y2 [m]."""
         if not self.polygons:
             return np.zeros((0, 4))
-        return np.concatenate([np.hstack([p, np.roll(p, -1, axis=0)]) for p in self.polygons])
+        return np.concatenate(self.polygon_edges)
+
+    @cached_property
+    def polygon_edges(self) -> list[np.ndarray]:
+        """Each polygon's edges (K, 4) = x1, y1, x2, y2 [m], computed once."""
+        return [np.hstack([p, np.roll(p, -1, axis=0)]) for p in self.polygons]
 
     def is_empty(self) -> bool:
         """True when there is no obstacle at all."""
@@ -165,11 +171,10 @@ def _segment_distance(pts: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum('nek,nek->ne', diff, diff))
 
 
-def _inside_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Even-odd point-in-polygon test, (N,) booleans."""
+def _inside_polygon(pts: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Even-odd point-in-polygon test against a polygon's edges (K, 4), (N,) booleans."""
     x, y = pts[:, 0:1], pts[:, 1:2]
-    x1, y1 = poly[None, :, 0], poly[None, :, 1]
-    x2, y2 = np.roll(poly, -1, axis=0)[None, :, 0], np.roll(poly, -1, axis=0)[None, :, 1]
+    x1, y1, x2, y2 = (edges[None, :, i] for i in range(4))
     crosses = (y1 > y) != (y2 > y)
     with np.errstate(divide='ignore', invalid='ignore'):
         xi = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
@@ -187,10 +192,9 @@ def distance(geometry: Geometry, points: np.ndarray) -> np.ndarray:
         c = geometry.circles
         dc = np.hypot(pts[:, None, 0] - c[None, :, 0], pts[:, None, 1] - c[None, :, 1]) - c[None, :, 2]
         best = np.minimum(best, dc.min(axis=1))
-    for poly in geometry.polygons:
-        edges = np.hstack([poly, np.roll(poly, -1, axis=0)])
+    for edges in geometry.polygon_edges:
         d = _segment_distance(pts, edges).min(axis=1)
-        d = np.where(_inside_polygon(pts, poly), -d, d)
+        d = np.where(_inside_polygon(pts, edges), -d, d)
         best = np.minimum(best, d)
     return best
 

@@ -90,7 +90,7 @@ class VehicleSimNode(Node):
         self.next_scan_s = 0.0
         self.next_diag_s = 0.0
         self.collided = False
-        self.min_clearance_m = math.inf
+        self.last_distance = (np.zeros(2), -math.inf)       # (where, distance [m]) last evaluated
 
         self.odom_pub = self.create_publisher(Odometry, '/odom', rc.RELIABLE_10)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', rc.SENSOR)
@@ -163,8 +163,12 @@ class VehicleSimNode(Node):
     def check_collision(self) -> None:
         """Distance from the true position to the geometry; a collision is logged once."""
         pos, _ = self.model.pose_enu()
+        # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
+        p_eval, d_eval = self.last_distance
+        if d_eval - float(np.hypot(*(pos[:2] - p_eval))) > self.p['vehicle_radius_m'] + 0.05:
+            return
         d = float(distance(self.scene.geometry, pos[:2])[0])
-        self.min_clearance_m = min(self.min_clearance_m, d)
+        self.last_distance = (pos[:2].copy(), d)
         if d < self.p['vehicle_radius_m'] and not self.collided:
             self.collided = True
             self.get_logger().error(
@@ -219,7 +223,7 @@ class VehicleSimNode(Node):
         else:
             level, text = rc.OK, 'running'
         return rc.status(self, level, text, collision=self.collided, saturated=sat,
-                         sim_time_s=self.sim_time_s, min_clearance_m=self.min_clearance_m,
+                         sim_time_s=self.sim_time_s,
                          rpm=[round(float(v), 1) for v in self.model.state.rpm])
 
     def scene_markers(self) -> MarkerArray:
