@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 200 + 20 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
-.PHONY: setup test demo lint clean scenarios
+.PHONY: setup test demo lint clean scenarios colcon-check
 
 setup: $(STAMP)
 
@@ -37,3 +37,6 @@ lint: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info out
+
+colcon-check:
+	scripts/check_colcon.sh

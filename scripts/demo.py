@@ -1,11 +1,12 @@
 """The README's main job: the paper's hardest scene (fig3d) end to end, each node its own process.
 
 The same commands as ``ros2 run uv_navigation <node> --ros-args --params-file config/<node>.yaml``,
-with the simulator owning /clock at ten times real time.  Prints the metrics JSON and where the
-node logs are.
+with the simulator owning /clock at ten times real time and ``bag_record`` recording every topic.
+Prints the metrics JSON and where the bag, the picture and the node logs are.
 """
 
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -13,18 +14,24 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from uv_sim.plot_run import plot_bag  # noqa: E402
 from uv_sim.scenario import run_as_processes  # noqa: E402
 
 
 def main() -> int:
     out = ROOT / 'out' / 'demo'
+    bag, picture = out / 'fig3d_bag', out / 'fig3d.png'
+    if bag.exists():
+        shutil.rmtree(bag)
     print('demo: fig3d (the U-shaped trap the paper failed) as four processes, sim at 10x real time',
           file=sys.stderr)
     r = run_as_processes(ROOT / 'config' / 'scenes' / 'fig3d.yaml', real_time_factor=10.0,
-                         params_dir=ROOT / 'config', quiet=False, log_dir=out)
+                         params_dir=ROOT / 'config', quiet=False, log_dir=out, bag_dir=bag)
     print(r.to_json())
+    plot_bag(bag, picture, ROOT / 'config' / 'scenes' / 'fig3d.yaml')
     print(f'demo: {"REACHED" if r.exit_code == 0 else "NOT REACHED"} ({r.end_reason}); '
-          f'min clearance {r.min_clearance_m:.2f} m; node logs in {out}', file=sys.stderr)
+          f'min clearance {r.min_clearance_m:.2f} m\n  bag:     {bag}\n  picture: {picture}\n'
+          f'  logs:    {out}/*.log', file=sys.stderr)
     return r.exit_code
 
 

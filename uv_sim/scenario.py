@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uv_sim.metrics import trajectory_metrics  # noqa: E402
+
 NODE_NAMES = ('vehicle_sim', 'mapper', 'planner', 'regulator')
 
 
@@ -96,7 +98,7 @@ class Monitor:
     """
 
     def __init__(self, node: Any, scene: Any, goal_tolerance_m: float, settle_speed_mps: float = 0.1,
-                 unreachable_s: float = 5.0) -> None:
+                 unreachable_s: float = 5.0, goal_subscribers: int = 1) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Odometry
@@ -105,9 +107,9 @@ class Monitor:
         self.node, self.scene = node, scene
         self.tol, self.settle, self.unreachable_s = goal_tolerance_m, settle_speed_mps, unreachable_s
         self.goal = np.array([scene.goal.x, scene.goal.y])
+        self.goal_subscribers = goal_subscribers      # the planner, and a recorder if any
         self.result = ScenarioResult(scene=scene.name)
         self.last: np.ndarray | None = None
-        self._unchecked: list[np.ndarray] = []
         self.speed = 0.0
         self.t = 0.0
         self.goal_sent_at: float | None = None
@@ -121,24 +123,11 @@ class Monitor:
     def on_odom(self, msg: Any) -> None:
         p = msg.pose.pose.position
         xy = np.array([p.x, p.y])
-        if self.last is not None:
-            self.result.path_length_m += float(np.hypot(*(xy - self.last)))
         self.last = xy
         tw = msg.twist.twist.linear
         self.speed = math.hypot(tw.x, tw.y)
         self.t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.result.trajectory.append((self.t, p.x, p.y, self.speed))
-        self._unchecked.append(xy)
-        if len(self._unchecked) >= 50:
-            self.update_clearance()
-
-    def update_clearance(self) -> None:
-        """Exact distance of the positions seen since the last call, in one vectorised call."""
-        from uv_sim.scene import distance
-        if self._unchecked:
-            d = distance(self.scene.geometry, np.array(self._unchecked))
-            self.result.min_clearance_m = min(self.result.min_clearance_m, float(d.min()))
-            self._unchecked = []
 
     def on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
@@ -157,7 +146,7 @@ class Monitor:
     def send_goal(self) -> None:
         """(Re)send the goal until the planner reports it has one."""
         from geometry_msgs.msg import PoseStamped
-        if self.planner_has_goal or self.last is None or self.goal_pub.get_subscription_count() == 0:
+        if self.planner_has_goal or self.last is None or self.goal_pub.get_subscription_count() < self.goal_subscribers:
             return
         if self.goal_sent_at is not None and self.t - self.goal_sent_at < 2.0:
             return
@@ -198,8 +187,10 @@ class Monitor:
                 f'  replans {self.result.replans}')
 
     def finish(self, reason: str, wall_s: float) -> ScenarioResult:
-        self.update_clearance()
         r = self.result
+        m = trajectory_metrics(np.array(r.trajectory).reshape(-1, 4), self.scene.geometry, self.goal,
+                               self.tol, self.settle)
+        r.min_clearance_m, r.path_length_m = m.min_clearance_m, m.path_length_m
         r.end_reason, r.wall_time_s, r.sim_time_s, r.final_speed_mps = reason, wall_s, self.t, self.speed
         return r
 
@@ -243,7 +234,8 @@ def _goal_tolerance(params_dir: Path, params: dict[str, dict[str, Any]]) -> floa
 
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                  overrides: dict[str, dict[str, Any]] | None = None, timeout_s: float = 240.0,
-                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0) -> ScenarioResult:
+                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0,
+                 bag_dir: str | Path | None = None, storage: str = 'mcap') -> ScenarioResult:
     """Run a scene end to end in this process under simulated time; see the module docstring.
 
     Raises:
@@ -278,10 +270,22 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                 raise BadInput(f'{name}: {exc}') from exc
             nodes.append(node)
             executor.add_node(node)
+        if bag_dir is not None:
+            from uv_sim.bag import BagError
+            from uv_sim.bag_record_node import BagRecordNode
+            try:
+                rec = BagRecordNode(context=ctx, parameter_overrides=[
+                    Parameter('output', value=str(bag_dir)), Parameter('storage', value=storage),
+                    Parameter('discovery_period_s', value=0.05), Parameter('use_sim_time', value=True)])
+            except BagError as exc:
+                raise BadInput(str(exc)) from exc
+            nodes.append(rec)
+            executor.add_node(rec)
         mon_node = rclpy.create_node('scenario_monitor', context=ctx)
         nodes.append(mon_node)
         executor.add_node(mon_node)
-        monitor = Monitor(mon_node, scene, nodes[2].p['goal_tolerance_m'], unreachable_s=unreachable_s)
+        monitor = Monitor(mon_node, scene, nodes[2].p['goal_tolerance_m'], unreachable_s=unreachable_s,
+                          goal_subscribers=2 if bag_dir is not None else 1)
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
         executor.shutdown()
@@ -323,10 +327,26 @@ def _ros_arg(value: Any) -> str:
     return str(value)
 
 
+_WARM_UP = ('import numpy as np; from uv_planning.astar import astar; from uv_sim.dynamics import '
+            'VehicleModel, VehicleParams; astar(np.ones((3, 3)), (0, 0), (2, 2)); '
+            'VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)')
+
+
+def warm_compiled_kernels() -> None:
+    """Compile (or load from numba's cache) the installed package's kernels once, in a process
+    that imports it as the executables do, so no node stalls on compilation mid-run.
+    """
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory() as cwd:                  # not the source tree
+        subprocess.run([sys.executable, '-c', _WARM_UP], cwd=cwd, check=False,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
                      params_dir: str | Path | None = None, timeout_s: float = 240.0,
                      wall_timeout_s: float = 600.0, quiet: bool = True,
-                     log_dir: str | Path | None = None) -> ScenarioResult:
+                     log_dir: str | Path | None = None, bag_dir: str | Path | None = None) -> ScenarioResult:
     """The deployment shape: each node its own OS process, as ``ros2 run uv_navigation <node>
     --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.
     """
@@ -341,8 +361,10 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
     scene = _load(scene_file)
     params_dir = Path(params_dir) if params_dir else default_params_dir()
     params = scenario_parameters(scene, scene_file, real_time_factor, None)
+    warm_compiled_kernels()
     bindir = Path(sys.executable).parent
     procs: list[subprocess.Popen] = []
+    commands = []
     logs = Path(log_dir) if log_dir else None
     if logs:
         logs.mkdir(parents=True, exist_ok=True)
@@ -359,9 +381,18 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
             cmd = [exe, '--ros-args', '--params-file', str(params_dir / f'{name}.yaml')]
             for k, v in params.get(name, {}).items():
                 cmd += ['-p', f'{k}:={_ros_arg(v)}']
+            commands.append((name, cmd))
+        if bag_dir is not None:
+            exe = shutil.which('bag_record', path=str(bindir)) or shutil.which('bag_record')
+            if exe is None:
+                raise BadInput('executable bag_record not found (is the package installed?)')
+            commands.append(('bag_record', [exe, '--ros-args', '-p', f'output:={bag_dir}', '-p',
+                                            'use_sim_time:=true', '-p', 'discovery_period_s:=0.1']))
+        for name, cmd in commands:
             out = open(logs / f'{name}.log', 'w') if logs else subprocess.DEVNULL  # noqa: SIM115
             procs.append(subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT))
-        monitor = Monitor(node, scene, _goal_tolerance(params_dir, params))
+        monitor = Monitor(node, scene, _goal_tolerance(params_dir, params),
+                          goal_subscribers=2 if bag_dir is not None else 1)
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
         for p in procs:
@@ -386,13 +417,22 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='override one parameter (repeatable)')
     ap.add_argument('--timeout-s', type=float, default=240.0, help='simulated-time limit [s]')
+    ap.add_argument('--bag', help='record every topic into this rosbag2 folder (MCAP)')
+    ap.add_argument('--plot', help='write a picture of the run (needs --bag)')
     ap.add_argument('--json', action='store_true', help='print only the result JSON on stdout')
     ap.add_argument('--quiet', action='store_true', help='no progress lines on stderr')
     args = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     try:
+        if args.plot and not args.bag:
+            raise BadInput('--plot needs --bag')
         result = run_scenario(args.scene, args.params_dir, parse_overrides(args.set),
-                              args.timeout_s, quiet=args.quiet or args.json)
+                              args.timeout_s, quiet=args.quiet or args.json, bag_dir=args.bag)
+        if args.plot:
+            from uv_sim.plot_run import plot_bag
+            plot_bag(args.bag, args.plot, args.scene)
+            if not args.json:
+                print(f'run_scenario: bag in {args.bag}, picture in {args.plot}', file=sys.stderr)
     except BadInput as exc:
         print(f'run_scenario: {exc}', file=sys.stderr)
         sys.exit(2)

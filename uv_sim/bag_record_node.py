@@ -1,0 +1,93 @@
+"""``bag_record``: record topics into a rosbag2 bag (MCAP by default, sqlite3 on request).
+
+Raw (serialized) subscriptions, written as they arrive with receive-time stamps from the node clock;
+topics are discovered as they appear; each topic's offered QoS goes into the bag's metadata.
+SIGINT or SIGTERM closes the bag cleanly.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from uv_sim import ros_common as rc
+from uv_sim.bag import BagError, BagWriter, TopicQos
+
+PARAMS = [
+    rc.Param('output', '', 'bag folder to create; required', read_only=True),
+    rc.Param('topics', [''], 'topics to record; empty list or [""] = all, discovered as they appear',
+             read_only=True),
+    rc.Param('storage', 'mcap', 'storage: "mcap" or "sqlite3"', read_only=True),
+    rc.Param('overwrite', False, 'replace an existing output folder', read_only=True),
+    rc.Param('discovery_period_s', 0.5, 'how often to look for new topics [s]', 0.01, 60.0,
+             read_only=True),
+]
+
+
+def message_class(msgtype: str):
+    """The Python class of ``pkg/msg/Type``."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class BagRecordNode(Node):
+    """Subscribes raw to the chosen topics and writes every message to the bag."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('bag_record', **kwargs)
+        rc.declare_parameters(self, PARAMS)
+        p = rc.parameter_values(self, PARAMS)
+        if not p['output']:
+            raise BagError('parameter output is required')
+        self.wanted = {t for t in p['topics'] if t}
+        self.writer = BagWriter(p['output'], p['storage'], p['overwrite'])
+        self.subs: dict[str, object] = {}
+        self.timer = self.create_timer(p['discovery_period_s'], self.discover)
+        self.get_logger().info(f'recording {sorted(self.wanted) or "all topics"} to {p["output"]} '
+                               f'({p["storage"]})')
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to topics that appeared since the last look."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or (self.wanted and topic not in self.wanted):
+                continue
+            if topic in ('/rosout', '/parameter_events') and not self.wanted:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            offered = pubs[0].qos_profile
+            qos = TopicQos(reliable=offered.reliability == ReliabilityPolicy.RELIABLE,
+                           transient_local=offered.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+                           depth=max(offered.depth, 1))
+            msgtype = types[0]
+            try:
+                cls = message_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warning(f'not recording {topic}: unknown type {msgtype}')
+                self.subs[topic] = None
+                continue
+            self.writer.add_topic(topic, msgtype, qos)
+            sub_qos = QoSProfile(depth=100, reliability=offered.reliability,
+                                 durability=offered.durability)
+            self.subs[topic] = self.create_subscription(
+                cls, topic, lambda data, t=topic: self.on_message(t, data), sub_qos, raw=True)
+            self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        """Write one serialized message with its receive time."""
+        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def destroy_node(self) -> None:
+        """Close the bag, then the node."""
+        self.writer.close()
+        self.get_logger().info(f'bag closed: {sum(self.writer.counts.values())} messages')
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run uv_navigation bag_record``."""
+    rc.exit_with(rc.spin_main(lambda: BagRecordNode(), args, fatal=(BagError,)))

@@ -1,0 +1,161 @@
+"""``plot_run BAG [--scene FILE] -o run.png``: a picture of a recorded run, like the paper's Fig. 3.
+
+True obstacles (from the scene, or ``/scene/markers`` in the bag), the last ``/costmap`` shaded,
+every ``/plan`` faint, the trajectory coloured by speed, start and goal, the point of least
+clearance marked; prints the metrics JSON (the keys of ``run_scenario``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from uv_sim.bag import BagError, deserialize, read_messages
+from uv_sim.metrics import trajectory_metrics
+from uv_sim.scene import Geometry, SceneError, load_scene
+
+
+def geometry_from_markers(markers) -> tuple[Geometry, dict[str, np.ndarray]]:
+    """Obstacles (cylinders → circles, line lists → polygons) and start/goal from scene markers."""
+    circles, polygons, points = [], [], {}
+    for m in markers.markers:
+        if m.ns in ('start', 'goal'):
+            points[m.ns] = np.array([m.pose.position.x, m.pose.position.y])
+        elif m.type == 3:                                          # CYLINDER
+            circles.append([m.pose.position.x, m.pose.position.y, m.scale.x / 2.0])
+        elif m.type == 5:                                          # LINE_LIST: polygon edges in order
+            pts = [(p.x, p.y) for p in m.points]
+            poly: list = []
+            for a, b in zip(pts[0::2], pts[1::2]):
+                poly.append(a)
+                if np.allclose(b, poly[0]):
+                    polygons.append(np.array(poly))
+                    poly = []
+    return Geometry(np.array(circles).reshape(-1, 3), polygons), points
+
+
+def load_run(bag: str | Path) -> dict:
+    """What the picture needs, read from a bag."""
+    run: dict = {'traj': [], 'plans': [], 'costmap': None, 'markers': None, 'planner': None,
+                 'collision': False, 'reached_at': None}
+    for m in read_messages(bag, ['/odom', '/plan', '/costmap', '/scene/markers', '/diagnostics']):
+        msg = deserialize(m)
+        if m.topic == '/odom':
+            p, v = msg.pose.pose.position, msg.twist.twist.linear
+            run['traj'].append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, p.x, p.y,
+                                math.hypot(v.x, v.y)))
+        elif m.topic == '/plan':
+            run['plans'].append(np.array([[q.pose.position.x, q.pose.position.y] for q in msg.poses]))
+        elif m.topic == '/costmap':
+            run['costmap'] = msg
+        elif m.topic == '/scene/markers':
+            run['markers'] = msg
+        else:
+            for st in msg.status:
+                vals = {kv.key: kv.value for kv in st.values}
+                if st.name == 'planner':
+                    run['planner'] = vals
+                    if st.message == 'goal reached' and run['reached_at'] is None:
+                        run['reached_at'] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                if st.name == 'vehicle_sim' and vals.get('collision') == 'True':
+                    run['collision'] = True
+    run['traj'] = np.array(run['traj']).reshape(-1, 4)
+    return run
+
+
+def run_metrics(run: dict, geometry: Geometry, goal: np.ndarray, name: str,
+                goal_tolerance_m: float = 0.5) -> dict:
+    """The result JSON of ``run_scenario`` from a recorded run (wall time is not in a bag)."""
+    m = trajectory_metrics(run['traj'], geometry, goal, goal_tolerance_m, 0.1)
+    pl = run['planner'] or {}
+    t_goal = run['reached_at'] if run['reached_at'] is not None else m.time_to_goal_s   # planner's word first
+    return {'scene': name, 'reached_goal': t_goal is not None and not run['collision'],
+            'collision': run['collision'], 'min_clearance_m': round(m.min_clearance_m, 3),
+            'time_to_goal_s': t_goal, 'path_length_m': round(m.path_length_m, 3),
+            'sim_time_s': float(run['traj'][-1, 0]) if len(run['traj']) else 0.0, 'wall_time_s': None,
+            'replans': int(pl.get('replans', sum(len(p) > 0 for p in run['plans']))),
+            'planning_ms': {'median': float(pl.get('planning_ms_median', 0.0)),
+                            'max': float(pl.get('planning_ms_max', 0.0))},
+            '_min_clearance_index': m.min_clearance_index}
+
+
+def plot(run: dict, geometry: Geometry, start: np.ndarray, goal: np.ndarray, metrics: dict,
+         out: str | Path, title: str) -> None:
+    """Write the picture (PNG, Agg backend)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=100)
+    cm = run['costmap']
+    if cm is not None:
+        v = np.asarray(cm.data, np.int16).reshape(cm.info.height, cm.info.width)
+        shade = np.where(v >= 98, 0.55, np.where(v > 0, 0.85, np.where(v == 0, 1.0, 0.95)))
+        x0, y0, r = cm.info.origin.position.x, cm.info.origin.position.y, cm.info.resolution
+        ax.imshow(shade, origin='lower', cmap='gray', vmin=0, vmax=1,
+                  extent=(x0, x0 + cm.info.width * r, y0, y0 + cm.info.height * r))
+    for c in geometry.circles:
+        ax.add_patch(plt.Circle(c[:2], c[2], color='black'))
+    for p in geometry.polygons:
+        ax.fill(p[:, 0], p[:, 1], color='black')
+    for p in run['plans']:
+        if len(p):
+            ax.plot(p[:, 0], p[:, 1], color='tab:blue', alpha=0.15, lw=1)
+    tr = run['traj']
+    if len(tr) > 1:
+        segs = np.stack([tr[:-1, 1:3], tr[1:, 1:3]], axis=1)
+        lc = LineCollection(segs, cmap='viridis', array=tr[1:, 3], linewidths=2)
+        ax.add_collection(lc)
+        fig.colorbar(lc, ax=ax, fraction=0.046, label='speed [m/s]')
+        i = metrics['_min_clearance_index']
+        ax.plot(tr[i, 1], tr[i, 2], 'rx', ms=10, mew=2,
+                label=f'least clearance {metrics["min_clearance_m"]:.2f} m')
+    ax.plot(*start, 'bs', ms=8, label='start')
+    ax.plot(*goal, 'g*', ms=14, label='goal')
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (east) [m]')
+    ax.set_ylabel('y (north) [m]')
+    ax.set_title(title)
+    ax.legend(loc='lower right')
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def plot_bag(bag: str | Path, out: str | Path, scene_file: str | Path | None = None) -> dict:
+    """Read a bag, write its picture, return the metrics."""
+    run = load_run(bag)
+    if scene_file is not None:
+        scene = load_scene(scene_file)
+        geometry, name = scene.geometry, scene.name
+        start, goal = np.array([scene.start.x, scene.start.y]), np.array([scene.goal.x, scene.goal.y])
+    elif run['markers'] is not None:
+        geometry, pts = geometry_from_markers(run['markers'])
+        name = Path(bag).name
+        start, goal = pts.get('start', np.zeros(2)), pts.get('goal', np.zeros(2))
+    else:
+        raise BagError(f'{bag}: no /scene/markers in the bag; pass --scene')
+    metrics = run_metrics(run, geometry, goal, name)
+    plot(run, geometry, start, goal, metrics, out, f'{name}: {"reached" if metrics["reached_goal"] else "not reached"}')
+    metrics.pop('_min_clearance_index')
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``plot_run BAG [--scene FILE] -o run.png``."""
+    ap = argparse.ArgumentParser(prog='plot_run', description=__doc__.split('\n\n')[0])
+    ap.add_argument('bag', help='rosbag2 folder')
+    ap.add_argument('--scene', help='scene YAML (default: /scene/markers in the bag)')
+    ap.add_argument('-o', '--output', default='run.png', help='PNG file to write')
+    args = ap.parse_args(argv)
+    try:
+        metrics = plot_bag(args.bag, args.output, args.scene)
+    except (BagError, SceneError) as exc:
+        print(f'plot_run: {exc}', file=sys.stderr)
+        sys.exit(2)
+    print(json.dumps(metrics))
