@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 200 + 20 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
-.PHONY: setup test demo lint clean scenarios colcon-check
+.PHONY: setup test demo lint clean scenarios colcon-check bench
 
 setup: $(STAMP)
 
@@ -40,3 +40,7 @@ clean:
 
 colcon-check:
 	scripts/check_colcon.sh
+
+bench: $(STAMP)
+	$(PIP) install -q -r bench/requirements.txt
+	$(PY) bench/bench.py

@@ -92,16 +92,14 @@ def rollout(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray,
     """
     k = max(int(round(predict_time_s / dt_s)), 1)
     t = dt_s * np.arange(1, k + 1)
-    yaw = yaw0 + w[:, None] * t[None, :]
-    # Exact arcs; straight lines where |ω| is tiny.
-    small = np.abs(w) < 1e-6
-    ws = np.where(small, 1.0, w)[:, None]
-    vv = v[:, None]
-    x = np.where(small[:, None], x0 + vv * t * np.cos(yaw0),
-                 x0 + vv / ws * (np.sin(yaw) - np.sin(yaw0)))
-    y = np.where(small[:, None], y0 + vv * t * np.sin(yaw0),
-                 y0 - vv / ws * (np.cos(yaw) - np.cos(yaw0)))
-    return Rollouts(v=v, w=w, x=x, y=y, yaw=yaw)
+    # Exact arcs.  |ω| below 1e-4 rad/s is taken as 1e-4: over 3 s at 1 m/s that bends a straight
+    # line by under half a millimetre, and one formula serves every sample.
+    w_arc = np.where(np.abs(w) < 1e-4, np.where(w < 0, -1e-4, 1e-4), w)
+    yaw_arc = yaw0 + w_arc[:, None] * t[None, :]
+    r = (v / w_arc)[:, None]
+    x = x0 + r * (np.sin(yaw_arc) - np.sin(yaw0))
+    y = y0 - r * (np.cos(yaw_arc) - np.cos(yaw0))
+    return Rollouts(v=v, w=w, x=x, y=y, yaw=yaw0 + w[:, None] * t[None, :])
 
 
 class PathReference:
@@ -124,6 +122,19 @@ class PathReference:
         return self.points[min(j, len(self.points) - 1)]
 
 
+def path_query(ro: Rollouts, ctx: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Distance to, and index of, the nearest A* path point at a third, two thirds and the end of
+    every rollout, (S, 3) each; one KD-tree query per control period, shared by the critics.
+    """
+    if 'path_query' not in ctx:
+        k = ro.x.shape[1]
+        cols = np.unique([k // 3, (2 * k) // 3, k - 1])
+        xs, ys = ro.x[:, cols], ro.y[:, cols]
+        d, i = ctx['path'].tree.query(np.stack([xs.ravel(), ys.ravel()], axis=1))
+        ctx['path_query'] = (d.reshape(xs.shape), i.reshape(xs.shape))
+    return ctx['path_query']
+
+
 class Critics:
     """Scores of rollouts; each critic returns a cost per sample in [0, 1] (lower is better)."""
 
@@ -135,10 +146,10 @@ class Critics:
     def sample_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance [m] to the nearest sensed obstacle at world points (0 off the grid)."""
         r, c = self.spec.world_to_cell(x, y)
-        inside = self.spec.in_bounds(r, c)
-        out = np.zeros(np.shape(x))
-        out[inside] = self.distance_m[r[inside], c[inside]]
-        return out
+        h, w = self.distance_m.shape
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        d = self.distance_m[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)]
+        return np.where(inside, d, 0.0)
 
     def clearance(self, ro: Rollouts, ctx: dict) -> np.ndarray:
         """Prefer room beyond the required clearance (saturates one lookahead beyond it); a rollout
@@ -151,12 +162,8 @@ class Critics:
         """Mean distance of the rollout (at a third, two thirds and its end) to the A* path,
         normalised by the lookahead.
         """
-        ref: PathReference = ctx['path']
-        k = ro.x.shape[1]
-        cols = np.unique([k // 3, (2 * k) // 3, k - 1])      # three points stand for the arc
-        xs, ys = ro.x[:, cols], ro.y[:, cols]
-        d, _ = ref.tree.query(np.stack([xs.ravel(), ys.ravel()], axis=1))
-        return np.clip(d.reshape(xs.shape).mean(axis=1) / self.cfg.lookahead_m, 0.0, 1.0)
+        d, _ = path_query(ro, ctx)
+        return np.clip(d.mean(axis=1) / self.cfg.lookahead_m, 0.0, 1.0)
 
     def heading(self, ro: Rollouts, ctx: dict) -> np.ndarray:
         """Final heading against the bearing from the rollout's end to the lookahead point."""
@@ -173,9 +180,8 @@ class Critics:
         """Arc length gained along the A* path by the rollout's end, relative to the most any
         rollout could gain (max speed × horizon).
         """
-        ref: PathReference = ctx['path']
-        _, idx = ref.tree.query(np.stack([ro.x[:, -1], ro.y[:, -1]], axis=1))
-        gained = ref.arc[idx] - ctx['arc_now']
+        _, idx = path_query(ro, ctx)
+        gained = ctx['path'].arc[idx[:, -1]] - ctx['arc_now']
         reach = max(self.cfg.max_speed_mps * self.cfg.predict_time_s, 1e-6)
         return 1.0 - np.clip(gained / reach, 0.0, 1.0)
 

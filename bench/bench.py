@@ -1,0 +1,258 @@
+"""Benchmarks of every hot path against reference implementations, measured side by side.
+
+    make bench                                   # all; rewrites bench/README.md
+    python bench/bench.py [astar] [local] [loop]  # some sections, printed only
+
+A*: this package (octile and paper heuristics) against pyastar2d (C++), tcod (C, exact 10/14),
+python-pathfinding (pure Python, 250² only) and scipy's Dijkstra as the cost oracle, on seeded
+20 % random grids (a path guaranteed) and a serpentine maze, start and goal in opposite corners.
+All planners run on the same 8-connected graph with corner cutting allowed (what the references
+do); costs are given in the 10/14 metric of the paper against the Dijkstra optimum.
+Also: the first plan in a fresh process (cold and warm numba cache), one DWA step, one mapper
+scan update, and each paper scene closed loop (sim time / wall time, peak memory).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+from uv_planning import astar as A  # noqa: E402
+
+OFFSETS = [(-1, 0, 10.0), (1, 0, 10.0), (0, -1, 10.0), (0, 1, 10.0),
+           (-1, -1, 14.0), (-1, 1, 14.0), (1, -1, 14.0), (1, 1, 14.0)]
+
+
+def random_grid(n: int, seed: int = 0, density: float = 0.2) -> np.ndarray:
+    """Free mask (True = free) with start and goal connected."""
+    rng = np.random.default_rng(seed)
+    while True:
+        free = rng.random((n, n)) >= density
+        free[0, 0] = free[-1, -1] = True
+        labels, _ = ndimage.label(free, structure=np.ones((3, 3)))
+        if labels[0, 0] == labels[-1, -1]:
+            return free
+
+
+def maze_grid(n: int) -> np.ndarray:
+    """Serpentine: a wall every 4 rows with a gap at alternating ends (worst case for A*)."""
+    free = np.ones((n, n), bool)
+    for k, r in enumerate(range(2, n - 1, 4)):
+        free[r, :] = False
+        free[r, (n - 2 if k % 2 == 0 else 0):(n if k % 2 == 0 else 2)] = True
+    return free
+
+
+def optimum(free: np.ndarray) -> float:
+    """scipy Dijkstra on the 8-connected 10/14 graph (corner cutting allowed)."""
+    n = free.shape[0]
+    idx = np.arange(n * n).reshape(n, n)
+    rows, cols, w = [], [], []
+    for dr, dc, c in OFFSETS:
+        a = free[max(dr, 0):n + min(dr, 0), max(dc, 0):n + min(dc, 0)]
+        b = free[max(-dr, 0):n + min(-dr, 0), max(-dc, 0):n + min(-dc, 0)]
+        ok = a & b
+        rows.append(idx[max(dr, 0):n + min(dr, 0), max(dc, 0):n + min(dc, 0)][ok])
+        cols.append(idx[max(-dr, 0):n + min(-dr, 0), max(-dc, 0):n + min(-dc, 0)][ok])
+        w.append(np.full(ok.sum(), c))
+    g = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
+                   shape=(n * n, n * n)).tocsr()
+    return float(dijkstra(g, indices=0)[-1])
+
+
+def cost_10_14(path: np.ndarray) -> float:
+    """Cost of a cell path in the paper's metric."""
+    d = np.abs(np.diff(np.asarray(path), axis=0))
+    return float(np.where(d.sum(axis=1) == 2, 14.0, 10.0).sum())
+
+
+def timed(fn, repeats: int) -> tuple[list[float], object]:
+    out, times = None, []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    return times, out
+
+
+def astar_rows(sizes=(250, 1000, 2000), repeats=10) -> list[dict]:
+    import pyastar2d
+    import tcod.path
+    rows = []
+    for n in sizes:
+        for kind, free in (('random 20 %', random_grid(n)), ('maze', maze_grid(n))):
+            best = optimum(free)
+            mult = np.where(free, 1.0, np.inf)
+            w32 = np.where(free, 1.0, np.inf).astype(np.float32)
+            cost_int = free.astype(np.int32)
+            goal = (n - 1, n - 1)
+            reps = repeats if n <= 1000 else max(repeats // 2, 3)
+            cands = {
+                'uv_navigation octile': lambda m=mult, g=goal: A.astar(m, (0, 0), g, 'octile', True),
+                'uv_navigation paper': lambda m=mult, g=goal: A.astar(m, (0, 0), g, 'paper', True),
+                'pyastar2d (C++)': lambda w=w32, g=goal: pyastar2d.astar_path(w, (0, 0), g, allow_diagonal=True),
+                'tcod (C, 10/14)': lambda c=cost_int, g=goal: tcod.path.path2d(
+                    c, start_points=[(0, 0)], end_points=[g], cardinal=10, diagonal=14),
+            }
+            if n <= 250:
+                cands['python-pathfinding'] = lambda f=free: pathfinding_path(f)
+            results = {}
+            for name, fn in cands.items():
+                fn()                                          # warm (numba compile, caches)
+                times, out = timed(fn, reps if 'pathfinding' not in name else 3)
+                if isinstance(out, A.PlanResult):
+                    path, exp = out.cells, out.expansions
+                else:
+                    path, exp = np.asarray(out), None
+                results[name] = (times, cost_10_14(path), exp)
+            ref = statistics.median(results['pyastar2d (C++)'][0])
+            for name, (times, cost, exp) in results.items():
+                med = statistics.median(times)
+                rows.append({'grid': f'{n}² {kind}', 'planner': name, 'median_ms': med,
+                             'spread_ms': f'{min(times):.1f}–{max(times):.1f}', 'expansions': exp,
+                             'cost_vs_opt': cost / best, 'ratio_pyastar2d': med / ref})
+    return rows
+
+
+def pathfinding_path(free: np.ndarray):
+    from pathfinding.core.diagonal_movement import DiagonalMovement
+    from pathfinding.core.grid import Grid
+    from pathfinding.finder.a_star import AStarFinder
+    grid = Grid(matrix=free.astype(int).tolist())
+    n = free.shape[0]
+    path, _ = AStarFinder(diagonal_movement=DiagonalMovement.always).find_path(
+        grid.node(0, 0), grid.node(n - 1, n - 1), grid)
+    return np.array([(p.y, p.x) for p in path])
+
+
+def first_plan_in_fresh_process() -> dict:
+    """Wall time of import + first 1000² plan in a new interpreter, cold and warm numba cache."""
+    code = ('import time; t = time.perf_counter(); import numpy as np; from uv_planning import astar as A; '
+            'm = np.ones((1000, 1000)); A.astar(m, (0, 0), (999, 999)); print(time.perf_counter() - t)')
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+        for label in ('cold', 'warm'):
+            res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                                 check=True)
+            out[label] = float(res.stdout.strip()) * 1e3
+    return out
+
+
+def dwa_row(repeats=50) -> dict:
+    from uv_planning.dwa import Critics, DwaConfig, PathReference, dwa_step
+    from uv_planning.grid import GridSpec
+    spec = GridSpec.from_bounds(0, 0, 25, 25, 0.1)
+    occ = np.zeros(spec.shape, bool)
+    occ[118:125, 148:155] = True                               # a post 2.5 m off the path
+    dist = ndimage.distance_transform_edt(~occ) * spec.resolution
+    crit = Critics(DwaConfig(), spec, dist)
+    xs = np.linspace(1, 24, 231)
+    path = PathReference(np.stack([xs, xs], axis=1))
+    times, _ = timed(lambda: dwa_step(5.0, 5.0, 0.7, 0.8, 0.1, path, crit), repeats)
+    return {'what': 'DWA step, 21 × 41 samples, 3 s at 0.1 s, 250²', 'median_ms': statistics.median(times),
+            'target_ms': 2.0}
+
+
+def mapper_rows(repeats=30) -> list[dict]:
+    from uv_planning.grid import GridSpec
+    from uv_planning.mapping import MapperConfig, OccupancyMapper
+    from uv_sim.radar import Radar, RadarConfig
+    from uv_sim.scene import load_scene
+    scene = load_scene(ROOT / 'config' / 'scenes' / 'fig3b.yaml')
+    radar = Radar(RadarConfig())
+    rows = []
+    for n, res in ((250, 0.1), (1000, 0.025)):
+        spec = GridSpec.from_bounds(-2.5, -2.5, 22.5, 22.5, res)
+        m = OccupancyMapper(spec, MapperConfig())
+        poses = [(2.0 + 0.3 * k, 2.0 + 0.3 * k, 0.8) for k in range(repeats)]
+        scans = [radar.scan(scene.geometry, *p) for p in poses]
+        times = []
+        for p, r in zip(poses, scans):
+            t = time.perf_counter()
+            m.integrate_scan(*p, radar.body_angles_rad, r, 10.0)
+            m.costmap()
+            times.append((time.perf_counter() - t) * 1e3)
+        rows.append({'what': f'mapper: 360-beam scan + virtual obstacles + costmap, {n}²',
+                     'median_ms': statistics.median(times), 'target_ms': 5.0 if n == 250 else None})
+    return rows
+
+
+def closed_loop_rows() -> list[dict]:
+    from uv_sim.scenario import run_scenario
+    rows = []
+    for scene in ('fig3a', 'fig3b', 'fig3c', 'fig3d'):
+        r = run_scenario(ROOT / 'config' / 'scenes' / f'{scene}.yaml', timeout_s=300)
+        rows.append({'scene': scene, 'reached': r.reached_goal, 'sim_s': r.sim_time_s,
+                     'wall_s': r.wall_time_s, 'x_real_time': r.sim_time_s / r.wall_time_s})
+    return rows
+
+
+def astar_lines() -> list[str]:
+    lines = ['## A*', '', '| grid | planner | median [ms] | spread [ms] | expansions | cost / optimum '
+             '| time / pyastar2d |', '| --- | --- | --- | --- | --- | --- | --- |']
+    for r in astar_rows():
+        exp = '' if r['expansions'] is None else str(r['expansions'])
+        lines.append(f"| {r['grid']} | {r['planner']} | {r['median_ms']:.1f} | {r['spread_ms']} | {exp} "
+                     f"| {r['cost_vs_opt']:.4f} | {r['ratio_pyastar2d']:.2f} |")
+        print(lines[-1], flush=True)
+    fp = first_plan_in_fresh_process()
+    return lines + ['', f"First 1000² plan in a fresh process (import included): cold cache "
+                    f"{fp['cold']:.0f} ms, warm cache {fp['warm']:.0f} ms (target ≤ 1000 ms warm).", '']
+
+
+def local_lines() -> list[str]:
+    lines = ['## DWA and mapper', '', '| what | median [ms] | target [ms] |', '| --- | --- | --- |']
+    for r in [dwa_row(), *mapper_rows()]:
+        lines.append(f"| {r['what']} | {r['median_ms']:.2f} | {r['target_ms'] or '—'} |")
+        print(lines[-1], flush=True)
+    return lines + ['']
+
+
+def loop_lines() -> list[str]:
+    lines = ['## Closed loop (run_scenario, all nodes in one process)', '',
+             '| scene | reached | sim [s] | wall [s] | × real time (target 50) |',
+             '| --- | --- | --- | --- | --- |']
+    for r in closed_loop_rows():
+        lines.append(f"| {r['scene']} | {r['reached']} | {r['sim_s']:.1f} | {r['wall_s']:.1f} "
+                     f"| {r['x_real_time']:.1f} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+SECTIONS = {'astar': astar_lines, 'local': local_lines, 'loop': loop_lines}
+
+
+def main(sections: list[str]) -> None:
+    """Run the sections asked for (default all); rewrite bench/README.md when all ran."""
+    lines = [f'Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, '
+             f'Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}', '']
+    for name in sections or list(SECTIONS):
+        lines += SECTIONS[name]()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    lines += ['', f'Peak memory of the benchmark process: {peak:.0f} MiB.']
+    text = '\n'.join(lines)
+    print(text)
+    if not sections:
+        Path(__file__).with_name('README.md').write_text(
+            '# Benchmarks\n\nRegenerate with `make bench` (this file is rewritten).\n\n' + text + '\n')
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:])
