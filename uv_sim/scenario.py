@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uv_sim.metrics import trajectory_metrics  # noqa: E402
+from uv_sim.metrics import trajectory_metrics
 
 NODE_NAMES = ('vehicle_sim', 'mapper', 'planner', 'regulator')
 
