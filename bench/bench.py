@@ -103,24 +103,37 @@ def astar_rows(sizes=(250, 1000, 2000), repeats=10) -> list[dict]:
             cost_int = free.astype(np.int32)
             goal = (n - 1, n - 1)
             reps = repeats if n <= 1000 else max(repeats // 2, 3)
+            ws_octile, ws_paper = A.AStarWorkspace(), A.AStarWorkspace()
             cands = {
-                'uv_navigation octile': lambda m=mult, g=goal: A.astar(m, (0, 0), g, 'octile', True),
-                'uv_navigation paper': lambda m=mult, g=goal: A.astar(m, (0, 0), g, 'paper', True),
+                # The planner node keeps one workspace per map; "fresh" allocates it every call.
+                'uv_navigation octile': lambda m=mult, g=goal, ws=ws_octile: A.astar(
+                    m, (0, 0), g, 'octile', True, workspace=ws),
+                'uv_navigation octile, fresh buffers': lambda m=mult, g=goal: A.astar(
+                    m, (0, 0), g, 'octile', True),
+                'uv_navigation paper': lambda m=mult, g=goal, ws=ws_paper: A.astar(
+                    m, (0, 0), g, 'paper', True, workspace=ws),
                 'pyastar2d (C++)': lambda w=w32, g=goal: pyastar2d.astar_path(w, (0, 0), g, allow_diagonal=True),
                 'tcod (C, 10/14)': lambda c=cost_int, g=goal: tcod.path.path2d(
                     c, start_points=[(0, 0)], end_points=[g], cardinal=10, diagonal=14),
             }
             if n <= 250:
                 cands['python-pathfinding'] = lambda f=free: pathfinding_path(f)
+            outs = {name: fn() for name, fn in cands.items()}    # warm (numba compile, caches)
+            times = {name: [] for name in cands}
+            for rep in range(reps):                               # interleaved: same machine state
+                for name, fn in cands.items():
+                    if 'pathfinding' in name and rep >= 3:
+                        continue
+                    t = time.perf_counter()
+                    fn()
+                    times[name].append((time.perf_counter() - t) * 1e3)
             results = {}
-            for name, fn in cands.items():
-                fn()                                          # warm (numba compile, caches)
-                times, out = timed(fn, reps if 'pathfinding' not in name else 3)
+            for name, out in outs.items():
                 if isinstance(out, A.PlanResult):
                     path, exp = out.cells, out.expansions
                 else:
                     path, exp = np.asarray(out), None
-                results[name] = (times, cost_10_14(path), exp)
+                results[name] = (times[name], cost_10_14(path), exp)
             ref = statistics.median(results['pyastar2d (C++)'][0])
             for name, (times, cost, exp) in results.items():
                 med = statistics.median(times)
@@ -194,6 +207,39 @@ def mapper_rows(repeats=30) -> list[dict]:
     return rows
 
 
+def sim_alone_row(wall_s: float = 5.0) -> dict:
+    """vehicle_sim at real_time_factor 0 with a /clock subscriber: simulated / wall seconds."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from uv_sim.scenario import make_executor
+    from uv_sim.vehicle_sim_node import VehicleSimNode
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = VehicleSimNode(context=ctx, parameter_overrides=[
+        Parameter('scene_file', value=str(ROOT / 'config' / 'scenes' / 'fig3d.yaml')),
+        Parameter('publish_clock', value=True), Parameter('real_time_factor', value=0.0)])
+    probe = rclpy.create_node('bench_probe', context=ctx)
+    clock = []
+    probe.create_subscription(Clock, '/clock', lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), 50)
+    ex = make_executor(ctx)
+    ex.add_node(node)
+    ex.add_node(probe)
+    while not clock:
+        ex.spin_once(timeout_sec=0.1)
+    sim0, t0 = clock[-1], time.perf_counter()
+    while time.perf_counter() - t0 < wall_s:
+        ex.spin_once(timeout_sec=0.1)
+    rate = (clock[-1] - sim0) / (time.perf_counter() - t0)
+    ex.shutdown()
+    probe.destroy_node()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return {'scene': 'vehicle_sim alone', 'reached': '—', 'sim_s': clock[-1] - sim0, 'wall_s': wall_s,
+            'x_real_time': rate}
+
+
 def closed_loop_rows() -> list[dict]:
     from uv_sim.scenario import run_scenario
     rows = []
@@ -207,11 +253,19 @@ def closed_loop_rows() -> list[dict]:
 def astar_lines() -> list[str]:
     lines = ['## A*', '', '| grid | planner | median [ms] | spread [ms] | expansions | cost / optimum '
              '| time / pyastar2d |', '| --- | --- | --- | --- | --- | --- | --- |']
-    for r in astar_rows():
+    rows = astar_rows()
+    for r in rows:
         exp = '' if r['expansions'] is None else str(r['expansions'])
         lines.append(f"| {r['grid']} | {r['planner']} | {r['median_ms']:.1f} | {r['spread_ms']} | {exp} "
                      f"| {r['cost_vs_opt']:.4f} | {r['ratio_pyastar2d']:.2f} |")
         print(lines[-1], flush=True)
+    med = {(r['grid'], r['planner']): r['median_ms'] for r in rows}
+    ours, rand, maze = 'uv_navigation octile', '1000² random 20 %', '1000² maze'
+    lines += ['', 'Targets (issue 5), from this run: 1000² random, octile / pyastar2d = '
+              f"{med[rand, ours] / med[rand, 'pyastar2d (C++)']:.2f} (≤ 1.5), octile / tcod = "
+              f"{med[rand, ours] / med[rand, 'tcod (C, 10/14)']:.2f} (≤ 0.5); 1000² maze "
+              f'{med[maze, ours]:.1f} ms (≤ 150).']
+    print(lines[-1], flush=True)
     fp = first_plan_in_fresh_process()
     return lines + ['', f"First 1000² plan in a fresh process (import included): cold cache "
                     f"{fp['cold']:.0f} ms, warm cache {fp['warm']:.0f} ms (target ≤ 1000 ms warm).", '']
@@ -229,7 +283,7 @@ def loop_lines() -> list[str]:
     lines = ['## Closed loop (run_scenario, all nodes in one process)', '',
              '| scene | reached | sim [s] | wall [s] | × real time (target 50) |',
              '| --- | --- | --- | --- | --- |']
-    for r in closed_loop_rows():
+    for r in [*closed_loop_rows(), sim_alone_row()]:
         lines.append(f"| {r['scene']} | {r['reached']} | {r['sim_s']:.1f} | {r['wall_s']:.1f} "
                      f"| {r['x_real_time']:.1f} |")
         print(lines[-1], flush=True)

@@ -139,3 +139,43 @@ def test_soft_cost_makes_paths_keep_away():
     cm[8:13, 13:28] = np.maximum(cm[8:13, 13:28], 60)
     res = A.plan_on_costmap(cm, (10, 0), (10, 40), 0.1, A.AStarConfig(soft_cost_weight=5.0))
     assert not np.any(cm[res.cells[:, 0], res.cells[:, 1]] > 0)
+
+
+def test_a_reused_workspace_gives_the_same_plans_as_fresh_buffers():
+    ws = A.AStarWorkspace()
+    for seed in range(24):
+        n = (17, 30, 41)[seed % 3]                              # shape changes reallocate
+        mult = random_grid(seed, n=n, density=0.2, soft=seed % 2 == 0)
+        heuristic = ('octile', 'euclidean', 'paper')[seed % 3]
+        try:
+            fresh = A.astar(mult, (0, 0), (n - 1, n - 1), heuristic)
+        except A.NoPath:
+            with pytest.raises(A.NoPath):
+                A.astar(mult, (0, 0), (n - 1, n - 1), heuristic, workspace=ws)
+            continue
+        reused = A.astar(mult, (0, 0), (n - 1, n - 1), heuristic, workspace=ws)
+        assert np.array_equal(reused.cells, fresh.cells)
+        assert reused.cost == fresh.cost and reused.expansions == fresh.expansions
+
+
+def test_workspace_generation_wraps_without_stale_cells():
+    ws = A.AStarWorkspace()
+    mult = np.ones((12, 12))
+    A.astar(mult, (0, 0), (11, 11), workspace=ws)
+    ws._generation = np.iinfo(np.int32).max - 2                 # the next search reallocates
+    mult[:, 6] = np.inf
+    mult[11, 6] = 1.0
+    res = A.astar(mult, (0, 0), (0, 11), workspace=ws)
+    assert res.cost == pytest.approx(dijkstra_cost(mult, (0, 0), (0, 11)))
+
+
+def test_large_open_list_grows_the_heap_and_stays_optimal():
+    rng = np.random.default_rng(7)
+    mult = 1.0 + rng.random((120, 120)) * 3.0                   # all distinct f: every push heaps
+    mult[rng.random(mult.shape) < 0.1] = np.inf
+    mult[0, 0] = mult[-1, -1] = 1.0
+    ws = A.AStarWorkspace()
+    ws.heap = np.empty(32, np.int64)
+    res = A.astar(mult, (0, 0), (119, 119), 'dijkstra', workspace=ws)
+    assert ws.heap.shape[0] > 32
+    assert res.cost == pytest.approx(dijkstra_cost(mult, (0, 0), (119, 119)), rel=1e-12)

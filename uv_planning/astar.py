@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
@@ -94,6 +93,25 @@ class PlanResult:
 # --------------------------------------------------------------------------------------------
 # The search kernel (compiled)
 # --------------------------------------------------------------------------------------------
+#
+# How it is fast (each trick keeps the search exact):
+#
+# * The multiplier grid is padded with one ring of impassable cells, so a neighbour is
+#   ``cur + offset`` with no bounds test.
+# * ``g`` and the parents live in a reusable :class:`AStarWorkspace`; a generation stamp per
+#   cell says whether they belong to this search, so nothing of size "all cells" is reset.
+# * The open list is a binary heap of (key, cell) int64 pairs.  The key is the bit pattern of
+#   f = g + h: for f >= 0 it orders exactly as the float does.  Taking the root walks the hole
+#   down along the smaller child without a data-dependent branch (sentinel keys past the end)
+#   and then lets the last entry climb back up.
+# * A neighbour whose f equals the current f goes on a LIFO stack instead of the heap: every
+#   stack entry has that same f, and the stack is only taken from while the heap's root is not
+#   smaller, so it always holds a least-f cell (also with the inconsistent ``paper`` h, whose f
+#   can drop: such a neighbour goes to the heap and comes out first).  Taking the newest stack
+#   entry first prefers the deeper cell among ties.
+
+_MAX_KEY = np.iinfo(np.int64).max
+
 
 @njit(cache=True)
 def heuristic_cost(dr: int, dc: int, kind: int) -> float:
@@ -109,105 +127,122 @@ def heuristic_cost(dr: int, dc: int, kind: int) -> float:
 
 
 @njit(cache=True)
-def _heap_less(fk: np.ndarray, gk: np.ndarray, i: int, j: int) -> bool:
-    # Lower f first; among equal f the deeper node (larger g) first.
-    return fk[i] < fk[j] or (fk[i] == fk[j] and gk[i] > gk[j])
+def _heap_pop(heap: np.ndarray, size: int) -> int:
+    """Remove the root of a heap of ``size`` (key, cell) pairs; return its cell."""
+    cell = heap[1]
+    size -= 1
+    last_key, last_cell = heap[2 * size], heap[2 * size + 1]
+    heap[2 * size] = _MAX_KEY                       # sentinels: a missing child never wins
+    heap[2 * size + 2] = _MAX_KEY
+    i, child = 0, 1
+    while child < size:
+        child += heap[2 * child + 2] < heap[2 * child]
+        heap[2 * i], heap[2 * i + 1] = heap[2 * child], heap[2 * child + 1]
+        i, child = child, 2 * child + 1
+    _heap_sift_up(heap, i, last_key, last_cell)
+    return cell
 
 
 @njit(cache=True)
-def _heap_swap(fk: np.ndarray, gk: np.ndarray, nk: np.ndarray, i: int, j: int) -> None:
-    fk[i], fk[j] = fk[j], fk[i]
-    gk[i], gk[j] = gk[j], gk[i]
-    nk[i], nk[j] = nk[j], nk[i]
+def _heap_sift_up(heap: np.ndarray, i: int, key: int, cell: int) -> None:
+    """Put (key, cell) at slot ``i`` and let it climb to its place."""
+    while i > 0:
+        parent = (i - 1) >> 1
+        if key >= heap[2 * parent]:
+            break
+        heap[2 * i], heap[2 * i + 1] = heap[2 * parent], heap[2 * parent + 1]
+        i = parent
+    heap[2 * i], heap[2 * i + 1] = key, cell
 
 
 @njit(cache=True)
-def astar_search(step_mult: np.ndarray, start: int, goal: int, heuristic: int,
-                 allow_corner_cutting: bool, max_expansions: int):
-    """The paper's A* steps 1–3 on a grid of step-cost multipliers (``inf`` = impassable).
+def _grown(a: np.ndarray, used: int) -> np.ndarray:
+    out = np.empty(2 * a.shape[0], a.dtype)
+    out[:used] = a[:used]
+    return out
 
-    Cells are flat row-major indices.  Returns ``(status, parent, g_goal, expansions)`` with status
-    0 found, 1 open list empty (no path), 2 expansion budget spent.
+
+@njit(cache=True)
+def astar_search(mult: np.ndarray, width: int, g: np.ndarray, parent: np.ndarray,
+                 stamp: np.ndarray, generation: int, heap: np.ndarray, start: int, goal: int,
+                 heuristic: int, allow_corner_cutting: bool, max_expansions: int):
+    """The paper's A* steps 1–3 on a padded, flattened grid of step-cost multipliers.
+
+    ``mult`` is row-major with ``width`` columns and an impassable (``inf``) border ring.
+    ``g``/``parent`` entries count only where ``stamp == generation`` (open) or
+    ``generation + 1`` (closed).  Returns ``(status, g_goal, expansions, heap)``: status 0 found,
+    1 open list empty (no path), 2 expansion budget spent; ``heap`` may have been grown.
     """
-    h_, w_ = step_mult.shape
-    n = h_ * w_
-    mult = step_mult.ravel()
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    closed = np.zeros(n, np.bool_)
-    cap = 1024
-    fk = np.empty(cap)
-    gk = np.empty(cap)
-    nk = np.empty(cap, np.int64)
-    size = 0
-    gr, gc = goal // w_, goal % w_
-    dr8 = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
-    dc8 = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    w = width
+    offsets = np.array([-w, w, -1, 1, -w - 1, -w + 1, w - 1, w + 1])
+    side_a = np.array([0, 0, 0, 0, -w, -w, w, w])            # the two cells a diagonal passes
+    side_b = np.array([0, 0, 0, 0, -1, 1, -1, 1])
+    d_row = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    d_col = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    f_bits = np.empty(1)
+    f_key = f_bits.view(np.int64)
+    closed = generation + 1
+    goal_r, goal_c = goal // w, goal % w
+    stack = np.empty(64, np.int64)
+    top = 0
     # Step 1: the starting cell goes to the open list.
-    g[start] = 0.0
-    fk[0], gk[0], nk[0] = heuristic_cost(start // w_ - gr, start % w_ - gc, heuristic), 0.0, start
+    g[start], parent[start], stamp[start] = 0.0, -1, generation
+    f_bits[0] = heuristic_cost(start // w - goal_r, start % w - goal_c, heuristic)
+    heap[0], heap[1] = f_key[0], start
     size = 1
+    f_cur = heap[0]
     expansions = 0
-    while size > 0:
-        # Step 2a: the open cell with the least f becomes current (heap root).
-        cur, gcur = nk[0], gk[0]
-        size -= 1
-        if size > 0:
-            fk[0], gk[0], nk[0] = fk[size], gk[size], nk[size]
-            i = 0
-            while True:
-                lft, rgt, m = 2 * i + 1, 2 * i + 2, i
-                if lft < size and _heap_less(fk, gk, lft, m):
-                    m = lft
-                if rgt < size and _heap_less(fk, gk, rgt, m):
-                    m = rgt
-                if m == i:
-                    break
-                _heap_swap(fk, gk, nk, i, m)
-                i = m
-        # Step 2b: current moves to the closed list (stale heap entries are skipped).
-        if closed[cur] or gcur > g[cur]:
+    while size > 0 or top > 0:
+        # Step 2a: the open cell with the least f becomes current.
+        if top > 0 and (size == 0 or f_cur <= heap[0]):
+            top -= 1
+            cur = stack[top]
+        else:
+            f_cur = heap[0]
+            cur = _heap_pop(heap, size)
+            size -= 1
+        # Step 2b: current moves to the closed list (stale open entries are skipped).
+        if stamp[cur] == closed:
             continue
-        closed[cur] = True
+        stamp[cur] = closed
+        g_cur = g[cur]
         if cur == goal:
-            return 0, parent, g[goal], expansions
+            return 0, g_cur, expansions, heap
         expansions += 1
         if expansions > max_expansions:
-            return 2, parent, np.inf, expansions
-        r, c = cur // w_, cur % w_
+            return 2, np.inf, expansions, heap
+        if 2 * size + 20 > heap.shape[0]:
+            heap = _grown(heap, 2 * size)
+        if top + 8 > stack.shape[0]:
+            stack = _grown(stack, top)
+        row = cur // w
+        col = cur - row * w
         # Step 2c: the eight neighbours.
         for k in range(8):
-            nr, nc = r + dr8[k], c + dc8[k]
-            if nr < 0 or nr >= h_ or nc < 0 or nc >= w_:
+            nb = cur + offsets[k]
+            m = mult[nb]
+            if m == np.inf or stamp[nb] == closed:       # 2c-i: obstacle or closed: ignored
                 continue
-            nb = nr * w_ + nc
-            if closed[nb] or mult[nb] == np.inf:           # 2c-i: obstacle or closed: ignored
-                continue
-            diagonal = k >= 4
-            if diagonal and not allow_corner_cutting:
-                if mult[r * w_ + nc] == np.inf or mult[nr * w_ + c] == np.inf:
+            if k < 4:
+                g_new = g_cur + STRAIGHT_COST * m
+            else:
+                if not allow_corner_cutting and (mult[cur + side_a[k]] == np.inf
+                                                 or mult[cur + side_b[k]] == np.inf):
                     continue
-            step = (DIAGONAL_COST if diagonal else STRAIGHT_COST) * mult[nb]
-            gn = g[cur] + step
-            if gn < g[nb]:                                 # 2c-ii/iii: new or cheaper parent
-                g[nb] = gn
-                parent[nb] = cur
-                if size == cap:
-                    cap *= 2
-                    fk2, gk2, nk2 = np.empty(cap), np.empty(cap), np.empty(cap, np.int64)
-                    fk2[:size], gk2[:size], nk2[:size] = fk[:size], gk[:size], nk[:size]
-                    fk, gk, nk = fk2, gk2, nk2
-                j = size
-                fk[j], gk[j], nk[j] = gn + heuristic_cost(nr - gr, nc - gc, heuristic), gn, nb
+                g_new = g_cur + DIAGONAL_COST * m
+            if stamp[nb] == generation and g_new >= g[nb]:
+                continue
+            g[nb], parent[nb], stamp[nb] = g_new, cur, generation   # 2c-ii/iii: new or cheaper
+            f_bits[0] = g_new + heuristic_cost(row + d_row[k] - goal_r, col + d_col[k] - goal_c,
+                                               heuristic)
+            if f_key[0] == f_cur:
+                stack[top] = nb
+                top += 1
+            else:
+                _heap_sift_up(heap, size, f_key[0], nb)
                 size += 1
-                while j > 0:
-                    p = (j - 1) // 2
-                    if not _heap_less(fk, gk, j, p):
-                        break
-                    _heap_swap(fk, gk, nk, j, p)
-                    j = p
     # Step 2d: the open list is empty and the goal was not reached.
-    return 1, parent, np.inf, expansions
+    return 1, np.inf, expansions, heap
 
 
 @njit(cache=True)
@@ -226,9 +261,37 @@ def _trace(parent: np.ndarray, goal: int) -> np.ndarray:
     return out
 
 
+class AStarWorkspace:
+    """Buffers of one grid shape, kept between searches (the planner replans on one map).
+
+    Reusing them saves allocating and faulting in ~20 bytes per cell on every plan; a fresh
+    workspace per call gives the same paths.  Not thread-safe: one per planner.
+    """
+
+    def __init__(self) -> None:
+        self.shape: tuple[int, int] | None = None
+        self.heap = np.empty(1 << 14, np.int64)
+        self._generation = 0
+
+    def prepare(self, step_mult: np.ndarray) -> int:
+        """Copy ``step_mult`` inside the impassable border; return this search's generation."""
+        h, w = step_mult.shape
+        if self.shape != (h, w) or self._generation >= np.iinfo(np.int32).max - 2:
+            self.shape = (h, w)
+            self.padded = np.full((h + 2, w + 2), IMPASSABLE)
+            n = (h + 2) * (w + 2)
+            self.g = np.empty(n)
+            self.parent = np.empty(n, np.int32)
+            self.stamp = np.zeros(n, np.int32)
+            self._generation = 0
+        self.padded[1:-1, 1:-1] = step_mult
+        self._generation += 2
+        return self._generation
+
+
 def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
           heuristic: str = 'octile', allow_corner_cutting: bool = False,
-          max_expansions: int = 5_000_000) -> PlanResult:
+          max_expansions: int = 5_000_000, workspace: AStarWorkspace | None = None) -> PlanResult:
     """A* between two cells of a multiplier grid (``inf`` impassable).
 
     Raises:
@@ -243,16 +306,19 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
             raise exc(f'{name} cell ({r}, {c}) is impassable')
     if heuristic not in HEURISTICS:
         raise ValueError(f'unknown heuristic {heuristic!r}; expected one of {sorted(HEURISTICS)}')
-    s, g = start[0] * w + start[1], goal[0] * w + goal[1]
-    status, parent, cost, expansions = astar_search(
-        np.ascontiguousarray(step_mult, np.float64), s, g, HEURISTICS[heuristic],
-        allow_corner_cutting, max_expansions)
+    ws = workspace if workspace is not None else AStarWorkspace()
+    generation = ws.prepare(step_mult)
+    pw = w + 2
+    s, g = (start[0] + 1) * pw + start[1] + 1, (goal[0] + 1) * pw + goal[1] + 1
+    status, cost, expansions, ws.heap = astar_search(
+        ws.padded.ravel(), pw, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
+        HEURISTICS[heuristic], allow_corner_cutting, max_expansions)
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} cells expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    flat = _trace(parent, g)
-    return PlanResult(cells=np.stack([flat // w, flat % w], axis=1), cost=float(cost),
+    flat = _trace(ws.parent, g)
+    return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
                       expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
 
 
@@ -274,6 +340,7 @@ def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block
 
 def _escape_region(blocked: np.ndarray, start: tuple[int, int]) -> np.ndarray:
     """The 8-connected patch of blocked (but not sensed) cells holding the start."""
+    from scipy import ndimage  # here, not at the top: it adds ~0.25 s to the first plan
     labels, _ = ndimage.label(blocked, structure=np.ones((3, 3)))
     return labels == labels[start]
 
@@ -298,7 +365,8 @@ def nearest_passable(mult: np.ndarray, cell: tuple[int, int], radius_cells: int
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                     resolution_m: float, config: AStarConfig,
-                    extra_blocked: np.ndarray | None = None) -> PlanResult:
+                    extra_blocked: np.ndarray | None = None,
+                    workspace: AStarWorkspace | None = None) -> PlanResult:
     """Plan from ``start`` to ``goal`` (cells) on ``/costmap`` values.
 
     * Start on a virtual obstacle or visited mark (the vehicle drifted inside the passing
@@ -309,6 +377,8 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
     * Goal impassable: the nearest passable cell within ``goal_tolerance_m`` is used instead, else
       GoalOccupied.
     * Visited marks that leave no path are ignored (so they never cut the vehicle off).
+
+    Pass the same ``workspace`` to every call on one map to reuse its buffers.
     """
     h, w = costmap.shape
     if not (0 <= start[0] < h and 0 <= start[1] < w):
@@ -337,7 +407,7 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
                 continue
         try:
             result = astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
-                           config.max_expansions)
+                           config.max_expansions, workspace)
         except (NoPath, GoalOccupied) as exc:
             last_error = exc
             continue

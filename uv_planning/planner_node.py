@@ -115,6 +115,7 @@ class PlannerNode(Node):
             raise ValueError(f'parameter heuristic: {p["heuristic"]!r} is not one of '
                              f'{sorted(A.HEURISTICS)}')
         self.p = p
+        self.astar_workspace = A.AStarWorkspace()
         self.astar_cfg = A.AStarConfig(
             heuristic=p['heuristic'], allow_corner_cutting=p['allow_corner_cutting'],
             unknown_cost=p['unknown_cost'], soft_cost_weight=p['soft_cost_weight'],
@@ -213,7 +214,7 @@ class PlannerNode(Node):
         t0 = time.perf_counter()
         try:
             result = A.plan_on_costmap(self.costmap, start, goal, self.spec.resolution, self.astar_cfg,
-                                       self.margin_mask)
+                                       self.margin_mask, self.astar_workspace)
         except A.PlanningError as exc:
             self.planning_ms.append((time.perf_counter() - t0) * 1e3)
             self.fail(type(exc).__name__, str(exc))
