@@ -18,6 +18,8 @@ planner:
     replan_rate_hz: 1.0                 # periodic replanning at most this often [Hz]; 0 = off [0 .. 100]
     replan_deviation_m: 1.0             # replan when farther than this from the path [m] [0.01 .. 100]
     switch_margin: 0.1                  # a periodic plan must be this fraction cheaper to replace the path [0 .. 1]
+    pose_wait_s: 1.0                    # a costmap stamped at most this far ahead of the odometry waits for it [s] [0 .. 10]
+    costmap_timeout_s: 2.0              # without a /costmap this long, replan on the control timer [s] [0.1 .. 3600]
     control_rate_hz: 10.0               # /local_plan rate [Hz] [0.1 .. 100]
     max_speed_mps: 1.0                  # DWA speed limit [m/s] [0.01 .. 10]
     max_yaw_rate_radps: 0.8             # DWA yaw-rate limit [rad/s] [0.01 .. 10]

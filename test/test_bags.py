@@ -94,6 +94,7 @@ def path_points(msg):
 
 
 def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded, ros):
+    from nav_msgs.msg import OccupancyGrid
     from nav_msgs.msg import Path as PathMsg
 
     from uv_planning.mapper_node import MapperNode
@@ -108,22 +109,28 @@ def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded, ros
     probe = ros.node('probe')
     replayed = []
     probe.create_subscription(PathMsg, '/plan', lambda m: replayed.append(path_points(m)), LATCHED)
+    maps = {}
+    probe.create_subscription(OccupancyGrid, '/costmap', lambda m: maps.setdefault(
+        (m.header.stamp.sec, m.header.stamp.nanosec), bytes(np.asarray(m.data, np.int8))), 1000)
     assert ros.spin_until(lambda: planner.count_publishers('/costmap') > 0, 5)
     play = ros.add(BagPlayNode(context=ros.context, parameter_overrides=[
         Parameter('bag', value=str(bag)), Parameter('clock', value=True), Parameter('rate', value=2.0),
         Parameter('topics', value=['/scan', '/odom', '/goal_pose'])]))
     assert ros.spin_until(lambda: play.done, 120)
     ros.spin_until(lambda: planner.reached, 5)
-    assert len(replayed) >= len(recorded_plans) >= 2
-    # The first plan (goal received, first map) is the same, cell for cell ...
-    assert replayed[0].shape == recorded_plans[0].shape and np.allclose(replayed[0], recorded_plans[0])
-    # ... later ones run on maps built from the same scans but published at other instants: each
-    # recorded plan has a replayed one in the same corridor (not yet cell for cell; issue 8 note).
-    for rec in recorded_plans[1:]:
-        def hausdorff(a, b):
-            d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-            return max(d.min(axis=1).max(), d.min(axis=0).max())
-        assert min(hausdorff(rec, r) for r in replayed if len(r)) <= 1.5
+    # The mapper rebuilds every recorded costmap, stamp for stamp and cell for cell ...
+    recorded_maps = [deserialize(m) for m in read_messages(bag, ['/costmap'])]
+    assert len(recorded_maps) > 50
+    for m in recorded_maps:
+        key = (m.header.stamp.sec, m.header.stamp.nanosec)
+        assert maps.get(key) == bytes(np.asarray(m.data, np.int8)), f'costmap at {key}'
+    # ... and the planner makes the same plans in the same order (the replay may add the plans of
+    # scans recorded after the recording's last /plan).
+    print(f'{len(recorded_maps)} costmaps, {len(recorded_plans)} recorded plans, {len(replayed)} replayed')
+    assert len(recorded_plans) >= 2
+    assert len(replayed) >= len(recorded_plans), (len(replayed), len(recorded_plans))
+    for k, (rec, rep) in enumerate(zip(recorded_plans, replayed)):
+        assert rec.shape == rep.shape and np.array_equal(rec, rep), f'plan {k} of {len(recorded_plans)} differs'
 
 
 def test_picture_of_a_recorded_run(recorded, tmp_path):

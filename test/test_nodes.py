@@ -125,24 +125,23 @@ def test_mapper_node_publishes_latched_maps_and_survives_bad_scans(ros):
     assert ros.spin_until(lambda: mapper.count_publishers('/scan') and scan_pub.get_subscription_count(), 5)
     ranges = np.full(360, np.inf)
     ranges[170:190] = 3.0                                        # a wall 3 m behind (angle ±π)
-    for k in range(3):
-        odom_pub.publish(make_odom(5.0, 5.0, stamp=(1, k)))
-    ros.spin_until(lambda: len(mapper.poses._t) >= 3, 5)
+    for k in range(4):
+        odom_pub.publish(make_odom(5.0, 5.0, stamp=(1 + k // 2, 500_000_000 * (k % 2))))
+    ros.spin_until(lambda: len(mapper.poses._t) >= 4, 5)
     bad = make_scan(ranges[:100])
     bad.angle_max = 3.0                                          # 100 ranges for other angles
-    sent = [bad, make_scan(np.full(360, np.nan), stamp=(1, 1)), make_scan(ranges, frame='laser')]
-    sent += [make_scan(ranges, stamp=(1, 1)) for _ in range(3)]
+    sent = [bad, make_scan(np.full(360, np.nan), stamp=(1, 0)), make_scan(ranges, frame='laser')]
+    sent += [make_scan(ranges, stamp=(1 + k // 2, 500_000_000 * (k % 2))) for k in range(4)]
     for k, msg in enumerate(sent):                               # one at a time: best effort
         scan_pub.publish(msg)
         assert ros.spin_until(lambda k=k: mapper.scans + mapper.dropped > k, 5)
-    assert mapper.scans == 4 and mapper.mapper.occupied.any()
+    assert mapper.scans == 5 and mapper.mapper.occupied.any()
     assert mapper.dropped == 2
-    ros.spin_until(lambda: not mapper.changed, 5)
     late = ros.node('late')
     maps = []
     late.create_subscription(OccupancyGrid, '/costmap', maps.append, LATCHED)
-    assert ros.spin_until(lambda: maps, 10)
-    assert maps[-1].header.frame_id == 'map' and 100 in np.asarray(maps[-1].data)
+    assert ros.spin_until(lambda: maps and maps[-1].header.stamp.nanosec == 500_000_000, 10)
+    assert maps[-1].header.frame_id == 'map' and 100 in np.asarray(maps[-1].data)   # stamped by the scan
 
 
 def test_planner_node_plans_and_reports_unreachable(ros):
@@ -165,13 +164,15 @@ def test_planner_node_plans_and_reports_unreachable(ros):
     h.create_subscription(DiagnosticArray, '/diagnostics', diags.append, RELIABLE_10)
     spec = GridSpec.from_bounds(0, 0, 10, 10, 0.1)
     cm = np.zeros(spec.shape, np.int8)
-    cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
-    assert ros.spin_until(lambda: goal_pub.get_subscription_count() and planner.costmap is not None, 5)
+    assert ros.spin_until(lambda: goal_pub.get_subscription_count() and odom_pub.get_subscription_count(), 5)
     odom_pub.publish(make_odom(1.0, 1.0))
+    assert ros.spin_until(lambda: planner.pose is not None, 5)
+    # Stamped by another clock than the odometry: taken at once, at the latest pose.
+    cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
+    assert ros.spin_until(lambda: planner.costmap is not None, 5)
     goal = PoseStamped()
     goal.header.frame_id = 'map'
     goal.pose.position.x, goal.pose.position.y = 8.0, 8.0
-    ros.spin_until(lambda: planner.pose is not None, 5)
     goal_pub.publish(goal)
     assert ros.spin_until(lambda: plans and len(plans[-1].poses) > 10 and local and local[-1].poses, 10)
     assert plans[-1].header.frame_id == 'map' and local[-1].header.frame_id == 'map'

@@ -1,13 +1,20 @@
 """``mapper``: occupancy grid and costmap from the radar.
 
 Subscribes ``/scan`` (sensor-data QoS) and ``/odom``; publishes ``/map`` and ``/costmap``
-(transient local, at most ``publish_rate_hz``, only when something changed) and ``/diagnostics``.
+(transient local) and ``/diagnostics``.
+
+Everything is keyed to message stamps, not to arrival order or timers, so that replaying a bag's
+``/scan`` and ``/odom`` rebuilds the same grids: a scan waits until odometry has caught up with
+its stamp and is integrated at the pose interpolated there; cell entries are counted from the
+odometry up to that stamp; the grids are published after the scan whose stamp is at least
+``1 / publish_rate_hz`` after the last publication, stamped with that scan's stamp.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -18,6 +25,9 @@ from uv_planning.conversions import grid_to_msg
 from uv_planning.grid import GridSpec
 from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
 from uv_sim import ros_common as rc
+
+MAX_PENDING_SCANS = 50        # scans waiting for odometry (5 s at 10 Hz)
+MAX_PENDING_ODOM = 10_000     # odometry samples waiting for a scan before they are counted anyway
 
 PARAMS = [
     rc.Param('resolution_m', 0.1, 'cell size [m]', 0.01, 10.0, read_only=True),
@@ -39,7 +49,7 @@ PARAMS = [
              read_only=True),
     rc.Param('visit_mark_threshold', 3, 'entries that mark a cell (paper: "several"); 0 = off',
              0, 1000),
-    rc.Param('publish_rate_hz', 2.0, 'most /map and /costmap publications per second [Hz]',
+    rc.Param('publish_rate_hz', 2.0, '/map and /costmap publications per second of scan time [Hz]',
              0.01, 100.0),
     rc.Param('pose_tolerance_s', 0.2, 'a scan without odometry this close to its stamp is dropped '
              '[s]', 0.0, 10.0),
@@ -58,17 +68,18 @@ class MapperNode(Node):
         self.mapper = OccupancyMapper(self.spec, self.mapper_config(p))
         self.p = p
         self.poses = PoseHistory()
-        self.changed = True
         self.scans = 0
         self.dropped = 0
-        self.pending_scan: LaserScan | None = None
+        self.pending_scans: deque[tuple[float, LaserScan]] = deque()    # waiting for odometry
+        self.pending_visits: deque[tuple[float, float, float]] = deque()  # (t, x, y) not counted yet
+        self.last_publish_s = -math.inf
         self.update_ms: list[float] = []
         self.map_pub = self.create_publisher(OccupancyGrid, '/map', rc.LATCHED)
         self.cost_pub = self.create_publisher(OccupancyGrid, '/costmap', rc.LATCHED)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
         self.create_subscription(LaserScan, '/scan', self.on_scan, rc.SENSOR)
         self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10)
-        self.timer = self.create_timer(1.0 / p['publish_rate_hz'], self.publish)
+        self.timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(self.on_parameters)
         self.get_logger().info(
             f'grid {self.spec.width}×{self.spec.height} cells of {self.spec.resolution:g} m over '
@@ -91,19 +102,25 @@ class MapperNode(Node):
             self.mapper.max_distance_m = cfg.passing_distance_m + cfg.soft_cost_distance_m
             self.mapper.distance_m[:] = self.mapper.max_distance_m
             self.mapper._update_distance(0, self.spec.height, 0, self.spec.width)
-        self.changed = True
 
     def on_odom(self, msg: Odometry) -> None:
-        """Keep the pose history and count cell entries."""
+        """Keep the pose history; integrate the scans it has caught up with."""
         o = rc.read_odometry(self, msg)
         if o is None:
             return
         self.poses.add(o.t_s, o.x, o.y, o.yaw)
-        if self.mapper.update_pose(o.x, o.y):
-            self.changed = True
-        scan, self.pending_scan = self.pending_scan, None
-        if scan is not None:
-            self.on_scan(scan)
+        self.pending_visits.append((o.t_s, o.x, o.y))
+        if len(self.pending_visits) > MAX_PENDING_ODOM:          # no scans for a long time
+            self.count_visits_until(self.pending_visits[-1][0] - 1.0)
+        while self.pending_scans and self.pending_scans[0][0] <= o.t_s:
+            stamp_s, scan = self.pending_scans.popleft()
+            self.integrate(scan, stamp_s)
+
+    def count_visits_until(self, t_s: float) -> None:
+        """Count the cell entries of the odometry stamped up to ``t_s``."""
+        while self.pending_visits and self.pending_visits[0][0] <= t_s:
+            _, x, y = self.pending_visits.popleft()
+            self.mapper.update_pose(x, y)
 
     def on_scan(self, msg: LaserScan) -> None:
         """Integrate a scan at the pose of its stamp."""
@@ -118,13 +135,18 @@ class MapperNode(Node):
                 f'{expected} angles', throttle_duration_sec=5.0)
             return
         stamp_s = rc.stamp_to_sec(msg.header.stamp)
-        if self.poses.latest_s is None or stamp_s > self.poses.latest_s:
-            self.pending_scan = msg                 # odometry has not caught up yet: wait for it
+        if self.poses.latest_s is None or stamp_s > self.poses.latest_s or self.pending_scans:
+            self.pending_scans.append((stamp_s, msg))     # odometry has not caught up: wait for it
+            if len(self.pending_scans) > MAX_PENDING_SCANS:
+                self.pending_scans.popleft()
+                self.dropped += 1
+                self.get_logger().warning('dropping /scan: no odometry up to its stamp',
+                                          throttle_duration_sec=5.0)
             return
         self.integrate(msg, stamp_s)
 
     def integrate(self, msg: LaserScan, stamp_s: float) -> None:
-        """Integrate a validated scan at the pose interpolated at its stamp."""
+        """Integrate a validated scan at the pose interpolated at its stamp; publish if due."""
         n = len(msg.ranges)
         pose = self.poses.at(stamp_s, self.p['pose_tolerance_s'])
         if pose is None:
@@ -133,20 +155,20 @@ class MapperNode(Node):
                                       throttle_duration_sec=5.0)
             return
         t0 = time.perf_counter()
+        self.count_visits_until(stamp_s)
         angles = msg.angle_min + msg.angle_increment * np.arange(n)
-        if self.mapper.integrate_scan(*pose, angles, np.asarray(msg.ranges, float), msg.range_max):
-            self.changed = True
+        self.mapper.integrate_scan(*pose, angles, np.asarray(msg.ranges, float), msg.range_max)
         self.update_ms.append((time.perf_counter() - t0) * 1e3)
         self.update_ms = self.update_ms[-100:]
         self.scans += 1
+        # 1 ms of slack so that a 10 Hz scan lands on a 2 Hz schedule despite stamp rounding.
+        if stamp_s - self.last_publish_s >= 1.0 / self.p['publish_rate_hz'] - 1e-3:
+            self.last_publish_s = stamp_s
+            self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', msg.header.stamp))
+            self.cost_pub.publish(grid_to_msg(self.mapper.costmap(), self.spec, 'map', msg.header.stamp))
 
-    def publish(self) -> None:
-        """Publish /map and /costmap when something changed, and the diagnostics."""
-        if self.changed:
-            self.changed = False
-            stamp = self.get_clock().now().to_msg()
-            self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', stamp))
-            self.cost_pub.publish(grid_to_msg(self.mapper.costmap(), self.spec, 'map', stamp))
+    def publish_diagnostics(self) -> None:
+        """Scans integrated and dropped, update time."""
         ms = self.update_ms
         level = rc.WARN if self.dropped and not self.scans else rc.OK
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(

@@ -3,12 +3,20 @@
 Subscribes ``/costmap``, ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient
 local, on change), ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and
 ``/diagnostics``.
+
+A* runs on costmap events, at the pose interpolated at the costmap's stamp (a costmap waits up to
+``pose_wait_s`` for odometry to reach its stamp), with the replanning clock read from those stamps:
+the plans are a function of the messages, not of when they arrive, so replaying a bag's ``/scan``
+and ``/odom`` through a fresh mapper and planner gives the recorded ``/plan`` again.  A goal stamped
+after the newest costmap is planned on the next one; an older goal (or one stamped 0) at once.
+Without a costmap for ``costmap_timeout_s`` (a static map), the control timer replans instead.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -20,6 +28,7 @@ from uv_planning import astar as A
 from uv_planning.conversions import msg_to_grid, path_to_msg
 from uv_planning.dwa import Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step, stitch_to_path
 from uv_planning.grid import LETHAL, GridSpec
+from uv_planning.mapping import PoseHistory
 from uv_planning.replanning import ReplanPolicy, path_blocked
 from uv_sim import ros_common as rc
 
@@ -44,6 +53,10 @@ PARAMS = [
              0.01, 100.0),
     rc.Param('switch_margin', 0.1, 'a periodic plan must be this fraction cheaper to replace the '
              'path', 0.0, 1.0),
+    rc.Param('pose_wait_s', 1.0, 'a costmap stamped at most this far ahead of the odometry waits '
+             'for it [s]', 0.0, 10.0),
+    rc.Param('costmap_timeout_s', 2.0, 'without a /costmap this long, replan on the control timer '
+             '[s]', 0.1, 3600.0),
     rc.Param('control_rate_hz', 10.0, '/local_plan rate [Hz]', 0.1, 100.0),
     rc.Param('max_speed_mps', 1.0, 'DWA speed limit [m/s]', 0.01, 10.0),
     rc.Param('max_yaw_rate_radps', 0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0),
@@ -81,7 +94,12 @@ class PlannerNode(Node):
         self.critics: Critics | None = None
         self.margin_mask: np.ndarray | None = None
         self.pose: tuple[float, float, float, float, float] | None = None   # x, y, yaw, v, w
+        self.poses = PoseHistory()
+        self.pending_costmaps: deque[tuple[float, np.ndarray, GridSpec]] = deque()
+        self.costmap_s = -math.inf             # stamp of the costmap planned on [s]
+        self.costmap_arrival_s = -math.inf     # node time it was taken [s]
         self.goal: np.ndarray | None = None
+        self.goal_s = 0.0
         self.goal_changed = False
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
@@ -143,9 +161,10 @@ class PlannerNode(Node):
 
     # ---- inputs -----------------------------------------------------------------------------
 
-    def set_goal(self, x: float, y: float) -> None:
-        """A new goal [m] in map: plan at once."""
+    def set_goal(self, x: float, y: float, stamp_s: float = 0.0) -> None:
+        """A new goal [m] in map, stamped ``stamp_s``: planned on the first costmap not older."""
         self.goal = np.array([x, y])
+        self.goal_s = stamp_s
         self.goal_changed = True
         self.reached = False
         self.failure = None
@@ -158,17 +177,26 @@ class PlannerNode(Node):
             self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
                                       f'"map") or non-finite position', throttle_duration_sec=5.0)
             return
-        self.set_goal(p.x, p.y)
-        self.replan()
+        if self.goal is not None and (p.x, p.y) == tuple(self.goal):
+            return                                          # the same goal again: nothing new
+        stamp_s = rc.stamp_to_sec(msg.header.stamp)
+        if stamp_s > self.costmap_s + self.p['costmap_timeout_s']:
+            stamp_s = 0.0                                   # not the maps' clock: plan at once
+        self.set_goal(p.x, p.y, stamp_s)
+        if self.costmap is not None and stamp_s <= self.costmap_s and self.pose is not None:
+            self.replan(self.costmap_s, self.pose[:2])
 
     def on_odom(self, msg: Odometry) -> None:
-        """Vehicle pose and body velocity."""
+        """Vehicle pose and body velocity; costmaps waiting for this pose are planned on."""
         o = rc.read_odometry(self, msg)
-        if o is not None:
-            self.pose = (o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps)
+        if o is None:
+            return
+        self.pose = (o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps)
+        self.poses.add(o.t_s, o.x, o.y, o.yaw)
+        self.take_costmaps()
 
     def on_costmap(self, msg: OccupancyGrid) -> None:
-        """A new costmap: distance field for the critics, and a replan if the path is blocked."""
+        """A new costmap: queued until odometry reaches its stamp (see the module docstring)."""
         try:
             values, spec = msg_to_grid(msg)
         except ValueError as exc:
@@ -177,39 +205,61 @@ class PlannerNode(Node):
         if msg.header.frame_id != 'map':
             self.get_logger().warning('dropping /costmap: frame is not "map"', throttle_duration_sec=5.0)
             return
-        self.costmap, self.spec = values, spec
+        self.pending_costmaps.append((rc.stamp_to_sec(msg.header.stamp), values, spec))
+        if self.poses.latest_s is None:
+            while len(self.pending_costmaps) > 1:          # no pose yet: only the newest matters
+                self.pending_costmaps.popleft()
+        self.take_costmaps()
+
+    def take_costmaps(self) -> None:
+        """Plan on each queued costmap whose pose is known: interpolated at its stamp, or the
+        latest one when the stamp is older than the odometry kept or far ahead of it (clocks that
+        disagree, a map stamped 0).
+        """
+        latest = self.poses.latest_s
+        while self.pending_costmaps and latest is not None:
+            stamp_s, values, spec = self.pending_costmaps[0]
+            if latest < stamp_s <= latest + self.p['pose_wait_s']:
+                return                                      # odometry will catch up: wait
+            self.pending_costmaps.popleft()
+            pose = self.poses.at(stamp_s, 0.0) if stamp_s <= latest else None
+            self.take_costmap(stamp_s, values, spec)
+            self.replan(stamp_s, pose[:2] if pose is not None else self.pose[:2])
+
+    def take_costmap(self, stamp_s: float, values: np.ndarray, spec: GridSpec) -> None:
+        """Use this costmap: distance field for the critics and the planning margin."""
+        self.costmap, self.spec, self.costmap_s = values, spec, stamp_s
+        self.costmap_arrival_s = self.now_s()
         sensed = values == LETHAL
         dist = (ndimage.distance_transform_edt(~sensed) * spec.resolution if sensed.any()
                 else np.full(values.shape, np.inf))
         self.critics = Critics(self.dwa_cfg, spec, dist)
         self.margin_mask = dist < self.p['passing_distance_m'] + self.p['planning_margin_m']
-        self.replan()
 
     # ---- A* ---------------------------------------------------------------------------------
 
-    def progress_index(self) -> int:
-        """Index of the path point nearest to the vehicle."""
-        if self.reference is None or self.pose is None:
-            return 0
-        return self.reference.nearest_index(self.pose[0], self.pose[1])
-
-    def replan(self) -> None:
-        """Plan if a trigger says so; publish /plan when the path changes."""
-        if self.goal is None or self.costmap is None or self.pose is None or self.reached:
+    def replan(self, now_s: float, xy: tuple[float, float]) -> None:
+        """Plan from ``xy`` [m] at time ``now_s`` [s] if a trigger says so; publish /plan when the
+        path changes.  Nothing to do within the goal tolerance.
+        """
+        if self.goal is None or self.costmap is None:
             return
-        now = self.now_s()
-        i = self.progress_index()
+        if math.hypot(self.goal[0] - xy[0], self.goal[1] - xy[1]) <= self.p['goal_tolerance_m']:
+            return
+        if self.goal_changed and self.goal_s > now_s:
+            return                                          # the new goal is for a later map
+        i = self.reference.nearest_index(xy[0], xy[1]) if self.reference is not None else 0
         blocked = path_blocked(self.costmap, self.cells, self.planned_values, i)
         deviation = 0.0
         if self.reference is not None:
-            deviation = float(self.reference.tree.query(self.pose[:2])[0])
+            deviation = float(self.reference.tree.query(xy)[0])
         forced = self.force or self.failure is not None or self.reference is None
-        reasons = self.policy.reasons(now, self.goal_changed, blocked, deviation, forced)
+        reasons = self.policy.reasons(now_s, self.goal_changed, blocked, deviation, forced)
         if not reasons:
             return
-        self.policy.last_plan_s = now
+        self.policy.last_plan_s = now_s
         self.force = False
-        start = tuple(int(v) for v in self.spec.world_to_cell(self.pose[0], self.pose[1]))
+        start = tuple(int(v) for v in self.spec.world_to_cell(xy[0], xy[1]))
         goal = tuple(int(v) for v in self.spec.world_to_cell(self.goal[0], self.goal[1]))
         t0 = time.perf_counter()
         try:
@@ -271,10 +321,11 @@ class PlannerNode(Node):
             self.reached = True
             self.get_logger().info(f'goal reached at ({x:.2f}, {y:.2f})')
             self.publish_diagnostics()
+        if not self.reached and now - self.costmap_arrival_s >= self.p['costmap_timeout_s']:
+            self.replan(now, (x, y))                        # no costmap events: a static map
         if self.reached or self.failure is not None:
             self.publish_local(np.zeros((0, 2)))
             return
-        self.replan()
         if self.reference is None:
             self.publish_local(np.zeros((0, 2)))
             return
@@ -287,7 +338,7 @@ class PlannerNode(Node):
             self.recovery_until = None
             self.force = True
             self.get_logger().info('recovery done, replanning')
-            self.replan()
+            self.replan(now, (x, y))
         try:
             res = dwa_step(x, y, yaw, v, w, self.reference, self.critics, self.goal)
         except NoAdmissibleRollout as exc:
