@@ -186,6 +186,64 @@ def test_planner_node_plans_and_reports_unreachable(ros):
     assert ros.spin_until(lambda: local and len(local[-1].poses) == 0, 5)
 
 
+def test_planner_replans_on_costmap_events_once_per_cause(ros):
+    """Blocked cell: one replan; moved goal: one, on the next costmap; unchanged map: none."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import OccupancyGrid, Odometry, Path
+
+    from uv_planning.conversions import grid_to_msg
+    from uv_planning.grid import LETHAL, GridSpec
+    from uv_planning.planner_node import PlannerNode
+    from uv_sim.ros_common import LATCHED, RELIABLE_1, RELIABLE_10
+    planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=[
+        Parameter('replan_rate_hz', value=1.0)]))
+    h = ros.node('feeder')
+    cost_pub = h.create_publisher(OccupancyGrid, '/costmap', LATCHED)
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    goal_pub = h.create_publisher(PoseStamped, '/goal_pose', RELIABLE_1)
+    plans = []
+    h.create_subscription(Path, '/plan', plans.append, 10)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() for p in (cost_pub, odom_pub, goal_pub))
+                          and planner.count_publishers('/plan') and h.count_publishers('/plan'), 5)
+    spec = GridSpec.from_bounds(0, 0, 10, 10, 0.1)
+
+    def event(t_s, cm):
+        stamp = (int(t_s), int(round(t_s % 1 * 1e9)))
+        odom_pub.publish(make_odom(1.0, 1.0, stamp=stamp))
+        assert ros.spin_until(lambda: planner.poses.latest_s == pytest.approx(t_s), 5)
+        cost_pub.publish(grid_to_msg(cm, spec, 'map', Time(sec=stamp[0], nanosec=stamp[1])))
+        assert ros.spin_until(lambda: planner.costmap_s == pytest.approx(t_s), 5)
+        return planner.replans
+
+    def send_goal(x, y, t_s):
+        g = PoseStamped()
+        g.header.frame_id = 'map'
+        g.header.stamp.sec, g.header.stamp.nanosec = int(t_s), int(round(t_s % 1 * 1e9))
+        g.pose.position.x, g.pose.position.y = x, y
+        goal_pub.publish(g)
+        assert ros.spin_until(lambda: planner.goal is not None and tuple(planner.goal) == (x, y), 5)
+
+    free = np.zeros(spec.shape, np.int8)
+    assert event(1.0, free) == 0                                  # no goal yet
+    send_goal(8.0, 8.0, 0.0)                                      # stamped 0: planned at once
+    assert planner.replans == 1
+    assert [event(t, free) for t in (1.5, 2.0, 2.5)] == [1, 1, 1]   # periodic plan at 2.0 not taken
+    blocked = free.copy()
+    r, c = planner.cells[len(planner.cells) // 2]
+    blocked[r - 1:r + 2, c - 1:c + 2] = LETHAL
+    assert [event(t, blocked) for t in (3.0, 3.5, 4.0)] == [2, 2, 2]
+    send_goal(8.0, 2.0, 4.2)                                      # after the newest costmap ...
+    assert planner.replans == 2
+    assert [event(t, blocked) for t in (4.5, 5.0, 5.5, 6.0)] == [3, 3, 3, 3]   # ... planned on the next
+    assert ros.spin_until(lambda: len(plans) == 3, 5)
+    end = plans[-1].poses[-1].pose.position
+    assert (end.x, end.y) == pytest.approx((8.0, 2.0))
+    cells = np.stack(spec.world_to_cell(*np.array([[p.pose.position.x, p.pose.position.y]
+                                                   for p in plans[1].poses]).T), axis=1)
+    assert not np.any(blocked[cells[:, 0], cells[:, 1]] == LETHAL)
+
+
 def test_regulator_stops_thrusters_on_stale_odometry(ros):
     from nav_msgs.msg import Odometry, Path
     from rosgraph_msgs.msg import Clock
