@@ -95,11 +95,12 @@ def rollout(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray,
     # Exact arcs.  |ω| below 1e-4 rad/s is taken as 1e-4: over 3 s at 1 m/s that bends a straight
     # line by under half a millimetre, and one formula serves every sample.
     w_arc = np.where(np.abs(w) < 1e-4, np.where(w < 0, -1e-4, 1e-4), w)
-    yaw_arc = yaw0 + w_arc[:, None] * t[None, :]
+    # The trigonometry depends on ω only: once per distinct ω (a window has few), then gathered.
+    w_unique, which = np.unique(w_arc, return_inverse=True)
+    yaw_arc = yaw0 + w_unique[:, None] * t[None, :]
+    sin_arc, cos_arc = (np.sin(yaw_arc) - np.sin(yaw0))[which], (np.cos(yaw_arc) - np.cos(yaw0))[which]
     r = (v / w_arc)[:, None]
-    x = x0 + r * (np.sin(yaw_arc) - np.sin(yaw0))
-    y = y0 - r * (np.cos(yaw_arc) - np.cos(yaw0))
-    return Rollouts(v=v, w=w, x=x, y=y, yaw=yaw0 + w[:, None] * t[None, :])
+    return Rollouts(v=v, w=w, x=x0 + r * sin_arc, y=y0 - r * cos_arc, yaw=yaw0 + w[:, None] * t[None, :])
 
 
 class PathReference:
@@ -142,14 +143,15 @@ class Critics:
         self.cfg = cfg
         self.spec = spec
         self.distance_m = obstacle_distance_m
+        self._bordered = np.pad(obstacle_distance_m, 1).ravel()     # a ring of 0 off the grid
 
     def sample_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance [m] to the nearest sensed obstacle at world points (0 off the grid)."""
         r, c = self.spec.world_to_cell(x, y)
         h, w = self.distance_m.shape
-        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        d = self.distance_m[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)]
-        return np.where(inside, d, 0.0)
+        np.clip(r + 1, 0, h + 1, out=r)
+        np.clip(c + 1, 0, w + 1, out=c)
+        return self._bordered.take(r * (w + 2) + c)
 
     def clearance(self, ro: Rollouts, ctx: dict) -> np.ndarray:
         """Prefer room beyond the required clearance (saturates one lookahead beyond it); a rollout
