@@ -179,3 +179,20 @@ def test_large_open_list_grows_the_heap_and_stays_optimal():
     res = A.astar(mult, (0, 0), (119, 119), 'dijkstra', workspace=ws)
     assert ws.heap.shape[0] > 32
     assert res.cost == pytest.approx(dijkstra_cost(mult, (0, 0), (119, 119)), rel=1e-12)
+
+
+def test_margin_gives_way_where_only_the_passing_distance_fits():
+    cm = np.zeros((40, 60), np.int8)
+    cm[:, 30] = LETHAL
+    cm[18:22, 30] = 0                                           # a 4-cell gap in a wall
+    near = np.zeros(cm.shape, bool)
+    near[:, 25:36] = True
+    near[19:21, :] = False                                      # the margin leaves only rows 19-20 ...
+    res = A.plan_on_costmap(cm, (20, 0), (20, 59), 0.1, A.AStarConfig(), extra_blocked=near)
+    assert not res.ignored_extra_blocked                        # ... which is still a way through
+    assert not np.any(near[res.cells[:, 0], res.cells[:, 1]])
+    near[:, 25:36] = True                                       # now the margin closes the gap
+    res = A.plan_on_costmap(cm, (20, 0), (20, 59), 0.1, A.AStarConfig(), extra_blocked=near)
+    assert res.ignored_extra_blocked
+    assert np.all(cm[res.cells[:, 0], res.cells[:, 1]] != LETHAL)
+    assert res.cost == pytest.approx(A.path_cost(A.step_multipliers(cm, A.AStarConfig()), res.cells))

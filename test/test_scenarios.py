@@ -11,8 +11,10 @@ def test_paper_scene_is_reached_with_clearance(scene):
     r = run_scenario(SCENES / f'{scene}.yaml', timeout_s=200.0)
     assert r.reached_goal, r.to_json()
     assert not r.collision
-    assert r.min_clearance_m >= 1.9, r.to_json()
+    assert r.min_clearance_m >= 2.0, r.to_json()                 # the passing distance
     assert r.time_to_goal_s is not None and r.time_to_goal_s > 20.0
+    # At about the 1 m/s speed limit, not weaving: a yaw limit cycle once halved the speed.
+    assert r.time_to_goal_s <= 1.5 * r.path_length_m / 1.0, r.to_json()
     assert r.exit_code == 0
 
 
@@ -40,4 +42,4 @@ def test_separate_processes_with_the_real_config_files(tmp_path):
                          log_dir=tmp_path)
     logs = {p.name: p.read_text()[-2000:] for p in tmp_path.glob('*.log')}
     assert r.reached_goal and not r.collision, (r.to_json(), logs)
-    assert r.min_clearance_m >= 1.9
+    assert r.min_clearance_m >= 2.0

@@ -87,6 +87,7 @@ class PlanResult:
     expansions: int
     goal_cell: tuple[int, int]
     ignored_visit_marks: bool = False
+    ignored_extra_blocked: bool = False
     escaped_start: bool = False
 
 
@@ -373,7 +374,8 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
       distance): the patch of such cells around it is passable at ``escape_penalty`` × cost, so
       the path leaves it by the cheapest way out.  Start on a sensed obstacle: StartOccupied.
     * ``extra_blocked`` (a mask) is impassable too, like a virtual obstacle (the planner uses it
-      for a safety margin beyond the passing distance).
+      for a safety margin beyond the passing distance), unless that leaves no path: a gap
+      narrower than the margin but wide enough for the passing distance stays open.
     * Goal impassable: the nearest passable cell within ``goal_tolerance_m`` is used instead, else
       GoalOccupied.
     * Visited marks that leave no path are ignored (so they never cut the vehicle off).
@@ -389,9 +391,11 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         raise StartOccupied(f'start cell {start} is a sensed obstacle')
     last_error: PlanningError | None = None
     has_marks = bool((costmap == VISITED).any())
-    for marks_block in ((True, False) if has_marks else (True,)):
+    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
+                for extra in ((True, False) if extra_blocked is not None else (False,))]
+    for marks_block, use_extra in attempts:
         mult = step_multipliers(costmap, config, marks_block)
-        if extra_blocked is not None:
+        if use_extra:
             mult[extra_blocked] = IMPASSABLE
         escaped = not np.isfinite(mult[start])
         if escaped:
@@ -412,6 +416,7 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
             last_error = exc
             continue
         result.ignored_visit_marks = not marks_block
+        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
         result.escaped_start = escaped
         return result
     assert last_error is not None

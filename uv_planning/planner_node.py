@@ -108,6 +108,7 @@ class PlannerNode(Node):
         self.force = False
         self.reached = False
         self.stuck_since: float | None = None
+        self.last_command: tuple[float, float, float] | None = None   # v [m/s], ω [rad/s], t [s]
         self.recovery_until: float | None = None
         self.replans = 0
         self.planning_ms: list[float] = []
@@ -339,6 +340,12 @@ class PlannerNode(Node):
             self.force = True
             self.get_logger().info('recovery done, replanning')
             self.replan(now, (x, y))
+        # The window is centred on the last chosen (v, ω) while that is recent, not on the
+        # measured velocity: the regulator tracks positions, not (v, ω), and a window that follows
+        # its yaw swings makes the next local plan curl the same way (positive feedback).
+        if self.last_command is not None and now - self.last_command[2] <= 2.5 / self.p['control_rate_hz']:
+            v, w = self.last_command[:2]
+        self.last_command = None
         try:
             res = dwa_step(x, y, yaw, v, w, self.reference, self.critics, self.goal)
         except NoAdmissibleRollout as exc:
@@ -356,6 +363,7 @@ class PlannerNode(Node):
                     f'{self.p["recovery_duration_s"]:g} s to look around')
             return
         self.stuck_since = None
+        self.last_command = (res.v_mps, res.w_radps, now)
         self.publish_local(stitch_to_path(res.trajectory[:, :2], self.reference, self.goal))
 
     def publish_local(self, pts: np.ndarray) -> None:
