@@ -18,5 +18,5 @@ mapper:
     free_threshold: -0.3                # log-odds below which a cell is free [-100 .. 0]
     visit_cell_size_m: 1.0              # size of the cells whose entries are counted [m] [0.05 .. 100]
     visit_mark_threshold: 3             # entries that mark a cell (paper: "several"); 0 = off [0 .. 1000]
-    publish_rate_hz: 2.0                # /map and /costmap publications per second of scan time [Hz] [0.01 .. 100]
+    publish_rate_hz: 2.0                # /map and /costmap at least this often (of scan time), and after every scan that changes the occupancy [Hz] [0.01 .. 100]
     pose_tolerance_s: 0.2               # a scan without odometry this close to its stamp is dropped [s] [0 .. 10]

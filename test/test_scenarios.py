@@ -1,5 +1,7 @@
 """The closed loop end to end: the paper's four scenes, a walled-off goal, separate processes."""
 
+import math
+
 import pytest
 from conftest import SCENES, TEST_SCENES
 
@@ -16,6 +18,19 @@ def test_paper_scene_is_reached_with_clearance(scene):
     # At about the 1 m/s speed limit, not weaving: a yaw limit cycle once halved the speed.
     assert r.time_to_goal_s <= 1.5 * r.path_length_m / 1.0, r.to_json()
     assert r.exit_code == 0
+
+
+def test_start_inside_the_passing_distance_backs_away_and_reaches_the_goal():
+    r = run_scenario(TEST_SCENES / 'start_inside.yaml', timeout_s=200.0)
+    start_clearance = math.hypot(1.2, 1.2) - 0.4 - 1e-3         # from (2, 2) to the post of radius 0.4
+    assert r.reached_goal and not r.collision, r.to_json()
+    assert r.min_clearance_m >= start_clearance, r.to_json()     # never closer than it started
+
+
+def test_narrow_gap_is_passed_at_the_passing_distance():
+    r = run_scenario(TEST_SCENES / 'narrow_gap.yaml', timeout_s=200.0)
+    assert r.reached_goal and not r.collision, r.to_json()
+    assert r.min_clearance_m >= 2.0, r.to_json()
 
 
 def test_walled_off_goal_is_not_reached_and_the_vehicle_stops():

@@ -6,8 +6,9 @@ Subscribes ``/scan`` (sensor-data QoS) and ``/odom``; publishes ``/map`` and ``/
 Everything is keyed to message stamps, not to arrival order or timers, so that replaying a bag's
 ``/scan`` and ``/odom`` rebuilds the same grids: a scan waits until odometry has caught up with
 its stamp and is integrated at the pose interpolated there; cell entries are counted from the
-odometry up to that stamp; the grids are published after the scan whose stamp is at least
-``1 / publish_rate_hz`` after the last publication, stamped with that scan's stamp.
+odometry up to that stamp; the grids are published after every scan that changes the occupancy
+(a new obstacle reaches the planner within one scan) and otherwise after the scan whose stamp is
+at least ``1 / publish_rate_hz`` after the last publication, stamped with that scan's stamp.
 """
 
 from __future__ import annotations
@@ -49,8 +50,8 @@ PARAMS = [
              read_only=True),
     rc.Param('visit_mark_threshold', 3, 'entries that mark a cell (paper: "several"); 0 = off',
              0, 1000),
-    rc.Param('publish_rate_hz', 2.0, '/map and /costmap publications per second of scan time [Hz]',
-             0.01, 100.0),
+    rc.Param('publish_rate_hz', 2.0, '/map and /costmap at least this often (of scan time), and after '
+             'every scan that changes the occupancy [Hz]', 0.01, 100.0),
     rc.Param('pose_tolerance_s', 0.2, 'a scan without odometry this close to its stamp is dropped '
              '[s]', 0.0, 10.0),
 ]
@@ -157,12 +158,12 @@ class MapperNode(Node):
         t0 = time.perf_counter()
         self.count_visits_until(stamp_s)
         angles = msg.angle_min + msg.angle_increment * np.arange(n)
-        self.mapper.integrate_scan(*pose, angles, np.asarray(msg.ranges, float), msg.range_max)
+        changed = self.mapper.integrate_scan(*pose, angles, np.asarray(msg.ranges, float), msg.range_max)
         self.update_ms.append((time.perf_counter() - t0) * 1e3)
         self.update_ms = self.update_ms[-100:]
         self.scans += 1
         # 1 ms of slack so that a 10 Hz scan lands on a 2 Hz schedule despite stamp rounding.
-        if stamp_s - self.last_publish_s >= 1.0 / self.p['publish_rate_hz'] - 1e-3:
+        if changed or stamp_s - self.last_publish_s >= 1.0 / self.p['publish_rate_hz'] - 1e-3:
             self.last_publish_s = stamp_s
             self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', msg.header.stamp))
             self.cost_pub.publish(grid_to_msg(self.mapper.costmap(), self.spec, 'map', msg.header.stamp))
