@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 200 + 20 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
-.PHONY: setup test demo lint clean scenarios colcon-check bench
+.PHONY: setup test demo lint clean scenarios random-scenes colcon-check bench
 
 setup: $(STAMP)
 
@@ -31,6 +31,10 @@ demo: $(STAMP)
 
 scenarios: $(STAMP)
 	$(PY) scripts/scenario_table.py
+
+random-scenes: $(STAMP)
+	$(PY) scripts/random_scenes.py --seeds 0-19
+	$(PY) scripts/random_scenes.py --seeds 20-39 --current 0.25 -0.1 --noise 3.0
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -297,8 +297,12 @@ def main(sections: list[str]) -> None:
     """Run the sections asked for (default all); rewrite bench/README.md when all ran."""
     lines = [f'Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, '
              f'Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}', '']
-    for name in sections or list(SECTIONS):
-        lines += SECTIONS[name]()
+    asked = sections or list(SECTIONS)
+    # The A* section allocates over a gigabyte (the 2000² oracle); the timings of the small
+    # kernels after it came out ~1.7× slower, so it runs last and is printed first.
+    out = {name: SECTIONS[name]() for name in sorted(asked, key=lambda n: n == 'astar')}
+    for name in asked:
+        lines += out[name]
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     lines += ['', f'Peak memory of the benchmark process: {peak:.0f} MiB.']
     text = '\n'.join(lines)

@@ -178,7 +178,7 @@ class PlannerNode(Node):
             self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
                                       f'"map") or non-finite position', throttle_duration_sec=5.0)
             return
-        if self.goal is not None and (p.x, p.y) == tuple(self.goal):
+        if self.goal is not None and not self.reached and (p.x, p.y) == tuple(self.goal):
             return                                          # the same goal again: nothing new
         stamp_s = rc.stamp_to_sec(msg.header.stamp)
         if stamp_s > self.costmap_s + self.p['costmap_timeout_s']:
