@@ -317,6 +317,7 @@ class PlannerNode(Node):
             return
         x, y, yaw, v, w = self.pose
         now = self.now_s()
+        previous, self.last_command = self.last_command, None   # kept only by a DWA step below
         if not self.reached and math.hypot(self.goal[0] - x, self.goal[1] - y) <= self.p['goal_tolerance_m'] \
                 and abs(v) < self.p['goal_settle_speed_mps']:
             self.reached = True
@@ -340,12 +341,12 @@ class PlannerNode(Node):
             self.force = True
             self.get_logger().info('recovery done, replanning')
             self.replan(now, (x, y))
-        # The window is centred on the last chosen (v, ω) while that is recent, not on the
-        # measured velocity: the regulator tracks positions, not (v, ω), and a window that follows
-        # its yaw swings makes the next local plan curl the same way (positive feedback).
-        if self.last_command is not None and now - self.last_command[2] <= 2.5 / self.p['control_rate_hz']:
-            v, w = self.last_command[:2]
-        self.last_command = None
+        # The window is centred on the (v, ω) chosen in the step before, not on the measured
+        # velocity: the regulator tracks positions, not (v, ω), and a window that follows its yaw
+        # swings makes the next local plan curl the same way (positive feedback).  After a stop,
+        # a recovery or a second without a step, the measured velocity it is.
+        if previous is not None and now - previous[2] <= 1.0:
+            v, w = previous[:2]
         try:
             res = dwa_step(x, y, yaw, v, w, self.reference, self.critics, self.goal)
         except NoAdmissibleRollout as exc:
