@@ -14,6 +14,7 @@ vehicle_sim:
     odom_rate_hz: 50.0                  # /odom rate [Hz]; also the physics tick [1 .. 1000]
     publish_clock: false                # own time: publish /clock and step at real_time_factor
     real_time_factor: 1.0               # sim seconds per wall second; 0 = as fast as it can [0 .. 1000]
+    wait_for_subscribers: 0             # owning time: hold it at 0 until /odom and /scan each have this many subscribers (a recorder that must see the first message) [0 .. 1000]
     command_timeout_s: 0.5              # an RPM command older than this decays to zero [s] [0 .. 60]
     vehicle_radius_m: 0.3               # collision radius of the hull [m] [0 .. 5]
     collision_behavior: "stop"          # on collision: "stop" the vehicle there or "continue"

@@ -7,11 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 from conftest import SCENES
-from rclpy.parameter import Parameter
 
 from uv_sim.bag import BagWriter, deserialize, read_messages, read_topics
 from uv_sim.scenario import run_scenario
@@ -89,48 +87,17 @@ def test_sigint_mid_record_keeps_every_message(ros, tmp_path):
     assert values == [float(i) for i in range(50)]
 
 
-def path_points(msg):
-    return np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses]).reshape(-1, 2)
-
-
-def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded, ros):
-    from nav_msgs.msg import OccupancyGrid
-    from nav_msgs.msg import Path as PathMsg
-
-    from uv_planning.mapper_node import MapperNode
-    from uv_planning.planner_node import PlannerNode
-    from uv_sim.bag_play_node import BagPlayNode
-    from uv_sim.ros_common import LATCHED
+def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded):
+    from uv_sim.replay import replay_planning
     bag, _ = recorded
-    recorded_plans = [path_points(deserialize(m)) for m in read_messages(bag, ['/plan'])]
-    sim_time = [Parameter('use_sim_time', value=True)]
-    ros.add(MapperNode(context=ros.context, parameter_overrides=sim_time))
-    planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=sim_time))
-    probe = ros.node('probe')
-    replayed = []
-    probe.create_subscription(PathMsg, '/plan', lambda m: replayed.append(path_points(m)), LATCHED)
-    maps = {}
-    probe.create_subscription(OccupancyGrid, '/costmap', lambda m: maps.setdefault(
-        (m.header.stamp.sec, m.header.stamp.nanosec), bytes(np.asarray(m.data, np.int8))), 1000)
-    assert ros.spin_until(lambda: planner.count_publishers('/costmap') > 0, 5)
-    play = ros.add(BagPlayNode(context=ros.context, parameter_overrides=[
-        Parameter('bag', value=str(bag)), Parameter('clock', value=True), Parameter('rate', value=2.0),
-        Parameter('topics', value=['/scan', '/odom', '/goal_pose'])]))
-    assert ros.spin_until(lambda: play.done, 120)
-    ros.spin_until(lambda: planner.reached, 5)
-    # The mapper rebuilds every recorded costmap, stamp for stamp and cell for cell ...
-    recorded_maps = [deserialize(m) for m in read_messages(bag, ['/costmap'])]
-    assert len(recorded_maps) > 50
-    for m in recorded_maps:
-        key = (m.header.stamp.sec, m.header.stamp.nanosec)
-        assert maps.get(key) == bytes(np.asarray(m.data, np.int8)), f'costmap at {key}'
-    # ... and the planner makes the same plans in the same order (the replay may add the plans of
-    # scans recorded after the recording's last /plan).
-    print(f'{len(recorded_maps)} costmaps, {len(recorded_plans)} recorded plans, {len(replayed)} replayed')
-    assert len(recorded_plans) >= 2
-    assert len(replayed) >= len(recorded_plans), (len(replayed), len(recorded_plans))
-    for k, (rec, rep) in enumerate(zip(recorded_plans, replayed)):
-        assert rec.shape == rep.shape and np.array_equal(rec, rep), f'plan {k} of {len(recorded_plans)} differs'
+    report = replay_planning(bag, rate=2.0, timeout_s=300.0)
+    print(report.summary())
+    assert report.costmaps_recorded > 50 and report.plans_recorded >= 2
+    # Every recorded costmap, stamp for stamp and cell for cell ...
+    assert report.costmaps_equal == report.costmaps_recorded, report.differing_costmaps[:5]
+    # ... and the same plans in the same order (the replay may add the plans of scans recorded
+    # after the recording's last /plan).
+    assert report.plans_equal == report.plans_recorded <= report.plans_replayed
 
 
 def test_picture_of_a_recorded_run(recorded, tmp_path):

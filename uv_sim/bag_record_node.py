@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -44,7 +45,9 @@ class BagRecordNode(Node):
         self.wanted = {t for t in p['topics'] if t}
         self.writer = BagWriter(p['output'], p['storage'], p['overwrite'])
         self.subs: dict[str, object] = {}
-        self.timer = self.create_timer(p['discovery_period_s'], self.discover)
+        # The graph is watched on the steady clock: under sim time a held clock would stop it.
+        self.timer = self.create_timer(p['discovery_period_s'], self.discover,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording {sorted(self.wanted) or "all topics"} to {p["output"]} '
                                f'({p["storage"]})')
         self.discover()

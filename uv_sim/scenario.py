@@ -388,6 +388,9 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
                 raise BadInput('executable bag_record not found (is the package installed?)')
             commands.append(('bag_record', [exe, '--ros-args', '-p', f'output:={bag_dir}', '-p',
                                             'use_sim_time:=true', '-p', 'discovery_period_s:=0.1']))
+            # Time starts once the mapper and the recorder listen, so the bag holds every input.
+            commands = [(name, cmd + ['-p', 'wait_for_subscribers:=2'] if name == 'vehicle_sim' else cmd)
+                        for name, cmd in commands]
         for name, cmd in commands:
             out = open(logs / f'{name}.log', 'w') if logs else subprocess.DEVNULL  # noqa: SIM115
             procs.append(subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT))

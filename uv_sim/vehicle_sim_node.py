@@ -31,6 +31,8 @@ PARAMS = [
     rc.Param('publish_clock', False, 'own time: publish /clock and step at real_time_factor'),
     rc.Param('real_time_factor', 1.0, 'sim seconds per wall second; 0 = as fast as it can',
              0.0, 1000.0),
+    rc.Param('wait_for_subscribers', 0, 'owning time: hold it at 0 until /odom and /scan each have '
+             'this many subscribers (a recorder that must see the first message)', 0, 1000),
     rc.Param('command_timeout_s', 0.5, 'an RPM command older than this decays to zero [s]',
              0.0, 60.0),
     rc.Param('vehicle_radius_m', 0.3, 'collision radius of the hull [m]', 0.0, 5.0),
@@ -134,6 +136,8 @@ class VehicleSimNode(Node):
 
     def tick(self) -> None:
         """Advance one tick, then publish clock, odometry and (when due) scan and diagnostics."""
+        if self.waiting_for_subscribers():
+            return
         now = self.now_s()
         if self.clock_pub is None and self.sim_time_s == 0.0:
             self.sim_time_s = now
@@ -153,6 +157,18 @@ class VehicleSimNode(Node):
         if self.sim_time_s >= self.next_diag_s:
             self.next_diag_s += 1.0
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(cmd)]))
+
+    def waiting_for_subscribers(self) -> bool:
+        """True while owned time is held for ``wait_for_subscribers`` (logged once)."""
+        need = self.p['wait_for_subscribers']
+        if self.clock_pub is None or need == 0 or self.sim_time_s > 0.0:
+            return False
+        if min(self.odom_pub.get_subscription_count(), self.scan_pub.get_subscription_count()) >= need:
+            self.get_logger().info(f'{need} subscriber(s) on /odom and /scan: time starts')
+            return False
+        self.get_logger().info(f'holding time at 0 until /odom and /scan have {need} subscriber(s)',
+                               once=True)
+        return True
 
     def stamp(self):
         """The current simulation time as a message stamp."""
