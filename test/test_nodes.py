@@ -81,6 +81,28 @@ def test_vehicle_sim_publishes_odom_scan_clock_fast(ros):
     assert ros.spin_until(lambda: got['clock'][-1].clock.sec >= 10, 60)
 
 
+def test_vehicle_sim_holds_time_until_enough_subscribers(ros):
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan
+
+    from uv_sim.ros_common import RELIABLE_10, SENSOR
+    node = sim_node(ros, publish_clock=True, real_time_factor=0.0, wait_for_subscribers=2)
+    first = ros.node('first')
+    got = []
+    first.create_subscription(Odometry, '/odom', got.append, RELIABLE_10)
+    first.create_subscription(LaserScan, '/scan', lambda m: None, SENSOR)
+    assert ros.spin_until(lambda: node.odom_pub.get_subscription_count() == 1
+                          and node.scan_pub.get_subscription_count() == 1, 5)
+    for _ in range(50):                                          # many timer periods: still held
+        ros.executor.spin_once(timeout_sec=0.01)
+    assert node.sim_time_s == 0.0 and not got
+    second = ros.node('second')
+    second.create_subscription(Odometry, '/odom', lambda m: None, RELIABLE_10)
+    second.create_subscription(LaserScan, '/scan', lambda m: None, SENSOR)
+    assert ros.spin_until(lambda: got and node.sim_time_s > 0.0, 10)
+    assert got[0].header.stamp.sec == 0 and got[0].header.stamp.nanosec > 0   # from the first tick
+
+
 def test_malformed_rpm_command_is_dropped(ros):
     from std_msgs.msg import Float64MultiArray
     node = sim_node(ros)
