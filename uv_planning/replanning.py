@@ -12,6 +12,9 @@ the desired movement parameters are changed."  Here a plan is made when
 A periodic plan replaces the current path only when it is cheaper than what is left of the current
 one by the fraction ``switch_margin``; every other reason takes the new path.  This keeps the path
 from flipping between two near-equal ways around an obstacle.
+
+The planner node asks at every costmap it takes, with the costmap's stamp as ``now_s``, so the
+decisions depend on the messages only (see ``planner_node``).
 """
 
 from __future__ import annotations
