@@ -219,7 +219,8 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
     from uv_planning.planner_node import PlannerNode
     from uv_sim.ros_common import LATCHED, RELIABLE_1, RELIABLE_10
     planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=[
-        Parameter('replan_rate_hz', value=1.0)]))
+        Parameter('replan_rate_hz', value=1.0),
+        Parameter('costmap_timeout_s', value=3600.0)]))             # costmap events only
     h = ros.node('feeder')
     cost_pub = h.create_publisher(OccupancyGrid, '/costmap', LATCHED)
     odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
