@@ -214,7 +214,7 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import OccupancyGrid, Odometry, Path
 
-    from uv_planning.conversions import grid_to_msg
+    from uv_planning.conversions import grid_to_msg, msg_to_path
     from uv_planning.grid import LETHAL, GridSpec
     from uv_planning.planner_node import PlannerNode
     from uv_sim.ros_common import LATCHED, RELIABLE_1, RELIABLE_10
@@ -262,8 +262,7 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
     assert ros.spin_until(lambda: len(plans) == 3, 5)
     end = plans[-1].poses[-1].pose.position
     assert (end.x, end.y) == pytest.approx((8.0, 2.0))
-    cells = np.stack(spec.world_to_cell(*np.array([[p.pose.position.x, p.pose.position.y]
-                                                   for p in plans[1].poses]).T), axis=1)
+    cells = np.stack(spec.world_to_cell(*msg_to_path(plans[1])[:, :2].T), axis=1)
     assert not np.any(blocked[cells[:, 0], cells[:, 1]] == LETHAL)
 
 

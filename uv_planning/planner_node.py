@@ -249,11 +249,11 @@ class PlannerNode(Node):
             return
         if self.goal_changed and self.goal_s > now_s:
             return                                          # the new goal is for a later map
-        i = self.reference.nearest_index(xy[0], xy[1]) if self.reference is not None else 0
-        blocked = path_blocked(self.costmap, self.cells, self.planned_values, i)
-        deviation = 0.0
+        i, deviation = 0, 0.0
         if self.reference is not None:
-            deviation = float(self.reference.tree.query(xy)[0])
+            d, j = self.reference.tree.query(xy)            # nearest path point: progress, deviation
+            i, deviation = int(j), float(d)
+        blocked = path_blocked(self.costmap, self.cells, self.planned_values, i)
         forced = self.force or self.failure is not None or self.reference is None
         reasons = self.policy.reasons(now_s, self.goal_changed, blocked, deviation, forced)
         if not reasons:

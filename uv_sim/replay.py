@@ -40,11 +40,6 @@ class ReplayReport:
                 f'{self.plans_recorded} plans reproduced ({self.plans_replayed} replayed)')
 
 
-def path_points(msg) -> np.ndarray:
-    """(N, 2) positions [m] of a Path message."""
-    return np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], float).reshape(-1, 2)
-
-
 def _cells(msg) -> bytes:
     return bytes(np.asarray(msg.data, np.int8))
 
@@ -58,6 +53,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 2.0, timeout_s: float = 6
     from nav_msgs.msg import Path as PathMsg
     from rclpy.parameter import Parameter
 
+    from uv_planning.conversions import msg_to_path
     from uv_planning.mapper_node import MapperNode
     from uv_planning.planner_node import PlannerNode
     from uv_sim.bag import deserialize, read_messages
@@ -65,7 +61,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 2.0, timeout_s: float = 6
     from uv_sim.ros_common import LATCHED
     from uv_sim.scenario import make_executor
 
-    recorded_plans = [path_points(deserialize(m)) for m in read_messages(bag_dir, ['/plan'])]
+    recorded_plans = [msg_to_path(deserialize(m)) for m in read_messages(bag_dir, ['/plan'])]
     recorded_maps = [deserialize(m) for m in read_messages(bag_dir, ['/costmap'])]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, args=[])
@@ -76,7 +72,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 2.0, timeout_s: float = 6
     nodes.append(probe)
     plans: list[np.ndarray] = []
     maps: dict[tuple[int, int], bytes] = {}
-    probe.create_subscription(PathMsg, '/plan', lambda m: plans.append(path_points(m)), LATCHED)
+    probe.create_subscription(PathMsg, '/plan', lambda m: plans.append(msg_to_path(m)), LATCHED)
     probe.create_subscription(OccupancyGrid, '/costmap', lambda m: maps.setdefault(
         (m.header.stamp.sec, m.header.stamp.nanosec), _cells(m)), 1000)
     executor = make_executor(ctx)
