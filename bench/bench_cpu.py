@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import subprocess
@@ -131,10 +132,17 @@ def _ros_arg(value: object) -> str:
 
 
 def start_processes(scene_file: Path, floors: list[tuple[str, bool, bool]], env: dict[str, str],
-                    log_dir: Path | None) -> dict[str, subprocess.Popen]:
-    """The four nodes (sources of this tree) and the floor nodes, each a process."""
+                    log_dir: Path | None, sim_time: bool = True) -> dict[str, subprocess.Popen]:
+    """The four nodes (sources of this tree) and the floor nodes, each a process.  ``sim_time``:
+    vehicle_sim owns ``/clock`` at real-time factor 1 and the others follow it; else every node is on
+    the wall clock and there is no ``/clock`` (the shape on a vehicle).
+    """
     from uv_sim.run_config import load_scene_input, scenario_parameters
     params = scenario_parameters(load_scene_input(scene_file), scene_file, 1.0, None)
+    if not sim_time:
+        params['vehicle_sim']['publish_clock'] = False
+        for name in VEHICLE_SIDE:
+            params[name]['use_sim_time'] = False
     procs: dict[str, subprocess.Popen] = {}
     if log_dir:
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -163,7 +171,7 @@ def floor_name(kind: str, sim: bool, events: bool) -> str:
 
 def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tuple[str, bool, bool]],
             env: dict[str, str], log_dir: Path | None,
-            profile_dir: Path | None = None) -> tuple[dict[str, float], dict]:
+            profile_dir: Path | None = None, sim_time: bool = True) -> tuple[dict[str, float], dict]:
     """% of one core of each process over the window, and what the run did meanwhile."""
     import rclpy
     from rclpy.context import Context
@@ -178,15 +186,18 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     monitor = Monitor(node, scene)
-    procs = start_processes(scene_file, floors, env, log_dir)
+    procs = start_processes(scene_file, floors, env, log_dir, sim_time)
     info: dict = {}
     try:
         deadline = time.monotonic() + 120.0
-        while monitor.t < settle_s:                      # start-up, goal, first plans
+        t0 = None                                        # the first /odom stamp (wall clock: not 0)
+        while t0 is None or monitor.t - t0 < settle_s:   # start-up, goal, first plans
+            if t0 is None and monitor.last is not None:
+                t0 = monitor.t
             executor.spin_once(timeout_sec=0.05)
-            monitor.end_reason(1e9)
+            monitor.end_reason(math.inf)
             if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
-                raise RuntimeError(f'no driving after 120 s (sim t {monitor.t:.1f} s); exit codes '
+                raise RuntimeError(f'no driving after 120 s (t {monitor.t - (t0 or 0.0):.1f} s); exit codes '
                                    f'{ {n: p.poll() for n, p in procs.items()} }')
         spies = profile(procs, window_s, profile_dir) if profile_dir else []
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -195,7 +206,7 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
         reason = None
         while time.monotonic() - wall0 < window_s and reason is None:
             executor.spin_once(timeout_sec=0.05)
-            reason = monitor.end_reason(1e9)
+            reason = monitor.end_reason(math.inf)
         cpu1 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         thr1 = {n: thread_cpu_seconds(p.pid) for n, p in procs.items()}
         wall = time.monotonic() - wall0
@@ -253,18 +264,20 @@ def in_process(scene_file: Path, env: dict[str, str]) -> dict:
 
 
 def print_table(cpu: dict[str, float], info: dict, floors: list[tuple[str, bool, bool]],
-                runs: list[dict], events: bool) -> None:
+                runs: list[dict], events: bool, sim_time: bool = True) -> None:
     """The table of the issue: node, % of one core, ratio to its floor (on the nodes' executor)."""
-    print(f'window: {info["window_wall_s"]:.1f} s wall, {info["window_sim_s"]:.1f} s sim'
+    print('clock: ' + ('simulated (vehicle_sim owns /clock at real-time factor 1; nodes use_sim_time)' if sim_time
+                       else 'wall (no /clock; every node on the system clock, as on a vehicle)'))
+    print(f'window: {info["window_wall_s"]:.1f} s wall, {info["window_sim_s"]:.1f} s of stamps'
           + (f' (run ended early: {info["ended"]})' if info['ended'] else ''))
     print(f'| {"process":34s} | % of one core | floor [%] | ratio to floor |')
     print(f'|{"-" * 36}|---------------|-----------|----------------|')
     for name in NODES:
-        fl = cpu.get(floor_name(name, True, events)) if name in FLOORS else None
+        fl = cpu.get(floor_name(name, sim_time, events)) if name in FLOORS else None
         ratio = f'{cpu[name] / fl:14.1f}' if fl else f'{"—":>14s}'
         print(f'| {name:34s} | {cpu[name]:13.1f} | {fl if fl else float("nan"):9.1f} | {ratio} |')
     side = sum(cpu[n] for n in VEHICLE_SIDE)
-    side_floor = sum(cpu.get(floor_name(n, True, events), 0.0) for n in VEHICLE_SIDE)
+    side_floor = sum(cpu.get(floor_name(n, sim_time, events), 0.0) for n in VEHICLE_SIDE)
     print(f'| {"mapper + planner + regulator":34s} | {side:13.1f} | {side_floor:9.1f} | '
           f'{side / side_floor if side_floor else float("nan"):14.1f} |')
     for kind, sim, events in floors:
@@ -278,7 +291,8 @@ def print_table(cpu: dict[str, float], info: dict, floors: list[tuple[str, bool,
         threads = ', '.join(f'{t} {v:.1f}' for t, v in sorted(info['threads_percent'][name].items(),
                                                               key=lambda kv: -kv[1]))
         print(f'  threads of {name} [% of one core]: {threads}')
-    print(f'targets: vehicle side {side:.1f} % (<= 12), regulator {cpu["regulator"]:.1f} % (<= 2)'
+    print(f'targets ({"sim" if sim_time else "wall"} clock): vehicle side {side:.1f} % (<= 12), '
+          f'regulator {cpu["regulator"]:.1f} % (<= 2)'
           + (f', in-process {max(r["rtf"] for r in runs):.1f}x (>= 25)' if runs else ''))
 
 
@@ -290,6 +304,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--settle-s', type=float, default=4.0, help='sim time before the window [s]')
     ap.add_argument('--env', action='append', default=[], metavar='KEY=VALUE',
                     help='environment variable for the node processes and the in-process run')
+    ap.add_argument('--clock', choices=('both', 'sim', 'wall'), default='both',
+                    help='sim: vehicle_sim owns /clock at real-time factor 1; wall: no /clock, every node on '
+                    'the system clock (the shape on a vehicle); both: one window each (default)')
     ap.add_argument('--no-floors', action='store_true', help='only the four nodes')
     ap.add_argument('--no-inprocess', action='store_true', help='skip the run_scenario row')
     ap.add_argument('--inprocess-runs', type=int, default=1)
@@ -312,21 +329,27 @@ def main(argv: list[str] | None = None) -> None:
     subprocess.run([sys.executable, '-c', _WARM_UP], cwd=ROOT, env=env, check=False)
     scene = Path(args.scene).resolve()
     events = env.get('UV_NODE_EXECUTOR', 'events') != 'single'
-    floors: list[tuple[str, bool, bool]] = []
-    if not args.no_floors:        # each node's floor on the nodes' executor; the generic one on both
-        floors = [(n, True, events) for n in VEHICLE_SIDE] + [
-            ('generic', sim, ev) for ev in (False, True) for sim in (False, True)]
-    cpu, info = ({}, {}) if args.only_inprocess else measure(scene, args.window_s, args.settle_s, floors, env,
-                                                            Path(args.logs) if args.logs else None,
-                                                            Path(args.profile) if args.profile else None)
+    modes = {'both': (False, True), 'sim': (True,), 'wall': (False,)}[args.clock]
+    tables = []
+    for sim_time in ([] if args.only_inprocess else modes):
+        floors: list[tuple[str, bool, bool]] = []
+        if not args.no_floors:    # each node's floor on the nodes' executor; the generic one on both
+            floors = [(n, sim_time, events) for n in VEHICLE_SIDE] + [
+                ('generic', sim_time, ev) for ev in (False, True)]
+        cpu, info = measure(scene, args.window_s, args.settle_s, floors, env,
+                            Path(args.logs) if args.logs else None,
+                            Path(args.profile) if args.profile else None, sim_time)
+        tables.append((cpu, info, floors, sim_time))
     runs = [] if args.no_inprocess else [in_process(scene, env) for _ in range(args.inprocess_runs)]
-    if cpu:
-        print_table(cpu, info, floors, runs, events)
+    for cpu, info, floors, sim_time in tables:
+        print_table(cpu, info, floors, runs, events, sim_time)
+        print()
     for r in runs:
         print(f'in-process: {r["rtf"]:.1f}x real time (sim / wall of the loop); process CPU '
               f'{r["process_cpu_s"]:.2f} s for {r["sim_time_s"]:.1f} s sim; {json.dumps(r)}')
     if args.json:
-        Path(args.json).write_text(json.dumps({'cpu_percent': cpu, 'window': info, 'inprocess': runs}, indent=1))
+        Path(args.json).write_text(json.dumps({'sim' if t[3] else 'wall': {'cpu_percent': t[0], 'window': t[1]}
+                                               for t in tables} | {'inprocess': runs}, indent=1))
 
 
 if __name__ == '__main__':

@@ -91,9 +91,11 @@ class MapperRig:
         self.odom_pub.publish(odom_msg(t_s, x, y, **kw))
 
     def pose(self, t_s: float, yaw: float = 0.0, **kw) -> None:
-        """Publish a good /odom at ``t_s`` and wait until the mapper holds it."""
+        """Publish a good /odom at ``t_s`` and wait until the mapper holds it (it reads /odom when
+        it computes: here it is asked to look, as a scan would)."""
         self.odom(t_s, q=yaw_q(yaw), **kw)
-        assert self.ros.spin_until(lambda: self.mapper.poses.latest_s == pytest.approx(t_s), 5)
+        holds = lambda: self.mapper.take_odom() or self.mapper.poses.latest_s == pytest.approx(t_s)  # noqa: E731
+        assert self.ros.spin_until(holds, 5)
 
     def scan_msg(self, t_s: float | None = None, ranges=WALL, **fields):
         """A 360-beam scan as laser_geometry reads it (beam i at angle_min + i·increment)."""
@@ -190,7 +192,7 @@ def laser_geometry_360(rig: MapperRig) -> None:
 def odom_future_jump(rig: MapperRig) -> None:
     """One /odom at +1e5 s is dropped; the mapper does not latch off (the alive check)."""
     rig.odom(rig.t + 1e5)
-    assert rig.ros.spin_until(lambda: rig.log.has('dropping /odom', 'jumps ahead'), 5)
+    assert rig.ros.spin_until(lambda: rig.mapper.take_odom() or rig.log.has('dropping /odom', 'jumps ahead'), 5)
     assert rig.mapper.poses.latest_s == pytest.approx(rig.t)
 
 
@@ -220,7 +222,8 @@ def odom_unnormalised(rig: MapperRig) -> None:
     for _ in range(2):
         rig.t = round(rig.t + 0.1, 6)
         rig.odom(rig.t, q=yaw_q(math.pi / 2, scale=2.0))
-        assert rig.ros.spin_until(lambda: rig.mapper.poses.latest_s == pytest.approx(rig.t), 5)
+        assert rig.ros.spin_until(
+            lambda: rig.mapper.take_odom() or rig.mapper.poses.latest_s == pytest.approx(rig.t), 5)
         integrated(rig, rig.scan_msg())
     g = rig.grid()
     assert cells(g, 5.0, 8.0).max() == 100 and cells(g, 8.0, 5.0).max() < 100

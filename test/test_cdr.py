@@ -50,3 +50,14 @@ def test_read_odometry(frames):
 def test_big_endian_refused():
     with pytest.raises(ValueError):
         cdr.read_odometry(b'\x00\x00\x00\x00' + bytes(700))
+
+
+@pytest.mark.parametrize('values', [[], [1.0], [-756.25, 1e-300, 3.5], [float(i) for i in range(7)]])
+@pytest.mark.parametrize('label', ['left,vertical,right', '', 'xyz'])
+def test_float64_multi_array_bytes_is_rclpys(values, label):
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    msg = Float64MultiArray(data=values)
+    msg.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=len(values))]
+    got = cdr.float64_multi_array_bytes(values, label)
+    assert deserialize_message(got, Float64MultiArray) == msg
+    assert len(got) == len(serialize_message(msg))            # same layout (padding bytes are arbitrary)

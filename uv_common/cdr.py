@@ -129,3 +129,82 @@ def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) ->
         body.extend(b'\x00' * (-len(body) % 8))
         body.extend(_POSE.pack(x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
     return _HEADER_LE + bytes(body)
+
+
+def float64_multi_array_bytes(values: list[float], label: str) -> bytes:
+    """A serialised std_msgs/Float64MultiArray: one dimension ``label`` of len(values), offset 0."""
+    body = bytearray(_U32.pack(1))
+    _put_string(body, label)
+    body.extend(b'\x00' * (-len(body) % 4))
+    body.extend(struct.pack('<III', len(values), len(values), 0))     # size, stride, data_offset
+    body.extend(_U32.pack(len(values)))
+    body.extend(b'\x00' * (-len(body) % 8))
+    body.extend(struct.pack(f'<{len(values)}d', *values))
+    return _HEADER_LE + bytes(body)
+
+
+class GridFields(NamedTuple):
+    """A nav_msgs/OccupancyGrid: header stamp and frame, map metadata, the cells (a view, int8)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    resolution: float              # [m/cell] (float32 on the wire)
+    width: int
+    height: int
+    origin: tuple[float, ...]      # position x, y, z [m], orientation x, y, z, w
+    data: np.ndarray               # (N,) int8, row-major; N is what the message says, not width × height
+
+
+_GRID_INFO = struct.Struct('<iIfII')       # map_load_time sec, nanosec; resolution; width; height
+
+
+def read_occupancy_grid(data: bytes | memoryview) -> GridFields:
+    """The fields of a serialised nav_msgs/OccupancyGrid (its cells not copied).
+
+    Raises:
+        ValueError: not little-endian CDR, or the cells run past the end; struct.error: truncated.
+    """
+    b = _body(data)
+    sec, nanosec = _STAMP.unpack_from(b, 0)
+    frame_id, off = _string(b, 8)
+    off = (off + 3) & ~3
+    _, _, resolution, width, height = _GRID_INFO.unpack_from(b, off)
+    off = (off + _GRID_INFO.size + 7) & ~7
+    origin = _POSE.unpack_from(b, off)
+    off += _POSE.size
+    n = _U32.unpack_from(b, off)[0]
+    off += 4
+    if off + n > len(b):
+        raise ValueError(f'{n} cells announced, {len(b) - off} bytes left')
+    return GridFields(sec, nanosec, frame_id, resolution, width, height, origin,
+                      np.frombuffer(b, np.int8, n, off))
+
+
+def occupancy_grid_bytes(cells: np.ndarray, resolution: float, origin_x: float, origin_y: float,
+                         frame_id: str, sec: int, nanosec: int) -> bytes:
+    """A serialised nav_msgs/OccupancyGrid of int8 ``cells`` (H, W), row-major, origin at the
+    lower-left corner (unrotated), ``map_load_time`` = the header stamp.
+    """
+    h, w = cells.shape
+    stamp = _STAMP.pack(int(sec), int(nanosec))
+    body = bytearray(stamp)
+    _put_string(body, frame_id)
+    body.extend(b'\x00' * (-len(body) % 4))
+    body.extend(stamp)
+    body.extend(struct.pack('<fII', resolution, w, h))
+    body.extend(b'\x00' * (-len(body) % 8))
+    body.extend(_POSE.pack(origin_x, origin_y, 0.0, 0.0, 0.0, 0.0, 1.0))
+    body.extend(_U32.pack(h * w))
+    body.extend(np.ascontiguousarray(cells, np.int8).tobytes())
+    return _HEADER_LE + bytes(body)
+
+
+def header_stamp_ns(data: bytes | memoryview) -> int:
+    """The header stamp [ns] of a serialised message that starts with a std_msgs/Header.
+
+    Raises:
+        ValueError: not little-endian CDR; struct.error: truncated.
+    """
+    sec, nanosec = _STAMP.unpack_from(_body(data), 0)
+    return sec * 1_000_000_000 + nanosec

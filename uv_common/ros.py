@@ -270,6 +270,65 @@ def read_odometry(node: Node, msg: Any) -> OdomSample | None:
     return OdomSample(t_s, x, y, z, yaw_from_quaternion(*unit), surge, yaw_rate, unit)
 
 
+def _stamp_ns(data: bytes) -> int:
+    """Header stamp [ns] of a serialised message; an unreadable one counts as old (its reader drops it)."""
+    try:
+        return cdr.header_stamp_ns(data)
+    except (ValueError, struct.error):
+        return -1
+
+
+class PolledInput:
+    """A subscription the node reads when it needs the data, not on every message.
+
+    No callback is registered with the executor, so a message does not wake the node: the node
+    takes what has arrived (oldest first, up to the QoS history depth) at the moments it computes —
+    a control tick, a scan.  At 50 Hz ``/odom`` that is 50 wake-ups a second less per node, about
+    1 % of a core each in this rclpy (``bench/bench_cpu.py``).  The subscription is the node's own
+    (``ros2 topic info`` lists it); :meth:`GuardedNode.destroy_node` destroys it.  Its history keeps
+    ``depth`` messages (4 s of 50 Hz /odom by default): more than arrive between two looks.
+    """
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, raw: bool = False,
+                 depth: int = 200) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.type_support import check_is_valid_msg_type
+        check_is_valid_msg_type(msg_type)
+        self.msg_type, self.topic, self.raw = msg_type, node.resolve_topic_name(topic), raw
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
+                         reliability=qos.reliability, durability=qos.durability)
+        with node.handle:
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self._held: list[Any] = []
+
+    def take_all(self, until_ns: int | None = None) -> list[Any]:
+        """Every message received since the last call, oldest first (bytes when ``raw``).
+
+        With ``until_ns`` [ns] (under sim time: the node's clock) messages stamped later stay for
+        the next call: the node looks at the world as of its own time, as it would have with a
+        callback per message (raw inputs only; their header stamp is read from the bytes).
+        """
+        got_any = True
+        with self.handle:
+            while got_any:
+                got = self.handle.take_message(self.msg_type, self.raw)
+                got_any = got is not None
+                if got_any:
+                    self._held.append(got[0])
+        if until_ns is None or not self.raw:
+            out, self._held = self._held, []
+            return out
+        n = 0
+        while n < len(self._held) and _stamp_ns(self._held[n]) <= until_ns:
+            n += 1
+        out, self._held = self._held[:n], self._held[n:]
+        return out
+
+    def destroy(self) -> None:
+        """Release the subscription (idempotent)."""
+        self.handle.destroy_when_not_in_use()
+
+
 class GuardedNode(Node):
     """A Node whose callbacks cannot take the process down.
 
@@ -280,7 +339,26 @@ class GuardedNode(Node):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         self.callback_errors = 0
+        self.polled_inputs: list[PolledInput] = []
         super().__init__(node_name, **kwargs)
+
+    def create_polled_input(self, msg_type: Any, topic: str, qos: QoSProfile, raw: bool = False,
+                            depth: int = 200) -> PolledInput:
+        """A :class:`PolledInput` of this node."""
+        sub = PolledInput(self, msg_type, topic, qos, raw, depth)
+        self.polled_inputs.append(sub)
+        return sub
+
+    def polled_until_ns(self) -> int | None:
+        """Under sim time the node's clock [ns] (a polled input keeps what is stamped later), else None."""
+        clock = self.get_clock()
+        return clock.now().nanoseconds if clock.ros_time_is_active else None
+
+    def destroy_node(self) -> None:
+        """As Node's, polled inputs too."""
+        while self.polled_inputs:
+            self.polled_inputs.pop().destroy()
+        super().destroy_node()
 
     def guard(self, callback: Callable[..., Any]) -> Callable[..., Any]:
         """``callback`` wrapped so that an exception is logged and counted, not raised."""

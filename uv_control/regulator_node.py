@@ -14,8 +14,9 @@ import time
 import numpy as np
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
+from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.messages import read_path
 from uv_control.mixer import ThrusterCommand
@@ -84,16 +85,17 @@ class RegulatorNode(rc.GuardedNode):
         self.last_cmd = ThrusterCommand(0.0, 0.0, 0.0, False)
         self.rpm_pub = self.create_publisher(Float64MultiArray, '/thrusters/rpm', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
-        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10, raw=True)
+        # /odom is read at each control tick (and watchdog check), not on each of its 50 Hz messages.
+        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.create_subscription(Path, '/local_plan', self.on_path, rc.RELIABLE_1, raw=True)
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
         self.odom_wall_s = time.monotonic()
         self.watchdog_tripped = False
         self.watchdog_diag_s = -math.inf
-        self.watchdog = self.create_timer(0.1, self.check_watchdog,
-                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.watchdog = None
+        self.start_watchdog()
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
-        self.add_post_set_parameters_callback(lambda _: self.load_parameters())
+        self.add_post_set_parameters_callback(lambda _: (self.load_parameters(), self.start_watchdog()))
         self.get_logger().info(f'V_max {self.p["v_max_mps"]:g} m/s, hover feed-forward '
                                f'{self.regulator.cfg.hover_rpm():.0f} rpm')
 
@@ -104,11 +106,25 @@ class RegulatorNode(rc.GuardedNode):
         cfg = RegulatorConfig(**{k: v for k, v in self.p.items() if k in fields})
         self.regulator = PositionPathRegulator(cfg)
 
+    def start_watchdog(self) -> None:
+        """(Re)start the steady-clock watchdog: four looks per ``watchdog_timeout_s``, at most every 0.25 s."""
+        period_s = min(0.25, self.p['watchdog_timeout_s'] / 4.0)
+        if self.watchdog is not None:
+            if abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:
+                return
+            self.destroy_timer(self.watchdog)
+        self.watchdog = self.create_timer(period_s, self.check_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
     def now_s(self) -> float:
         """Node time [s] (sim time under use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_odom(self, msg: Odometry) -> None:
+    def take_odom(self) -> None:
+        """The /odom messages that arrived since the last look, in order."""
+        for msg in self.odom_in.take_all(self.polled_until_ns()):
+            self.on_odom(msg)
+
+    def on_odom(self, msg: Odometry | bytes) -> None:
         """Feedback: position, yaw, surge speed."""
         o = rc.read_odometry(self, msg)
         if o is None:
@@ -141,6 +157,7 @@ class RegulatorNode(rc.GuardedNode):
         """On the steady clock: without /odom for ``watchdog_timeout_s`` of wall time (the clock
         owner died, so sim-time timers stopped too) the horizontal thrusters go to zero.
         """
+        self.take_odom()
         silent_s = time.monotonic() - self.odom_wall_s
         if self.fb is None or silent_s < self.p['watchdog_timeout_s']:
             self.watchdog_tripped = False
@@ -158,6 +175,7 @@ class RegulatorNode(rc.GuardedNode):
 
     def tick(self) -> None:
         """One control period."""
+        self.take_odom()
         if self.watchdog_tripped:
             return
         now = self.now_s()
@@ -184,11 +202,8 @@ class RegulatorNode(rc.GuardedNode):
         self.publish_rpm(cmd)
 
     def publish_rpm(self, cmd: ThrusterCommand) -> None:
-        """``/thrusters/rpm`` [left, vertical, right] [rev/min]."""
-        msg = Float64MultiArray()
-        msg.layout.dim = [MultiArrayDimension(label='left,vertical,right', size=3, stride=3)]
-        msg.data = [float(v) for v in cmd.as_list()]
-        self.rpm_pub.publish(msg)
+        """``/thrusters/rpm`` [left, vertical, right] [rev/min] (written as bytes: no message objects)."""
+        self.rpm_pub.publish(cdr.float64_multi_array_bytes([float(v) for v in cmd.as_list()], 'left,vertical,right'))
 
     def publish_diagnostics(self) -> None:
         """State, saturation, stale inputs."""

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid
 
+from uv_common import cdr
 from uv_planning.grid import GridSpec
 
 
@@ -25,25 +27,53 @@ def grid_to_msg(values: np.ndarray, spec: GridSpec, frame_id: str, stamp) -> Occ
     return msg
 
 
-def msg_to_grid(msg: OccupancyGrid) -> tuple[np.ndarray, GridSpec]:
-    """Values (H, W) int8 and grid geometry of an OccupancyGrid (rotated origins are refused).
+def grid_bytes(values: np.ndarray, spec: GridSpec, frame_id: str, stamp) -> bytes:
+    """:func:`grid_to_msg` serialised (for ``Publisher.publish(bytes)``: no message objects)."""
+    return cdr.occupancy_grid_bytes(values, spec.resolution, spec.origin_x, spec.origin_y, frame_id,
+                                    stamp.sec, stamp.nanosec)
+
+
+def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
+    """Values (H, W) int8 and grid geometry of an OccupancyGrid — a message, or the bytes of a
+    ``raw=True`` subscription — (rotated origins are refused).
 
     Raises:
-        ValueError: resolution not finite and positive, origin not finite, the origin rotated,
-            or the data size not width × height.
+        ValueError: unreadable bytes, resolution not finite and positive, origin not finite, the
+            origin rotated, or the data size not width × height.
     """
-    info = msg.info
-    if not (math.isfinite(info.resolution) and info.resolution > 0.0):
-        raise ValueError(f'resolution {info.resolution} m is not finite and positive')
-    o = info.origin.position
-    if not (math.isfinite(o.x) and math.isfinite(o.y) and math.isfinite(o.z)):
-        raise ValueError(f'origin ({o.x}, {o.y}, {o.z}) is not finite')
-    q = info.origin.orientation
-    if not (abs(q.x) <= 1e-6 and abs(q.y) <= 1e-6 and abs(q.z) <= 1e-6):   # NaN too
+    if isinstance(msg, (bytes, memoryview)):
+        try:
+            f = cdr.read_occupancy_grid(msg)
+        except struct.error as exc:
+            raise ValueError(f'not a readable OccupancyGrid ({exc})') from exc
+        resolution, width, height, origin, data = f.resolution, f.width, f.height, f.origin, f.data
+    else:
+        info, o, q = msg.info, msg.info.origin.position, msg.info.origin.orientation
+        resolution, width, height = info.resolution, info.width, info.height
+        origin = (o.x, o.y, o.z, q.x, q.y, q.z, q.w)
+        data = np.asarray(msg.data, np.int8).ravel()
+    if not (math.isfinite(resolution) and resolution > 0.0):
+        raise ValueError(f'resolution {resolution} m is not finite and positive')
+    x, y, z, qx, qy, qz, _ = origin
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f'origin ({x}, {y}, {z}) is not finite')
+    if not (abs(qx) <= 1e-6 and abs(qy) <= 1e-6 and abs(qz) <= 1e-6):   # NaN too
         raise ValueError('rotated grid origins are not supported')
-    data = np.asarray(msg.data, np.int8).ravel()
-    if data.size != info.width * info.height:
-        raise ValueError(f'data has {data.size} cells, width × height = {info.width * info.height}')
-    spec = GridSpec(info.origin.position.x, info.origin.position.y, info.resolution,
-                    info.width, info.height)
-    return data.reshape(info.height, info.width).copy(), spec
+    if data.size != width * height:
+        raise ValueError(f'data has {data.size} cells, width × height = {width * height}')
+    return data.reshape(height, width).copy(), GridSpec(x, y, resolution, width, height)
+
+
+def grid_frame_and_stamp(msg: OccupancyGrid | bytes) -> tuple[str, float]:
+    """Header frame and stamp [s] of an OccupancyGrid message or its bytes.
+
+    Raises:
+        ValueError: unreadable bytes.
+    """
+    if isinstance(msg, (bytes, memoryview)):
+        try:
+            f = cdr.read_occupancy_grid(msg)
+        except struct.error as exc:
+            raise ValueError(f'not a readable OccupancyGrid ({exc})') from exc
+        return f.frame_id, f.sec + f.nanosec * 1e-9
+    return msg.header.frame_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

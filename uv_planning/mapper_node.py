@@ -31,7 +31,7 @@ from tf2_msgs.msg import TFMessage
 
 from uv_common import ros as rc
 from uv_common.stamp_sync import StampGuard, StampQueue
-from uv_planning.conversions import grid_to_msg
+from uv_planning.conversions import grid_bytes, grid_to_msg
 from uv_planning.grid import GridSpec, grid_size_problem
 from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
 from uv_planning.mounts import Mount, MountError, MountTable, PlanarMount
@@ -145,9 +145,12 @@ class MapperNode(rc.GuardedNode):
         self.voxels = VoxelMapping(self, p, self.mapper_config(p)) if p['mode'] == '3d' else None
         # In 3-D the radar is not mapped, but /scan is still subscribed (a simulator waiting for its
         # subscribers counts the mapper).
-        self.create_subscription(LaserScan, '/scan', self.on_scan if self.voxels is None else (lambda _: None),
-                                 rc.SENSOR)
-        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10, raw=True)
+        if self.voxels is None:
+            self.create_subscription(LaserScan, '/scan', self.on_scan, rc.SENSOR)
+        else:
+            self.scan_in = self.create_polled_input(LaserScan, '/scan', rc.SENSOR, raw=True, depth=1)  # never read
+        # /odom is read when a scan (or cloud) comes and at each diagnostic, not on each message.
+        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.create_subscription(TFMessage, '/tf_static', self.on_tf_static, TF_STATIC_QOS)
         self.timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(self.on_parameters)
@@ -208,7 +211,12 @@ class MapperNode(rc.GuardedNode):
             self.planar_mounts[frame] = got
         return got
 
-    def on_odom(self, msg: Odometry) -> None:
+    def take_odom(self) -> None:
+        """The /odom messages that arrived since the last look, in order."""
+        for msg in self.odom_in.take_all(self.polled_until_ns()):
+            self.on_odom(msg)
+
+    def on_odom(self, msg: Odometry | bytes) -> None:
         """Keep the pose history; integrate the scans it has caught up with."""
         o = rc.read_odometry(self, msg)
         if o is None:
@@ -249,6 +257,7 @@ class MapperNode(rc.GuardedNode):
         """Queue a scan until odometry reaches its stamp; beam i is at ``angle_min + i ·
         angle_increment`` for every i < len(ranges), as laser_geometry reads it.
         """
+        self.take_odom()
         problem = scan_problem(msg)
         if problem is None:
             mount = self.scan_mount(msg.header.frame_id)
@@ -293,11 +302,13 @@ class MapperNode(rc.GuardedNode):
         # 1 ms of slack so that a 10 Hz scan lands on a 2 Hz schedule despite stamp rounding.
         if changed or stamp_s - self.last_publish_s >= 1.0 / self.p['publish_rate_hz'] - 1e-3:
             self.last_publish_s = stamp_s
-            self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', msg.header.stamp))
-            self.cost_pub.publish(grid_to_msg(self.mapper.costmap(), self.spec, 'map', msg.header.stamp))
+            if self.map_pub.get_subscription_count():      # /map is for people: built only when watched
+                self.map_pub.publish(grid_to_msg(self.mapper.occupancy(), self.spec, 'map', msg.header.stamp))
+            self.cost_pub.publish(grid_bytes(self.mapper.costmap(), self.spec, 'map', msg.header.stamp))
 
     def publish_diagnostics(self) -> None:
         """Scans integrated and dropped, update time."""
+        self.take_odom()
         ms = self.update_ms
         level = rc.WARN if self.dropped and not self.scans else rc.OK
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(

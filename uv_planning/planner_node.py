@@ -40,7 +40,7 @@ from uv_common import ros as rc
 from uv_common.messages import path_bytes
 from uv_common.stamp_sync import StampQueue
 from uv_planning import astar as A
-from uv_planning.conversions import msg_to_grid
+from uv_planning.conversions import grid_frame_and_stamp, msg_to_grid
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid import GridSpec
 from uv_planning.mapping import PoseHistory
@@ -167,8 +167,9 @@ class PlannerNode(rc.GuardedNode):
             self.create_subscription(PointCloud2, '/voxel_map', self.on_voxel_map, rc.LATCHED)
             self.create_subscription(Range, '/altitude', self.on_altitude, rc.SENSOR)
         else:
-            self.create_subscription(OccupancyGrid, '/costmap', self.on_costmap, rc.LATCHED)
-        self.create_subscription(Odometry, '/odom', self.on_odom, rc.RELIABLE_10, raw=True)
+            self.create_subscription(OccupancyGrid, '/costmap', self.on_costmap, rc.LATCHED, raw=True)
+        # /odom is read when the planner computes (control tick, new map, goal), not on each message.
+        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.RELIABLE_1)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.LATCHED,   # volatile publishers expected
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
@@ -200,8 +201,14 @@ class PlannerNode(rc.GuardedNode):
 
     # ---- inputs -----------------------------------------------------------------------------
 
+    def take_odom(self) -> None:
+        """The /odom messages that arrived since the last look, in order."""
+        for msg in self.odom_in.take_all(self.polled_until_ns()):
+            self.on_odom(msg)
+
     def on_goal(self, msg: PoseStamped) -> None:
         """``/goal_pose`` in frame map."""
+        self.take_odom()
         p = msg.pose.position
         if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y):
             self.dropped['goal'] += 1
@@ -217,10 +224,11 @@ class PlannerNode(rc.GuardedNode):
 
     def on_altitude(self, msg: Range) -> None:
         """3-D: the altimeter's distance to the seabed below, which bounds how deep paths go."""
+        self.take_odom()
         if self.pose is not None and self.mode3d:
             self.nav.observe_altitude(self.pose.depth_m, float(msg.range))
 
-    def on_odom(self, msg: Odometry) -> None:
+    def on_odom(self, msg: Odometry | bytes) -> None:
         """Vehicle pose and body velocity; costmaps waiting for this pose are planned on."""
         o = rc.read_odometry(self, msg)
         if o is None:
@@ -234,23 +242,28 @@ class PlannerNode(rc.GuardedNode):
         self.poses.add(o.t_s, o.x, o.y, o.yaw)
         self.take_costmaps()
 
-    def on_costmap(self, msg: OccupancyGrid) -> None:
-        """A new costmap: queued until odometry reaches its stamp (see the module docstring)."""
+    def on_costmap(self, msg: OccupancyGrid | bytes) -> None:
+        """A new costmap (a message, or its bytes: read without rclpy's message objects): queued
+        until odometry reaches its stamp (see the module docstring).
+        """
+        self.take_odom()
         try:
-            if msg.header.frame_id != 'map':
-                raise ValueError(f'frame "{msg.header.frame_id}" (want "map")')
+            frame, stamp_s = grid_frame_and_stamp(msg)
+            if frame != 'map':
+                raise ValueError(f'frame "{frame}" (want "map")')
             values, spec = msg_to_grid(msg)
         except ValueError as exc:
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /costmap: {exc}', throttle_duration_sec=5.0)
             return
-        self.pending_costmaps.push(rc.stamp_to_sec(msg.header.stamp), (values, spec))
+        self.pending_costmaps.push(stamp_s, (values, spec))
         if self.poses.latest_s is None:
             self.pending_costmaps.keep_newest()            # no pose yet: only the newest matters
         self.take_costmaps()
 
     def on_voxel_map(self, msg: PointCloud2) -> None:
         """A new ``/voxel_map``: queued until odometry reaches its stamp, as a costmap."""
+        self.take_odom()
         try:
             if msg.header.frame_id != 'map':
                 raise ValueError(f'frame "{msg.header.frame_id}" (want "map")')
@@ -283,6 +296,7 @@ class PlannerNode(rc.GuardedNode):
 
     def control(self) -> None:
         """Each control period: one navigator step → /local_plan."""
+        self.take_odom()
         self.publish(self.nav.step(self.now_s(), self.pose))
 
     # ---- outputs ----------------------------------------------------------------------------

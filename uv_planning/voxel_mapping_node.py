@@ -28,7 +28,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 
 from uv_common import ros as rc
 from uv_common.stamp_sync import StampQueue
-from uv_planning.conversions import grid_to_msg
+from uv_planning.conversions import grid_bytes, grid_to_msg
 from uv_planning.mapping import MapperConfig
 from uv_planning.voxel import LogOddsVoxelMap, VoxelSpec, points_to_map
 
@@ -186,6 +186,7 @@ class VoxelMapping:
 
     def on_cloud(self, msg: PointCloud2) -> None:
         """Queue a cloud until odometry reaches its stamp."""
+        self.node.take_odom()
         if self.node.mounts.lookup(msg.header.frame_id) is None:
             self.drop(f'frame "{msg.header.frame_id}" has no mount in base_link (not on /tf_static)')
             return
@@ -235,8 +236,9 @@ class VoxelMapping:
         """``/voxel_map``, and ``/map`` and ``/costmap`` as the layer at ``depth_m`` [m]."""
         node, grid = self.node, self.spec.grid
         self.voxel_pub.publish(xyz_cloud(self.voxels.occupied_centres(), stamp, 'map'))
-        node.map_pub.publish(grid_to_msg(self.voxels.occupancy_at_depth(depth_m), grid, 'map', stamp))
-        node.cost_pub.publish(grid_to_msg(self.voxels.costmap_at_depth(depth_m), grid, 'map', stamp))
+        if node.map_pub.get_subscription_count():          # /map is for people: built only when watched
+            node.map_pub.publish(grid_to_msg(self.voxels.occupancy_at_depth(depth_m), grid, 'map', stamp))
+        node.cost_pub.publish(grid_bytes(self.voxels.costmap_at_depth(depth_m), grid, 'map', stamp))
 
     def diagnostics(self) -> dict[str, Any]:
         """Key/values for the mapper's ``/diagnostics``."""

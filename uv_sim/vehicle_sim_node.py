@@ -208,8 +208,9 @@ class VehicleSimNode(rc.GuardedNode):
         if self.waiting_for_subscribers():
             return
         now = self.now_s()
-        if self.clock_pub is None and self.sim_time_s == 0.0:
+        if self.clock_pub is None and self.sim_time_s == 0.0:     # following the node clock: start there
             self.sim_time_s = now
+            self.next_scan_s = self.next_sonar_s = self.next_altitude_s = self.next_diag_s = now
         cmd = self.cmd if now - self.cmd_time_s <= self.p['command_timeout_s'] else np.zeros(3)
         if not (self.collided and self.p['collision_behavior'] == 'stop'):
             dt = self.tick_s / self.substeps
