@@ -85,9 +85,9 @@ class RegulatorNode(rc.GuardedNode):
         self.last_cmd = ThrusterCommand(0.0, 0.0, 0.0, False)
         self.rpm_pub = self.create_publisher(Float64MultiArray, '/thrusters/rpm', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
-        # /odom is read at each control tick (and watchdog check), not on each of its 50 Hz messages.
+        # /odom and /local_plan are read at each control tick (and watchdog check), not on each message.
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
-        self.create_subscription(Path, '/local_plan', self.on_path, rc.RELIABLE_1, raw=True)
+        self.path_in = self.create_polled_input(Path, '/local_plan', rc.RELIABLE_1, raw=True, depth=1)
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
         self.odom_wall_s = time.monotonic()
         self.watchdog_tripped = False
@@ -119,10 +119,17 @@ class RegulatorNode(rc.GuardedNode):
         """Node time [s] (sim time under use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def take_odom(self) -> None:
-        """The /odom messages that arrived since the last look, in order."""
-        for msg in self.odom_in.take_all(self.polled_until_ns()):
+    def take_inputs(self) -> None:
+        """The /odom and /local_plan messages that arrived since the last look, in order.  Under sim
+        time a plan stamped at this very instant waits for the next tick: the planner's timer and this
+        one fire on the same /clock, and a plan published in between reached the regulator after its
+        tick when it had a callback (results stay as they were).
+        """
+        until_ns = self.polled_until_ns()
+        for msg in self.odom_in.take_all(until_ns):
             self.on_odom(msg)
+        for msg in self.path_in.take_all(None if until_ns is None else until_ns - 1):
+            self.on_path(msg)
 
     def on_odom(self, msg: Odometry | bytes) -> None:
         """Feedback: position, yaw, surge speed."""
@@ -157,7 +164,7 @@ class RegulatorNode(rc.GuardedNode):
         """On the steady clock: without /odom for ``watchdog_timeout_s`` of wall time (the clock
         owner died, so sim-time timers stopped too) the horizontal thrusters go to zero.
         """
-        self.take_odom()
+        self.take_inputs()
         silent_s = time.monotonic() - self.odom_wall_s
         if self.fb is None or silent_s < self.p['watchdog_timeout_s']:
             self.watchdog_tripped = False
@@ -175,7 +182,7 @@ class RegulatorNode(rc.GuardedNode):
 
     def tick(self) -> None:
         """One control period."""
-        self.take_odom()
+        self.take_inputs()
         if self.watchdog_tripped:
             return
         now = self.now_s()
