@@ -26,6 +26,6 @@ regulator:
     thruster_arm_m: 0.2                 # lateral offset of each horizontal thruster [m] [0.01 .. 10]
     odom_timeout_s: 0.5                 # stop the thrusters after this long without /odom [s] [0.01 .. 60]
     plan_timeout_s: 1.0                 # stop the thrusters after this long without /local_plan [s] [0.01 .. 60]
-    watchdog_timeout_s: 1.0             # stop the horizontal thrusters after this long of wall time without /odom, whatever the clock (a dead clock owner stops sim-time timers) [s] [0.05 .. 60]
+    watchdog_timeout_s: 1.0             # under sim time: stop the horizontal thrusters after this long of wall time without /odom (a dead clock owner stops sim-time timers; on the system clock odom_timeout_s does it) [s] [0.05 .. 60]
     max_depth_rate_mps: 0.4             # the depth setpoint follows the path at most this fast [m/s] [0.01 .. 10]
     stale_stop_all: false               # on stale inputs stop the vertical thruster too

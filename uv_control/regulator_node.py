@@ -57,8 +57,9 @@ PARAMS = [
              0.01, 60.0),
     rc.Param('plan_timeout_s', 1.0, 'stop the thrusters after this long without /local_plan [s]',
              0.01, 60.0),
-    rc.Param('watchdog_timeout_s', 1.0, 'stop the horizontal thrusters after this long of wall time '
-             'without /odom, whatever the clock (a dead clock owner stops sim-time timers) [s]',
+    rc.Param('watchdog_timeout_s', 1.0, 'under sim time: stop the horizontal thrusters after this long of '
+             'wall time without /odom (a dead clock owner stops sim-time timers; on the system clock '
+             'odom_timeout_s does it) [s]',
              0.05, 60.0),
     rc.Param('max_depth_rate_mps', C.max_depth_rate_mps, 'the depth setpoint follows the path at most '
              'this fast [m/s]', 0.01, 10.0),
@@ -107,13 +108,20 @@ class RegulatorNode(rc.GuardedNode):
         self.regulator = PositionPathRegulator(cfg)
 
     def start_watchdog(self) -> None:
-        """(Re)start the steady-clock watchdog: four looks per ``watchdog_timeout_s``, at most every 0.25 s."""
+        """(Re)start the steady-clock watchdog under sim time: four looks per ``watchdog_timeout_s``, at
+        most every 0.25 s.  On the system clock the control tick itself never stops, and its
+        ``odom_timeout_s`` check stops the thrusters: no watchdog timer then.
+        """
         period_s = min(0.25, self.p['watchdog_timeout_s'] / 4.0)
+        wanted = bool(self.get_parameter('use_sim_time').value)
         if self.watchdog is not None:
-            if abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:
+            if wanted and abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:
                 return
             self.destroy_timer(self.watchdog)
-        self.watchdog = self.create_timer(period_s, self.check_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.watchdog = None
+        if wanted:
+            self.watchdog = self.create_timer(period_s, self.check_watchdog,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def now_s(self) -> float:
         """Node time [s] (sim time under use_sim_time)."""
