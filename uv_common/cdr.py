@@ -109,7 +109,8 @@ def _put_string(buf: bytearray, s: str) -> None:
 
 def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) -> bytes:
     """The serialised nav_msgs/Path of ``uv_planning.conversions.path_to_msg``: poses at the
-    (N, 3) points [m], each oriented along the path, every header the path's.
+    (N, 3) points [m], each oriented along the path, every header the path's.  The poses after the
+    first are laid out alike (each starts 8-aligned), so they are written as one array.
     """
     pts = np.asarray(points_xyz, float).reshape(-1, 3)
     n = len(pts)
@@ -118,16 +119,27 @@ def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) ->
     _put_string(body, frame_id)
     body.extend(b'\x00' * (-len(body) % 4))
     body.extend(_U32.pack(n))
+    if n == 0:
+        return _HEADER_LE + bytes(body)
+    poses = np.zeros((n, 7))
+    poses[:, :3] = pts
     xs, ys = pts[:, 0].tolist(), pts[:, 1].tolist()
-    for i, (x, y, z) in enumerate(pts.tolist()):
+    for i in range(n):                 # math's atan2/sin/cos, point by point, as path_to_msg does
         j = min(i + 1, n - 1)
         k = j - 1 if j == i else i
         yaw = math.atan2(ys[j] - ys[k], xs[j] - xs[k]) if n > 1 else 0.0
-        body.extend(b'\x00' * (-len(body) % 4))
-        body.extend(stamp)
-        _put_string(body, frame_id)
-        body.extend(b'\x00' * (-len(body) % 8))
-        body.extend(_POSE.pack(x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
+        poses[i, 5], poses[i, 6] = math.sin(yaw / 2), math.cos(yaw / 2)
+    raw = frame_id.encode()
+    head = stamp + _U32.pack(len(raw) + 1) + raw + b'\x00'      # a pose's header, 4-aligned
+    body.extend(head)
+    body.extend(b'\x00' * (-len(body) % 8))
+    body.extend(poses[0].tobytes())
+    if n > 1:                                                    # the rest: records of equal layout
+        pad = -len(head) % 8
+        rec = np.zeros((n - 1, len(head) + pad + 56), np.uint8)
+        rec[:, :len(head)] = np.frombuffer(head, np.uint8)
+        rec[:, len(head) + pad:] = np.ascontiguousarray(poses[1:], '<f8').view(np.uint8).reshape(n - 1, 56)
+        body.extend(rec.tobytes())
     return _HEADER_LE + bytes(body)
 
 
