@@ -1,23 +1,31 @@
 """CPU cost of the nodes at real time, next to the rclpy floor, and the in-process speed (issue 17).
 
-    python bench/bench_cpu.py                       # 25 s window on fig3d, then run_scenario
-    python bench/bench_cpu.py --window-s 20 --no-inprocess
-    python bench/bench_cpu.py --env UV_EXECUTOR=events   # an environment variable for the nodes
+    python bench/bench_cpu.py                       # both clocks, 25 s windows on fig3d, then run_scenario
+    python bench/bench_cpu.py --clock wall --window-s 20 --no-inprocess
+    python bench/bench_cpu.py --env UV_NODE_EXECUTOR=single   # an environment variable for the nodes
 
 The four nodes run as separate processes from this source tree (``python -c 'from <module> import
 main; main()' --ros-args --params-file config/<node>.yaml -p ...``, the parameters of
-``uv_sim.run_config.scenario_parameters``: vehicle_sim owns ``/clock`` at real-time factor 1, the
-others on sim time).  This process sends the goal (``uv_sim.monitor.Monitor``) and, once the
-vehicle has driven ``--settle-s`` of sim time, reads each process's CPU time (utime + stime of
+``uv_sim.run_config.scenario_parameters``), at real time on one of two clocks (``--clock``):
+
+- ``wall``: no ``/clock``; vehicle_sim steps on the node (system) clock and every node runs on it —
+  the shape on a vehicle, where the sensors and the thrusters are real and nothing owns time;
+- ``sim``: vehicle_sim owns ``/clock`` at real-time factor 1 and the others follow it
+  (``use_sim_time``), as ``run_scenario`` runs them: every node also takes ``/clock`` (50 Hz).
+
+This process sends the goal (``uv_sim.monitor.Monitor``) and, once the vehicle has driven
+``--settle-s`` (by the odometry's stamps), reads each process's CPU time (utime + stime of
 ``/proc/<pid>/stat``) at the start and end of a ``--window-s`` window.
 
-Next to them run the floors: do-nothing rclpy nodes (SingleThreadedExecutor, callbacks that return)
-with the subscriptions and timers of each vehicle-side node on sim time, and the generic floor of
-``/work/shared/measured.md`` (``/odom``, ``/scan``, ``/costmap``, ``/local_plan``, one 10 Hz timer)
-with and without ``use_sim_time``.  The nodes' floors run on the nodes' executor (``spin_main``:
-rclpy's EventsExecutor, or the SingleThreadedExecutor with ``--env UV_NODE_EXECUTOR=single``), the
-generic floor on both; EventsExecutor floors spin with ``spin_once(timeout_sec=1.0)`` in a loop
-(``EventsExecutor.spin()`` busy-waits a core in this rclpy: ``BENCH_EVENTS_SPIN=1`` shows it).
+Next to them run the floors: do-nothing rclpy nodes (callbacks that return) that take every message
+of each vehicle-side node's topics with a callback, with its timers, on the same clock; and the
+generic floor of ``/work/shared/measured.md`` (``/odom``, ``/scan``, ``/costmap``, ``/local_plan``,
+one 10 Hz timer) on the SingleThreadedExecutor and the EventsExecutor.  The nodes themselves read
+``/odom`` (the regulator ``/local_plan`` too) when they compute (``uv_common.ros.PolledInput``), so
+they can cost less than their floor.  The nodes' floors run on the nodes' executor (``spin_main``:
+rclpy's EventsExecutor, or the SingleThreadedExecutor with ``--env UV_NODE_EXECUTOR=single``);
+EventsExecutor floors spin with ``spin_once(timeout_sec=1.0)`` in a loop (``EventsExecutor.spin()``
+busy-waits a core in this rclpy: ``BENCH_EVENTS_SPIN=1`` shows it).
 
 Last row: the closed loop in one process (``python -m uv_sim.scenario --scene ... --json``), real-time
 factor = sim_time_s / wall_time_s, with its outcome.
