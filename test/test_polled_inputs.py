@@ -57,6 +57,12 @@ def test_polled_input_holds_back_what_is_stamped_after_the_node_clock(ros):
     assert [cdr.header_stamp_ns(m) for m in rest] == [10_300_000_000, 10_400_000_000, 10_500_000_000]
     assert polled.take_all(None) == []
     assert node.polled_until_ns() is None                         # wall clock: nothing held back
+    msg = Odometry()
+    msg.header.stamp = Time(sec=500)                              # far ahead (a clock gone back): not held
+    pub.publish(msg)
+    far: list = []
+    assert ros.spin_until(lambda: far.extend(polled.take_all(10_000_000_000)) or far, 10)
+    assert cdr.header_stamp_ns(far[0]) == 500_000_000_000
 
 
 @pytest.mark.parametrize('shape', [(1, 1), (3, 5), (250, 250)])

@@ -270,6 +270,9 @@ def read_odometry(node: Node, msg: Any) -> OdomSample | None:
     return OdomSample(t_s, x, y, z, yaw_from_quaternion(*unit), surge, yaw_rate, unit)
 
 
+MAX_HOLD_NS = 500_000_000      # a polled message stamped at most this far after the node's clock waits
+
+
 def _stamp_ns(data: bytes) -> int:
     """Header stamp [ns] of a serialised message; an unreadable one counts as old (its reader drops it)."""
     try:
@@ -304,9 +307,11 @@ class PolledInput:
     def take_all(self, until_ns: int | None = None) -> list[Any]:
         """Every message received since the last call, oldest first (bytes when ``raw``).
 
-        With ``until_ns`` [ns] (under sim time: the node's clock) messages stamped later stay for
-        the next call: the node looks at the world as of its own time, as it would have with a
-        callback per message (raw inputs only; their header stamp is read from the bytes).
+        With ``until_ns`` [ns] (under sim time: the node's clock) messages stamped later — by up to
+        :data:`MAX_HOLD_NS`, the clock owner's lead over this node — stay for the next call: the
+        node looks at the world as of its own time, as it would have with a callback per message
+        (raw inputs only; their header stamp is read from the bytes).  Messages farther ahead (a
+        clock that went back, a bag played again) are not held: the node's own checks see them.
         """
         got_any = True
         with self.handle:
@@ -319,7 +324,7 @@ class PolledInput:
             out, self._held = self._held, []
             return out
         n = 0
-        while n < len(self._held) and _stamp_ns(self._held[n]) <= until_ns:
+        while n < len(self._held) and not 0 < _stamp_ns(self._held[n]) - until_ns <= MAX_HOLD_NS:
             n += 1
         out, self._held = self._held[:n], self._held[n:]
         return out
