@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 # Costmap values (interfaces.md).
@@ -114,3 +115,103 @@ def obstacle_distance_m(occupied: np.ndarray, spec: GridSpec) -> np.ndarray:
     if not occupied.any():
         return np.full(spec.shape, np.inf)
     return ndimage.distance_transform_edt(~occupied) * spec.resolution
+
+
+class ObstacleDistance:
+    """:func:`obstacle_distance_m` kept up to date as the occupied cells change, with the same
+    floats: the exact squared distance in cells (Meijster, Roerdink, Hesselink 2000, integer
+    arithmetic), then ``sqrt · resolution`` as scipy's transform does.
+
+    Only the columns where cells changed get their column distances recomputed, and only the
+    rows where those changed get their row pass: a few changed cells cost a few rows.
+    """
+
+    def __init__(self, spec: GridSpec) -> None:
+        self.spec = spec
+        h, w = spec.shape
+        self.infinity = h + w                                 # beyond any distance in cells
+        self.occupied = np.zeros(spec.shape, bool)
+        self.column_cells = np.full(spec.shape, self.infinity, np.int64)   # to the nearest in the column
+        self.squared_cells = np.full(spec.shape, self.infinity ** 2, np.int64)
+        self.distance_m = np.full(spec.shape, np.inf)
+        self.count = 0                                        # occupied cells
+
+    def update(self, occupied: np.ndarray) -> np.ndarray:
+        """Take the new occupied mask (``spec.shape``); a boolean mask of the rows whose
+        distances changed.
+        """
+        occupied = np.asarray(occupied, bool)
+        if occupied.shape != self.spec.shape:
+            raise ValueError(f'mask of shape {occupied.shape} on a grid of shape {self.spec.shape}')
+        changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
+        rows = np.zeros(self.spec.height, np.bool_)
+        if len(changed_cols) == 0:
+            return rows
+        self.occupied = occupied.copy()
+        self.count = int(occupied.sum())
+        _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
+                              self.distance_m, rows, self.infinity, float(self.spec.resolution),
+                              self.count == 0)
+        return rows
+
+    def distances(self, occupied: np.ndarray) -> np.ndarray:
+        """The distance field [m] of :func:`obstacle_distance_m` on ``occupied`` (a new array)."""
+        self.update(occupied)
+        return self.distance_m.copy()
+
+
+@njit(cache=True)
+def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
+                          dist_m: np.ndarray, rows: np.ndarray, infinity: int, res: float,
+                          empty: bool) -> None:
+    """Recompute the column distances ``g`` of ``cols``, then the row pass (squared distances
+    ``d2``, distances ``dist_m`` [m]) of every row where ``g`` changed, marked in ``rows``.
+    """
+    h, w = occupied.shape
+    for c in cols:
+        prev = infinity                          # pass down: distance to the nearest above
+        col = np.empty(h, np.int64)
+        for r in range(h):
+            if occupied[r, c]:
+                prev = 0
+            elif prev < infinity:
+                prev += 1
+            col[r] = prev
+        nxt = infinity                           # pass up: the nearest below
+        for r in range(h - 1, -1, -1):
+            if occupied[r, c]:
+                nxt = 0
+            elif nxt < infinity:
+                nxt += 1
+            v = min(col[r], nxt)
+            if v != g[r, c]:
+                g[r, c] = v
+                rows[r] = True
+    s = np.empty(w, np.int64)
+    t = np.empty(w, np.int64)
+    for r in range(h):
+        if not rows[r]:
+            continue
+        gr = g[r]
+        q = 0
+        s[0] = 0
+        t[0] = 0
+        for u in range(1, w):
+            while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
+                q -= 1
+            if q < 0:
+                q = 0
+                s[0] = u
+            else:
+                i = s[q]
+                sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
+                if sep + 1 < w:
+                    q += 1
+                    s[q] = u
+                    t[q] = sep + 1
+        for u in range(w - 1, -1, -1):
+            v = (u - s[q]) ** 2 + gr[s[q]] ** 2
+            d2[r, u] = v
+            dist_m[r, u] = math.inf if empty else math.sqrt(float(v)) * res
+            if u == t[q]:
+                q -= 1

@@ -5,8 +5,8 @@ No rclpy here.  :class:`OccupancyMapper` keeps
 * a log-odds occupancy grid updated from each scan: cells a beam passes are "misses", the cell at
   its return a "hit"; one noisy return neither creates nor erases an obstacle because a cell is
   occupied only above ``occupied_threshold`` and the hit/miss steps are smaller than the margins;
-* the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, by
-  scipy's exact Euclidean distance transform, recomputed only in the window a scan changed;
+* the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, the exact
+  Euclidean distance kept incrementally (only rows a scan changed are recomputed), capped;
 * a :class:`VisitCounter` that counts entries into coarse cells.
 
 :meth:`OccupancyMapper.costmap` turns them into the values of ``interfaces.md``: 100 sensed obstacle,
@@ -27,9 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
-from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec
+from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec, ObstacleDistance
 
 
 @dataclass
@@ -103,6 +102,7 @@ class OccupancyMapper:
         self.distance_m = np.full(spec.shape, self.max_distance_m, np.float32)
         self.visits = VisitCounter(spec, config.visit_cell_size_m)
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
+        self._field = ObstacleDistance(spec)                 # exact, uncapped
 
     # ---- scan integration ------------------------------------------------------------------
 
@@ -155,26 +155,15 @@ class OccupancyMapper:
         return True
 
     def _update_distance(self, r0: int, r1: int, c0: int, c1: int) -> None:
-        """Recompute the distance field where cells in rows [r0, r1) × cols [c0, c1) changed.
+        """Bring the distance field up to date after cells in rows [r0, r1) × cols [c0, c1) changed
+        (or the cap ``max_distance_m`` did, in that box).
 
-        Distances below ``max_distance_m`` depend only on obstacles closer than that, so the
-        field is exact in the changed box grown by that radius when computed on a box grown by
-        twice the radius.
+        The exact field is kept incrementally (:class:`~uv_planning.grid.ObstacleDistance`: only
+        rows whose distances changed are recomputed); this one is it capped at ``max_distance_m``.
         """
-        spec = self.spec
-        k = int(math.ceil(self.max_distance_m / spec.resolution)) + 1
-        out = (slice(max(r0 - k, 0), min(r1 + k, spec.height)),
-               slice(max(c0 - k, 0), min(c1 + k, spec.width)))
-        inp = (slice(max(r0 - 2 * k, 0), min(r1 + 2 * k, spec.height)),
-               slice(max(c0 - 2 * k, 0), min(c1 + 2 * k, spec.width)))
-        occ = self.occupied[inp]
-        if occ.any():
-            d = ndimage.distance_transform_edt(~occ) * spec.resolution
-        else:
-            d = np.full(occ.shape, self.max_distance_m)
-        sub = d[out[0].start - inp[0].start:out[0].stop - inp[0].start,
-                out[1].start - inp[1].start:out[1].stop - inp[1].start]
-        self.distance_m[out] = np.minimum(sub, self.max_distance_m)
+        rows = self._field.update(self.occupied)
+        rows[max(r0, 0):max(r1, 0)] = True
+        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
 
     # ---- visits and outputs ------------------------------------------------------------------
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from uv_planning import astar as A
 from uv_planning.dwa import Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step, stitch_to_path
-from uv_planning.grid import LETHAL, GridSpec, obstacle_distance_m
+from uv_planning.grid import LETHAL, GridSpec, ObstacleDistance
 from uv_planning.replanning import ReplanPolicy, path_blocked
 
 RECOVERY_TURN_RAD = 2.0 * math.pi / 3.0   # the recovery target's bearing left of the heading [rad]
@@ -146,6 +146,7 @@ class Navigator:
         self.costmap_regular = False           # two costmaps came less than the timeout apart
         self.critics: Critics | None = None
         self.margin_mask: np.ndarray | None = None
+        self.obstacle_field: ObstacleDistance | None = None   # kept from costmap to costmap
         # The A* path.
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
@@ -250,8 +251,9 @@ class Navigator:
             self.costmap_regular = True
         self.costmap, self.spec, self.costmap_s = values, spec, stamp_s
         self.costmap_received_s = received_s
-        sensed = values == LETHAL
-        dist = obstacle_distance_m(sensed, spec)
+        if self.obstacle_field is None or self.obstacle_field.spec != spec:
+            self.obstacle_field = ObstacleDistance(spec)
+        dist = self.obstacle_field.distances(values == LETHAL)
         self.critics = Critics(self.cfg.dwa, spec, dist)
         self.margin_mask = dist < self.cfg.dwa.passing_distance_m + self.cfg.planning_margin_m
 
