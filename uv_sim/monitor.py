@@ -9,10 +9,12 @@ runs.
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any
 
 import numpy as np
 
+from uv_common import cdr
 from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
 from uv_sim.result import ScenarioResult
 
@@ -44,19 +46,57 @@ class Monitor:
         self.planner_has_goal = False
         self.failure: str | None = None
         self.unreachable_since: float | None = None
+        self.ended: str | None = None              # the end reason, once found: later messages are ignored
+        self._watch: tuple[float, Any] | None = None   # (timeout_s, future) while callbacks watch
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', LATCHED)   # a restarted planner keeps it
-        node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10)
+        node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
         node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, RELIABLE_10)
 
-    def on_odom(self, msg: Any) -> None:
-        p = msg.pose.pose.position
-        self.last = np.array([p.x, p.y, p.z] if self.is_3d else [p.x, p.y])
-        tw = msg.twist.twist.linear
-        self.speed = math.sqrt(tw.x ** 2 + tw.y ** 2 + tw.z ** 2) if self.is_3d else math.hypot(tw.x, tw.y)
-        self.t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.result.trajectory.append((self.t, p.x, p.y, p.z, self.speed))
+    def on_odom(self, data: bytes) -> None:
+        """Take a serialised Odometry (read by :mod:`uv_common.cdr`)."""
+        if self.ended is not None:
+            return
+        try:
+            f = cdr.read_odometry(data)
+        except (ValueError, struct.error):
+            return
+        x, y, z = f.pose[:3]
+        tx, ty, tz = f.twist[:3]
+        self.last = np.array([x, y, z] if self.is_3d else [x, y])
+        self.speed = math.sqrt(tx ** 2 + ty ** 2 + tz ** 2) if self.is_3d else math.hypot(tx, ty)
+        self.t = f.sec + f.nanosec * 1e-9
+        self.result.trajectory.append((self.t, x, y, z, self.speed))
+        self._check()
+
+    def watch(self, timeout_s: float, future: Any) -> None:
+        """From now on each message checks :meth:`end_reason` itself and completes ``future``: with
+        the reason when the run is over, with None when the goal must be (re)sent (the caller then
+        polls, since whether the planner listens is graph state no message announces).
+        """
+        self._watch = (timeout_s, future)
+
+    def polling(self) -> bool:
+        """True while :meth:`send_goal` may act: the planner has not reported a goal."""
+        return not self.planner_has_goal
+
+    def _check(self) -> None:
+        if self._watch is None:
+            return
+        timeout_s, future = self._watch
+        reason = self.end_reason(timeout_s)
+        if reason is not None or self.polling():
+            self.ended = reason
+            self._watch = None
+            future.set_result(reason)
 
     def on_diagnostics(self, msg: Any) -> None:
+        """Collision flag, planner state, replans and goal tolerance."""
+        if self.ended is not None:
+            return
+        self._diagnostics(msg)
+        self._check()
+
+    def _diagnostics(self, msg: Any) -> None:
         for st in msg.status:
             values = {kv.key: kv.value for kv in st.values}
             if st.name == 'vehicle_sim' and values.get('collision') == 'True':
@@ -99,6 +139,8 @@ class Monitor:
     def end_reason(self, timeout_s: float) -> str | None:
         """Why the run is over, or None while it goes on."""
         self.send_goal()
+        if self.ended is not None:
+            return self.ended
         r = self.result
         if r.collision:
             return 'collision'

@@ -107,14 +107,28 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
 
 def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float,
            quiet: bool) -> ScenarioResult:
-    """Spin until the monitor says the run is over (or the wall-clock limit)."""
+    """Spin until the monitor says the run is over (or the wall-clock limit).
+
+    While the goal is not acknowledged, the monitor is asked after every callback (whether the
+    planner listens is graph state); then its own callbacks ask and stop the spin, so the run ends
+    after the same message as it would if asked after every callback.
+    """
+    from rclpy.task import Future
     wall0 = last = time.monotonic()
     while True:
-        executor.spin_once(timeout_sec=0.05)
-        reason = monitor.end_reason(timeout_s)
+        if monitor.polling():
+            executor.spin_once(timeout_sec=0.05)
+            reason = monitor.end_reason(timeout_s)
+        else:
+            future = Future()
+            monitor.watch(timeout_s, future)
+            left = wall_timeout_s - (time.monotonic() - wall0)
+            executor.spin_until_future_complete(future, timeout_sec=max(min(left, 2.0), 0.0) + 0.01)
+            reason = future.result() if future.done() else None
         if reason is None and time.monotonic() - wall0 > wall_timeout_s:
             reason = 'wall-clock timeout'
         if reason is not None:
+            monitor.ended = reason
             return monitor.finish(reason, time.monotonic() - wall0)
         if not quiet and time.monotonic() - last >= 2.0:
             last = time.monotonic()
