@@ -129,3 +129,59 @@ def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) ->
         body.extend(b'\x00' * (-len(body) % 8))
         body.extend(_POSE.pack(x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
     return _HEADER_LE + bytes(body)
+
+
+_COVARIANCE_ZERO = bytes(8 * 36)
+
+
+def _pad(buf: bytearray, align: int) -> None:
+    """Pad a message body to a multiple of ``align`` bytes."""
+    buf.extend(b'\x00' * (-len(buf) % align))
+
+
+def odometry_bytes(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
+                   pose: tuple[float, ...], twist: tuple[float, ...]) -> bytes:
+    """The serialised nav_msgs/Odometry with this stamp and frames, pose (position x, y, z [m],
+    orientation x, y, z, w) and body twist (linear x, y, z [m/s], angular x, y, z [rad/s]);
+    both covariances zero.
+    """
+    body = bytearray(_STAMP.pack(int(sec), int(nanosec)))
+    _put_string(body, frame_id)
+    _put_string(body, child_frame_id)
+    _pad(body, 8)
+    body.extend(_POSE.pack(*pose))
+    body.extend(_COVARIANCE_ZERO)
+    body.extend(_TWIST.pack(*twist))
+    body.extend(_COVARIANCE_ZERO)
+    return _HEADER_LE + bytes(body)
+
+
+class TransformFields(NamedTuple):
+    """One geometry_msgs/TransformStamped: stamp, parent and child frames, translation [m],
+    rotation (x, y, z, w).
+    """
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    child_frame_id: str
+    translation: tuple[float, float, float]
+    rotation: tuple[float, float, float, float]
+
+
+def tf_message_bytes(transforms: list[TransformFields] | tuple[TransformFields, ...]) -> bytes:
+    """The serialised tf2_msgs/TFMessage of these transforms."""
+    body = bytearray(_U32.pack(len(transforms)))
+    for t in transforms:
+        _pad(body, 4)
+        body.extend(_STAMP.pack(int(t.sec), int(t.nanosec)))
+        _put_string(body, t.frame_id)
+        _put_string(body, t.child_frame_id)
+        _pad(body, 8)
+        body.extend(_POSE.pack(*t.translation, *t.rotation))
+    return _HEADER_LE + bytes(body)
+
+
+def clock_bytes(sec: int, nanosec: int) -> bytes:
+    """The serialised rosgraph_msgs/Clock of this time."""
+    return _HEADER_LE + _STAMP.pack(int(sec), int(nanosec))

@@ -36,6 +36,7 @@ from std_msgs.msg import Float64MultiArray
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.transforms import quaternion_from_rpy
 from uv_planning.mounts import Mount, PlanarMount, rotation_matrix_from_rpy
@@ -216,13 +217,15 @@ class VehicleSimNode(rc.GuardedNode):
             for _ in range(self.substeps):
                 self.model.step(cmd, dt)
         self.sim_time_s += self.tick_s
+        sec, nanosec = self.stamp_parts()
         if self.clock_pub is not None:
-            self.clock_pub.publish(ClockMsg(clock=self.stamp()))
+            self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
         self.check_collision()
-        odom = self.odometry()
-        self.odom_pub.publish(odom)
+        pose, twist = self.odometry_fields()
+        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', pose, twist))
         if self.tf_pub is not None:
-            self.tf_pub.publish(TFMessage(transforms=[odometry_transform(odom)]))
+            self.tf_pub.publish(cdr.tf_message_bytes(
+                (cdr.TransformFields(sec, nanosec, 'map', 'base_link', pose[:3], pose[3:]),)))
         if self.sim_time_s >= self.next_scan_s:
             self.next_scan_s += 1.0 / self.p['radar_rate_hz']
             self.scan_pub.publish(self.laser_scan())
@@ -254,6 +257,11 @@ class VehicleSimNode(rc.GuardedNode):
             return self.get_clock().now().to_msg()
         return Time(nanoseconds=int(round(self.sim_time_s * 1e9))).to_msg()
 
+    def stamp_parts(self) -> tuple[int, int]:
+        """(sec, nanosec) of :meth:`stamp`."""
+        ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
+        return divmod(ns, 1_000_000_000)
+
     def check_collision(self) -> None:
         """Distance from the true position to the geometry; a collision is logged once."""
         pos, _ = self.model.pose_enu()
@@ -278,6 +286,14 @@ class VehicleSimNode(rc.GuardedNode):
                 self.model.state.nu[:] = 0.0
 
     # ---- outputs ----------------------------------------------------------------------------
+
+    def odometry_fields(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """What :meth:`odometry` holds: pose (x, y, z [m] in ``map``, quaternion x, y, z, w) and
+        body twist (linear [m/s], angular [rad/s] in ``base_link``).
+        """
+        pos, rpy = self.model.pose_enu()
+        tw = self.model.twist_flu()
+        return (*map(float, pos), *quaternion_from_rpy(*map(float, rpy))), tuple(map(float, tw))
 
     def odometry(self) -> Odometry:
         """Pose in ``map`` and body twist in ``base_link`` (REP-103/105)."""
