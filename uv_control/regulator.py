@@ -48,6 +48,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from uv_control.mixer import ThrusterCommand, mix
 from uv_control.pd import DiscretePD, wrap_angle
@@ -124,7 +125,21 @@ def approach_speed(phi_final_rad: float, distance_m: float, cfg: RegulatorConfig
 def lookahead_target(path_xy: np.ndarray, x: float, y: float, lookahead_m: float) -> np.ndarray:
     """The point of the path polyline ``lookahead_m`` of arc length beyond the vehicle's projection
     onto it (the path's end when the rest is shorter).
+
+    A compiled loop with the arithmetic of :func:`lookahead_target_numpy`, in the same order
+    (the same floats, without a dozen numpy calls on tiny arrays).
     """
+    path_xy = np.asarray(path_xy, float)
+    if len(path_xy) == 1:
+        return path_xy[0]
+    if not lookahead_m >= 0.0:
+        return lookahead_target_numpy(path_xy, x, y, lookahead_m)
+    tx, ty = _lookahead(np.ascontiguousarray(path_xy[:, :2]), float(x), float(y), float(lookahead_m))
+    return np.array([tx, ty])
+
+
+def lookahead_target_numpy(path_xy: np.ndarray, x: float, y: float, lookahead_m: float) -> np.ndarray:
+    """:func:`lookahead_target` in numpy (the reference of the compiled form)."""
     if len(path_xy) == 1:
         return path_xy[0]
     a, d = path_xy[:-1], np.diff(path_xy, axis=0)
@@ -141,14 +156,78 @@ def lookahead_target(path_xy: np.ndarray, x: float, y: float, lookahead_m: float
     return a[j] + (s_target - arc[j]) / max(seg[j], 1e-12) * d[j]
 
 
+@njit(cache=True)
+def _lookahead(p: np.ndarray, x: float, y: float, lookahead_m: float) -> tuple[float, float]:
+    """(x, y) [m] of :func:`lookahead_target_numpy` on a path of at least 2 points and
+    ``lookahead_m >= 0`` (the arithmetic in its order).
+    """
+    n = p.shape[0]
+    seg = np.empty(n - 1)
+    best = math.inf
+    k, tk = 0, 0.0
+    for i in range(n - 1):
+        dx, dy = p[i + 1, 0] - p[i, 0], p[i + 1, 1] - p[i, 1]
+        s = math.hypot(dx, dy)
+        seg[i] = s
+        t = ((x - p[i, 0]) * dx + (y - p[i, 1]) * dy) / max(s * s, 1e-12)
+        t = min(max(t, 0.0), 1.0)
+        dist = math.hypot(p[i, 0] + t * dx - x, p[i, 1] + t * dy - y)
+        if dist < best or i == 0:
+            best, k, tk = dist, i, t
+    arc = np.empty(n)
+    arc[0] = 0.0
+    for i in range(n - 1):
+        arc[i + 1] = arc[i] + seg[i]
+    s_target = arc[k] + tk * seg[k] + lookahead_m
+    if s_target >= arc[n - 1]:
+        return p[n - 1, 0], p[n - 1, 1]
+    j = 0
+    while j < n and arc[j] <= s_target:
+        j += 1
+    j -= 1
+    q = (s_target - arc[j]) / max(seg[j], 1e-12)
+    return p[j, 0] + q * (p[j + 1, 0] - p[j, 0]), p[j, 1] + q * (p[j + 1, 1] - p[j, 1])
+
+
+@njit(cache=True)
+def _depth_at(p: np.ndarray, tx: float, ty: float) -> float:
+    """The depth of :func:`path_depth_at_numpy` at the lookahead point (tx, ty) [m]."""
+    n = p.shape[0]
+    best = math.inf
+    k, tk = 0, 0.0
+    for i in range(n - 1):
+        dx, dy = p[i + 1, 0] - p[i, 0], p[i + 1, 1] - p[i, 1]
+        seg2 = max(dx * dx + dy * dy, 1e-12)
+        t = ((tx - p[i, 0]) * dx + (ty - p[i, 1]) * dy) / seg2
+        t = min(max(t, 0.0), 1.0)
+        dist = math.hypot(p[i, 0] + t * dx - tx, p[i, 1] + t * dy - ty)
+        if dist < best or i == 0:
+            best, k, tk = dist, i, t
+    return -(p[k, 2] + tk * (p[k + 1, 2] - p[k, 2]))
+
+
 def path_depth_at(path_xyz: np.ndarray, x: float, y: float, lookahead_m: float) -> float:
     """The path's depth [m] (positive down, ``z = −depth``) at its lookahead point: the depth
     interpolated along the segment that holds the point :func:`lookahead_target` steers at.
+
+    Compiled, with the arithmetic of :func:`path_depth_at_numpy` in its order.
     """
+    path_xyz = np.asarray(path_xyz, float)
+    if len(path_xyz) == 1:
+        return float(-path_xyz[0, 2])
+    if not lookahead_m >= 0.0:
+        return path_depth_at_numpy(path_xyz, x, y, lookahead_m)
+    p = np.ascontiguousarray(path_xyz[:, :3])
+    tx, ty = _lookahead(p[:, :2].copy(), float(x), float(y), float(lookahead_m))
+    return float(_depth_at(p, tx, ty))
+
+
+def path_depth_at_numpy(path_xyz: np.ndarray, x: float, y: float, lookahead_m: float) -> float:
+    """:func:`path_depth_at` in numpy (the reference of the compiled form)."""
     if len(path_xyz) == 1:
         return float(-path_xyz[0, 2])
     xy, z = path_xyz[:, :2], path_xyz[:, 2]
-    target = lookahead_target(xy, x, y, lookahead_m)
+    target = lookahead_target_numpy(xy, x, y, lookahead_m)
     d = np.diff(xy, axis=0)
     seg2 = np.maximum((d ** 2).sum(axis=1), 1e-12)
     t = np.clip(((target - xy[:-1]) * d).sum(axis=1) / seg2, 0.0, 1.0)
