@@ -25,12 +25,14 @@ bring it closer are admissible, so it can back out.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar, Protocol
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from uv_planning.grid import GridSpec
@@ -120,6 +122,29 @@ class PathReference:
         self.tree = cKDTree(self.points)
         seg = np.hypot(*np.diff(self.points, axis=0).T) if len(self.points) > 1 else np.zeros(0)
         self.arc = np.concatenate([[0.0], np.cumsum(seg)])
+        self._xs = np.ascontiguousarray(self.points[:, 0]) if self.points.ndim == 2 else np.zeros(0)
+        self._ys = np.ascontiguousarray(self.points[:, 1]) if self.points.ndim == 2 else np.zeros(0)
+        nb = -(-len(self._xs) // BLOCK_POINTS)
+        pad = np.full(nb * BLOCK_POINTS - len(self._xs), np.nan)
+        bx = np.concatenate([self._xs, pad]).reshape(nb, BLOCK_POINTS)
+        by = np.concatenate([self._ys, pad]).reshape(nb, BLOCK_POINTS)
+        self._cx, self._cy = np.nanmean(bx, axis=1), np.nanmean(by, axis=1)
+        r = np.nanmax(np.hypot(bx - self._cx[:, None], by - self._cy[:, None]), axis=1) if nb else np.zeros(0)
+        self._radius = r * (1.0 + 1e-12) + 1e-9
+
+    def nearest(self, qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance [m] to, and index of, the nearest path point of every query point (flat
+        arrays): what ``tree.query`` answers, the same floats, by blocks of the path with their
+        bounding circles (the tree itself only settles exact ties).
+        """
+        qx, qy = np.ascontiguousarray(qx, float), np.ascontiguousarray(qy, float)
+        if len(self._xs) == 0 or not (np.isfinite(self._radius).all() and np.isfinite(qx).all()
+                                      and np.isfinite(qy).all()):
+            return self.tree.query(np.stack([qx, qy], axis=1))
+        d, i, tied = _nearest_on_path(self._xs, self._ys, self._cx, self._cy, self._radius, qx, qy)
+        if tied.any():                    # the KD-tree's choice among equally near points
+            i[tied] = self.tree.query(np.stack([qx[tied], qy[tied]], axis=1))[1]
+        return d, i
 
     def nearest_index(self, x: float, y: float) -> int:
         """Index of the path point nearest to (x, y)."""
@@ -130,6 +155,49 @@ class PathReference:
         i = self.nearest_index(x, y)
         j = int(np.searchsorted(self.arc, self.arc[i] + lookahead_m))
         return self.points[min(j, len(self.points) - 1)]
+
+
+BLOCK_POINTS = 16          # path points per bounding circle of PathReference.nearest
+
+
+@njit(cache=True)
+def _nearest_on_path(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray, radius: np.ndarray,
+                     qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest of the points (px, py) [m] to each query point: distance ``sqrt(dx² + dy²)`` (as the
+    KD-tree computes it), the lowest index at that distance, and whether another point is
+    exactly as near.  Exact: the points come in blocks of ``BLOCK_POINTS`` within ``radius`` of
+    (cx, cy); a block whose circle lies farther than the best so far (by 1e-9 m) is skipped.
+    """
+    n, m, nb = px.shape[0], qx.shape[0], cx.shape[0]
+    dist = np.empty(m)
+    idx = np.empty(m, np.int64)
+    tied = np.zeros(m, np.bool_)
+    low = np.empty(nb)
+    margin = 1e-9
+    seed = 0
+    for j in range(m):
+        x, y = qx[j], qy[j]
+        for b in range(nb):
+            ex, ey = x - cx[b], y - cy[b]
+            low[b] = math.sqrt(ex * ex + ey * ey) - radius[b]
+        dx, dy = x - px[seed], y - py[seed]        # the previous answer bounds this one (neighbours)
+        best, bi, tie = math.sqrt(dx * dx + dy * dy), seed, False
+        for b in range(nb):
+            if low[b] > best + margin:
+                continue
+            for k in range(b * BLOCK_POINTS, min((b + 1) * BLOCK_POINTS, n)):
+                dx, dy = x - px[k], y - py[k]
+                d = math.sqrt(dx * dx + dy * dy)
+                if d < best:
+                    best, bi, tie = d, k, False
+                elif d == best and k != bi:
+                    tie = True                      # the KD-tree will choose
+                    bi = min(bi, k)
+        dist[j] = best
+        idx[j] = bi
+        tied[j] = tie
+        seed = bi
+    return dist, idx, tied
 
 
 class DistanceField:
@@ -192,7 +260,7 @@ class RolloutContext:
         k = ro.x.shape[1]
         cols = np.unique([k // 3, (2 * k) // 3, k - 1])
         xs, ys = ro.x[:, cols], ro.y[:, cols]
-        d, i = self.path.tree.query(np.stack([xs.ravel(), ys.ravel()], axis=1))
+        d, i = self.path.nearest(xs.ravel(), ys.ravel())
         return d.reshape(xs.shape), i.reshape(xs.shape)
 
 

@@ -1,0 +1,32 @@
+"""The path walk of PathReference.nearest against the KD-tree: the same distances and indices."""
+
+import numpy as np
+import pytest
+
+from uv_planning.dwa import PathReference
+
+
+def grid_path(rng, n):
+    """An A*-like path: 8-connected steps between cell centres of 0.1 m."""
+    steps = rng.integers(-1, 2, (n, 2))
+    steps[np.all(steps == 0, axis=1)] = (1, 0)
+    return (np.cumsum(steps, axis=0) + 0.5) * 0.1 + 3.0
+
+
+@pytest.mark.parametrize('seed', range(12))
+def test_nearest_equals_kd_tree(seed):
+    rng = np.random.default_rng(seed)
+    pts = grid_path(rng, int(rng.integers(1, 400))) if seed % 3 else rng.uniform(-20, 20, (int(rng.integers(1, 50)), 2))
+    ref = PathReference(pts)
+    c = pts[int(rng.integers(0, len(pts)))]
+    qx, qy = c[0] + rng.normal(0, 3, 3000), c[1] + rng.normal(0, 3, 3000)
+    d, i = ref.nearest(qx, qy)
+    dk, ik = ref.tree.query(np.stack([qx, qy], axis=1))
+    np.testing.assert_array_equal(d, dk)
+    np.testing.assert_array_equal(i, ik)          # exact ties (a cell visited twice) included
+
+
+def test_nearest_of_a_repeated_point_is_the_kd_trees_choice():
+    ref = PathReference(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]))
+    d, i = ref.nearest(np.array([1.0, 1.9]), np.array([0.2, 0.0]))
+    assert i[0] == ref.tree.query([1.0, 0.2])[1] and i[1] == 3 and d[0] == pytest.approx(0.2)
