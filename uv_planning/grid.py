@@ -123,7 +123,7 @@ class ObstacleDistance:
     arithmetic), then ``sqrt · resolution`` as scipy's transform does.
 
     Only the columns where cells changed get their column distances recomputed, and only the
-    rows where those changed get their row pass: a few changed cells cost a few rows.
+    rows where those changed are updated: a few changed cells cost a few rows.
     """
 
     def __init__(self, spec: GridSpec) -> None:
@@ -164,13 +164,20 @@ class ObstacleDistance:
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, rows: np.ndarray, infinity: int, res: float,
                           empty: bool) -> None:
-    """Recompute the column distances ``g`` of ``cols``, then the row pass (squared distances
-    ``d2``, distances ``dist_m`` [m]) of every row where ``g`` changed, marked in ``rows``.
+    """Recompute the column distances ``g`` of ``cols``, then the squared distances ``d2`` and
+    distances ``dist_m`` [m] of every row where ``g`` changed, marked in ``rows``.
+
+    A row where ``g`` only decreased takes the minimum with the changed columns' parabolas (the
+    others' are in ``d2`` already); one where it grew somewhere gets the whole row pass.
     """
     h, w = occupied.shape
-    for c in cols:
+    nc = cols.shape[0]
+    grew = np.zeros(h, np.bool_)
+    fell = np.zeros((h, nc), np.bool_)
+    col = np.empty(h, np.int64)
+    for ci in range(nc):
+        c = cols[ci]
         prev = infinity                          # pass down: distance to the nearest above
-        col = np.empty(h, np.int64)
         for r in range(h):
             if occupied[r, c]:
                 prev = 0
@@ -185,6 +192,10 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                 nxt += 1
             v = min(col[r], nxt)
             if v != g[r, c]:
+                if v > g[r, c]:
+                    grew[r] = True
+                else:
+                    fell[r, ci] = True
                 g[r, c] = v
                 rows[r] = True
     s = np.empty(w, np.int64)
@@ -193,6 +204,18 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
         if not rows[r]:
             continue
         gr = g[r]
+        if not grew[r] and not empty:
+            for ci in range(nc):
+                if not fell[r, ci]:
+                    continue
+                c = cols[ci]
+                gc2 = gr[c] * gr[c]
+                for u in range(w):
+                    v = (u - c) * (u - c) + gc2
+                    if v < d2[r, u]:
+                        d2[r, u] = v
+                        dist_m[r, u] = math.sqrt(float(v)) * res
+            continue
         q = 0
         s[0] = 0
         t[0] = 0
