@@ -30,3 +30,22 @@ def test_nearest_of_a_repeated_point_is_the_kd_trees_choice():
     ref = PathReference(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]))
     d, i = ref.nearest(np.array([1.0, 1.9]), np.array([0.2, 0.0]))
     assert i[0] == ref.tree.query([1.0, 0.2])[1] and i[1] == 3 and d[0] == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize('dtype', [np.float64, np.float32])
+def test_compiled_sample_equals_indexing(dtype):
+    from uv_planning.dwa import DistanceField
+    from uv_planning.grid import GridSpec
+    rng = np.random.default_rng(7)
+    spec = GridSpec(-2.5, -1.25, 0.1, 37, 23)
+    field = DistanceField(spec, rng.uniform(0, 5, spec.shape).astype(dtype))
+    x, y = rng.uniform(-4, 3, (50, 31)), rng.uniform(-3, 2, (50, 31))
+    x[0, :3] = [-2.5, -2.4, 1.2]                      # cell borders
+    r, c = spec.world_to_cell(x, y)
+    inside = spec.in_bounds(r, c)
+    want = np.where(inside, field.distance_m[np.clip(r, 0, 22), np.clip(c, 0, 36)], 0.0)
+    got = field.sample(x, y)
+    assert got.dtype == dtype
+    np.testing.assert_array_equal(got, want.astype(got.dtype))
+    np.testing.assert_array_equal(field.sample(np.array([np.nan, 0.0]), np.array([0.0, 0.0]))[1:],
+                                  field.distance_m[12:13, 25])

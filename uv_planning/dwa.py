@@ -210,11 +210,34 @@ class DistanceField:
 
     def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance [m] at world points [m] (any shape), 0 off the grid."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.shape == y.shape and x.size and np.isfinite(x).all() and np.isfinite(y).all():
+            h, w = self.distance_m.shape
+            out = _sample_bordered(self._bordered, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
+                                   float(self.spec.origin_x), float(self.spec.origin_y),
+                                   float(self.spec.resolution), h, w)
+            return out.reshape(x.shape)
         r, c = self.spec.world_to_cell(x, y)
         h, w = self.distance_m.shape
         np.clip(r + 1, 0, h + 1, out=r)
         np.clip(c + 1, 0, w + 1, out=c)
         return self._bordered.take(r * (w + 2) + c)
+
+
+@njit(cache=True)
+def _sample_bordered(bordered: np.ndarray, x: np.ndarray, y: np.ndarray, origin_x: float, origin_y: float,
+                     res: float, h: int, w: int) -> np.ndarray:
+    """:meth:`DistanceField.sample` on finite points: the cell of ``GridSpec.world_to_cell``
+    (``floor((x − x0) / res)``), clipped into the ring of 0 around the grid.
+    """
+    out = np.empty(x.shape[0], bordered.dtype)
+    for i in range(x.shape[0]):
+        c = int(math.floor((x[i] - origin_x) / res)) + 1
+        r = int(math.floor((y[i] - origin_y) / res)) + 1
+        c = min(max(c, 0), w + 1)
+        r = min(max(r, 0), h + 1)
+        out[i] = bordered[r * (w + 2) + c]
+    return out
 
 
 @dataclass(frozen=True)
