@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec, ObstacleDistance
+from uv_planning.grid import FREE, LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec, ObstacleDistance
 
 
 @dataclass
@@ -179,7 +179,24 @@ class OccupancyMapper:
         return out
 
     def costmap(self) -> np.ndarray:
-        """``/costmap`` values (int8, (H, W)) as in the module docstring."""
+        """``/costmap`` values (int8, (H, W)) as in the module docstring: :meth:`costmap_numpy`
+        in one compiled pass, with its float32 arithmetic.
+        """
+        cfg = self.config
+        v = self.visits
+        threshold = cfg.visit_mark_threshold
+        coarse = v.counts >= threshold if threshold > 0 else np.zeros(v.shape, bool)
+        if v.current is not None:
+            coarse[v.current] = False
+        f32 = np.float32
+        rows = np.ascontiguousarray(np.broadcast_to(v._fine_row, self.spec.shape)[:, 0])   # separable
+        cols = np.ascontiguousarray(np.broadcast_to(v._fine_col, self.spec.shape)[0, :])
+        return _costmap(self.log_odds, self.occupied, self.distance_m, coarse, rows, cols,
+                        f32(cfg.free_threshold), f32(cfg.passing_distance_m), f32(cfg.soft_cost_distance_m),
+                        cfg.soft_cost_distance_m > 0.0)
+
+    def costmap_numpy(self) -> np.ndarray:
+        """:meth:`costmap` in numpy (the reference of the compiled form)."""
         cfg = self.config
         out = self.occupancy()
         d = self.distance_m
@@ -192,6 +209,38 @@ class OccupancyMapper:
         out[d < cfg.passing_distance_m] = VIRTUAL
         out[self.occupied] = LETHAL
         return out
+
+
+@njit(cache=True)
+def _costmap(log_odds: np.ndarray, occupied: np.ndarray, d: np.ndarray, coarse: np.ndarray,
+             fine_row: np.ndarray, fine_col: np.ndarray, free: np.float32, passing: np.float32,
+             soft_m: np.float32, soft_on: bool) -> np.ndarray:
+    """The values of :meth:`OccupancyMapper.costmap_numpy`, cell by cell, in its order of
+    precedence and its float32 arithmetic (thresholds given as float32); fine row r, column c
+    lies in coarse cell (``fine_row[r]``, ``fine_col[c]``).
+    """
+    h, w = occupied.shape
+    out = np.empty((h, w), np.int8)
+    one = np.float32(1.0)
+    soft_max = np.float32(SOFT_MAX)
+    for r in range(h):
+        for c in range(w):
+            v = UNKNOWN
+            if log_odds[r, c] < free:
+                v = FREE
+            dd = d[r, c]
+            if soft_on:
+                frac = (dd - passing) / soft_m
+                if dd >= passing and frac < one:
+                    v = min(max(math.ceil(soft_max * (one - frac)), 1), SOFT_MAX)
+            if coarse[fine_row[r], fine_col[c]]:
+                v = VISITED
+            if dd < passing:
+                v = VIRTUAL
+            if occupied[r, c]:
+                v = LETHAL
+            out[r, c] = v
+    return out
 
 
 @njit(cache=True)
