@@ -141,6 +141,21 @@ class OccupancyMapper:
         t = np.arange(int(math.ceil(free_len.max() / step)) + 1) * step
         trace_beams(miss, hits, x_m, y_m, np.cos(ang), np.sin(ang), free_len, t, hit, r,
                     spec.origin_x, spec.origin_y, res, r0, c0)
+        f32 = np.float32
+        box = _apply_beams(self.log_odds, self.occupied, miss, hits, r0, c0, float(cfg.log_odds_miss),
+                           float(cfg.log_odds_hit), f32(cfg.log_odds_min), f32(cfg.log_odds_max),
+                           f32(cfg.occupied_threshold))
+        if box[0] < 0:
+            return False
+        self._update_distance(box[0], box[1], box[2], box[3])
+        return True
+
+    def apply_beams_numpy(self, win: tuple[slice, slice], miss: np.ndarray, hits: np.ndarray
+                          ) -> tuple[int, int, int, int] | None:
+        """What :func:`_apply_beams` does, in numpy (its reference): the log-odds and occupancy
+        update of the window ``win`` from its traced masks; the box of changed cells or None.
+        """
+        cfg = self.config
         miss &= ~hits
         lo = self.log_odds[win]
         lo += cfg.log_odds_miss * miss + cfg.log_odds_hit * hits
@@ -148,11 +163,11 @@ class OccupancyMapper:
         occ = lo > cfg.occupied_threshold
         changed = occ != self.occupied[win]
         if not changed.any():
-            return False
+            return None
         self.occupied[win] = occ
         rows, cols = np.nonzero(changed)
-        self._update_distance(r0 + rows.min(), r0 + rows.max() + 1, c0 + cols.min(), c0 + cols.max() + 1)
-        return True
+        r0, c0 = win[0].start, win[1].start
+        return r0 + rows.min(), r0 + rows.max() + 1, c0 + cols.min(), c0 + cols.max() + 1
 
     def _update_distance(self, r0: int, r1: int, c0: int, c1: int) -> None:
         """Bring the distance field up to date after cells in rows [r0, r1) × cols [c0, c1) changed
@@ -241,6 +256,37 @@ def _costmap(log_odds: np.ndarray, occupied: np.ndarray, d: np.ndarray, coarse: 
                 v = LETHAL
             out[r, c] = v
     return out
+
+
+@njit(cache=True)
+def _apply_beams(log_odds: np.ndarray, occupied: np.ndarray, miss: np.ndarray, hits: np.ndarray, r0: int,
+                 c0: int, miss_step: float, hit_step: float, lo_min: np.float32, lo_max: np.float32,
+                 threshold: np.float32) -> tuple[int, int, int, int]:
+    """Add the log-odds steps of the window masks (top-left cell r0, c0) to ``log_odds`` (float32,
+    the sum taken in float64 as numpy's mixed in-place add does), clip, threshold into
+    ``occupied``; the box [r_lo, r_hi) × [c_lo, c_hi) of cells whose occupancy changed, or −1s.
+    """
+    h, w = miss.shape
+    rl, rh, cl, ch = -1, -1, -1, -1
+    for i in range(h):
+        for j in range(w):
+            hit = hits[i, j]
+            m = miss[i, j] and not hit
+            step = miss_step * (1.0 if m else 0.0) + hit_step * (1.0 if hit else 0.0)
+            v = np.float32(np.float64(log_odds[r0 + i, c0 + j]) + step)
+            v = min(max(v, lo_min), lo_max)
+            log_odds[r0 + i, c0 + j] = v
+            occ = v > threshold
+            if occ != occupied[r0 + i, c0 + j]:
+                occupied[r0 + i, c0 + j] = occ
+                if rl < 0:
+                    rl, rh, cl, ch = i, i, j, j
+                else:
+                    rl, rh = min(rl, i), max(rh, i)
+                    cl, ch = min(cl, j), max(ch, j)
+    if rl < 0:
+        return -1, -1, -1, -1
+    return r0 + rl, r0 + rh + 1, c0 + cl, c0 + ch + 1
 
 
 @njit(cache=True)
