@@ -38,7 +38,7 @@ def test_compiled_beam_update_equals_numpy():
     a, b = OccupancyMapper(spec, cfg), OccupancyMapper(spec, cfg)
     rng = np.random.default_rng(11)
     from uv_planning.mapping import _apply_beams
-    for k in range(200):
+    for _ in range(200):
         r0, c0 = int(rng.integers(0, 20)), int(rng.integers(0, 20))
         h, w = int(rng.integers(1, 30)), int(rng.integers(1, 30))
         miss = rng.random((h, w)) < 0.5

@@ -134,7 +134,6 @@ class OccupancyMapper:
         r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
         if r0 >= r1 or c0 >= c1:
             return False
-        win = (slice(r0, r1), slice(c0, c1))
         miss = np.zeros((r1 - r0, c1 - c0), bool)
         hits = np.zeros_like(miss)
         step = 0.7 * res                # close enough that a beam leaves no cell on its line out
