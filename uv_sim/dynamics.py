@@ -233,6 +233,22 @@ class VehicleModel:
         x = rk4_step(self.state.vector(), cmd, tau_dist, dt_s, *self._args)
         self.state = VehicleState(eta=x[:6], nu=x[6:12], rpm=x[12:15])
 
+    def step_many(self, rpm_cmd: np.ndarray, dt_s: float, steps: int) -> None:
+        """``steps`` calls of :meth:`step` with the same command (the same floats, the noise drawn
+        in the same order), with the state kept as one vector between them.
+        """
+        cmd = np.clip(np.asarray(rpm_cmd, float), -self.params.max_rpm, self.params.max_rpm)
+        x = self.state.vector()
+        zero = np.zeros(6)
+        for _ in range(steps):
+            tau_dist = zero
+            if self.force_noise_sigma_n > 0.0:
+                tau_dist = np.zeros(6)
+                tau_dist[:3] = self._rng.normal(0.0, self.force_noise_sigma_n, 3)
+            x = rk4_step(x, cmd, tau_dist, dt_s, *self._args)
+        if steps > 0:
+            self.state = VehicleState(eta=x[:6], nu=x[6:12], rpm=x[12:15])
+
     def kinetic_energy_j(self) -> float:
         """½ νᵀ (M_RB + M_A) ν [J] (no current)."""
         nu = self.state.nu

@@ -213,9 +213,7 @@ class VehicleSimNode(rc.GuardedNode):
             self.sim_time_s = now
         cmd = self.cmd if now - self.cmd_time_s <= self.p['command_timeout_s'] else np.zeros(3)
         if not (self.collided and self.p['collision_behavior'] == 'stop'):
-            dt = self.tick_s / self.substeps
-            for _ in range(self.substeps):
-                self.model.step(cmd, dt)
+            self.model.step_many(cmd, self.tick_s / self.substeps, self.substeps)
         self.sim_time_s += self.tick_s
         sec, nanosec = self.stamp_parts()
         if self.clock_pub is not None:
