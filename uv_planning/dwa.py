@@ -109,9 +109,28 @@ def rollout(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray,
     # The trigonometry depends on ω only: once per distinct ω (a window has few), then gathered.
     w_unique, which = np.unique(w_arc, return_inverse=True)
     yaw_arc = yaw0 + w_unique[:, None] * t[None, :]
-    sin_arc, cos_arc = (np.sin(yaw_arc) - np.sin(yaw0))[which], (np.cos(yaw_arc) - np.cos(yaw0))[which]
-    r = (v / w_arc)[:, None]
-    return Rollouts(v=v, w=w, x=x0 + r * sin_arc, y=y0 - r * cos_arc, yaw=yaw0 + w[:, None] * t[None, :])
+    sin_u, cos_u = np.sin(yaw_arc) - np.sin(yaw0), np.cos(yaw_arc) - np.cos(yaw0)
+    x, y, yaw = _arcs(float(x0), float(y0), float(yaw0), np.ascontiguousarray(v, float), np.ascontiguousarray(w, float),
+                      np.ascontiguousarray(w_arc, float), which.astype(np.int64).ravel(), sin_u, cos_u, t)
+    return Rollouts(v=v, w=w, x=x, y=y, yaw=yaw)
+
+
+@njit(cache=True)
+def _arcs(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray, w_arc: np.ndarray, which: np.ndarray,
+          sin_u: np.ndarray, cos_u: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rollout points of :func:`rollout` from the trigonometry of each distinct ω (rows of
+    ``sin_u``, ``cos_u``; sample s uses row ``which[s]``): x0 + (v/ω)·sin, y0 − (v/ω)·cos, yaw0 + ω t.
+    """
+    n, k = v.shape[0], t.shape[0]
+    x, y, yaw = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
+    for s in range(n):
+        r = v[s] / w_arc[s]
+        u = which[s]
+        for j in range(k):
+            x[s, j] = x0 + r * sin_u[u, j]
+            y[s, j] = y0 - r * cos_u[u, j]
+            yaw[s, j] = yaw0 + w[s] * t[j]
+    return x, y, yaw
 
 
 class PathReference:
@@ -283,8 +302,8 @@ class RolloutContext:
         k = ro.x.shape[1]
         cols = np.unique([k // 3, (2 * k) // 3, k - 1])
         xs, ys = ro.x[:, cols], ro.y[:, cols]
-        d, i = self.path.nearest(xs.ravel(), ys.ravel())
-        return d.reshape(xs.shape), i.reshape(xs.shape)
+        d, i = self.path.nearest(xs.T.ravel(), ys.T.ravel())       # neighbours in turn: faster
+        return np.ascontiguousarray(d.reshape(xs.T.shape).T), np.ascontiguousarray(i.reshape(xs.T.shape).T)
 
 
 class Critic(Protocol):
