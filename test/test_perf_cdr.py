@@ -53,3 +53,35 @@ def test_tf_message_bytes_is_rclpy_serialisation(n, frames):
 @pytest.mark.parametrize('stamp', [(0, 0), (38, 20_000_000), (2**31 - 1, 999_999_999)])
 def test_clock_bytes_is_rclpy_serialisation(stamp):
     assert cdr.clock_bytes(*stamp) == serialize_message(Clock(clock=Time(sec=stamp[0], nanosec=stamp[1])))
+
+
+@pytest.mark.parametrize('shape', [(0, 0), (1, 1), (3, 5), (250, 250)])
+@pytest.mark.parametrize('frame', ['map', '', 'ab'])
+def test_occupancy_grid_bytes_and_reader_against_rclpy(shape, frame):
+    import numpy as np
+    from nav_msgs.msg import OccupancyGrid
+
+    from uv_planning.conversions import grid_to_msg, msg_to_grid
+    from uv_planning.grid import GridSpec
+    h, w = shape
+    values = np.random.default_rng(h * 7 + w).integers(-1, 101, (h, w)).astype(np.int8)
+    spec = GridSpec(-2.5, 1.25, 0.1, w, h)
+    want = grid_to_msg(values, spec, frame, Time(sec=38, nanosec=20_000_000))
+    got = cdr.occupancy_grid_bytes(38, 20_000_000, frame, 38, 20_000_000, spec.resolution, w, h,
+                                   (spec.origin_x, spec.origin_y, 0.0, 0.0, 0.0, 0.0, 1.0), values)
+    assert len(got) == len(serialize_message(want))
+    # The float32 resolution is rounded on the wire: compare both read back.
+    assert deserialize_message(got, OccupancyGrid) == deserialize_message(serialize_message(want), OccupancyGrid)
+    f = cdr.read_occupancy_grid(serialize_message(want))
+    v, s = msg_to_grid(deserialize_message(serialize_message(want), OccupancyGrid))   # as received
+    assert (f.sec, f.nanosec, f.frame_id, f.load_sec, f.load_nanosec) == (38, 20_000_000, frame, 38, 20_000_000)
+    assert (f.resolution, f.width, f.height) == (s.resolution, s.width, s.height)
+    assert f.origin == (s.origin_x, s.origin_y, 0.0, 0.0, 0.0, 0.0, 1.0)
+    np.testing.assert_array_equal(f.data.reshape(h, w), v)
+
+
+def test_read_occupancy_grid_refuses_truncated_cells():
+    import numpy as np
+    data = cdr.occupancy_grid_bytes(0, 0, 'map', 0, 0, 0.1, 4, 4, (0.0,) * 6 + (1.0,), np.zeros(16, np.int8))
+    with pytest.raises(ValueError):
+        cdr.read_occupancy_grid(data[:-3])

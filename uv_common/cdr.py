@@ -185,3 +185,58 @@ def tf_message_bytes(transforms: list[TransformFields] | tuple[TransformFields, 
 def clock_bytes(sec: int, nanosec: int) -> bytes:
     """The serialised rosgraph_msgs/Clock of this time."""
     return _HEADER_LE + _STAMP.pack(int(sec), int(nanosec))
+
+
+_GRID_INFO = struct.Struct('<iIfII')
+
+
+class OccupancyGridFields(NamedTuple):
+    """A nav_msgs/OccupancyGrid: header, map metadata and the int8 cells (row-major)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    load_sec: int
+    load_nanosec: int
+    resolution: float             # [m/cell], a float32 widened
+    width: int
+    height: int
+    origin: tuple[float, ...]     # position x, y, z [m], orientation x, y, z, w
+    data: np.ndarray              # (width · height,) int8, a read-only view of the bytes
+
+
+def occupancy_grid_bytes(sec: int, nanosec: int, frame_id: str, load_sec: int, load_nanosec: int,
+                         resolution: float, width: int, height: int, origin: tuple[float, ...],
+                         data: np.ndarray) -> bytes:
+    """The serialised nav_msgs/OccupancyGrid of these fields (``data``: width · height int8)."""
+    body = bytearray(_STAMP.pack(int(sec), int(nanosec)))
+    _put_string(body, frame_id)
+    _pad(body, 4)
+    body.extend(_GRID_INFO.pack(int(load_sec), int(load_nanosec), float(resolution), int(width), int(height)))
+    _pad(body, 8)
+    body.extend(_POSE.pack(*origin))
+    cells = np.ascontiguousarray(data, np.int8).ravel()
+    body.extend(_U32.pack(cells.size))
+    return _HEADER_LE + bytes(body) + cells.tobytes()
+
+
+def read_occupancy_grid(data: bytes | memoryview) -> OccupancyGridFields:
+    """The fields of a serialised nav_msgs/OccupancyGrid (the cells not copied).
+
+    Raises:
+        ValueError: not little-endian CDR, or the cells run past the end; struct.error: truncated.
+    """
+    b = _body(data)
+    sec, nanosec = _STAMP.unpack_from(b, 0)
+    frame_id, off = _string(b, 8)
+    off = (off + 3) & ~3
+    load_sec, load_nanosec, res, width, height = _GRID_INFO.unpack_from(b, off)
+    off = (off + _GRID_INFO.size + 7) & ~7
+    origin = _POSE.unpack_from(b, off)
+    off += _POSE.size
+    n = _U32.unpack_from(b, off)[0]
+    off += 4
+    if off + n > len(b):
+        raise ValueError(f'{n} cells announced, {len(b) - off} bytes left')
+    cells = np.frombuffer(b, np.int8, n, off)
+    return OccupancyGridFields(sec, nanosec, frame_id, load_sec, load_nanosec, res, width, height, origin, cells)
