@@ -182,34 +182,35 @@ BLOCK_POINTS = 16          # path points per bounding circle of PathReference.ne
 @njit(cache=True)
 def _nearest_on_path(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray, radius: np.ndarray,
                      qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest of the points (px, py) [m] to each query point: distance ``sqrt(dx² + dy²)`` (as the
-    KD-tree computes it), the lowest index at that distance, and whether another point is
-    exactly as near.  Exact: the points come in blocks of ``BLOCK_POINTS`` within ``radius`` of
-    (cx, cy); a block whose circle lies farther than the best so far (by 1e-9 m) is skipped.
+    """Nearest of the points (px, py) [m] to each query point: distance ``sqrt(dx² + dy²)`` of the
+    least ``dx² + dy²`` (as the KD-tree computes it), the lowest index at it, and whether another
+    point is exactly as near.  Exact: the points come in blocks of ``BLOCK_POINTS`` within
+    ``radius`` of (cx, cy); a block whose circle lies farther than the best so far (by 1e-9 m) is
+    skipped.
     """
     n, m, nb = px.shape[0], qx.shape[0], cx.shape[0]
     dist = np.empty(m)
     idx = np.empty(m, np.int64)
     tied = np.zeros(m, np.bool_)
-    low = np.empty(nb)
     margin = 1e-9
     seed = 0
     for j in range(m):
         x, y = qx[j], qy[j]
+        dx, dy = x - px[seed], y - py[seed]        # the previous answer bounds this one (neighbours)
+        best2, bi, tie = dx * dx + dy * dy, seed, False
+        best = math.sqrt(best2)
         for b in range(nb):
             ex, ey = x - cx[b], y - cy[b]
-            low[b] = math.sqrt(ex * ex + ey * ey) - radius[b]
-        dx, dy = x - px[seed], y - py[seed]        # the previous answer bounds this one (neighbours)
-        best, bi, tie = math.sqrt(dx * dx + dy * dy), seed, False
-        for b in range(nb):
-            if low[b] > best + margin:
+            reach = best + radius[b] + margin
+            if ex * ex + ey * ey > reach * reach:   # the whole block is farther than the best
                 continue
             for k in range(b * BLOCK_POINTS, min((b + 1) * BLOCK_POINTS, n)):
                 dx, dy = x - px[k], y - py[k]
-                d = math.sqrt(dx * dx + dy * dy)
-                if d < best:
-                    best, bi, tie = d, k, False
-                elif d == best and k != bi:
+                d2 = dx * dx + dy * dy              # compared squared, as the KD-tree does
+                if d2 < best2:
+                    best2, bi, tie = d2, k, False
+                    best = math.sqrt(d2)
+                elif d2 == best2 and k != bi:
                     tie = True                      # the KD-tree will choose
                     bi = min(bi, k)
         dist[j] = best
