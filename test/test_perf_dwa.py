@@ -70,3 +70,11 @@ def test_compiled_rollout_equals_numpy(seed):
     np.testing.assert_array_equal(ro.x, x0 + r * sin_arc)
     np.testing.assert_array_equal(ro.y, y0 - r * cos_arc)
     np.testing.assert_array_equal(ro.yaw, yaw0 + w[:, None] * t[None, :])
+
+
+def test_nearest_index_is_the_kd_trees():
+    rng = np.random.default_rng(9)
+    pts = grid_path(rng, 300)
+    ref = PathReference(pts)
+    for x, y in rng.uniform(0, 10, (500, 2)):
+        assert ref.nearest_index(x, y) == int(ref.tree.query([x, y])[1])

@@ -166,8 +166,8 @@ class PathReference:
         return d, i
 
     def nearest_index(self, x: float, y: float) -> int:
-        """Index of the path point nearest to (x, y)."""
-        return int(self.tree.query([x, y])[1])
+        """Index of the path point nearest to (x, y) (the KD-tree's, by :meth:`nearest`)."""
+        return int(self.nearest(np.array([float(x)]), np.array([float(y)]))[1][0])
 
     def lookahead_point(self, x: float, y: float, lookahead_m: float) -> np.ndarray:
         """The path point ``lookahead_m`` of arc length past the point nearest to (x, y)."""
