@@ -120,6 +120,7 @@ class VehicleSimNode(rc.GuardedNode):
         p = rc.parameter_values(self, PARAMS)
         self.p = p
         self.scene: Scene = load_scene(p['scene_file'])
+        self.is_3d = self.scene.is_3d                      # the scene does not change
         check_start_clearance(self.scene, p['vehicle_radius_m'])
         for pre in ('sonar', 'altimeter'):
             if p[f'{pre}_range_min_m'] >= p[f'{pre}_range_max_m']:
@@ -218,8 +219,9 @@ class VehicleSimNode(rc.GuardedNode):
         sec, nanosec = self.stamp_parts()
         if self.clock_pub is not None:
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
-        self.check_collision()
-        pose, twist = self.odometry_fields()
+        pos, rpy = self.model.pose_enu()
+        self.check_collision(pos)
+        pose, twist = self.odometry_fields(pos, rpy)
         self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', pose, twist))
         if self.tf_pub is not None:
             self.tf_pub.publish(cdr.tf_message_bytes(
@@ -260,16 +262,19 @@ class VehicleSimNode(rc.GuardedNode):
         ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
         return divmod(ns, 1_000_000_000)
 
-    def check_collision(self) -> None:
-        """Distance from the true position to the geometry; a collision is logged once."""
-        pos, _ = self.model.pose_enu()
-        here = pos if self.scene.is_3d else pos[:2]
+    def check_collision(self, pos: np.ndarray | None = None) -> None:
+        """Distance from the true position (ENU [m], the model's when not given) to the geometry;
+        a collision is logged once.
+        """
+        if pos is None:
+            pos, _ = self.model.pose_enu()
+        here = pos if self.is_3d else pos[:2]
         # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
         p_eval, d_eval = self.last_distance
         if len(p_eval) == len(here) and \
                 d_eval - float(np.linalg.norm(here - p_eval)) > self.p['vehicle_radius_m'] + 0.05:
             return
-        d = (float(self.scene.distance_3d(pos)[0]) if self.scene.is_3d
+        d = (float(self.scene.distance_3d(pos)[0]) if self.is_3d
              else float(distance(self.scene.geometry, pos[:2])[0]))
         self.last_distance = (here.copy(), d)
         if d < self.p['vehicle_radius_m'] and not self.collided:
@@ -285,11 +290,14 @@ class VehicleSimNode(rc.GuardedNode):
 
     # ---- outputs ----------------------------------------------------------------------------
 
-    def odometry_fields(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    def odometry_fields(self, pos: np.ndarray | None = None, rpy: np.ndarray | None = None
+                        ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """What :meth:`odometry` holds: pose (x, y, z [m] in ``map``, quaternion x, y, z, w) and
-        body twist (linear [m/s], angular [rad/s] in ``base_link``).
+        body twist (linear [m/s], angular [rad/s] in ``base_link``); the model's pose unless
+        ``pos``, ``rpy`` (ENU [m], roll, pitch, yaw [rad]) are given.
         """
-        pos, rpy = self.model.pose_enu()
+        if pos is None or rpy is None:
+            pos, rpy = self.model.pose_enu()
         tw = self.model.twist_flu()
         return (*map(float, pos), *quaternion_from_rpy(*map(float, rpy))), tuple(map(float, tw))
 
