@@ -234,7 +234,11 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     t[q] = sep + 1
         for u in range(w - 1, -1, -1):
             v = (u - s[q]) ** 2 + gr[s[q]] ** 2
-            d2[r, u] = v
-            dist_m[r, u] = math.inf if empty else math.sqrt(float(v)) * res
+            if empty:
+                d2[r, u] = v
+                dist_m[r, u] = math.inf
+            elif v != d2[r, u]:                  # (values of an empty grid are never this small)
+                d2[r, u] = v
+                dist_m[r, u] = math.sqrt(float(v)) * res
             if u == t[q]:
                 q -= 1
