@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from uv_sim.scene import Geometry
 from uv_sim.solids import Solids
@@ -44,14 +45,39 @@ def cast_rays(geometry: Geometry, origin_xy: np.ndarray, angles_rad: np.ndarray)
     if len(edges):
         a = edges[:, 0:2]
         e = edges[:, 2:4] - a                                                # (E, 2)
-        denom = d[:, 0:1] * e[None, :, 1] - d[:, 1:2] * e[None, :, 0]        # cross(d, e)
         ao = a - o[None, :]                                                  # (E, 2)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t = (ao[None, :, 0] * e[None, :, 1] - ao[None, :, 1] * e[None, :, 0]) / denom
-            s = (ao[None, :, 0] * d[:, 1:2] - ao[None, :, 1] * d[:, 0:1]) / denom
-        ok = (np.abs(denom) > 1e-12) & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
-        best = np.minimum(best, np.where(ok, t, np.inf).min(axis=1))
+        best = _edge_hits(best, np.ascontiguousarray(d), np.ascontiguousarray(e), np.ascontiguousarray(ao))
     return best
+
+
+def cast_rays_edges_numpy(d: np.ndarray, e: np.ndarray, ao: np.ndarray) -> np.ndarray:
+    """(B,) nearest crossing [m] of the rays (unit directions d (B, 2)) with the edges (from the
+    origin to their start ``ao`` (E, 2), along ``e`` (E, 2)); ``inf`` for none: the numpy form
+    (reference) of :func:`_edge_hits`.
+    """
+    denom = d[:, 0:1] * e[None, :, 1] - d[:, 1:2] * e[None, :, 0]            # cross(d, e)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = (ao[None, :, 0] * e[None, :, 1] - ao[None, :, 1] * e[None, :, 0]) / denom
+        s = (ao[None, :, 0] * d[:, 1:2] - ao[None, :, 1] * d[:, 0:1]) / denom
+    ok = (np.abs(denom) > 1e-12) & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
+    return np.where(ok, t, np.inf).min(axis=1)
+
+
+@njit(cache=True)
+def _edge_hits(best: np.ndarray, d: np.ndarray, e: np.ndarray, ao: np.ndarray) -> np.ndarray:
+    """``min(best, cast_rays_edges_numpy(d, e, ao))`` per ray, the same arithmetic edge by edge."""
+    out = best.copy()
+    for i in range(d.shape[0]):
+        dx, dy = d[i, 0], d[i, 1]
+        for j in range(e.shape[0]):
+            denom = dx * e[j, 1] - dy * e[j, 0]
+            if not abs(denom) > 1e-12:
+                continue
+            t = (ao[j, 0] * e[j, 1] - ao[j, 1] * e[j, 0]) / denom
+            s = (ao[j, 0] * dy - ao[j, 1] * dx) / denom
+            if t >= 0.0 and s >= 0.0 and s <= 1.0 and t < out[i]:
+                out[i] = t
+    return out
 
 
 @dataclass

@@ -30,6 +30,8 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
     mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
     VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
     from uv_control.regulator import path_depth_at
+    from uv_sim.radar import _edge_hits
+    _edge_hits(np.full(1, np.inf), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2)))     # the 2-D radar
     from uv_planning.dwa import DistanceField, PathReference, rollout
     rollout(0.0, 0.0, 0.0, np.ones(2), np.array([0.0, 0.5]), 0.2, 0.1)
     PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
