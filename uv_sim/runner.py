@@ -113,14 +113,30 @@ def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: fl
     planner listens is graph state); then its own callbacks ask and stop the spin, so the run ends
     after the same message as it would if asked after every callback.
     """
+    import gc
+
     from rclpy.task import Future
+    gc.collect()
+    gc.freeze()                           # the nodes' long-lived objects: never scanned again
+    thresholds = gc.get_threshold()
+    gc.set_threshold(50_000, 20, 100)     # the loop makes many short-lived objects, few cycles
+    try:
+        return _spin(executor, monitor, timeout_s, wall_timeout_s, quiet, Future)
+    finally:
+        gc.set_threshold(*thresholds)
+        gc.unfreeze()
+
+
+def _spin(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float, quiet: bool,
+          future_type: Any) -> ScenarioResult:
+    """The loop of :func:`_watch`."""
     wall0 = last = time.monotonic()
     while True:
         if monitor.polling():
             executor.spin_once(timeout_sec=0.05)
             reason = monitor.end_reason(timeout_s)
         else:
-            future = Future()
+            future = future_type()
             monitor.watch(timeout_s, future)
             left = wall_timeout_s - (time.monotonic() - wall0)
             executor.spin_until_future_complete(future, timeout_sec=max(min(left, 2.0), 0.0) + 0.01)
