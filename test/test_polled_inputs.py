@@ -65,7 +65,7 @@ def test_polled_input_holds_back_what_is_stamped_after_the_node_clock(ros):
     assert cdr.header_stamp_ns(far[0]) == 500_000_000_000
 
 
-@pytest.mark.parametrize('shape', [(1, 1), (3, 5), (250, 250)])
+@pytest.mark.parametrize('shape', [(0, 0), (1, 1), (3, 5), (250, 250)])
 @pytest.mark.parametrize('frame', ['map', '', 'a_frame'])
 def test_grid_bytes_is_grid_to_msg(shape, frame):
     """The costmap written as bytes is rclpy's OccupancyGrid of grid_to_msg, and reads back."""

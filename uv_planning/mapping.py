@@ -5,8 +5,8 @@ No rclpy here.  :class:`OccupancyMapper` keeps
 * a log-odds occupancy grid updated from each scan: cells a beam passes are "misses", the cell at
   its return a "hit"; one noisy return neither creates nor erases an obstacle because a cell is
   occupied only above ``occupied_threshold`` and the hit/miss steps are smaller than the margins;
-* the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, by
-  scipy's exact Euclidean distance transform, recomputed only in the window a scan changed;
+* the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, the exact
+  Euclidean distance kept incrementally (only rows a scan changed are recomputed), capped;
 * a :class:`VisitCounter` that counts entries into coarse cells.
 
 :meth:`OccupancyMapper.costmap` turns them into the values of ``interfaces.md``: 100 sensed obstacle,
@@ -27,9 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
-from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec
+from uv_planning.grid import FREE, LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec, ObstacleDistance
 
 
 @dataclass
@@ -103,6 +102,7 @@ class OccupancyMapper:
         self.distance_m = np.full(spec.shape, self.max_distance_m, np.float32)
         self.visits = VisitCounter(spec, config.visit_cell_size_m)
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
+        self._field = ObstacleDistance(spec)                 # exact, uncapped
 
     # ---- scan integration ------------------------------------------------------------------
 
@@ -134,13 +134,27 @@ class OccupancyMapper:
         r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
         if r0 >= r1 or c0 >= c1:
             return False
-        win = (slice(r0, r1), slice(c0, c1))
         miss = np.zeros((r1 - r0, c1 - c0), bool)
         hits = np.zeros_like(miss)
         step = 0.7 * res                # close enough that a beam leaves no cell on its line out
         t = np.arange(int(math.ceil(free_len.max() / step)) + 1) * step
         trace_beams(miss, hits, x_m, y_m, np.cos(ang), np.sin(ang), free_len, t, hit, r,
                     spec.origin_x, spec.origin_y, res, r0, c0)
+        f32 = np.float32
+        box = _apply_beams(self.log_odds, self.occupied, miss, hits, r0, c0, float(cfg.log_odds_miss),
+                           float(cfg.log_odds_hit), f32(cfg.log_odds_min), f32(cfg.log_odds_max),
+                           f32(cfg.occupied_threshold))
+        if box[0] < 0:
+            return False
+        self._update_distance(box[0], box[1], box[2], box[3])
+        return True
+
+    def apply_beams_numpy(self, win: tuple[slice, slice], miss: np.ndarray, hits: np.ndarray
+                          ) -> tuple[int, int, int, int] | None:
+        """What :func:`_apply_beams` does, in numpy (its reference): the log-odds and occupancy
+        update of the window ``win`` from its traced masks; the box of changed cells or None.
+        """
+        cfg = self.config
         miss &= ~hits
         lo = self.log_odds[win]
         lo += cfg.log_odds_miss * miss + cfg.log_odds_hit * hits
@@ -148,33 +162,22 @@ class OccupancyMapper:
         occ = lo > cfg.occupied_threshold
         changed = occ != self.occupied[win]
         if not changed.any():
-            return False
+            return None
         self.occupied[win] = occ
         rows, cols = np.nonzero(changed)
-        self._update_distance(r0 + rows.min(), r0 + rows.max() + 1, c0 + cols.min(), c0 + cols.max() + 1)
-        return True
+        r0, c0 = win[0].start, win[1].start
+        return r0 + rows.min(), r0 + rows.max() + 1, c0 + cols.min(), c0 + cols.max() + 1
 
     def _update_distance(self, r0: int, r1: int, c0: int, c1: int) -> None:
-        """Recompute the distance field where cells in rows [r0, r1) × cols [c0, c1) changed.
+        """Bring the distance field up to date after cells in rows [r0, r1) × cols [c0, c1) changed
+        (or the cap ``max_distance_m`` did, in that box).
 
-        Distances below ``max_distance_m`` depend only on obstacles closer than that, so the
-        field is exact in the changed box grown by that radius when computed on a box grown by
-        twice the radius.
+        The exact field is kept incrementally (:class:`~uv_planning.grid.ObstacleDistance`: only
+        rows whose distances changed are recomputed); this one is it capped at ``max_distance_m``.
         """
-        spec = self.spec
-        k = int(math.ceil(self.max_distance_m / spec.resolution)) + 1
-        out = (slice(max(r0 - k, 0), min(r1 + k, spec.height)),
-               slice(max(c0 - k, 0), min(c1 + k, spec.width)))
-        inp = (slice(max(r0 - 2 * k, 0), min(r1 + 2 * k, spec.height)),
-               slice(max(c0 - 2 * k, 0), min(c1 + 2 * k, spec.width)))
-        occ = self.occupied[inp]
-        if occ.any():
-            d = ndimage.distance_transform_edt(~occ) * spec.resolution
-        else:
-            d = np.full(occ.shape, self.max_distance_m)
-        sub = d[out[0].start - inp[0].start:out[0].stop - inp[0].start,
-                out[1].start - inp[1].start:out[1].stop - inp[1].start]
-        self.distance_m[out] = np.minimum(sub, self.max_distance_m)
+        rows = self._field.update(self.occupied)
+        rows[max(r0, 0):max(r1, 0)] = True
+        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
 
     # ---- visits and outputs ------------------------------------------------------------------
 
@@ -190,7 +193,24 @@ class OccupancyMapper:
         return out
 
     def costmap(self) -> np.ndarray:
-        """``/costmap`` values (int8, (H, W)) as in the module docstring."""
+        """``/costmap`` values (int8, (H, W)) as in the module docstring: :meth:`costmap_numpy`
+        in one compiled pass, with its float32 arithmetic.
+        """
+        cfg = self.config
+        v = self.visits
+        threshold = cfg.visit_mark_threshold
+        coarse = v.counts >= threshold if threshold > 0 else np.zeros(v.shape, bool)
+        if v.current is not None:
+            coarse[v.current] = False
+        f32 = np.float32
+        rows = np.ascontiguousarray(np.broadcast_to(v._fine_row, self.spec.shape)[:, 0])   # separable
+        cols = np.ascontiguousarray(np.broadcast_to(v._fine_col, self.spec.shape)[0, :])
+        return _costmap(self.log_odds, self.occupied, self.distance_m, coarse, rows, cols,
+                        f32(cfg.free_threshold), f32(cfg.passing_distance_m), f32(cfg.soft_cost_distance_m),
+                        cfg.soft_cost_distance_m > 0.0)
+
+    def costmap_numpy(self) -> np.ndarray:
+        """:meth:`costmap` in numpy (the reference of the compiled form)."""
         cfg = self.config
         out = self.occupancy()
         d = self.distance_m
@@ -203,6 +223,69 @@ class OccupancyMapper:
         out[d < cfg.passing_distance_m] = VIRTUAL
         out[self.occupied] = LETHAL
         return out
+
+
+@njit(cache=True)
+def _costmap(log_odds: np.ndarray, occupied: np.ndarray, d: np.ndarray, coarse: np.ndarray,
+             fine_row: np.ndarray, fine_col: np.ndarray, free: np.float32, passing: np.float32,
+             soft_m: np.float32, soft_on: bool) -> np.ndarray:
+    """The values of :meth:`OccupancyMapper.costmap_numpy`, cell by cell, in its order of
+    precedence and its float32 arithmetic (thresholds given as float32); fine row r, column c
+    lies in coarse cell (``fine_row[r]``, ``fine_col[c]``).
+    """
+    h, w = occupied.shape
+    out = np.empty((h, w), np.int8)
+    one = np.float32(1.0)
+    soft_max = np.float32(SOFT_MAX)
+    for r in range(h):
+        for c in range(w):
+            v = UNKNOWN
+            if log_odds[r, c] < free:
+                v = FREE
+            dd = d[r, c]
+            if soft_on:
+                frac = (dd - passing) / soft_m
+                if dd >= passing and frac < one:
+                    v = min(max(math.ceil(soft_max * (one - frac)), 1), SOFT_MAX)
+            if coarse[fine_row[r], fine_col[c]]:
+                v = VISITED
+            if dd < passing:
+                v = VIRTUAL
+            if occupied[r, c]:
+                v = LETHAL
+            out[r, c] = v
+    return out
+
+
+@njit(cache=True)
+def _apply_beams(log_odds: np.ndarray, occupied: np.ndarray, miss: np.ndarray, hits: np.ndarray, r0: int,
+                 c0: int, miss_step: float, hit_step: float, lo_min: np.float32, lo_max: np.float32,
+                 threshold: np.float32) -> tuple[int, int, int, int]:
+    """Add the log-odds steps of the window masks (top-left cell r0, c0) to ``log_odds`` (float32,
+    the sum taken in float64 as numpy's mixed in-place add does), clip, threshold into
+    ``occupied``; the box [r_lo, r_hi) × [c_lo, c_hi) of cells whose occupancy changed, or −1s.
+    """
+    h, w = miss.shape
+    rl, rh, cl, ch = -1, -1, -1, -1
+    for i in range(h):
+        for j in range(w):
+            hit = hits[i, j]
+            m = miss[i, j] and not hit
+            step = miss_step * (1.0 if m else 0.0) + hit_step * (1.0 if hit else 0.0)
+            v = np.float32(np.float64(log_odds[r0 + i, c0 + j]) + step)
+            v = min(max(v, lo_min), lo_max)
+            log_odds[r0 + i, c0 + j] = v
+            occ = v > threshold
+            if occ != occupied[r0 + i, c0 + j]:
+                occupied[r0 + i, c0 + j] = occ
+                if rl < 0:
+                    rl, rh, cl, ch = i, i, j, j
+                else:
+                    rl, rh = min(rl, i), max(rh, i)
+                    cl, ch = min(cl, j), max(ch, j)
+    if rl < 0:
+        return -1, -1, -1, -1
+    return r0 + rl, r0 + rh + 1, c0 + cl, c0 + ch + 1
 
 
 @njit(cache=True)

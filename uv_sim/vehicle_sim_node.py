@@ -36,6 +36,7 @@ from std_msgs.msg import Float64MultiArray
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.transforms import quaternion_from_rpy
 from uv_planning.mounts import Mount, PlanarMount, rotation_matrix_from_rpy
@@ -119,6 +120,7 @@ class VehicleSimNode(rc.GuardedNode):
         p = rc.parameter_values(self, PARAMS)
         self.p = p
         self.scene: Scene = load_scene(p['scene_file'])
+        self.is_3d = self.scene.is_3d                      # the scene does not change
         check_start_clearance(self.scene, p['vehicle_radius_m'])
         for pre in ('sonar', 'altimeter'):
             if p[f'{pre}_range_min_m'] >= p[f'{pre}_range_max_m']:
@@ -213,17 +215,18 @@ class VehicleSimNode(rc.GuardedNode):
             self.next_scan_s = self.next_sonar_s = self.next_altitude_s = self.next_diag_s = now
         cmd = self.cmd if now - self.cmd_time_s <= self.p['command_timeout_s'] else np.zeros(3)
         if not (self.collided and self.p['collision_behavior'] == 'stop'):
-            dt = self.tick_s / self.substeps
-            for _ in range(self.substeps):
-                self.model.step(cmd, dt)
+            self.model.step_many(cmd, self.tick_s / self.substeps, self.substeps)
         self.sim_time_s += self.tick_s
+        sec, nanosec = self.stamp_parts()
         if self.clock_pub is not None:
-            self.clock_pub.publish(ClockMsg(clock=self.stamp()))
-        self.check_collision()
-        odom = self.odometry()
-        self.odom_pub.publish(odom)
+            self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
+        pos, rpy = self.model.pose_enu()
+        self.check_collision(pos)
+        pose, twist = self.odometry_fields(pos, rpy)
+        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', pose, twist))
         if self.tf_pub is not None:
-            self.tf_pub.publish(TFMessage(transforms=[odometry_transform(odom)]))
+            self.tf_pub.publish(cdr.tf_message_bytes(
+                (cdr.TransformFields(sec, nanosec, 'map', 'base_link', pose[:3], pose[3:]),)))
         if self.sim_time_s >= self.next_scan_s:
             self.next_scan_s += 1.0 / self.p['radar_rate_hz']
             self.scan_pub.publish(self.laser_scan())
@@ -255,16 +258,24 @@ class VehicleSimNode(rc.GuardedNode):
             return self.get_clock().now().to_msg()
         return Time(nanoseconds=int(round(self.sim_time_s * 1e9))).to_msg()
 
-    def check_collision(self) -> None:
-        """Distance from the true position to the geometry; a collision is logged once."""
-        pos, _ = self.model.pose_enu()
-        here = pos if self.scene.is_3d else pos[:2]
+    def stamp_parts(self) -> tuple[int, int]:
+        """(sec, nanosec) of :meth:`stamp`."""
+        ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
+        return divmod(ns, 1_000_000_000)
+
+    def check_collision(self, pos: np.ndarray | None = None) -> None:
+        """Distance from the true position (ENU [m], the model's when not given) to the geometry;
+        a collision is logged once.
+        """
+        if pos is None:
+            pos, _ = self.model.pose_enu()
+        here = pos if self.is_3d else pos[:2]
         # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
         p_eval, d_eval = self.last_distance
         if len(p_eval) == len(here) and \
                 d_eval - float(np.linalg.norm(here - p_eval)) > self.p['vehicle_radius_m'] + 0.05:
             return
-        d = (float(self.scene.distance_3d(pos)[0]) if self.scene.is_3d
+        d = (float(self.scene.distance_3d(pos)[0]) if self.is_3d
              else float(distance(self.scene.geometry, pos[:2])[0]))
         self.last_distance = (here.copy(), d)
         if d < self.p['vehicle_radius_m'] and not self.collided:
@@ -279,6 +290,17 @@ class VehicleSimNode(rc.GuardedNode):
                 self.model.state.nu[:] = 0.0
 
     # ---- outputs ----------------------------------------------------------------------------
+
+    def odometry_fields(self, pos: np.ndarray | None = None, rpy: np.ndarray | None = None
+                        ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """What :meth:`odometry` holds: pose (x, y, z [m] in ``map``, quaternion x, y, z, w) and
+        body twist (linear [m/s], angular [rad/s] in ``base_link``); the model's pose unless
+        ``pos``, ``rpy`` (ENU [m], roll, pitch, yaw [rad]) are given.
+        """
+        if pos is None or rpy is None:
+            pos, rpy = self.model.pose_enu()
+        tw = self.model.twist_flu()
+        return (*map(float, pos), *quaternion_from_rpy(*map(float, rpy))), tuple(map(float, tw))
 
     def odometry(self) -> Odometry:
         """Pose in ``map`` and body twist in ``base_link`` (REP-103/105)."""
