@@ -28,6 +28,7 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
         astar(grid, (0, 0), (3, 3), heuristic=heuristic)
     mapper = OccupancyMapper(GridSpec(0.0, 0.0, 0.5, 8, 8), MapperConfig())
     mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
+    mapper.costmap()
     VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
     from uv_control.regulator import path_depth_at
     from uv_sim.radar import _edge_hits
