@@ -224,7 +224,7 @@ class VehicleSimNode(rc.GuardedNode):
         self.check_collision(pos)
         pose, twist = self.odometry_fields(pos, rpy)
         self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', pose, twist))
-        if self.tf_pub is not None:
+        if self.tf_pub is not None and self.tf_pub.get_subscription_count():    # volatile: none missed
             self.tf_pub.publish(cdr.tf_message_bytes(
                 (cdr.TransformFields(sec, nanosec, 'map', 'base_link', pose[:3], pose[3:]),)))
         if self.sim_time_s >= self.next_scan_s:
