@@ -69,9 +69,8 @@ FLOORS: dict[str, tuple[list[tuple[str, str, str]], list[float]]] = {
                  ('/local_plan', 'nav_msgs.msg.Path', 'RELIABLE_1')], [0.1]),
 }
 
-_WARM_UP = ('import numpy as np; from uv_planning.astar import astar; from uv_sim.dynamics import '
-            'VehicleModel, VehicleParams; astar(np.ones((3, 3)), (0, 0), (2, 2)); '
-            'VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)')
+_WARM_UP = ('from uv_sim.scene import load_scene; from uv_sim.warmup import warm_kernels; '
+            'import sys; scene = load_scene(sys.argv[1]); warm_kernels(scene.is_3d, scene)')   # as run_as_processes
 
 
 def cpu_seconds(pid: int) -> float:
@@ -334,7 +333,7 @@ def main(argv: list[str] | None = None) -> None:
     for item in args.env:
         k, _, v = item.partition('=')
         env[k] = v
-    subprocess.run([sys.executable, '-c', _WARM_UP], cwd=ROOT, env=env, check=False)
+    subprocess.run([sys.executable, '-c', _WARM_UP, args.scene], cwd=ROOT, env=env, check=False)
     scene = Path(args.scene).resolve()
     events = env.get('UV_NODE_EXECUTOR', 'events') != 'single'
     modes = {'both': (False, True), 'sim': (True,), 'wall': (False,)}[args.clock]
