@@ -20,7 +20,8 @@ This process sends the goal (``uv_sim.monitor.Monitor``) and, once the vehicle h
 Next to them run the floors: do-nothing rclpy nodes (callbacks that return) that take every message
 of each vehicle-side node's topics with a callback, with its timers, on the same clock; and the
 generic floor of ``/work/shared/measured.md`` (``/odom``, ``/scan``, ``/costmap``, ``/local_plan``,
-one 10 Hz timer) on the SingleThreadedExecutor and the EventsExecutor.  The nodes themselves read
+one 10 Hz timer) on the SingleThreadedExecutor and the EventsExecutor; and a node with one 20 Hz
+timer and nothing else, whose sim-clock row less its wall-clock row is what ``/clock`` costs a node.  The nodes themselves read
 ``/odom`` (the regulator ``/local_plan`` too) when they compute (``uv_common.ros.PolledInput``), so
 they can cost less than their floor.  The nodes' floors run on the nodes' executor (``spin_main``:
 rclpy's EventsExecutor, or the SingleThreadedExecutor with ``--env UV_NODE_EXECUTOR=single``);
@@ -63,6 +64,7 @@ FLOORS: dict[str, tuple[list[tuple[str, str, str]], list[float]]] = {
                  ('/goal_pose', 'geometry_msgs.msg.PoseStamped', 'RELIABLE_1')], [0.1, 1.0]),
     'regulator': ([('/odom', 'nav_msgs.msg.Odometry', 'RELIABLE_10'),
                    ('/local_plan', 'nav_msgs.msg.Path', 'RELIABLE_1')], [0.05, 1.0]),
+    'timer': ([], [0.05]),        # one 20 Hz timer: on the sim clock it wakes with /clock (what /clock costs)
     'generic': ([('/odom', 'nav_msgs.msg.Odometry', 'RELIABLE_10'),
                  ('/scan', 'sensor_msgs.msg.LaserScan', 'SENSOR'),
                  ('/costmap', 'nav_msgs.msg.OccupancyGrid', 'LATCHED'),
@@ -341,7 +343,7 @@ def main(argv: list[str] | None = None) -> None:
     for sim_time in ([] if args.only_inprocess else modes):
         floors: list[tuple[str, bool, bool]] = []
         if not args.no_floors:    # each node's floor on the nodes' executor; the generic one on both
-            floors = [(n, sim_time, events) for n in VEHICLE_SIDE] + [
+            floors = [(n, sim_time, events) for n in VEHICLE_SIDE] + [('timer', sim_time, events)] + [
                 ('generic', sim_time, ev) for ev in (False, True)]
         cpu, info = measure(scene, args.window_s, args.settle_s, floors, env,
                             Path(args.logs) if args.logs else None,

@@ -320,3 +320,12 @@ class PositionPathRegulator:
         self.depth.reset()
         self.yaw.reset()
         return ThrusterCommand(0.0, 0.0 if all_zero else self.cfg.hover_rpm(), 0.0, False)
+
+
+def warm_kernels() -> None:
+    """Compile (or load from numba's cache) the lookahead and path-depth kernels on a tiny path;
+    the regulator node calls it when it starts, so no control tick waits on compilation.
+    """
+    path = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, -1.0]])
+    path_depth_at(path, 0.0, 0.0, 0.5)
+    lookahead_target(path[:, :2], 0.0, 0.0, 0.5)

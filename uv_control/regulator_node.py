@@ -20,7 +20,13 @@ from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.messages import read_path
 from uv_control.mixer import ThrusterCommand
-from uv_control.regulator import PositionPathRegulator, RegulatorConfig, VehicleFeedback, path_depth_at
+from uv_control.regulator import (
+    PositionPathRegulator,
+    RegulatorConfig,
+    VehicleFeedback,
+    path_depth_at,
+    warm_kernels,
+)
 
 C = RegulatorConfig        # the defaults of the regulator's own fields live there, once
 
@@ -76,6 +82,7 @@ class RegulatorNode(rc.GuardedNode):
         super().__init__('regulator', **kwargs)
         rc.declare_parameters(self, PARAMS)
         self.load_parameters()
+        warm_kernels()                         # compiled (or loaded) now, not at the first tick
         self.fb: VehicleFeedback | None = None
         self.odom_s = -math.inf
         self.path: np.ndarray | None = None

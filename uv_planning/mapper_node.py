@@ -33,6 +33,7 @@ from uv_common import ros as rc
 from uv_common.stamp_sync import StampGuard, StampQueue
 from uv_planning.conversions import grid_bytes, grid_to_msg
 from uv_planning.grid import GridSpec, grid_size_problem
+from uv_planning.kernels import warm_kernels
 from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
 from uv_planning.mounts import Mount, MountError, MountTable, PlanarMount
 from uv_planning.voxel_mapping_node import VoxelMapping
@@ -124,6 +125,7 @@ class MapperNode(rc.GuardedNode):
         super().__init__('mapper', **kwargs)
         rc.declare_parameters(self, PARAMS, CONSTRAINTS)
         p = rc.parameter_values(self, PARAMS)
+        warm_kernels(p['mode'] == '3d')         # compiled (or loaded) now, not at the first scan
         self.spec = GridSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'],
                                          p['resolution_m'])
         self.mapper = OccupancyMapper(self.spec, self.mapper_config(p))

@@ -43,6 +43,7 @@ from uv_planning import astar as A
 from uv_planning.conversions import grid_frame_and_stamp, msg_to_grid
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid import GridSpec
+from uv_planning.kernels import warm_kernels
 from uv_planning.mapping import PoseHistory
 from uv_planning.navigator import Navigator, NavigatorConfig, NavOutput, Pose
 from uv_planning.navigator3d import Navigator3D, Pose3D, nav3d_config
@@ -152,6 +153,7 @@ class PlannerNode(rc.GuardedNode):
         rc.declare_parameters(self, PARAMS, [rc.builds(navigator_config)])
         self.p = rc.parameter_values(self, PARAMS)
         self.mode3d = self.p['mode'] == '3d'
+        warm_kernels(self.mode3d)               # compiled (or loaded) now, not at the first plan
         self.nav = Navigator3D(navigator_config(self.p), nav3d_config(self.p)) if self.mode3d \
             else Navigator(navigator_config(self.p))
         self.poses3d = PoseHistory3D()

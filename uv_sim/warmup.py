@@ -8,7 +8,6 @@ executables do, so their numba cache is warm.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -19,28 +18,14 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
     ``scene`` (:class:`uv_sim.scene.Scene`) also the simulator's sonar, altimeter, radar and distance
     kernels on its own solids (without them vehicle_sim compiles for seconds at its first ping).
     """
-    from uv_planning.astar import astar
-    from uv_planning.grid import GridSpec
-    from uv_planning.mapping import MapperConfig, OccupancyMapper
+    from uv_control.regulator import warm_kernels as warm_control
+    from uv_planning.kernels import warm_kernels as warm_planning
     from uv_sim.dynamics import VehicleModel, VehicleParams
-    grid = np.ones((4, 4))
-    for heuristic in ('octile', 'paper'):
-        astar(grid, (0, 0), (3, 3), heuristic=heuristic)
-    mapper = OccupancyMapper(GridSpec(0.0, 0.0, 0.5, 8, 8), MapperConfig())
-    mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
-    mapper.costmap()
-    VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
-    from uv_control.regulator import path_depth_at
     from uv_sim.radar import _edge_hits
+    warm_planning(three_d)
+    warm_control()
+    VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
     _edge_hits(np.full(1, np.inf), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2)))     # the 2-D radar
-    from uv_planning.dwa import DistanceField, PathReference, rollout
-    rollout(0.0, 0.0, 0.0, np.ones(2), np.array([0.0, 0.5]), 0.2, 0.1)
-    PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
-    DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
-    path_depth_at(np.array([[0.0, 0.0, -1.0], [1.0, 0.0, -1.0]]), 0.0, 0.0, 0.5)   # and lookahead_target
-    if three_d:
-        from uv_planning.navigator3d import warm_kernels3d
-        warm_kernels3d()
     if scene is not None and scene.is_3d:
         warm_sim_kernels3d(scene)
 

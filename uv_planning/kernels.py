@@ -1,0 +1,38 @@
+"""Compile (or load from numba's cache) the planning package's kernels on tiny inputs.
+
+The mapper and planner call :func:`warm_kernels` when they start, so that a cold cache costs
+seconds at start-up rather than a stall at the first scan or plan while the vehicle moves;
+``uv_sim.warmup`` calls it before simulated time starts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def warm_kernels(three_d: bool = False) -> None:
+    """Run every 2-D planning kernel once (A*, mapper, distance field, DWA); the 3-D ones too with
+    ``three_d``.
+    """
+    from uv_planning.astar import astar
+    from uv_planning.dwa import DistanceField, PathReference, rollout
+    from uv_planning.grid import GridSpec, ObstacleDistance
+    from uv_planning.mapping import MapperConfig, OccupancyMapper
+    grid = np.ones((4, 4))
+    for heuristic in ('octile', 'paper'):
+        astar(grid, (0, 0), (3, 3), heuristic=heuristic)
+    spec = GridSpec(0.0, 0.0, 0.5, 8, 8)
+    mapper = OccupancyMapper(spec, MapperConfig())
+    mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
+    mapper.costmap()
+    occupied = np.zeros((8, 8), bool)
+    occupied[3, 3] = True
+    ObstacleDistance(spec).distances(occupied)
+    rollout(0.0, 0.0, 0.0, np.ones(2), np.array([0.0, 0.5]), 0.2, 0.1)
+    PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
+    DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
+    if three_d:
+        from uv_planning.navigator3d import warm_kernels3d
+        warm_kernels3d()
