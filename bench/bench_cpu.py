@@ -21,10 +21,11 @@ Next to them run the floors: do-nothing rclpy nodes (callbacks that return) that
 of each vehicle-side node's topics with a callback, with its timers, on the same clock; and the
 generic floor of ``/work/shared/measured.md`` (``/odom``, ``/scan``, ``/costmap``, ``/local_plan``,
 one 10 Hz timer) on the SingleThreadedExecutor and the EventsExecutor; and a node with one 20 Hz
-timer and nothing else, whose sim-clock row less its wall-clock row is what ``/clock`` costs a node.  The nodes themselves read
-``/odom`` (the regulator ``/local_plan`` too) when they compute (``uv_common.ros.PolledInput``), so
-they can cost less than their floor.  The nodes' floors run on the nodes' executor (``spin_main``:
-rclpy's EventsExecutor, or the SingleThreadedExecutor with ``--env UV_NODE_EXECUTOR=single``);
+timer and nothing else, whose sim-clock row less its wall-clock row is what ``/clock`` costs a
+node.  The nodes themselves read ``/odom`` (the regulator ``/local_plan`` too) when they compute
+(``uv_common.ros.PolledInput``), so they can cost less than their floor.  The nodes' floors run
+on the nodes' executor (``spin_main``: rclpy's EventsExecutor, or the SingleThreadedExecutor with
+``--env UV_NODE_EXECUTOR=single``);
 EventsExecutor floors spin with ``spin_once(timeout_sec=1.0)`` in a loop (``EventsExecutor.spin()``
 busy-waits a core in this rclpy: ``BENCH_EVENTS_SPIN=1`` shows it).
 
