@@ -396,6 +396,15 @@ class GuardedNode(Node):
         super().add_post_set_parameters_callback(self.guard(callback))
 
 
+def _try_shutdown() -> None:
+    """``rclpy.try_shutdown``, quiet when Ctrl-C's handler shut the context down in between."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    try:
+        rclpy.try_shutdown()
+    except _rclpy.RCLError:      # "rcl_shutdown already called": nothing left to do
+        pass
+
+
 def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
               fatal: tuple[type[BaseException], ...] = (), name: str = 'uv_navigation') -> int:
     """The ``main()`` of every node: init, build, spin until Ctrl-C or shutdown, clean up.
@@ -409,15 +418,15 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         rclpy.init(args=args)
         node = factory()
     except (KeyboardInterrupt, ExternalShutdownException):
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 0
     except (ParameterError, *fatal) as exc:
         logger.fatal(str(exc))
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 2
     except Exception as exc:  # noqa: BLE001 - rclpy's own (a params file that does not parse...)
         logger.fatal(f'cannot start: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 2
     executor = make_executor()
     executor.add_node(node)
@@ -431,7 +440,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        _try_shutdown()
     return 0
 
 
