@@ -72,7 +72,7 @@ def test_grid_bytes_is_grid_to_msg(shape, frame):
     from nav_msgs.msg import OccupancyGrid
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from uv_planning.conversions import grid_bytes, grid_frame_and_stamp, grid_to_msg, msg_to_grid
+    from uv_planning.conversions import grid_bytes, grid_to_msg, msg_to_grid, read_grid
     from uv_planning.grid import GridSpec
     rng = np.random.default_rng(shape[0])
     values = rng.integers(-1, 101, shape).astype(np.int8)
@@ -85,7 +85,7 @@ def test_grid_bytes_is_grid_to_msg(shape, frame):
         got, got_spec = msg_to_grid(source)
         np.testing.assert_array_equal(got, values)
         assert got_spec == msg_to_grid(deserialize_message(want, OccupancyGrid))[1]   # as received over DDS
-        assert grid_frame_and_stamp(source) == (frame, pytest.approx(42.123456789, abs=1e-9))
+        assert read_grid(source)[:2] == (frame, pytest.approx(42.123456789, abs=1e-9))
 
 
 def test_truncated_grid_bytes_are_refused():

@@ -98,9 +98,14 @@ def read_path(data: bytes | memoryview) -> PathFields:
     return PathFields(sec, nanosec, frame_id, out[:, :3], out[:, 3:])
 
 
+def _pad(buf: bytearray, align: int) -> None:
+    """Pad a message body to a multiple of ``align`` bytes."""
+    buf.extend(b'\x00' * (-len(buf) % align))
+
+
 def _put_string(buf: bytearray, s: str) -> None:
     """Append a CDR string (aligned to 4) to a message body."""
-    buf.extend(b'\x00' * (-len(buf) % 4))
+    _pad(buf, 4)
     raw = s.encode()
     buf.extend(_U32.pack(len(raw) + 1))
     buf.extend(raw)
@@ -117,7 +122,7 @@ def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) ->
     stamp = _STAMP.pack(int(sec), int(nanosec))
     body = bytearray(stamp)
     _put_string(body, frame_id)
-    body.extend(b'\x00' * (-len(body) % 4))
+    _pad(body, 4)
     body.extend(_U32.pack(n))
     if n == 0:
         return _HEADER_LE + bytes(body)
@@ -132,7 +137,7 @@ def path_bytes(points_xyz: np.ndarray, frame_id: str, sec: int, nanosec: int) ->
     raw = frame_id.encode()
     head = stamp + _U32.pack(len(raw) + 1) + raw + b'\x00'      # a pose's header, 4-aligned
     body.extend(head)
-    body.extend(b'\x00' * (-len(body) % 8))
+    _pad(body, 8)
     body.extend(poses[0].tobytes())
     if n > 1:                                                    # the rest: records of equal layout
         pad = -len(head) % 8
@@ -147,10 +152,10 @@ def float64_multi_array_bytes(values: list[float], label: str) -> bytes:
     """A serialised std_msgs/Float64MultiArray: one dimension ``label`` of len(values), offset 0."""
     body = bytearray(_U32.pack(1))
     _put_string(body, label)
-    body.extend(b'\x00' * (-len(body) % 4))
+    _pad(body, 4)
     body.extend(struct.pack('<III', len(values), len(values), 0))     # size, stride, data_offset
     body.extend(_U32.pack(len(values)))
-    body.extend(b'\x00' * (-len(body) % 8))
+    _pad(body, 8)
     body.extend(struct.pack(f'<{len(values)}d', *values))
     return _HEADER_LE + bytes(body)
 
@@ -202,10 +207,10 @@ def occupancy_grid_bytes(cells: np.ndarray, resolution: float, origin_x: float, 
     stamp = _STAMP.pack(int(sec), int(nanosec))
     body = bytearray(stamp)
     _put_string(body, frame_id)
-    body.extend(b'\x00' * (-len(body) % 4))
+    _pad(body, 4)
     body.extend(stamp)
     body.extend(struct.pack('<fII', resolution, w, h))
-    body.extend(b'\x00' * (-len(body) % 8))
+    _pad(body, 8)
     body.extend(_POSE.pack(origin_x, origin_y, 0.0, 0.0, 0.0, 0.0, 1.0))
     body.extend(_U32.pack(h * w))
     body.extend(np.ascontiguousarray(cells, np.int8).tobytes())
@@ -223,11 +228,6 @@ def header_stamp_ns(data: bytes | memoryview) -> int:
 
 
 _COVARIANCE_ZERO = bytes(8 * 36)
-
-
-def _pad(buf: bytearray, align: int) -> None:
-    """Pad a message body to a multiple of ``align`` bytes."""
-    buf.extend(b'\x00' * (-len(buf) % align))
 
 
 def odometry_bytes(sec: int, nanosec: int, frame_id: str, child_frame_id: str,

@@ -297,7 +297,7 @@ class PolledInput:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.type_support import check_is_valid_msg_type
         check_is_valid_msg_type(msg_type)
-        self.msg_type, self.topic, self.raw = msg_type, node.resolve_topic_name(topic), raw
+        self.msg_type, self.raw = msg_type, raw
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
                          reliability=qos.reliability, durability=qos.durability)
         with node.handle:
@@ -313,13 +313,9 @@ class PolledInput:
         (raw inputs only; their header stamp is read from the bytes).  Messages farther ahead (a
         clock that went back, a bag played again) are not held: the node's own checks see them.
         """
-        got_any = True
         with self.handle:
-            while got_any:
-                got = self.handle.take_message(self.msg_type, self.raw)
-                got_any = got is not None
-                if got_any:
-                    self._held.append(got[0])
+            while (got := self.handle.take_message(self.msg_type, self.raw)) is not None:
+                self._held.append(got[0])
         if until_ns is None or not self.raw:
             out, self._held = self._held, []
             return out

@@ -33,9 +33,9 @@ def grid_bytes(values: np.ndarray, spec: GridSpec, frame_id: str, stamp) -> byte
                                     stamp.sec, stamp.nanosec)
 
 
-def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
-    """Values (H, W) int8 and grid geometry of an OccupancyGrid — a message, or the bytes of a
-    ``raw=True`` subscription — (rotated origins are refused).
+def read_grid(msg: OccupancyGrid | bytes) -> tuple[str, float, np.ndarray, GridSpec]:
+    """Header frame, stamp [s], values (H, W) int8 and grid geometry of an OccupancyGrid — a
+    message, or the bytes of a ``raw=True`` subscription (rotated origins are refused).
 
     Raises:
         ValueError: unreadable bytes, resolution not finite and positive, origin not finite, the
@@ -46,9 +46,11 @@ def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
             f = cdr.read_occupancy_grid(msg)
         except struct.error as exc:
             raise ValueError(f'not a readable OccupancyGrid ({exc})') from exc
+        frame, stamp_s = f.frame_id, f.sec + f.nanosec * 1e-9
         resolution, width, height, origin, data = f.resolution, f.width, f.height, f.origin, f.data
     else:
         info, o, q = msg.info, msg.info.origin.position, msg.info.origin.orientation
+        frame, stamp_s = msg.header.frame_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         resolution, width, height = info.resolution, info.width, info.height
         origin = (o.x, o.y, o.z, q.x, q.y, q.z, q.w)
         data = np.asarray(msg.data, np.int8).ravel()
@@ -61,19 +63,9 @@ def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
         raise ValueError('rotated grid origins are not supported')
     if data.size != width * height:
         raise ValueError(f'data has {data.size} cells, width × height = {width * height}')
-    return data.reshape(height, width).copy(), GridSpec(x, y, resolution, width, height)
+    return frame, stamp_s, data.reshape(height, width).copy(), GridSpec(x, y, resolution, width, height)
 
 
-def grid_frame_and_stamp(msg: OccupancyGrid | bytes) -> tuple[str, float]:
-    """Header frame and stamp [s] of an OccupancyGrid message or its bytes.
-
-    Raises:
-        ValueError: unreadable bytes.
-    """
-    if isinstance(msg, (bytes, memoryview)):
-        try:
-            f = cdr.read_occupancy_grid(msg)
-        except struct.error as exc:
-            raise ValueError(f'not a readable OccupancyGrid ({exc})') from exc
-        return f.frame_id, f.sec + f.nanosec * 1e-9
-    return msg.header.frame_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
+    """Values (H, W) int8 and grid geometry of an OccupancyGrid or its bytes (see :func:`read_grid`)."""
+    return read_grid(msg)[2:]

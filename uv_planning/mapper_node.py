@@ -150,7 +150,7 @@ class MapperNode(rc.GuardedNode):
         if self.voxels is None:
             self.create_subscription(LaserScan, '/scan', self.on_scan, rc.SENSOR)
         else:
-            self.scan_in = self.create_polled_input(LaserScan, '/scan', rc.SENSOR, raw=True, depth=1)  # never read
+            self.create_polled_input(LaserScan, '/scan', rc.SENSOR, raw=True, depth=1)   # counted, never read
         # /odom is read when a scan (or cloud) comes and at each diagnostic, not on each message.
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.create_subscription(TFMessage, '/tf_static', self.on_tf_static, TF_STATIC_QOS)

@@ -40,7 +40,7 @@ from uv_common import ros as rc
 from uv_common.messages import path_bytes
 from uv_common.stamp_sync import StampQueue
 from uv_planning import astar as A
-from uv_planning.conversions import grid_frame_and_stamp, msg_to_grid
+from uv_planning.conversions import read_grid
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid import GridSpec
 from uv_planning.kernels import warm_kernels
@@ -250,10 +250,9 @@ class PlannerNode(rc.GuardedNode):
         """
         self.take_odom()
         try:
-            frame, stamp_s = grid_frame_and_stamp(msg)
+            frame, stamp_s, values, spec = read_grid(msg)
             if frame != 'map':
                 raise ValueError(f'frame "{frame}" (want "map")')
-            values, spec = msg_to_grid(msg)
         except ValueError as exc:
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /costmap: {exc}', throttle_duration_sec=5.0)
