@@ -41,7 +41,6 @@ import argparse
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -189,6 +188,7 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
 
     from uv_sim.monitor import Monitor
     from uv_sim.run_config import load_scene_input
+    from uv_sim.runner import stop_processes
     scene = load_scene_input(scene_file)
     ctx = Context()
     rclpy.init(context=ctx, args=[])
@@ -229,14 +229,7 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
                                     for n in procs}}
         return {n: 100.0 * (cpu1[n] - cpu0[n]) / wall for n in procs}, info
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(list(procs.values()))
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

@@ -181,7 +181,6 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
     --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.
     """
     import shutil
-    import signal
     import subprocess
 
     import rclpy
@@ -228,14 +227,21 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
         monitor = Monitor(node, scene, goal_listeners=listeners)
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def stop_processes(procs: list[Any]) -> None:
+    """Ctrl-C to every process still running, then up to 10 s each to exit before it is killed."""
+    import signal
+    import subprocess
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
