@@ -27,6 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from uv_common import cdr
+from uv_common.status import Status
 from uv_common.transforms import stamp_to_sec, yaw_from_quaternion
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -196,6 +197,14 @@ def status(node: Node, level: bytes, message: str, **values: Any) -> DiagnosticS
                           hardware_id=node.get_fully_qualified_name())
     st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
     return st
+
+
+def typed_status(node: Node, st: Status) -> DiagnosticStatus:
+    """The DiagnosticStatus of a node's typed status (:mod:`uv_common.status`)."""
+    msg = DiagnosticStatus(level=bytes([int(st.level)]), name=node.get_name(), message=st.message,
+                           hardware_id=node.get_fully_qualified_name())
+    msg.values = [KeyValue(key=k, value=v) for k, v in st.to_key_values()]
+    return msg
 
 
 def diagnostic_array(node: Node, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
