@@ -26,7 +26,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from uv_common import cdr
+from uv_common import cdr, config
 from uv_common.status import Status
 from uv_common.transforms import stamp_to_sec, yaw_from_quaternion
 
@@ -184,6 +184,21 @@ def _validate(node: Node, rows: dict[str, Param], constraints: Sequence[Constrai
         if reason is not None:
             return SetParametersResult(successful=False, reason=reason)
     return SetParametersResult(successful=True)
+
+
+def param_rows(cls: type, *, skip: Sequence[str] = (), **renamed_defaults: Any) -> list[Param]:
+    """The parameter rows of a config dataclass's :func:`uv_common.config.setting` fields (the one
+    home of their defaults, units and ranges); ``skip`` leaves some out, keyword arguments give
+    a node's own default for a field (written once, there).
+    """
+    rows = []
+    for name, default, s in config.settings(cls):
+        if name in skip:
+            continue
+        default = renamed_defaults.get(name, default)
+        rows.append(Param(name, list(default) if isinstance(default, tuple) else default, s.description,
+                          s.low, s.high, read_only=s.read_only, choices=s.choices, allow_empty=s.allow_empty))
+    return rows
 
 
 def parameter_values(node: Node, table: Sequence[Param]) -> dict[str, Any]:

@@ -23,6 +23,7 @@ S = TypeVar('S', bound='Status')
 
 class Level(enum.IntEnum):
     """``diagnostic_msgs/DiagnosticStatus`` levels."""
+
     OK = 0
     WARN = 1
     ERROR = 2
@@ -64,7 +65,8 @@ def _parse(kind: Any, text: str) -> Any:
 @dataclass(frozen=True)
 class Status:
     """Base of the nodes' statuses: ``level`` and ``message`` of the DiagnosticStatus, and the
-    subclass's fields as its key/values (in field order)."""
+    subclass's fields as its key/values (in field order).
+    """
 
     NODE: ClassVar[str] = ''           # the node's default name (DiagnosticStatus.name)
 
@@ -84,7 +86,8 @@ class Status:
     def from_key_values(cls: type[S], values: Mapping[str, str] | Iterable[tuple[str, str]],
                         level: int = Level.OK, message: str = '') -> S:
         """The status from key/value pairs; keys it does not know are ignored, missing ones
-        keep their defaults.  A value of the wrong type raises :class:`StatusError`."""
+        keep their defaults.  A value of the wrong type raises :class:`StatusError`.
+        """
         pairs = dict(values.items() if isinstance(values, Mapping) else values)
         hints = typing.get_type_hints(cls)
         kwargs: dict[str, Any] = {}
@@ -112,8 +115,9 @@ class Status:
 # The planner
 
 
-class NavState(str, enum.Enum):
+class NavState(enum.StrEnum):
     """The planner's state, as published in its diagnostics (key ``state``)."""
+
     WAITING = 'waiting'
     FOLLOWING = 'following'
     RECOVERING = 'recovering'
@@ -124,6 +128,7 @@ class NavState(str, enum.Enum):
 @dataclass(frozen=True)
 class PlannerStatus(Status):
     """The planner's ``/diagnostics``."""
+
     NODE: ClassVar[str] = 'planner'
 
     state: NavState = NavState.WAITING
@@ -146,6 +151,7 @@ class PlannerStatus(Status):
 @dataclass(frozen=True)
 class MapperStatus(Status):
     """The mapper's ``/diagnostics`` (the ``cloud`` and voxel keys in 3-D only, else 0)."""
+
     NODE: ClassVar[str] = 'mapper'
 
     scans: int = 0
@@ -167,6 +173,7 @@ class MapperStatus(Status):
 @dataclass(frozen=True)
 class SimulatorStatus(Status):
     """The vehicle simulator's ``/diagnostics``."""
+
     NODE: ClassVar[str] = 'vehicle_sim'
 
     collision: bool = False
@@ -180,8 +187,9 @@ class SimulatorStatus(Status):
 # The regulator
 
 
-class RegulatorState(str, enum.Enum):
+class RegulatorState(enum.StrEnum):
     """The regulator's supervision state (also its diagnostic ``message``)."""
+
     WAITING = 'waiting'
     FOLLOWING = 'following'
     HOLDING = 'holding'
@@ -198,6 +206,7 @@ class RegulatorState(str, enum.Enum):
 @dataclass(frozen=True)
 class RegulatorStatus(Status):
     """The regulator's ``/diagnostics``."""
+
     NODE: ClassVar[str] = 'regulator'
 
     state: RegulatorState = RegulatorState.WAITING
