@@ -15,6 +15,17 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from uv_common.config import setting
+
+
+def passing_distance_setting() -> float:
+    """The passing distance, one home for the mapper's and the planner's config classes (a fresh
+    dataclass field each call): no path may come closer than this to an obstacle.
+    """
+    return setting(2.0, 'smallest allowed distance between the vehicle and an obstacle [m]; '
+                   'cells nearer are virtual obstacles (99)', 0.0, 50.0)
+
+
 # Costmap values (interfaces.md).
 UNKNOWN = -1
 FREE = 0
