@@ -23,7 +23,7 @@ def passing_distance_setting() -> float:
     dataclass field each call): no path may come closer than this to an obstacle.
     """
     return setting(2.0, 'smallest allowed distance between the vehicle and an obstacle [m]; '
-                   'cells nearer are virtual obstacles (99)', 0.0, 50.0)
+                   'cells nearer are virtual obstacles (99)', 0.0, 100.0)
 
 
 # Costmap values (interfaces.md).
