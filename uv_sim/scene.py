@@ -33,6 +33,13 @@ from uv_sim.solids import Seabed, Solids, box_corners_xy, merge_solids, signed_d
 
 #: Largest area [m²] of the bounds: 1 km² is 1e8 cells of the mapper's 0.1 m grid (about 1 GB).
 MAX_BOUNDS_AREA_M2 = 1.0e6
+#: Largest scene file [bytes]: 10 000 obstacles written out take under 1 MB.
+MAX_FILE_BYTES = 8 * 1024 * 1024
+#: Most YAML nodes a scene may hold once its aliases are expanded (a "billion laughs" file is refused).
+MAX_YAML_NODES = 500_000
+#: Most obstacles in a scene, and most points of one polygon or polyline.
+MAX_OBSTACLES = 5000
+MAX_POINTS_PER_OBSTACLE = 2000
 
 
 class SceneError(ValueError):
@@ -325,6 +332,9 @@ class _Checker:
     def points(self, value: Any, where: str, minimum: int) -> list[list[float]]:
         if not isinstance(value, (list, tuple)) or len(value) < minimum:
             raise self.fail(where, f'must be a list of at least {minimum} points [x, y]')
+        if len(value) > MAX_POINTS_PER_OBSTACLE:
+            raise self.fail(where, f'has {len(value)} points; at most {MAX_POINTS_PER_OBSTACLE} per obstacle '
+                            '(split it into several obstacles)')
         pts = [self.point(p, f'{where}[{i}]') for i, p in enumerate(value)]
         for i in range(1, len(pts)):
             if pts[i] == pts[i - 1]:
@@ -375,12 +385,14 @@ def _check_polygon(chk: _Checker, where: str, pts: list[list[float]]) -> None:
     if abs(area) <= 1e-9 * max(scale, 1e-12):
         raise chk.fail(where, 'has zero area (collinear or repeated points)')
     n = len(p)
-    for i in range(n):
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue                                        # adjacent through the closing edge
-            if _segments_cross(p[i], q[i], p[j], q[j]):
-                raise chk.fail(where, f'is self-intersecting (edges {i} and {j} meet)')
+    lo, hi = np.minimum(p, q) - 1e-12, np.maximum(p, q) + 1e-12
+    # only edge pairs whose bounding boxes overlap can meet: the exact test runs on those alone
+    overlap = np.triu((lo[:, None, 0] <= hi[None, :, 0]) & (lo[None, :, 0] <= hi[:, None, 0])
+                      & (lo[:, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[:, None, 1]), k=2)
+    overlap[0, n - 1] = False                                   # adjacent through the closing edge
+    for i, j in zip(*np.nonzero(overlap)):
+        if _segments_cross(p[i], q[i], p[j], q[j]):
+            raise chk.fail(where, f'is self-intersecting (edges {i} and {j} meet)')
 
 
 def _check_obstacle(chk: _Checker, i: int, ob: Any) -> dict[str, Any]:
@@ -471,6 +483,8 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
         raw = []
     if not isinstance(raw, list):
         raise chk.fail('obstacles', 'must be a list')
+    if len(raw) > MAX_OBSTACLES:
+        raise chk.fail('obstacles', f'{len(raw)} obstacles; at most {MAX_OBSTACLES} per scene')
     obstacles = [_check_obstacle(chk, i, ob) for i, ob in enumerate(raw)]
     seabed = _check_seabed(chk, data['seabed']) if data.get('seabed') is not None else None
     parts = [obstacle_geometry(ob) for ob in obstacles]
@@ -529,7 +543,7 @@ def _missing(chk: _Checker, where: str, key: str) -> float:
     raise chk.fail(where, f'missing field "{key}"')
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):   # libyaml's parser where built
     """A SafeLoader that refuses a mapping holding the same key twice."""
 
 
@@ -548,6 +562,44 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
 
 
+def _check_expanded_size(root: yaml.Node, path: Path) -> None:
+    """Refuse a YAML document whose aliases expand past :data:`MAX_YAML_NODES` nodes, or loop."""
+    sizes: dict[int, int] = {}
+    open_nodes: set[int] = set()
+
+    def size(node: yaml.Node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_nodes:
+            raise SceneError(f'{path}: a YAML alias refers to a node that contains it (a recursive document)')
+        open_nodes.add(key)
+        if isinstance(node, yaml.SequenceNode):
+            n = 1 + sum(size(c) for c in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            n = 1 + sum(size(k) + size(v) for k, v in node.value)
+        else:
+            n = 1
+        open_nodes.discard(key)
+        if n > MAX_YAML_NODES:
+            raise SceneError(f'{path}: its YAML aliases expand to more than {MAX_YAML_NODES} values '
+                             '(a scene needs a few thousand)')
+        sizes[key] = n
+        return n
+
+    size(root)
+
+
+def _check_obstacle_count(root: yaml.Node, path: Path) -> None:
+    """Refuse more than :data:`MAX_OBSTACLES` obstacles before building any of them."""
+    if not isinstance(root, yaml.MappingNode):
+        return
+    for k, v in root.value:
+        if isinstance(k, yaml.ScalarNode) and k.value == 'obstacles' and isinstance(v, yaml.SequenceNode) \
+                and len(v.value) > MAX_OBSTACLES:
+            raise SceneError(f'{path}: obstacles: {len(v.value)} obstacles; at most {MAX_OBSTACLES} per scene')
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene YAML file.
 
@@ -557,9 +609,13 @@ def load_scene(path: str | Path) -> Scene:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with path.open('rb') as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise SceneError(f'{path}: cannot read: {exc.strerror or exc}') from exc
+    if len(raw) > MAX_FILE_BYTES:
+        raise SceneError(f'{path}: larger than {MAX_FILE_BYTES // (1024 * 1024)} MiB; a scene file is '
+                         'a few kB (10 000 obstacles take under 1 MB)')
     try:
         text = raw.decode('utf-8')
     except UnicodeDecodeError as exc:
@@ -567,7 +623,19 @@ def load_scene(path: str | Path) -> Scene:
     if '\x00' in text:
         raise SceneError(f'{path}: holds NUL bytes: a binary file, not a YAML scene')
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        loader = _UniqueKeyLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None:
+                _check_expanded_size(node, path)
+                _check_obstacle_count(node, path)
+                data = loader.construct_document(node)
+            else:
+                data = None
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         raise SceneError(f'{path}: not valid YAML: {" ".join(str(exc).split())}') from exc
+    except RecursionError:
+        raise SceneError(f'{path}: YAML nested too deeply for a scene') from None
     return parse_scene(data, str(path))
