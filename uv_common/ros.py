@@ -159,6 +159,10 @@ def declare_parameters(node: Node, table: Sequence[Param], constraints: Sequence
         reason = p.problem(node.get_parameter(p.name).value)
         if reason is not None:
             raise ParameterError(f'parameter {p.name}: {reason}')
+    stray = undeclared_overrides(node, rows)
+    if stray:
+        raise ParameterError(f'parameter {stray[0]}: set by a parameter file or -p but {node.get_name()} has no '
+                             f'such parameter{_nested_hint(stray[0], rows)}')
     values = parameter_values(node, table)
     for check in constraints:
         reason = check(values)
@@ -166,6 +170,20 @@ def declare_parameters(node: Node, table: Sequence[Param], constraints: Sequence
             raise ParameterError(f'parameters: {reason}')
     node.add_pre_set_parameters_callback(lambda params: [_as_float(q, rows) for q in params])
     node.add_on_set_parameters_callback(lambda params: _validate(node, rows, constraints, params))
+
+
+def undeclared_overrides(node: Node, rows: dict[str, Param]) -> list[str]:
+    """Names a parameter file or ``-p`` set for this node that neither it nor rclpy declares
+    (a mapping where a value was meant arrives as ``name.key``): sorted.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})
+    return sorted(n for n in overrides if n not in rows and not node.has_parameter(n)
+                  and not n.startswith('qos_overrides.'))
+
+
+def _nested_hint(name: str, rows: dict[str, Param]) -> str:
+    head = name.split('.')[0]
+    return f' (a mapping where the value of {head!r} was expected?)' if head in rows else ''
 
 
 def _validate(node: Node, rows: dict[str, Param], constraints: Sequence[Constraint],

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,12 +42,31 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def check_override_names(overrides: dict[str, dict[str, Any]], declared: dict[str, set[str]]) -> None:
-    """Refuse overrides of parameters a node does not declare (``declared``: node → names)."""
+def check_overrides(overrides: dict[str, dict[str, Any]], tables: dict[str, Sequence[Any]]) -> None:
+    """Refuse overrides of parameters a node does not declare, and values its parameter row
+    refuses (type, range, choices, empty); ``tables``: node → its ``uv_common.ros.Param`` rows.
+    An integer for a float parameter is taken as that float, as the nodes do.
+    """
     for node, values in overrides.items():
-        unknown = sorted(set(values) - declared[node] - {'use_sim_time'})
-        if unknown:
-            raise BadInput(f'--set {node}.{unknown[0]}: {node} has no parameter {unknown[0]!r}')
+        rows = {p.name: p for p in tables[node]}
+        for name, value in values.items():
+            if name == 'use_sim_time':
+                continue
+            row = rows.get(name)
+            if row is None:
+                raise BadInput(f'--set {node}.{name}: {node} has no parameter {name!r}')
+            if isinstance(row.default, float) and isinstance(value, int) and not isinstance(value, bool):
+                values[name] = value = float(value)
+            if isinstance(row.default, list) and isinstance(value, list):
+                values[name] = value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                                        for v in value]
+            reason = row.problem(value)
+            if reason is not None:
+                raise BadInput(f'--set {node}.{name}={_shown(value)}: {reason}')
+
+
+def _shown(value: Any) -> str:
+    return '' if value is None else str(value)
 
 
 def default_params_dir() -> Path:
@@ -62,9 +82,10 @@ def default_params_dir() -> Path:
         return installed if (installed / 'planner.yaml').is_file() else here
 
 
-def check_params_dir(params_dir: str | Path | None) -> Path:
+def check_params_dir(params_dir: str | Path | None, tables: dict[str, Sequence[Any]] | None = None) -> Path:
     """The folder of ``<node>.yaml`` files to use, each one that exists parsed and shaped as a
-    ROS 2 parameter file (``<node>: {ros__parameters: {...}}``); :class:`BadInput` otherwise.
+    ROS 2 parameter file (``<node>: {ros__parameters: {...}}``) and, given the nodes' parameter
+    ``tables``, every value declared and acceptable to its row; :class:`BadInput` otherwise.
     """
     folder = Path(params_dir) if params_dir else default_params_dir()
     if not folder.is_dir():
@@ -81,6 +102,11 @@ def check_params_dir(params_dir: str | Path | None) -> Path:
             isinstance(data.get(name), dict) else None
         if not isinstance(params, dict):
             raise BadInput(f'{f}: expected "{name}: {{ros__parameters: {{...}}}}"')
+        if tables is not None:
+            try:
+                check_overrides({name: dict(params)}, tables)
+            except BadInput as exc:
+                raise BadInput(f'{f}: {str(exc).removeprefix("--set ")}') from None
     return folder
 
 

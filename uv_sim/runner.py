@@ -20,21 +20,21 @@ from uv_sim.result import ScenarioResult
 from uv_sim.run_config import (
     NODE_NAMES,
     BadInput,
-    check_override_names,
+    check_overrides,
     check_params_dir,
     load_scene_input,
     scenario_parameters,
 )
 
 
-def declared_parameters() -> dict[str, set[str]]:
-    """The parameter names each node declares (from the nodes' parameter tables)."""
+def declared_parameters() -> dict[str, list[Any]]:
+    """The parameter rows (``uv_common.ros.Param``) each node declares."""
     from uv_control import regulator_node
     from uv_planning import mapper_node, planner_node
     from uv_sim import vehicle_sim_node
     modules = {'vehicle_sim': vehicle_sim_node, 'mapper': mapper_node, 'planner': planner_node,
                'regulator': regulator_node}
-    return {name: {p.name for p in modules[name].PARAMS} for name in NODE_NAMES}
+    return {name: list(modules[name].PARAMS) for name in NODE_NAMES}
 
 
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
@@ -60,8 +60,9 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                     'regulator': RegulatorNode}
 
     scene = load_scene_input(scene_file)
-    params_dir = check_params_dir(params_dir)
-    check_override_names(overrides or {}, declared_parameters())
+    tables = declared_parameters()
+    params_dir = check_params_dir(params_dir, tables)
+    check_overrides(overrides or {}, tables)
     params = scenario_parameters(scene, scene_file, 0.0, overrides)
     from uv_sim.warmup import warm_kernels
     warm_kernels(scene.is_3d, scene)          # no node stalls on compilation once time runs
@@ -188,7 +189,7 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
     from rclpy.executors import SingleThreadedExecutor
 
     scene = load_scene_input(scene_file)
-    params_dir = check_params_dir(params_dir)
+    params_dir = check_params_dir(params_dir, declared_parameters())
     params = scenario_parameters(scene, scene_file, real_time_factor, None)
     warm_compiled_kernels(scene_file)
     bindir = Path(sys.executable).parent
