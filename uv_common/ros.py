@@ -468,6 +468,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         return 2
     executor = make_executor()
     executor.add_node(node)
+    code = 0
     try:
         # EventsExecutor.spin() busy-waits (a whole core) in this rclpy; spin_once with a timeout
         # idles at 0 % and runs timers and subscriptions on time (bench/bench_cpu.py).
@@ -475,11 +476,17 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
             executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # noqa: BLE001 - the executor torn down under it by Ctrl-C, or a real fault
+        if rclpy.ok():
+            logger.fatal(f'executor stopped: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
+            code = 1
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        _try_shutdown()
-    return 0
+        for step in (executor.shutdown, node.destroy_node, _try_shutdown):
+            try:
+                step()
+            except Exception:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
+                pass
+    return code
 
 
 def exit_with(code: int) -> None:
