@@ -116,3 +116,24 @@ def test_run_scenario_exits_2_with_one_line_on_bad_input():
     code, out, err = run_scenario('--scene', 'no/such/scene.yaml', timeout_s=60.0)
     assert code == 2, (out, err)
     assert 'Traceback' not in err and len([ln for ln in err.splitlines() if ln.strip()]) == 1, err
+
+
+@pytest.mark.parametrize('attempt', range(3))
+@pytest.mark.parametrize('name', list(NODES))
+def test_ctrl_c_while_importing_exits_0_quietly(tmp_path, name, attempt):
+    """SIGINT as soon as the interpreter runs, while the node's module imports numpy, scipy and
+    numba (the console scripts' entry, ``uv_common.launch.run``): exit 0, no traceback."""
+    module, extra = NODES[name]
+    code = f'from uv_common.launch import run; print("up", flush=True); run({module!r})'
+    proc = subprocess.Popen([sys.executable, '-c', code, '--ros-args', *extra], cwd=ROOT, env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'up'
+        proc.send_signal(signal.SIGINT)
+        code_, err = finish(proc)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code_ == 0, err
+    assert 'Traceback' not in err and 'FATAL' not in err, err

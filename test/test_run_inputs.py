@@ -24,8 +24,9 @@ def test_set_value_of_the_wrong_type_is_refused(value: str) -> None:
         check_overrides(overrides, TABLES)
 
 
-@pytest.mark.parametrize('item', ['planner.heuristic=', 'planner.heuristic=manhattan', 'mapper.radar_mount_xyz={x: 0.0}',
-                                  'mapper.radar_mount_xyz=[0, 0]', 'regulator.nonexistent=1.0'])
+@pytest.mark.parametrize('item', ['planner.heuristic=', 'planner.heuristic=manhattan',
+                                  'mapper.radar_mount_xyz={x: 0.0}', 'mapper.radar_mount_xyz=[0, 0]',
+                                  'regulator.nonexistent=1.0'])
 def test_other_bad_overrides_are_refused(item: str) -> None:
     with pytest.raises(BadInput):
         check_overrides(parse_overrides([item]), TABLES)
@@ -34,7 +35,8 @@ def test_other_bad_overrides_are_refused(item: str) -> None:
 def test_an_integer_for_a_float_is_that_float() -> None:
     overrides = parse_overrides(['planner.passing_distance_m=3', 'mapper.radar_mount_xyz=[0, 1, 0]'])
     check_overrides(overrides, TABLES)
-    assert overrides['planner']['passing_distance_m'] == 3.0 and isinstance(overrides['planner']['passing_distance_m'], float)
+    value = overrides['planner']['passing_distance_m']
+    assert value == 3.0 and isinstance(value, float)
     assert overrides['mapper']['radar_mount_xyz'] == [0.0, 1.0, 0.0]
 
 

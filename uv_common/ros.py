@@ -14,6 +14,7 @@ import math
 import os
 import struct
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -452,6 +453,12 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     ``name`` and gives exit code 2; no traceback reaches the user.
     """
     logger = rclpy.logging.get_logger(name)
+    # a first start on a fresh install compiles the numba kernels (up to a minute): say so
+    slow = threading.Timer(1.0, lambda: logger.info(
+        'still starting: compiling the numba kernels (first start on this install only; later starts '
+        'load them from the cache)'))
+    slow.daemon = True
+    slow.start()
     try:
         rclpy.init(args=args)
         node = factory()
@@ -466,6 +473,8 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         logger.fatal(f'cannot start: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
         _try_shutdown()
         return 2
+    finally:
+        slow.cancel()
     executor = make_executor()
     executor.add_node(node)
     code = 0
