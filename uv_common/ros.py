@@ -227,6 +227,9 @@ def parameter_values(node: Node, table: Sequence[Param]) -> dict[str, Any]:
 
 def status(node: Node, level: bytes, message: str, **values: Any) -> DiagnosticStatus:
     """A DiagnosticStatus named ``<node>: <message key>`` with key/value pairs."""
+    fault = getattr(node, 'source_fault', None)
+    if fault is not None:                   # a second clock or odometry source outranks the rest
+        level, message = bytes([max(level[0], ERROR[0])]), f'{fault}; {message}'
     st = DiagnosticStatus(level=level, name=node.get_name(), message=message,
                           hardware_id=node.get_fully_qualified_name())
     st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
@@ -235,7 +238,11 @@ def status(node: Node, level: bytes, message: str, **values: Any) -> DiagnosticS
 
 def typed_status(node: Node, st: Status) -> DiagnosticStatus:
     """The DiagnosticStatus of a node's typed status (:mod:`uv_common.status`)."""
-    msg = DiagnosticStatus(level=bytes([int(st.level)]), name=node.get_name(), message=st.message,
+    level, message = int(st.level), st.message
+    fault = getattr(node, 'source_fault', None)
+    if fault is not None:                   # a second clock or odometry source outranks the rest
+        level, message = max(level, int(ERROR[0])), f'{fault}; {message}'
+    msg = DiagnosticStatus(level=bytes([level]), name=node.get_name(), message=message,
                            hardware_id=node.get_fully_qualified_name())
     msg.values = [KeyValue(key=k, value=v) for k, v in st.to_key_values()]
     return msg
@@ -381,10 +388,36 @@ class GuardedNode(Node):
     node keeps spinning.
     """
 
+    #: Topics that must have one publisher in a running system (a second simulator or clock owner on
+    #: the domain makes time go back and forth); checked once a second of wall time.  Tools that
+    #: publish these themselves (bag_play) set it empty.
+    SINGLE_SOURCES: tuple[str, ...] = ('/clock', '/odom')
+
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         self.callback_errors = 0
         self.polled_inputs: list[PolledInput] = []
+        self.source_fault: str | None = None
         super().__init__(node_name, **kwargs)
+        if self.SINGLE_SOURCES:
+            from rclpy.clock import Clock, ClockType
+            self.create_timer(1.0, self.check_single_sources, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def check_single_sources(self) -> None:
+        """Say once, at ERROR, when a topic of :attr:`SINGLE_SOURCES` has more than one publisher;
+        :func:`typed_status` then reports it in ``/diagnostics`` until it is gone.
+        """
+        fault = None
+        for topic in self.SINGLE_SOURCES:
+            infos = self.get_publishers_info_by_topic(topic)
+            if len(infos) > 1:
+                who = ', '.join(sorted({f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos}))
+                fault = f'{len(infos)} publishers of {topic} ({who}): a second simulator or clock owner on this domain?'
+                break
+        if fault is not None and fault != self.source_fault:
+            self.get_logger().error(fault)
+        elif fault is None and self.source_fault is not None:
+            self.get_logger().info(f'one publisher again: {self.source_fault.split(" (")[0]} resolved')
+        self.source_fault = fault
 
     def create_polled_input(self, msg_type: Any, topic: str, qos: QoSProfile, raw: bool = False,
                             depth: int = 200) -> PolledInput:
