@@ -16,8 +16,10 @@ import struct
 import sys
 import threading
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -477,6 +479,15 @@ def _try_shutdown() -> None:
         pass
 
 
+def route_warnings(logger: Any) -> None:
+    """Python warnings (numpy's ``RuntimeWarning: invalid value``...) as one WARN line of the node's
+    log, each place once, instead of a file/line/source dump on stderr.
+    """
+    def show(message: Any, category: type, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+        logger.warning(f'{category.__name__} in {Path(filename).name}:{lineno}: {message}')
+    warnings.showwarning = show
+
+
 def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
               fatal: tuple[type[BaseException], ...] = (), name: str = 'uv_navigation') -> int:
     """The ``main()`` of every node: init, build, spin until Ctrl-C or shutdown, clean up.
@@ -486,6 +497,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     ``name`` and gives exit code 2; no traceback reaches the user.
     """
     logger = rclpy.logging.get_logger(name)
+    route_warnings(logger)
     # a first start on a fresh install compiles the numba kernels (up to a minute): say so
     slow = threading.Timer(1.0, lambda: logger.info(
         'still starting: compiling the numba kernels (first start on this install only; later starts '
