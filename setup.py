@@ -19,8 +19,9 @@ setup(
         (f'share/{PACKAGE}/config/3d', glob('config/3d/*.yaml')),
         (f'share/{PACKAGE}/config/scenes/3d', glob('config/scenes/3d/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'rosbags', 'matplotlib'],
-    extras_require={'test': ['pytest', 'pytest-timeout', 'ruff', 'mcap', 'mcap-ros2-support']},
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'rosbags', 'matplotlib',
+                      'mcap'],  # bag_reindex reads killed recordings with mcap's StreamReader
+    extras_require={'test': ['pytest', 'pytest-timeout', 'ruff', 'mcap-ros2-support']},
     zip_safe=True,
     maintainer='uv_navigation developers',
     maintainer_email='uv-navigation@example.com',

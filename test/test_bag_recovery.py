@@ -18,7 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
 from uv_sim.bag import BagError, BagWriter, TopicQos, check_bag_dir, deserialize, read_messages, typestore
-from uv_sim.bag_reindex import _records, reindex
+from uv_sim.bag_reindex import reindex
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = 'std_msgs/msg/Float64MultiArray'
@@ -37,6 +37,19 @@ def tool_env() -> dict[str, str]:
 def run_tool(module: str, *args: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
     return subprocess.run(tool(module) + list(args), env=tool_env(), capture_output=True, text=True,
                           timeout=timeout_s)
+
+
+def top_level_records(raw: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, body start, body end) of the records of an MCAP file after its magic (chunks not
+    opened), up to a torn one: the test's own reading of the format, to cut and damage files."""
+    out, pos = [], 8
+    while pos + 9 <= len(raw):
+        op, length = raw[pos], int.from_bytes(raw[pos + 1:pos + 9], 'little')
+        if pos + 9 + length > len(raw):
+            break
+        out.append((op, pos + 9, pos + 9 + length))
+        pos += 9 + length
+    return out
 
 
 def probe_cdr(value: float) -> bytes:
@@ -124,7 +137,7 @@ def test_reindex_of_a_torn_mcap_keeps_every_complete_chunk(tmp_path):
     (bag / 'metadata.yaml').unlink()
     mcap = next(bag.glob('*.mcap'))
     raw = mcap.read_bytes()
-    chunks = [(s - 9, e) for op, s, e in _records(raw, 8, len(raw)) if op == 0x06]
+    chunks = [(s - 9, e) for op, s, e in top_level_records(raw) if op == 0x06]
     assert len(chunks) == 10
     cut = (chunks[6][0] + chunks[6][1]) // 2                # in the middle of the seventh chunk
     mcap.write_bytes(raw[:cut])
@@ -134,6 +147,46 @@ def test_reindex_of_a_torn_mcap_keeps_every_complete_chunk(tmp_path):
     assert report.lost_bytes == cut - chunks[6][0] > 0 and report.problem   # the torn chunk only
     from mcap_ros2.reader import read_ros2_messages  # an independent reader agrees
     assert [m.ros_msg.data[0] for m in read_ros2_messages(str(next(bag.glob('*.mcap'))))] == values(bag)
+
+
+def test_reindex_of_an_mcap_cut_anywhere_keeps_exactly_the_complete_chunks(tmp_path):
+    """Cut at 40 places (across records, at chunk boundaries and one byte either side): what comes
+    back is the messages of the chunks wholly before the cut, and the bytes after the last
+    complete record are counted as lost."""
+    src = tmp_path / 'src'
+    write_probe_bag(src, 50, flush_every=10)                # five chunks of ten messages
+    (src / 'metadata.yaml').unlink()
+    mcap = next(src.glob('*.mcap'))
+    raw = mcap.read_bytes()
+    records = top_level_records(raw)
+    data_end = next(s - 9 for op, s, _ in records if op == 0x0F)
+    cuts = sorted({int(c) for c in np.linspace(9, data_end + 20, 28)}
+                  | {e + d for op, _, e in records if op == 0x06 for d in (-1, 0, 1)})
+    for cut in cuts:
+        bag = tmp_path / f'cut{cut}'
+        bag.mkdir()
+        (bag / mcap.name).write_bytes(raw[:cut])
+        whole = [(op, e) for op, _, e in top_level_records(raw[:cut])]
+        n = 10 * sum(op == 0x06 for op, _ in whole)
+        try:
+            report = reindex(bag)
+        except BagError as exc:
+            assert n == 0 and 'nothing readable' in str(exc), (cut, exc)
+            continue
+        assert values(bag) == [float(i) for i in range(n)], cut
+        lost = 0 if any(op == 0x0F for op, _ in whole) else cut - max((e for _, e in whole), default=8)
+        assert report.lost_bytes == lost, cut
+        assert bool(report.problem) == (lost > 0), (cut, report.problem)
+
+
+def test_reindex_of_an_mcap_damaged_mid_file_keeps_what_is_before_the_damage(tmp_path):
+    bag = tmp_path / 'damaged'
+    write_probe_bag(bag, 60, flush_every=20)
+    corrupt_second_chunk(bag)
+    (bag / 'metadata.yaml').unlink()
+    report = reindex(bag)
+    assert values(bag) == [float(i) for i in range(20)]
+    assert report.problem and report.lost_bytes > 0
 
 
 def test_reindex_of_a_complete_bag_changes_nothing(tmp_path):
@@ -195,7 +248,7 @@ def corrupt_second_chunk(bag: Path) -> None:
     """Overwrite the first record inside the second MCAP chunk with a record of absurd length."""
     mcap = next(bag.glob('*.mcap'))
     raw = bytearray(mcap.read_bytes())
-    chunks = [s for op, s, _ in _records(bytes(raw), 8, len(raw)) if op == 0x06]
+    chunks = [s for op, s, _ in top_level_records(bytes(raw)) if op == 0x06]
     s = chunks[1]
     compression_len = int.from_bytes(raw[s + 28:s + 32], 'little')
     inner = s + 32 + compression_len + 8

@@ -28,3 +28,23 @@ def test_setup_cfg_sends_scripts_where_ros2_run_looks():
     text = (ROOT / 'setup.cfg').read_text()
     assert 'script_dir=$base/lib/uv_navigation' in text
     assert 'install_scripts=$base/lib/uv_navigation' in text
+
+
+def _setup_packages() -> list[str]:
+    """The ``packages=`` of setup.py: its list, or what its ``find_packages(...)`` call finds."""
+    import ast
+
+    import setuptools
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    kw = next(k for n in ast.walk(tree) if isinstance(n, ast.Call) for k in n.keywords if k.arg == 'packages')
+    if isinstance(kw.value, ast.Call):
+        args = {k.arg: ast.literal_eval(k.value) for k in kw.value.keywords}
+        return setuptools.find_packages(str(ROOT), **args)
+    return ast.literal_eval(kw.value)
+
+
+def test_setup_installs_every_package_and_sub_package():
+    """A sub-package (a folder of uv_* with __init__.py) missing from setup.py would be left out
+    of the installed package."""
+    found = sorted('.'.join(p.parent.relative_to(ROOT).parts) for p in ROOT.glob('uv_*/**/__init__.py'))
+    assert sorted(_setup_packages()) == found

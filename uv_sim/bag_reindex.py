@@ -8,21 +8,32 @@ the start, chunks included, up to the first incomplete or damaged record; sqlite
 rows, after sqlite rolls the hot journal back) and writes a complete bag of the same storage in
 its place: storage file, summary, ``metadata.yaml``.  Exit code 0 when done, 2 with one line when
 the folder holds nothing it can read.
+
+MCAP is read with the ``mcap`` library's :class:`~mcap.stream_reader.StreamReader`: records in file
+order, chunks decompressed and their CRCs checked, a record longer than the file refused, and a
+record cut by the end of the file never handed out (the read runs into the end: ``EndOfFile``, or
+``struct.error`` in a cut length field; every cut of a test file checked).  What it does not do,
+kept here in a few lines: its ``make_reader``/``iter_messages`` need the summary and footer that a
+killed recording never wrote (hence the stream reader, stopped at the data section's end), and it
+keeps no byte positions, so where the readable part ends (and how many bytes of the tail are lost,
+:attr:`ReindexReport.lost_bytes`) is the file position after each complete record.
 """
 
 from __future__ import annotations
 
 import argparse
-import mmap
 import shutil
 import sqlite3
+import struct
 import sys
 import tempfile
-import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
@@ -31,7 +42,6 @@ from rosbags.typesys.msg import get_types_from_msg
 from uv_sim.bag import STORAGES, BagError, typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
-OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_FOOTER, OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x02, 0x0F
 SECTION = '=' * 80 + '\n'
 
 
@@ -87,50 +97,7 @@ def type_hash(msgtype: str, msgdef: str) -> str:
         return 'RIHS01_' + '0' * 64
 
 
-# ---------------------------------------------------------------- MCAP, record by record
-
-
-def _u16(b: bytes | mmap.mmap, o: int) -> int:
-    return int.from_bytes(b[o:o + 2], 'little')
-
-
-def _u32(b: bytes | mmap.mmap, o: int) -> int:
-    return int.from_bytes(b[o:o + 4], 'little')
-
-
-def _u64(b: bytes | mmap.mmap, o: int) -> int:
-    return int.from_bytes(b[o:o + 8], 'little')
-
-
-def _string(b: bytes | mmap.mmap, o: int) -> tuple[str, int]:
-    n = _u32(b, o)
-    return bytes(b[o + 4:o + 4 + n]).decode(), o + 4 + n
-
-
-def _records(b: bytes | mmap.mmap, start: int, end: int) -> Iterator[tuple[int, int, int]]:
-    """(opcode, body start, body end) of the complete records in ``b[start:end]``; stops at a torn one."""
-    pos = start
-    while pos + 9 <= end:
-        op, length = b[pos], _u64(b, pos + 1)
-        if pos + 9 + length > end:
-            return
-        yield op, pos + 9, pos + 9 + length
-        pos += 9 + length
-
-
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == '':
-        return data
-    if compression == 'zstd':
-        try:
-            from compression import zstd  # Python ≥ 3.14
-        except ImportError:
-            from backports import zstd  # what rosbags depends on below 3.14
-        return zstd.decompress(data)
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(data)
-    raise ValueError(f'unsupported chunk compression {compression!r}')
+# ---------------------------------------------------------------- MCAP, with the mcap library
 
 
 class _McapScan:
@@ -139,79 +106,46 @@ class _McapScan:
     def __init__(self, path: Path, report: ReindexReport) -> None:
         self.path = path
         self.report = report
-        self.schemas: dict[int, tuple[str, str, str]] = {}     # id -> (name, encoding, data)
 
     def messages(self, on_channel: Callable[[int, _Conn], None]) -> Iterator[tuple[int, int, bytes]]:
-        """(channel id, log time [ns], data) in file order; ``on_channel`` sees each channel first."""
+        """(channel id, log time [ns], data) in file order; ``on_channel`` sees each channel first.
+
+        Raises:
+            BagError: the file does not start with the MCAP magic.
+        """
+        size = self.path.stat().st_size
+        schemas: dict[int, Schema] = {}
         with self.path.open('rb') as f:
-            size = self.path.stat().st_size
-            if size < len(MCAP_MAGIC) or f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                 raise BagError(f'{self.path}: not an MCAP file (bad magic)')
-            b = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+            f.seek(0)
+            records = StreamReader(f, validate_crcs=True, record_size_limit=size).records
+            end = len(MCAP_MAGIC)               # the end of the last complete record read
             try:
-                end = len(MCAP_MAGIC)
-                for op, s, e in _records(b, len(MCAP_MAGIC), size):
-                    if op in (OP_DATA_END, OP_FOOTER):
-                        end = size
+                for rec in records:
+                    if isinstance(rec, (DataEnd, Footer)):
+                        end = size              # the summary follows: nothing of it is needed
                         break
-                    if op == OP_CHUNK:
-                        try:
-                            inner = self._chunk(b, s, e)
-                        except Exception as exc:  # noqa: BLE001 - a damaged chunk ends the scan
-                            self.report.problem = f'chunk at byte {s - 9}: {exc}'
-                            end = s - 9
-                            break
-                        yield from self._inner(inner, 0, len(inner), on_channel)
-                    else:
-                        yield from self._inner(b, s - 9, e, on_channel)
-                    end = e
-                self.report.lost_bytes = size - end
-                if end < size and not self.report.problem:
-                    self.report.problem = f'{size - end} bytes of an incomplete record at the end'
-            finally:
-                b.close()
-
-    @staticmethod
-    def _chunk(b: mmap.mmap, s: int, e: int) -> bytes:
-        size, crc = _u64(b, s + 16), _u32(b, s + 24)
-        compression, o = _string(b, s + 28)
-        n = _u64(b, o)
-        if o + 8 + n > e:
-            raise ValueError('chunk records overrun the chunk')
-        raw = _decompress(bytes(b[o + 8:o + 8 + n]), compression, size)
-        if len(raw) != size:
-            raise ValueError(f'chunk holds {len(raw)} bytes, says {size}')
-        if crc and zlib.crc32(raw) != crc:
-            raise ValueError('chunk checksum mismatch')
-        return raw
-
-    def _inner(self, b: bytes | mmap.mmap, start: int, end: int,
-               on_channel: Callable[[int, _Conn], None]) -> Iterator[tuple[int, int, bytes]]:
-        for op, s, e in _records(b, start, end):
-            if op == OP_SCHEMA:
-                sid = _u16(b, s)
-                name, o = _string(b, s + 2)
-                enc, o = _string(b, o)
-                n = _u32(b, o)
-                self.schemas[sid] = (name, enc, bytes(b[o + 4:o + 4 + n]).decode())
-            elif op == OP_CHANNEL:
-                cid, sid = _u16(b, s), _u16(b, s + 2)
-                topic, o = _string(b, s + 4)
-                fmt, o = _string(b, o)
-                meta_end = o + 4 + _u32(b, o)
-                o += 4
-                meta = {}
-                while o < meta_end:
-                    k, o = _string(b, o)
-                    v, o = _string(b, o)
-                    meta[k] = v
-                name, enc, data = self.schemas.get(sid, ('', 'ros2msg', ''))
-                if not name:
-                    continue
-                on_channel(cid, _Conn(topic, name, enc, data, type_hash(name, data),
-                                      meta.get('offered_qos_profiles', ''), fmt))
-            elif op == OP_MESSAGE:
-                yield _u16(b, s), _u64(b, s + 6), bytes(b[s + 22:e])
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        schema = schemas.get(rec.schema_id)
+                        if schema is not None and schema.name:
+                            msgdef = schema.data.decode()
+                            on_channel(rec.id, _Conn(rec.topic, schema.name, schema.encoding or 'ros2msg', msgdef,
+                                                     type_hash(schema.name, msgdef),
+                                                     rec.metadata.get('offered_qos_profiles', ''),
+                                                     rec.message_encoding))
+                    elif isinstance(rec, Message):
+                        yield rec.channel_id, rec.log_time, rec.data
+                    end = f.tell()              # after a chunk's records: the end of the chunk
+            except (EndOfFile, struct.error):
+                pass                            # the torn tail (a read ran into the end): measured below
+            except Exception as exc:  # noqa: BLE001 - a damaged record (CRC, compression, lengths) ends the scan
+                self.report.problem = f'record at byte {end}: {type(exc).__name__}: {exc}'
+        self.report.lost_bytes = size - end
+        if end < size and not self.report.problem:
+            self.report.problem = f'{size - end} bytes of an incomplete record at the end'
 
 
 # ---------------------------------------------------------------- sqlite3
