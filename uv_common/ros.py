@@ -26,7 +26,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from uv_common import cdr, config
+from uv_common import cdr, config, rclpy_take
 from uv_common.status import Status
 from uv_common.transforms import stamp_to_sec, yaw_from_quaternion
 
@@ -314,18 +314,16 @@ class PolledInput:
     1 % of a core each in this rclpy (``bench/bench_cpu.py``).  The subscription is the node's own
     (``ros2 topic info`` lists it); :meth:`GuardedNode.destroy_node` destroys it.  Its history keeps
     ``depth`` messages (4 s of 50 Hz /odom by default): more than arrive between two looks.
+    Taking without a callback needs rclpy's private API: :mod:`uv_common.rclpy_take` holds it
+    (and falls back to a callback per message on an rclpy it was not written for).
     """
 
     def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, raw: bool = False,
                  depth: int = 200) -> None:
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-        from rclpy.type_support import check_is_valid_msg_type
-        check_is_valid_msg_type(msg_type)
         self.msg_type, self.raw = msg_type, raw
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
                          reliability=qos.reliability, durability=qos.durability)
-        with node.handle:
-            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self.source = rclpy_take.make_take(node, msg_type, topic, qos, raw)
         self._held: list[Any] = []
 
     def take_all(self, until_ns: int | None = None) -> list[Any]:
@@ -337,9 +335,7 @@ class PolledInput:
         (raw inputs only; their header stamp is read from the bytes).  Messages farther ahead (a
         clock that went back, a bag played again) are not held: the node's own checks see them.
         """
-        with self.handle:
-            while (got := self.handle.take_message(self.msg_type, self.raw)) is not None:
-                self._held.append(got[0])
+        self._held.extend(self.source.take_all(self.raw))
         if until_ns is None or not self.raw:
             out, self._held = self._held, []
             return out
@@ -351,7 +347,7 @@ class PolledInput:
 
     def destroy(self) -> None:
         """Release the subscription (idempotent)."""
-        self.handle.destroy_when_not_in_use()
+        self.source.destroy()
 
 
 class GuardedNode(Node):
