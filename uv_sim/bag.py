@@ -12,7 +12,6 @@ transaction; ``bag_reindex`` (:mod:`uv_sim.bag_reindex`) then rebuilds the bag f
 
 from __future__ import annotations
 
-import os
 import shutil
 import time
 from collections.abc import Iterator, Sequence
@@ -23,6 +22,8 @@ from pathlib import Path
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from uv_sim import bag_flush
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -93,6 +94,8 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         self._last_flush = time.monotonic()
         self._unflushed = 0
+        #: Why :meth:`flush` cannot put data on disk with this rosbags ('' when it can).
+        self.flush_problem = bag_flush.problem(self._writer, storage) or ''
 
     def add_topic(self, topic: str, msgtype: str, qos: TopicQos) -> None:
         """Register a topic (``pkg/msg/Type``) with the QoS it is offered with."""
@@ -112,22 +115,14 @@ class BagWriter:
 
     def flush(self) -> None:
         """Put everything written so far on disk: close the pending MCAP chunk (with its message
-        index) and sync the file, or commit the sqlite3 transaction.
-
-        Uses the storage objects of ``rosbags.rosbag2.Writer`` (``storage.close_chunk``,
-        ``storage.bio``, ``storage.conn``, rosbags 0.11).
+        index) and sync the file, or commit the sqlite3 transaction (:mod:`uv_sim.bag_flush`, the
+        one user of rosbags' private storage objects).  Does nothing where :attr:`flush_problem`
+        says why it cannot.
         """
         self._last_flush = time.monotonic()
-        storage = None if self._writer is None else self._writer.storage
-        if storage is None or not self._unflushed:
+        if self._writer is None or not self._unflushed or self.flush_problem:
             return
-        if self.storage == 'mcap':
-            if storage.chunk.bio.tell():
-                storage.close_chunk()
-            storage.bio.flush()
-            os.fsync(storage.bio.fileno())
-        else:
-            storage.conn.commit()
+        bag_flush.flush(self._writer, self.storage)
         self._unflushed = 0
 
     def close(self) -> None:

@@ -56,6 +56,9 @@ class BagRecordNode(Node):
         self.flush_timer = self.create_timer(p['flush_period_s'], self.writer.flush, clock=steady)
         self.get_logger().info(f'recording {sorted(self.wanted) or "all topics"} to {p["output"]} '
                                f'({p["storage"]})')
+        if self.writer.flush_problem and p['flush_period_s'] > 0:
+            self.get_logger().warning(f'cannot put the bag on disk every flush_period_s: '
+                                      f'{self.writer.flush_problem}; a killed recording may lose it all')
         self.discover()
 
     def discover(self) -> None:
