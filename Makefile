@@ -59,4 +59,6 @@ bench: $(STAMP)
 	{ printf '\n## 3-D: sonar ray casting, voxel map vs octomap, 3-D A* vs scipy/pathfinding3d/OMPL, 3-D closed loop\n\n```\n'; \
 	  $(PY) bench/bench_sim3d.py; $(PY) bench/bench_plan3d.py; $(PY) bench/bench_loop3d.py; printf '```\n'; \
 	  printf '\n## CPU of the nodes at real time (fig3d, four processes) against do-nothing floors\n\n```\n'; \
-	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; } >> bench/README.md
+	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
+	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
+	  $(PY) bench/bench_cdr.py; } >> bench/README.md
