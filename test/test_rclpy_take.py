@@ -22,11 +22,22 @@ def test_the_installed_rclpy_is_the_one_the_adapter_was_written_for(fresh_check)
     assert rclpy_take.private_api_problem() is None
 
 
-def test_every_private_name_used_is_there():
+@pytest.mark.parametrize('dotted', rclpy_take.PRIVATE_NAMES)
+def test_every_private_name_used_is_there(dotted):
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    sub = _rclpy.Subscription
-    for name in ('take_message', 'destroy_when_not_in_use', '__enter__', '__exit__'):
-        assert hasattr(sub, name), f'rclpy_implementation.Subscription.{name} is gone'
+    obj = _rclpy
+    for part in dotted.split('.'):
+        assert hasattr(obj, part), f'rclpy_implementation.{dotted} is gone ({part}): see uv_common/rclpy_take.py'
+        obj = getattr(obj, part)
+    assert callable(obj), dotted
+
+
+def test_the_version_check_and_the_name_check():
+    from uv_common.library_versions import first_missing, unsupported
+    assert unsupported('lib', (7, 1, 5), ((7, 1),)) is None
+    assert unsupported('lib', (7, 2, 0), ((7, 1),)) == 'lib 7.2.0 is not one of 7.1.x'
+    assert unsupported('lib', None, ((7, 1), (7, 2))) == 'lib unknown is not one of 7.1.x, 7.2.x'
+    assert first_missing(rclpy_take, ('PrivateTake.take_all', 'PrivateTake.gone')) == 'PrivateTake.gone'
 
 
 def _publish(ros, topic: str, values: list[float], take_source) -> list:

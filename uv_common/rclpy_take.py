@@ -17,10 +17,11 @@ keeps the messages, the same messages in the same order, at the cost of one exec
 
 from __future__ import annotations
 
-import importlib.metadata
 from collections import deque
 from functools import lru_cache
 from typing import Any
+
+from uv_common.library_versions import first_missing, installed_version, unsupported
 
 #: rclpy versions (major, minor) this module's private calls were written against: Jazzy's.
 SUPPORTED = ((7, 1),)
@@ -30,11 +31,7 @@ PRIVATE_NAMES = ('Subscription', 'Subscription.take_message', 'Subscription.dest
 
 def rclpy_version() -> tuple[int, ...] | None:
     """The installed rclpy's version, or None when its distribution says none."""
-    try:
-        text = importlib.metadata.version('rclpy')
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    return tuple(int(p) for p in text.split('.') if p.isdigit())
+    return installed_version('rclpy')
 
 
 @lru_cache(maxsize=1)
@@ -43,16 +40,11 @@ def private_api_problem() -> str | None:
     private name missing), or None.
     """
     version = rclpy_version()
-    if version is None or version[:2] not in SUPPORTED:
-        shown = '.'.join(map(str, version)) if version else 'unknown'
-        return f'rclpy {shown} is not one of {", ".join(f"{a}.{b}.x" for a, b in SUPPORTED)}'
+    if (why := unsupported('rclpy', version, SUPPORTED)) is not None:
+        return why
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    for dotted in PRIVATE_NAMES:
-        obj: Any = _rclpy
-        for part in dotted.split('.'):
-            obj = getattr(obj, part, None)
-            if obj is None:
-                return f'rclpy {".".join(map(str, version))} has no rclpy_implementation.{dotted}'
+    if (name := first_missing(_rclpy, PRIVATE_NAMES)) is not None:
+        return f'rclpy {".".join(map(str, version))} has no rclpy_implementation.{name}'
     return None
 
 

@@ -17,10 +17,10 @@ keeps only what rosbags itself had put on disk.
 
 from __future__ import annotations
 
-import importlib.metadata
 import os
-from functools import lru_cache
 from typing import Any
+
+from uv_common.library_versions import first_missing, installed_version, unsupported
 
 #: rosbags versions (major, minor) whose storage objects this module was written against.
 SUPPORTED = ((0, 11),)
@@ -29,14 +29,9 @@ PRIVATE_NAMES = {'mcap': ('chunk.bio.tell', 'close_chunk', 'bio.flush', 'bio.fil
                  'sqlite3': ('conn.commit',)}
 
 
-@lru_cache(maxsize=1)
 def rosbags_version() -> tuple[int, ...] | None:
     """The installed rosbags's version, or None when its distribution says none."""
-    try:
-        text = importlib.metadata.version('rosbags')
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    return tuple(int(p) for p in text.split('.') if p.isdigit())
+    return installed_version('rosbags')
 
 
 def problem(writer: Any, storage: str) -> str | None:
@@ -44,18 +39,13 @@ def problem(writer: Any, storage: str) -> str | None:
     outside :data:`SUPPORTED`, or a private name missing), or None.
     """
     version = rosbags_version()
-    if version is None or version[:2] not in SUPPORTED:
-        shown = '.'.join(map(str, version)) if version else 'unknown'
-        return f'rosbags {shown} is not one of {", ".join(f"{a}.{b}.x" for a, b in SUPPORTED)}'
+    if (why := unsupported('rosbags', version, SUPPORTED)) is not None:
+        return why
     store = getattr(writer, 'storage', None)
     if store is None:
         return 'the rosbags Writer has no open storage (Writer.storage)'
-    for dotted in PRIVATE_NAMES[storage]:
-        obj = store
-        for part in dotted.split('.'):
-            obj = getattr(obj, part, None)
-            if obj is None:
-                return f'rosbags {".".join(map(str, version))}: its {storage} storage has no {dotted}'
+    if (name := first_missing(store, PRIVATE_NAMES[storage])) is not None:
+        return f'rosbags {".".join(map(str, version))}: its {storage} storage has no {name}'
     return None
 
 
