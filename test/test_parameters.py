@@ -38,6 +38,9 @@ SHARED = [('passing_distance_m', 'mapper', 'planner'),
 KNOWN = {('planner', 'AStar3DConfig'): 'issue 23 §4: the planner node and AStar3DConfig disagree on '
                                        'max_expansions (5 M / 20 M) and min_depth_m (1.0 / 0.5 m)'}
 
+#: Config classes that no node builds from its parameters, with why (none today).
+NOT_A_NODES: dict[str, str] = {}
+
 
 def _defines_params(tree: ast.Module) -> bool:
     return any(isinstance(n, (ast.Assign, ast.AnnAssign)) and any(
@@ -120,17 +123,26 @@ def _parameter_keyword(value: ast.expr) -> str | None:
 @cache
 def configs_of(node: str) -> tuple[frozenset[str], dict[tuple[str, str], str]]:
     """(config classes the node's module names, {(class, field): parameter} of the config fields
-    filled from the parameter of their name, ``f=p['f']``, in the modules the node imports)."""
+    filled from the parameter of their name in the modules the node imports: ``Config(f=p['f'])``,
+    ``Config(**values)``, ``from_values(Config, p)``, ``param_rows(Config)``)."""
     classes = config_classes()
     mod = node_module(node)
     named = {_name(n) for n in ast.walk(trees()[mod]) if isinstance(n, (ast.Name, ast.Attribute))} & set(classes)
     fed: dict[tuple[str, str], str] = {}
     for other in reach(mod):
         for n in ast.walk(trees()[other]):
-            if isinstance(n, ast.Call) and _called_name(n) in classes:
+            if not isinstance(n, ast.Call):
+                continue
+            called = _called_name(n)
+            if called in ('from_values', 'param_rows') and n.args and _name(n.args[0]) in classes:
+                fed.update(((_name(n.args[0]), f.name), f.name)            # every field, by its name
+                           for f in dataclasses.fields(classes[_name(n.args[0])]))
+            elif called in classes:
                 for kw in n.keywords:
-                    if kw.arg and _parameter_keyword(kw.value) == kw.arg:
-                        fed[(_called_name(n), kw.arg)] = kw.arg
+                    if kw.arg is None:                                       # Config(**values)
+                        fed.update(((called, f.name), f.name) for f in dataclasses.fields(classes[called]))
+                    elif _parameter_keyword(kw.value) == kw.arg:             # Config(f=p['f'])
+                        fed[(called, kw.arg)] = kw.arg
     return frozenset(named), fed
 
 
@@ -248,12 +260,9 @@ def test_every_config_class_is_checked_against_a_node():
     found = set(config_classes())
     assert {'DwaConfig', 'MapperConfig', 'RegulatorConfig', 'AStarConfig', 'NavigatorConfig'} <= found
     assert {'vehicle_sim', 'mapper', 'planner', 'regulator', 'bag_play', 'bag_record'} <= set(tables())
-    unchecked = found - checked - NOT_A_NODES
-    assert not unchecked, f'config classes no node builds from its parameters: {sorted(unchecked)}'
-
-
-#: Config classes that no node builds from parameters (and why).
-NOT_A_NODES: set[str] = set()
+    unchecked = found - checked - set(NOT_A_NODES)
+    assert not unchecked, (f'config classes no node builds from its parameters: {sorted(unchecked)} '
+                           '(or list one in NOT_A_NODES, saying why)')
 
 
 def test_a_disagreement_is_found(monkeypatch):
