@@ -53,3 +53,21 @@ def test_tf_message_bytes_is_rclpy_serialisation(n, frames):
 @pytest.mark.parametrize('stamp', [(0, 0), (38, 20_000_000), (2**31 - 1, 999_999_999)])
 def test_clock_bytes_is_rclpy_serialisation(stamp):
     assert cdr.clock_bytes(*stamp) == serialize_message(Clock(clock=Time(sec=stamp[0], nanosec=stamp[1])))
+
+
+def test_the_cdr_bench_compares_like_with_like():
+    """bench/bench_cdr.py: each row's three ways give the same message (its own checks), and every
+    timed call runs."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parent.parent / 'bench' / 'bench_cdr.py'
+    spec = importlib.util.spec_from_file_location('bench_cdr', path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = bench.odometry_rows() + bench.grid_rows() + bench.path_rows() + bench.rpm_rows()
+    assert {(name, op) for name, op, *_ in rows} >= {('Odometry', 'read'), ('OccupancyGrid 250²', 'write'),
+                                                     ('Path, 40 poses', 'read'), ('Float64MultiArray, 3', 'write')}
+    for _, _, *fns in rows:
+        for fn in fns:
+            if fn is not None:
+                fn()
