@@ -7,8 +7,9 @@ transitively through the package's own modules (imports inside functions count a
 at the top) and through the libraries it imports (each imported in a fresh interpreter, to see
 whether it loads rclpy).  A node is a module that defines an rclpy ``Node`` subclass or creates a
 node's subscriptions, publishers or timers (the monitor), a ``*_node.py`` file, or a module that
-runs nodes (reaches a node module through its imports: the runner, the scenario tool); a console
-script that runs no node (``bag_reindex``, ``plot_run``) is checked like the rest.
+runs nodes (makes one, as the runner does, or reaches one that does, as the scenario tool); a
+console script that runs no node (``bag_reindex``, ``plot_run``) is checked like the rest, and so
+is a module that imports a node module only to use something in it.
 
 No file list: every ``.py`` file under the four packages, sub-packages included, is a module of
 its top package.
@@ -44,6 +45,7 @@ class Module:
     imports: set[str] = field(default_factory=set)           # dotted, absolute
     classes: dict[str, set[str]] = field(default_factory=dict)  # class -> base names (last part)
     endpoints: bool = False          # calls a node's create_subscription / _publisher / _timer ...
+    names: set[str] = field(default_factory=set)              # every name and attribute used
 
     @property
     def package(self) -> str:
@@ -91,8 +93,11 @@ def modules() -> dict[str, Module]:
                 if isinstance(n, ast.ClassDef):
                     mod.classes[n.name] = {b.attr if isinstance(b, ast.Attribute) else getattr(b, 'id', '')
                                            for b in n.bases}
-                elif isinstance(n, ast.Attribute) and n.attr in ENDPOINTS:
-                    mod.endpoints = True
+                elif isinstance(n, ast.Attribute):
+                    mod.names.add(n.attr)
+                    mod.endpoints |= n.attr in ENDPOINTS
+                elif isinstance(n, ast.Name):
+                    mod.names.add(n.id)
             found[name] = mod
     return found
 
@@ -154,9 +159,10 @@ def libraries_reaching_rclpy() -> frozenset[str]:
 def node_modules() -> frozenset[str]:
     """The modules that may reach rclpy: those that define a Node subclass (through any chain of
     the package's classes; ``GuardedNode`` too) or work a node's endpoints (create its
-    subscriptions, publishers, timers: the monitor), the ``*_node.py`` files, and the modules that run
-    nodes (those that reach, through the package's imports, a module defining a node that is run:
-    a ``*_node.py`` file, or a Node subclass that no class of the package derives from).
+    subscriptions, publishers, timers: the monitor), the ``*_node.py`` files, and the modules that
+    run nodes: those that make one (name a Node subclass that no class of the package derives
+    from: the runner, the replay) and those that reach such a module through their imports (the
+    scenario tool).  Importing a node module for something else does not make a module a node.
     """
     mods = modules()
     node_classes = {'Node'}
@@ -171,9 +177,11 @@ def node_modules() -> frozenset[str]:
     derived_from = {b for m in mods.values() for bases in m.classes.values() for b in bases}
     defining = {n for n, m in mods.items()
                 if m.endpoints or any(bases & node_classes for bases in m.classes.values())}
-    leaves = {n for n, m in mods.items() if n.endswith('_node')
-              or any(bases & node_classes and cls not in derived_from for cls, bases in m.classes.items())}
-    running = {n for n in mods if reach(n) & leaves}
+    run = {cls for m in mods.values() for cls, bases in m.classes.items()
+           if bases & node_classes and cls not in derived_from}              # the nodes that are run
+    leaves = {n for n, m in mods.items() if n.endswith('_node') or set(m.classes) & run}
+    starters = {n for n, m in mods.items() if n not in leaves and m.names & run}   # they make nodes
+    running = {n for n in mods if reach(n) & starters}
     return frozenset(defining | leaves | running)
 
 
@@ -250,7 +258,8 @@ def test_the_walk_finds_the_modules_and_nodes_of_every_package():
 
 def test_the_rule_sees_an_import_inside_a_function_two_modules_away(tmp_path, monkeypatch):
     """A module that imports, inside a function, a module that imports rclpy is caught, and so is
-    one in a sub-package."""
+    one in a sub-package, and one that imports a node module for a helper; one that makes a node
+    is a node."""
     pkg = tmp_path / 'uv_common'
     (pkg / 'sub').mkdir(parents=True)
     (pkg / '__init__.py').write_text('')
@@ -258,6 +267,11 @@ def test_the_rule_sees_an_import_inside_a_function_two_modules_away(tmp_path, mo
     (pkg / 'sub' / 'deep.py').write_text('from rclpy.node import Node as _N\n')
     (pkg / 'algo.py').write_text('def f():\n    from .sub import deep\n    return deep\n')
     (pkg / 'pure.py').write_text('import math\n')
+    (pkg / 'thing_node.py').write_text('from rclpy.node import Node\nclass ThingNode(Node):\n    pass\n'
+                                       'def helper():\n    return 1\n')
+    (pkg / 'uses_helper.py').write_text('from uv_common.thing_node import helper\n')
+    (pkg / 'starter.py').write_text('def run():\n    from uv_common.thing_node import ThingNode\n'
+                                    '    return ThingNode("thing")\n')
     for other in PACKAGES[1:]:
         (tmp_path / other).mkdir()
         (tmp_path / other / '__init__.py').write_text('')
@@ -268,6 +282,11 @@ def test_the_rule_sees_an_import_inside_a_function_two_modules_away(tmp_path, mo
         assert 'uv_common.sub.deep' in modules()
         assert rclpy_path('uv_common.algo') == ['uv_common.algo', 'uv_common.sub.deep', 'rclpy.node']
         assert rclpy_path('uv_common.pure') is None
+        nodes = node_modules()
+        assert {'uv_common.thing_node', 'uv_common.starter'} <= nodes       # a node, and what runs it
+        assert 'uv_common.uses_helper' not in nodes                         # a helper from a node file
+        assert rclpy_path('uv_common.uses_helper') == ['uv_common.uses_helper', 'uv_common.thing_node',
+                                                       'rclpy.node']
     finally:
         for cached in (modules, reach, node_modules):
             cached.cache_clear()
