@@ -161,28 +161,36 @@ def _same(row_default, field_default) -> bool:
         isinstance(row_default, float) and isinstance(field_default, float) and row_default == field_default)
 
 
-def disagreements(node: str, cls_name: str) -> list[str]:
-    """What the node's rows and the fields of config ``cls_name`` disagree on."""
-    rows = {p.name: p for p in tables()[node]}
-    cls = config_classes()[cls_name]
-    named, fed = configs_of(node)
+def compare(rows: dict, cls: type, fields: set[str], own: set[str]) -> list[str]:
+    """What parameter ``rows`` (by name) and the ``fields`` of config ``cls`` that share their
+    name disagree on: the default (unless the node gives its own, ``own``), and for a
+    :func:`~uv_common.config.setting` field the description, range and choices."""
     settings = {name: s for name, _, s in config.settings(cls)}
     wrong = []
     for f in dataclasses.fields(cls):
-        param = fed.get((cls_name, f.name), f.name if cls_name in named else None)
         default = _default(f)
-        if param not in rows or default is dataclasses.MISSING:
+        if f.name not in fields or f.name not in rows or default is dataclasses.MISSING:
             continue
-        row = rows[param]
-        if not _same(row.default, default) and (cls_name, f.name) not in own_defaults(node):
-            wrong.append(f'{param}: default {row.default!r} here, {cls_name}.{f.name} = {default!r}')
+        row = rows[f.name]
+        if not _same(row.default, default) and f.name not in own:
+            wrong.append(f'{f.name}: default {row.default!r} here, {cls.__name__}.{f.name} = {default!r}')
         s = settings.get(f.name)
-        if s is not None and param == f.name:
+        if s is not None:
             got = (row.description, row.low, row.high, row.choices)
             want = (s.description, s.low, s.high, s.choices)
             if got != want:
-                wrong.append(f'{param}: (description, low, high, choices) {got} here, {want} in {cls_name}')
+                wrong.append(f'{f.name}: (description, low, high, choices) {got} here, {want} in {cls.__name__}')
     return wrong
+
+
+def disagreements(node: str, cls_name: str) -> list[str]:
+    """What the node's rows and the fields of config ``cls_name`` disagree on."""
+    cls = config_classes()[cls_name]
+    named, fed = configs_of(node)
+    fields = {f.name for f in dataclasses.fields(cls)} if cls_name in named else \
+        {f for c, f in fed if c == cls_name}
+    own = {f for c, f in own_defaults(node) if c == cls_name}
+    return compare({p.name: p for p in tables()[node]}, cls, fields, own)
 
 
 def _pairs() -> list:
@@ -271,3 +279,26 @@ def test_a_disagreement_is_found(monkeypatch):
              for p in tables()['regulator']]
     monkeypatch.setitem(tables(), 'regulator', table)
     assert any(w.startswith('surge_kp: default') for w in disagreements('regulator', 'RegulatorConfig'))
+
+
+def test_compare_finds_each_kind_of_disagreement():
+    """On a made-up config: a default, a description, a range differ; a node's own default and a
+    field no row shares are fine."""
+    from uv_common.ros import Param
+
+    @dataclasses.dataclass(frozen=True)
+    class MadeUpConfig:
+        a_m: float = config.setting(1.0, 'a [m]', 0.0, 5.0)
+        b_s: float = config.setting(2.0, 'b [s]', 0.0, 5.0)
+        c_hz: float = config.setting(3.0, 'c [Hz]', 0.0, 5.0)
+        d: int = 4
+        e: int = 5
+        lonely: int = 6
+
+    rows = {p.name: p for p in [Param('a_m', 1.5, 'a [m]', 0.0, 5.0), Param('b_s', 2.0, 'b, other [s]', 0.0, 5.0),
+                                Param('c_hz', 3.0, 'c [Hz]', 0.0, 9.0), Param('d', 40, 'd'), Param('e', 5, 'e')]}
+    fields = {f.name for f in dataclasses.fields(MadeUpConfig)}
+    wrong = compare(rows, MadeUpConfig, fields, own=set())
+    assert [w.split(':')[0] for w in wrong] == ['a_m', 'b_s', 'c_hz', 'd']
+    assert compare(rows, MadeUpConfig, fields, own={'a_m', 'd'}) == wrong[1:3]
+    assert compare(rows, MadeUpConfig, {'e', 'lonely'}, own=set()) == []
