@@ -150,7 +150,9 @@ class PlannerStatus(Status):
 
 @dataclass(frozen=True)
 class MapperStatus(Status):
-    """The mapper's ``/diagnostics`` (the ``cloud`` and voxel keys in 3-D only, else 0)."""
+    """The mapper's ``/diagnostics``: the scan keys in 2-D, the ``cloud`` and voxel keys in 3-D
+    (the others 0).  The readings integrated are on ``/mapper/integrated``, stamp by stamp.
+    """
 
     NODE: ClassVar[str] = 'mapper'
 
@@ -159,6 +161,7 @@ class MapperStatus(Status):
     callback_errors: int = 0
     update_ms_median: float = 0.0
     update_ms_max: float = 0.0
+    occupied_cells: int = 0
     clouds: int = 0
     dropped_clouds: int = 0
     occupied_voxels: int = 0

@@ -1,15 +1,23 @@
-"""Grids to and from nav_msgs/OccupancyGrid (messages only, no rclpy); paths are in ``uv_common.messages``."""
+"""Messages to and from arrays (messages only, no rclpy): grids and nav_msgs/OccupancyGrid, LaserScan
+and PointCloud2 into the mapper's readings; paths are in ``uv_common.messages``.
+
+The readers take an rclpy message or a bag's (``rosbags``) alike: the same field names.
+"""
 
 from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import PointCloud2, PointField
 
 from uv_common import cdr
 from uv_planning.grid import GridSpec
+from uv_planning.mapping import Scan
+from uv_planning.voxel import Cloud
 
 
 def grid_to_msg(values: np.ndarray, spec: GridSpec, frame_id: str, stamp) -> OccupancyGrid:
@@ -69,3 +77,93 @@ def read_grid(msg: OccupancyGrid | bytes) -> tuple[str, float, np.ndarray, GridS
 def msg_to_grid(msg: OccupancyGrid | bytes) -> tuple[np.ndarray, GridSpec]:
     """Values (H, W) int8 and grid geometry of an OccupancyGrid or its bytes (see :func:`read_grid`)."""
     return read_grid(msg)[2:]
+
+
+# ---- sensor readings -------------------------------------------------------------------------------
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def scan_problem(msg: Any) -> str | None:
+    """Why a LaserScan cannot be integrated (no frame, angles, range limits), or None.  Whether its
+    frame has a mount is the mapper's question.
+    """
+    if not msg.header.frame_id:
+        return 'empty frame_id'
+    if len(msg.ranges) == 0:
+        return 'no ranges'
+    if not _finite(msg.angle_min, msg.angle_increment) or msg.angle_increment == 0.0:
+        return f'angle_min {msg.angle_min} / angle_increment {msg.angle_increment} not finite and non-zero'
+    if not (math.isfinite(msg.range_max) and msg.range_max > 0.0) or not math.isfinite(msg.range_min) \
+            or msg.range_min > msg.range_max:
+        return f'range limits [{msg.range_min}, {msg.range_max}] not finite and ordered'
+    return None
+
+
+def read_scan(msg: Any) -> Scan | str:
+    """The :class:`~uv_planning.mapping.Scan` of a LaserScan (beam i at ``angle_min + i ·
+    angle_increment`` for every i < len(ranges), as laser_geometry reads it), or why it is unusable.
+    """
+    problem = scan_problem(msg)
+    if problem is not None:
+        return problem
+    st = msg.header.stamp
+    return Scan(msg.header.frame_id, (int(st.sec), int(st.nanosec)), msg.angle_min, msg.angle_increment,
+                np.asarray(msg.ranges, float), msg.range_min, msg.range_max)
+
+
+def read_cloud(msg: Any, range_max_m: float) -> Cloud | str:
+    """The :class:`~uv_planning.voxel.Cloud` of a PointCloud2 (returns beyond ``range_max_m`` [m]
+    clear up to it), or why it is unusable.
+    """
+    if not msg.header.frame_id:
+        return 'empty frame_id'
+    try:
+        points = cloud_xyz(msg)
+    except ValueError as exc:
+        return str(exc)
+    st = msg.header.stamp
+    return Cloud(msg.header.frame_id, (int(st.sec), int(st.nanosec)), points, float(range_max_m))
+
+
+def cloud_xyz(msg: Any) -> np.ndarray:
+    """The (N, 3) float x, y, z of a PointCloud2 with float32 fields x, y, z (any offsets, little-endian).
+
+    Raises:
+        ValueError: missing or non-float32 x/y/z fields, big-endian data, or a buffer too short.
+    """
+    fields = {f.name: f for f in msg.fields}
+    if any(n not in fields or fields[n].datatype != PointField.FLOAT32 for n in 'xyz'):
+        raise ValueError('want float32 fields x, y, z')
+    if msg.is_bigendian:
+        raise ValueError('big-endian clouds are not supported')
+    n = msg.width * msg.height
+    step = msg.point_step
+    if n == 0:
+        return np.zeros((0, 3))
+    if len(msg.data) < n * step or step < 4:
+        raise ValueError(f'{len(msg.data)} bytes for {n} points of {step} bytes')
+    raw = np.frombuffer(bytes(msg.data), np.uint8)[:n * step].reshape(n, step)
+    out = np.empty((n, 3))
+    for i, name in enumerate('xyz'):
+        off = fields[name].offset
+        out[:, i] = raw[:, off:off + 4].copy().view('<f4').ravel()
+    return out
+
+
+def xyz_cloud(points: np.ndarray, stamp: Any, frame_id: str) -> PointCloud2:
+    """An unorganised PointCloud2 of float32 x, y, z from (N, 3) points [m]."""
+    pts = np.ascontiguousarray(points, np.float32).reshape(-1, 3)
+    msg = PointCloud2()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = 1, len(pts)
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                  for i, n in enumerate('xyz')]
+    msg.is_bigendian = False
+    msg.point_step = 12
+    msg.row_step = 12 * len(pts)
+    msg.is_dense = True
+    msg.data = pts.tobytes()
+    return msg

@@ -21,30 +21,67 @@ planner, which does, retries without marks when they leave no path
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from uv_planning.grid import FREE, LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec, ObstacleDistance
+from uv_common.config import setting
+from uv_common.pose_history import PlanarPoseHistory, Pose
+from uv_planning.grid import (
+    LETHAL,
+    UNKNOWN,
+    GridSpec,
+    ObstacleDistance,
+    layer_costmap,
+    layer_costmap_numpy,
+    passing_distance_setting,
+)
+from uv_planning.mounts import Mount, MountError, PlanarMount
+
+MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
+
+#: The planner node's 2-D pose history (one history: :mod:`uv_common.pose_history`).
+PoseHistory = PlanarPoseHistory
 
 
 @dataclass
 class MapperConfig:
-    """Parameters of the map; distances in metres, log-odds dimensionless."""
+    """Parameters of the map (2-D and 3-D); distances in metres, log-odds dimensionless."""
 
-    passing_distance_m: float = 2.0
-    soft_cost_distance_m: float = 1.0
-    log_odds_hit: float = 0.85
-    log_odds_miss: float = -0.4
-    log_odds_min: float = -2.0
-    log_odds_max: float = 3.5
-    occupied_threshold: float = 1.2
-    free_threshold: float = -0.3
-    visit_cell_size_m: float = 1.0
-    visit_mark_threshold: int = 3
+    passing_distance_m: float = passing_distance_setting()
+    soft_cost_distance_m: float = setting(1.0, 'soft cost decays over this distance beyond the passing '
+                                          'distance [m]; 0 = off', 0.0, 100.0)
+    log_odds_hit: float = setting(0.85, 'log-odds added at a return', 0.01, 10.0)
+    log_odds_miss: float = setting(-0.4, 'log-odds added where a beam passes', -10.0, -0.01)
+    log_odds_min: float = setting(-2.0, 'log-odds clamp, low', -100.0, 0.0)
+    log_odds_max: float = setting(3.5, 'log-odds clamp, high', 0.0, 100.0)
+    occupied_threshold: float = setting(1.2, 'log-odds above which a cell is occupied', 0.0, 100.0)
+    free_threshold: float = setting(-0.3, 'log-odds below which a cell is free', -100.0, 0.0)
+    visit_cell_size_m: float = setting(1.0, 'size of the cells whose entries are counted [m]', 0.05, 100.0,
+                                       read_only=True)
+    visit_mark_threshold: int = setting(3, 'entries that mark a cell (paper: "several"); 0 = off', 0, 1000)
+
+    @property
+    def max_distance_m(self) -> float:
+        """The distance field's cap [m]: beyond it no cost."""
+        return self.passing_distance_m + self.soft_cost_distance_m
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A validated planar scan (``sensor_msgs/LaserScan`` as arrays): beam i at ``angle_min_rad +
+    i · angle_increment_rad`` in its frame; ranges [m] as REP-117 reads them; stamp (sec, nanosec).
+    """
+
+    frame_id: str
+    stamp: tuple[int, int]
+    angle_min_rad: float
+    angle_increment_rad: float
+    ranges_m: np.ndarray
+    range_min_m: float
+    range_max_m: float
 
 
 class VisitCounter:
@@ -193,68 +230,65 @@ class OccupancyMapper:
         return out
 
     def costmap(self) -> np.ndarray:
-        """``/costmap`` values (int8, (H, W)) as in the module docstring: :meth:`costmap_numpy`
-        in one compiled pass, with its float32 arithmetic.
-        """
+        """``/costmap`` values (int8, (H, W)) as in the module docstring (:func:`~uv_planning.grid.layer_costmap`)."""
         cfg = self.config
-        v = self.visits
-        threshold = cfg.visit_mark_threshold
-        coarse = v.counts >= threshold if threshold > 0 else np.zeros(v.shape, bool)
-        if v.current is not None:
-            coarse[v.current] = False
-        f32 = np.float32
-        rows = np.ascontiguousarray(np.broadcast_to(v._fine_row, self.spec.shape)[:, 0])   # separable
-        cols = np.ascontiguousarray(np.broadcast_to(v._fine_col, self.spec.shape)[0, :])
-        return _costmap(self.log_odds, self.occupied, self.distance_m, coarse, rows, cols,
-                        f32(cfg.free_threshold), f32(cfg.passing_distance_m), f32(cfg.soft_cost_distance_m),
-                        cfg.soft_cost_distance_m > 0.0)
+        return layer_costmap(self.occupancy(), self.distance_m, self.occupied, cfg.passing_distance_m,
+                             cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
 
     def costmap_numpy(self) -> np.ndarray:
         """:meth:`costmap` in numpy (the reference of the compiled form)."""
         cfg = self.config
-        out = self.occupancy()
-        d = self.distance_m
-        if cfg.soft_cost_distance_m > 0.0:
-            frac = (d - cfg.passing_distance_m) / cfg.soft_cost_distance_m
-            soft = (d >= cfg.passing_distance_m) & (frac < 1.0)
-            out[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
-        marks = self.visits.marks(cfg.visit_mark_threshold)
-        out[marks] = VISITED
-        out[d < cfg.passing_distance_m] = VIRTUAL
-        out[self.occupied] = LETHAL
-        return out
+        return layer_costmap_numpy(self.occupancy(), self.distance_m, self.occupied, cfg.passing_distance_m,
+                                   cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
+
+    # ---- the mapping pipeline's map (uv_planning.mapper.SensorMap) ----------------------------
+
+    @property
+    def grid(self) -> GridSpec:
+        """The grid of ``/map`` and ``/costmap``."""
+        return self.spec
+
+    def configure(self, config: MapperConfig) -> None:
+        """New parameters; a changed passing or soft-cost distance recomputes the capped distance field."""
+        old, self.config = self.config, config
+        if (config.passing_distance_m, config.soft_cost_distance_m) != (old.passing_distance_m,
+                                                                        old.soft_cost_distance_m):
+            self.max_distance_m = config.max_distance_m
+            self.distance_m[:] = self.max_distance_m
+            self._update_distance(0, self.spec.height, 0, self.spec.width)
+
+    @staticmethod
+    def sensor_mount(mount: Mount) -> PlanarMount | str:
+        """The horizontal mount a scan is integrated through, or why ``mount`` is not one."""
+        try:
+            return mount.planar(MAX_SCAN_TILT_RAD)
+        except MountError as exc:
+            return f'frame "{mount.child_frame}" is not a horizontal scan: {exc}'
+
+    def integrate(self, scan: Scan, pose: Pose, mount: PlanarMount) -> bool:
+        """Integrate ``scan`` taken with the vehicle at ``pose`` through ``mount``; True when the
+        occupancy changed (:meth:`integrate_scan`).
+        """
+        n = len(scan.ranges_m)
+        angles = mount.beam_angles(scan.angle_min_rad + scan.angle_increment_rad * np.arange(n))
+        return self.integrate_scan(*mount.sensor_pose(pose.x, pose.y, pose.yaw), angles,
+                                   np.asarray(scan.ranges_m, float), scan.range_max_m, scan.range_min_m)
+
+    def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
+        """What is published: the costmap, the occupancy if asked for; no points."""
+        return MapLayers(self.costmap(), self.occupancy() if occupancy else None)
 
 
-@njit(cache=True)
-def _costmap(log_odds: np.ndarray, occupied: np.ndarray, d: np.ndarray, coarse: np.ndarray,
-             fine_row: np.ndarray, fine_col: np.ndarray, free: np.float32, passing: np.float32,
-             soft_m: np.float32, soft_on: bool) -> np.ndarray:
-    """The values of :meth:`OccupancyMapper.costmap_numpy`, cell by cell, in its order of
-    precedence and its float32 arithmetic (thresholds given as float32); fine row r, column c
-    lies in coarse cell (``fine_row[r]``, ``fine_col[c]``).
+@dataclass(frozen=True)
+class MapLayers:
+    """A map's published layers at one stamp: ``/costmap`` and ``/map`` values (int8, (H, W)) on
+    the map's grid (``occupancy`` None when not asked for), and (3-D) the occupied voxel centres
+    (N, 3) [m] of ``/voxel_map``.
     """
-    h, w = occupied.shape
-    out = np.empty((h, w), np.int8)
-    one = np.float32(1.0)
-    soft_max = np.float32(SOFT_MAX)
-    for r in range(h):
-        for c in range(w):
-            v = UNKNOWN
-            if log_odds[r, c] < free:
-                v = FREE
-            dd = d[r, c]
-            if soft_on:
-                frac = (dd - passing) / soft_m
-                if dd >= passing and frac < one:
-                    v = min(max(math.ceil(soft_max * (one - frac)), 1), SOFT_MAX)
-            if coarse[fine_row[r], fine_col[c]]:
-                v = VISITED
-            if dd < passing:
-                v = VIRTUAL
-            if occupied[r, c]:
-                v = LETHAL
-            out[r, c] = v
-    return out
+
+    costmap: np.ndarray
+    occupancy: np.ndarray | None = None
+    points: np.ndarray | None = None
 
 
 @njit(cache=True)
@@ -313,43 +347,3 @@ def trace_beams(miss: np.ndarray, hits: np.ndarray, x_m: float, y_m: float, cos:
             row = int(math.floor((y_m + s * r_m[b] - origin_y) / res)) - r0
             if 0 <= row < h and 0 <= col < w:
                 hits[row, col] = True
-
-
-class PoseHistory:
-    """Recent (t [s], x [m], y [m], yaw [rad]) samples, to find the pose at a scan's stamp."""
-
-    def __init__(self, horizon_s: float = 2.0) -> None:
-        self.horizon_s = horizon_s
-        self._t: list[float] = []
-        self._pose: list[tuple[float, float, float]] = []
-
-    def add(self, t_s: float, x_m: float, y_m: float, yaw_rad: float) -> None:
-        """Append a sample (out-of-order samples are ignored) and forget old ones."""
-        if self._t and t_s <= self._t[-1]:
-            return
-        self._t.append(t_s)
-        self._pose.append((x_m, y_m, yaw_rad))
-        while self._t and self._t[0] < t_s - self.horizon_s:
-            self._t.pop(0)
-            self._pose.pop(0)
-
-    @property
-    def latest_s(self) -> float | None:
-        """Time [s] of the newest sample, None when empty."""
-        return self._t[-1] if self._t else None
-
-    def at(self, t_s: float, tolerance_s: float) -> tuple[float, float, float] | None:
-        """Pose interpolated at ``t_s``; the nearest sample if within ``tolerance_s`` outside the
-        history; None when no sample is that close.
-        """
-        if not self._t:
-            return None
-        i = bisect.bisect_left(self._t, t_s)
-        if 0 < i < len(self._t):
-            t0, t1 = self._t[i - 1], self._t[i]
-            a = (t_s - t0) / (t1 - t0)
-            (x0, y0, w0), (x1, y1, w1) = self._pose[i - 1], self._pose[i]
-            dw = (w1 - w0 + math.pi) % (2 * math.pi) - math.pi
-            return x0 + a * (x1 - x0), y0 + a * (y1 - y0), w0 + a * dw
-        j = 0 if i == 0 else len(self._t) - 1
-        return self._pose[j] if abs(self._t[j] - t_s) <= tolerance_s else None

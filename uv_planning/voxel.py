@@ -45,10 +45,51 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from uv_planning.grid import FREE, LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, GridSpec
-from uv_planning.mapping import MapperConfig, VisitCounter
+from uv_common.config import setting
+from uv_common.pose_history import Pose
+from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
+from uv_planning.mapping import MapLayers, MapperConfig, VisitCounter
+from uv_planning.mounts import Mount
 
 _INF32 = np.float32(np.inf)
+
+
+@dataclass(frozen=True)
+class VoxelGridConfig:
+    """The map's geometry, one home for the mapper's and the 3-D planner's parameters: the scene
+    bounds [m] in ``map`` and the cell size [m] (the 2-D grid's too), and the depths [0,
+    ``depth_max_m``] the voxels span.
+    """
+
+    resolution_m: float = setting(0.1, 'cell size [m]', 0.01, 10.0, read_only=True)
+    x_min: float = setting(-2.5, 'scene bounds, west edge [m] in map', -1e5, 1e5, read_only=True)
+    y_min: float = setting(-2.5, 'scene bounds, south edge [m] in map', -1e5, 1e5, read_only=True)
+    x_max: float = setting(22.5, 'scene bounds, east edge [m] in map', -1e5, 1e5, read_only=True)
+    y_max: float = setting(22.5, 'scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True)
+    depth_max_m: float = setting(20.0, '3-D: the voxel map spans depths [0, this] [m]', 0.1, 11000.0,
+                                 read_only=True)
+
+    def grid(self) -> GridSpec:
+        """The horizontal grid over the bounds."""
+        return GridSpec.from_bounds(self.x_min, self.y_min, self.x_max, self.y_max, self.resolution_m)
+
+    def voxels(self) -> VoxelSpec:
+        """The voxel grid over the bounds and depths [0, ``depth_max_m``]."""
+        return VoxelSpec.from_bounds(self.x_min, self.y_min, self.x_max, self.y_max, self.depth_max_m,
+                                     self.resolution_m)
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """A validated sonar ping (``sensor_msgs/PointCloud2`` as an array): the returns (N, 3) [m] in
+    its frame; returns farther than ``range_max_m`` [m] clear up to it and mark nothing; stamp
+    (sec, nanosec).
+    """
+
+    frame_id: str
+    stamp: tuple[int, int]
+    points: np.ndarray
+    range_max_m: float
 
 
 @dataclass(frozen=True)
@@ -456,21 +497,13 @@ class LogOddsVoxelMap:
         return out
 
     def costmap(self, k: int | None = None) -> np.ndarray:
-        """``/costmap`` values (int8) as in 2-D: (nz, ny, nx), or the (ny, nx) layer ``k``."""
+        """``/costmap`` values (int8) as in 2-D: (nz, ny, nx), or the (ny, nx) layer ``k``
+        (:func:`~uv_planning.grid.layer_costmap`).
+        """
         cfg = self.config
         s = self._layers(k)
-        out = self.occupancy(k)
-        d = self.distance_m[s]
-        if cfg.soft_cost_distance_m > 0.0:
-            frac = (d - cfg.passing_distance_m) / cfg.soft_cost_distance_m
-            soft = (d >= cfg.passing_distance_m) & (frac < 1.0)
-            out[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
-        marks = self.visits.marks(cfg.visit_mark_threshold)
-        if marks.any():
-            out[np.broadcast_to(marks, out.shape)] = VISITED
-        out[d < cfg.passing_distance_m] = VIRTUAL
-        out[self.occupied[s]] = LETHAL
-        return out
+        return layer_costmap(self.occupancy(k), self.distance_m[s], self.occupied[s], cfg.passing_distance_m,
+                             cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
 
     def costmap_at_depth(self, depth_m: float) -> np.ndarray:
         """The 2-D ``/costmap`` (int8, (ny, nx)) of the layer holding ``depth_m`` [m, positive down]."""
@@ -493,3 +526,39 @@ class LogOddsVoxelMap:
         out = np.zeros(np.shape(ok), np.float32)
         out[ok] = self.distance_m[k[ok], r[ok], c[ok]]
         return out
+
+    # ---- the mapping pipeline's map (uv_planning.mapper.SensorMap) ----------------------------
+
+    @property
+    def grid(self) -> GridSpec:
+        """The horizontal grid of the ``/map`` and ``/costmap`` layers."""
+        return self.spec.grid
+
+    def configure(self, config: MapperConfig) -> None:
+        """New parameters; a changed passing or soft-cost distance recomputes the capped distance field."""
+        old, self.config = self.config, config
+        if (config.passing_distance_m, config.soft_cost_distance_m) != (old.passing_distance_m,
+                                                                        old.soft_cost_distance_m):
+            self.max_distance_m = config.max_distance_m
+            self._update_distance(0, self.spec.nz, 0, self.spec.ny, 0, self.spec.nx)
+
+    @staticmethod
+    def sensor_mount(mount: Mount) -> Mount:
+        """A cloud is integrated through any mount."""
+        return mount
+
+    def integrate(self, cloud: Cloud, pose: Pose, mount: Mount) -> bool:
+        """Integrate ``cloud`` taken with the vehicle at ``pose`` through ``mount``; True when the
+        occupancy changed (:meth:`insert_cloud`).
+        """
+        rot = pose.rotation()
+        origin = pose.position + rot @ mount.translation()
+        world = points_to_map(cloud.points, origin, rot @ mount.rotation_matrix())
+        return self.insert_cloud(world, origin, cloud.range_max_m)
+
+    def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
+        """What is published: the layer at the vehicle's depth (costmap, occupancy if asked for)
+        and the occupied voxel centres.
+        """
+        return MapLayers(self.costmap_at_depth(pose.depth_m),
+                         self.occupancy_at_depth(pose.depth_m) if occupancy else None, self.occupied_centres())

@@ -1,31 +1,40 @@
-"""Replay a recorded run's inputs into a fresh mapper and planner and compare their outputs.
+"""Replay a recorded run's inputs into the plain mapper and navigator and compare their outputs.
 
-A bag of a closed-loop run holds ``/scan``, ``/odom`` and ``/goal_pose`` (the inputs) and
-``/costmap`` and ``/plan`` (what the mapper and planner made of them).  :func:`replay_planning`
-plays the inputs with ``bag_play`` (``/clock`` from bag time) into new nodes under sim time, in a
-private context, and counts how many recorded costmaps come back byte for byte at the same stamp
-and how many recorded plans come back cell for cell in the same order.  Both are exact when the
-recorded nodes kept up with their inputs (none dropped a scan).
+A bag of a closed-loop run holds the inputs (``/scan`` or ``/sonar/points``, ``/odom``,
+``/goal_pose``, ``/tf_static``, in 3-D ``/altitude``), what the mapper and planner made of them
+(``/costmap`` or ``/voxel_map``, ``/plan``) and ``/mapper/integrated``: the stamp of every reading the
+live mapper integrated.  :func:`replay_planning` reads the bag in its time order and drives the same
+plain objects the nodes hold — :class:`uv_planning.mapper.Mapper` and the planner's
+:class:`uv_planning.navigator.Navigator` — straight from it, with no DDS in between, so the replay
+never loses a message itself.  It feeds the mapper exactly the readings the live mapper integrated
+(those it skipped, because it fell behind or dropped them, are skipped here too), so the rebuilt maps
+are the recorded ones, stamp for stamp and cell for cell, unless the recorder missed an integrated
+reading; the report says which (:class:`ReplayReport`).
 
-When they are not, the report says which inputs were missing and where: the live mapper's
-``/diagnostics`` in the bag count the scans it integrated and dropped, once a second; compared with
-the bag's ``/scan`` up to each of those stamps they give the windows in which the live mapper (or the
-recorder) missed scans (:func:`live_scan_gaps`); the replayed mapper's own counters say whether the
-replay itself missed any.  The numba kernels are compiled (or loaded from the cache) before the
-bag starts (:func:`warm_kernels`), so that the replay does not stall on them.
+A bag without ``/mapper/integrated`` (recorded before the mapper published it) is replayed with every
+reading, and what the live run missed is estimated from the live mapper's counters in
+``/diagnostics`` (:func:`live_scan_gaps`).
+
+The planner is driven on map events only (:class:`PlannerReplay`): plans the live planner made on its
+control timer (a recovery, a static map) are not a function of the stamps and are not replayed.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from uv_common.status import MapperStatus
 
 # The live mapper counts a scan once odometry has reached its stamp: a scan this much older than
 # a diagnostic [s] must have been counted by then (odometry at 10 Hz or more, pose_tolerance 0.2 s).
 COUNT_LAG_S = 0.5
+INTEGRATED_TOPIC = '/mapper/integrated'
 
 
 @dataclass(frozen=True)
@@ -50,7 +59,7 @@ class ScanGap:
 
 @dataclass
 class ReplayReport:
-    """Recorded against replayed outputs, and what the live run and the replay missed."""
+    """Recorded against replayed outputs, and what the live run, the recorder and the replay missed."""
 
     map_topic: str = '/costmap'    # what the mapper's maps are: /costmap (2-D) or /voxel_map (3-D)
     costmaps_recorded: int = 0
@@ -60,11 +69,16 @@ class ReplayReport:
     plans_equal: int = 0           # leading recorded plans equal to the replayed ones, in order
     first_plan_difference: str = ''  # where the first plan that differs differs
     differing_costmaps: list[tuple[int, int]] = field(default_factory=list)   # stamps (sec, ns)
-    scans_in_bag: int = 0
+    scans_in_bag: int = 0          # sensor readings (scans or clouds) in the bag
+    live_record: bool = False      # the bag holds /mapper/integrated
+    live_integrated: int = 0       # readings the live mapper integrated, by its record
+    live_skipped: list[float] = field(default_factory=list)     # bag readings it did not integrate [s]
+    recorder_missed: list[float] = field(default_factory=list)  # integrated readings the bag lacks [s]
     live_diagnostics: int = 0      # live mapper diagnostics found in the bag
-    live_gaps: list[ScanGap] = field(default_factory=list)
+    live_gaps: list[ScanGap] = field(default_factory=list)      # estimated, without the record only
     replay_scans_integrated: int = 0
-    replay_scans_dropped: int = 0  # counted by the replayed mapper (no odometry near the stamp, ...)
+    replay_scans_dropped: int = 0  # by the replayed mapper (no odometry near the stamp, ...)
+    replay_drop_reasons: list[str] = field(default_factory=list)
 
     @property
     def exact(self) -> bool:
@@ -73,20 +87,31 @@ class ReplayReport:
                 and self.plans_equal == self.plans_recorded and self.plans_recorded > 0)
 
     @property
+    def replay_expected(self) -> int:
+        """Readings the replay had to integrate: the live run's that the bag holds (all the bag's
+        without the record).
+        """
+        return self.live_integrated - len(self.recorder_missed) if self.live_record else self.scans_in_bag
+
+    @property
     def replay_missed(self) -> int:
-        """Bag scans the replayed mapper never integrated (lost in transport or dropped)."""
-        return self.scans_in_bag - self.replay_scans_integrated
+        """Readings the replay had to integrate and did not (dropped by the replayed mapper)."""
+        return self.replay_expected - self.replay_scans_integrated
 
     @property
     def inputs_complete(self) -> bool:
-        """The live mapper's diagnostics are in the bag and show it integrated every scan the bag
-        holds, and so did the replay: then the replay must be exact.
+        """The replay had every input the live mapper used and integrated them all: then it must be
+        exact.  Without the record: the live counters show no gap either.
         """
+        if self.live_record:
+            return not self.recorder_missed and self.replay_missed == 0
         return self.live_diagnostics > 0 and not self.live_gaps and self.replay_missed == 0
 
     @property
     def first_gap_s(self) -> float | None:
-        """Where the first missed input lies [s] (the earliest gap's start), if any."""
+        """Where the first missing input lies [s], if any."""
+        if self.live_record:
+            return min(self.recorder_missed) if self.recorder_missed else None
         starts = [g.after_s for g in self.live_gaps]
         return min(starts) if starts else None
 
@@ -96,13 +121,19 @@ class ReplayReport:
         return min(sec + ns * 1e-9 for sec, ns in self.differing_costmaps) if self.differing_costmaps else None
 
     def explanation(self) -> str:
-        """Why the replay is not exact, from the inputs that were missing; '' when nothing was."""
-        parts = [g.describe() for g in self.live_gaps]
-        if self.live_diagnostics == 0:
-            parts.append('no live mapper diagnostics in the bag (cannot tell what the live run dropped)')
+        """Why the replay could not be exact, from the inputs that were missing; '' when nothing was."""
+        parts = []
+        if self.live_record:
+            if self.recorder_missed:
+                parts.append(f'{len(self.recorder_missed)} readings the live mapper integrated are not in the bag '
+                             f'(the recorder missed them; first at {min(self.recorder_missed):.2f} s)')
+        else:
+            parts += [g.describe() for g in self.live_gaps]
+            if self.live_diagnostics == 0:
+                parts.append('no live mapper diagnostics in the bag (cannot tell what the live run dropped)')
         if self.replay_missed:
-            parts.append(f'the replay integrated {self.replay_scans_integrated} of the bag\'s '
-                         f'{self.scans_in_bag} scans')
+            parts.append(f'the replay integrated {self.replay_scans_integrated} of the {self.replay_expected} '
+                         f'readings it was given ({"; ".join(sorted(set(self.replay_drop_reasons))[:3])})')
         return '; '.join(parts)
 
     def summary(self) -> str:
@@ -110,6 +141,9 @@ class ReplayReport:
         maps = 'costmaps' if self.map_topic == '/costmap' else f'{self.map_topic} maps'
         line = (f'{self.costmaps_equal}/{self.costmaps_recorded} {maps} and {self.plans_equal}/'
                 f'{self.plans_recorded} plans reproduced ({self.plans_replayed} replayed)')
+        if self.live_record:
+            line += (f'; the live mapper integrated {self.live_integrated} of the bag\'s {self.scans_in_bag} '
+                     'readings, replayed exactly those')
         why = self.explanation()
         if not self.exact and self.first_difference_s is not None:
             line += f'; first difference at {self.first_difference_s:.2f} s'
@@ -117,7 +151,8 @@ class ReplayReport:
 
 
 def live_scan_gaps(scan_stamps_s: list[float], diagnostics: list[tuple[float, int, int]]) -> list[ScanGap]:
-    """Windows in which the live mapper missed scans the bag holds (or the bag missed scans).
+    """Windows in which the live mapper missed scans the bag holds (or the bag missed scans), for a
+    bag without ``/mapper/integrated``, from the mapper's counters.
 
     ``diagnostics`` are the live mapper's (stamp [s], scans integrated, scans dropped), in time
     order.  At a diagnostic stamped t the live mapper lacks at most ``upper`` = (bag scans stamped
@@ -155,141 +190,256 @@ def live_scan_gaps(scan_stamps_s: list[float], diagnostics: list[tuple[float, in
 def read_live_mapper_diagnostics(bag_dir: str | Path, keys: tuple[str, str] = ('scans', 'dropped_scans')
                                  ) -> list[tuple[float, int, int]]:
     """(stamp [s], inputs integrated, inputs dropped) of every live mapper diagnostic in a bag
-    (``keys``: the values that count them — scans in 2-D, ``clouds``/``dropped_clouds`` in 3-D).
+    (``keys``: the :class:`MapperStatus` fields that count them — scans in 2-D, clouds in 3-D).
     """
+    from uv_common.status import StatusError
     from uv_sim.bag import deserialize, read_messages
     out = []
     for m in read_messages(bag_dir, ['/diagnostics']):
         arr = deserialize(m)
         for st in arr.status:
-            values = {kv.key: kv.value for kv in st.values}
-            if st.name == 'mapper' and keys[0] in values and keys[1] in values:
-                try:
-                    out.append((arr.header.stamp.sec + arr.header.stamp.nanosec * 1e-9,
-                                int(values[keys[0]]), int(values[keys[1]])))
-                except ValueError:
-                    continue
+            if not MapperStatus.is_from(st):
+                continue
+            try:
+                s = MapperStatus.from_diagnostic(st)
+            except StatusError:
+                continue
+            out.append((arr.header.stamp.sec + arr.header.stamp.nanosec * 1e-9, getattr(s, keys[0]),
+                        getattr(s, keys[1])))
     return sorted(out)
 
 
-def _cells(msg) -> bytes:
-    return bytes(np.asarray(msg.data, np.int8))
-
-
-#: What a replay plays and compares: 2-D, the radar's scans into /costmap; 3-D, the sonar's clouds
+#: What a replay reads and compares: 2-D, the radar's scans into /costmap; 3-D, the sonar's clouds
 #: (placed through /tf_static) into /voxel_map.
-REPLAY_2D = {'inputs': ['/scan', '/odom', '/goal_pose'], 'sensor': '/scan', 'map': '/costmap',
+REPLAY_2D = {'inputs': ['/scan', '/odom', '/goal_pose', '/tf_static'], 'sensor': '/scan', 'map': '/costmap',
              'counts': ('scans', 'dropped_scans')}
-REPLAY_3D = {'inputs': ['/sonar/points', '/odom', '/goal_pose', '/altitude'], 'sensor': '/sonar/points',
-             'map': '/voxel_map', 'counts': ('clouds', 'dropped_clouds')}
+REPLAY_3D = {'inputs': ['/sonar/points', '/odom', '/goal_pose', '/altitude', '/tf_static'],
+             'sensor': '/sonar/points', 'map': '/voxel_map', 'counts': ('clouds', 'dropped_clouds')}
 
 
-def replay_planning(bag_dir: str | Path, rate: float = 2.0, timeout_s: float = 600.0,
-                    scene_file: str | Path | None = None, params_dir: str | Path | None = None) -> ReplayReport:
-    """Play ``bag_dir``'s inputs at ``rate`` into a fresh mapper and planner (sim time) and compare;
-    ``timeout_s`` bounds the wall time.  A bag with ``/voxel_map`` is a 3-D run: its clouds go into
-    a 3-D mapper and planner, with ``params_dir``'s files and what ``scene_file`` implies (bounds,
-    depth); a 2-D bag uses the nodes' defaults, as before.
+class _QuietLog:
+    """The logger :func:`uv_common.ros.read_odometry` warns on: the replay counts, it does not log."""
+
+    def warning(self, *args: Any, **kwargs: Any) -> None:
+        pass
+
+    def get_logger(self) -> _QuietLog:
+        return self
+
+
+def _node_values(params: Iterable[Any], params_file: Path | None, name: str, extra: dict[str, Any]) -> dict[str, Any]:
+    """A node's parameter values: its rows' defaults, then its parameter file's, then ``extra``."""
+    import yaml
+    values = {p.name: p.default for p in params}
+    if params_file is not None and params_file.exists():
+        data = yaml.safe_load(params_file.read_text()) or {}
+        values.update((data.get(name) or {}).get('ros__parameters') or {})
+    values.update(extra)
+    return {k: float(v) if isinstance(values.get(k), float) and isinstance(v, int) else v for k, v in values.items()}
+
+
+def _stamp(st: Any) -> tuple[int, int]:
+    return int(st.sec), int(st.nanosec)
+
+
+class PlannerReplay:
+    """The planner node's calls on the plain navigator (its current public API), fed from the
+    replay: odometry, goals, altitude and the rebuilt maps → the ``/plan`` s it publishes, as the
+    node's ``publish_path`` writes them ((N, 3) positions [m]).  The one place to adapt when the
+    navigator's API changes.
     """
-    import rclpy
-    from nav_msgs.msg import Path as PathMsg
-    from rclpy.parameter import Parameter
 
+    def __init__(self, values: dict[str, Any]) -> None:
+        from uv_common.stamp_sync import StampQueue
+        from uv_planning.mapping import PoseHistory
+        from uv_planning.navigator import Navigator
+        from uv_planning.navigator3d import Navigator3D, nav3d_config
+        from uv_planning.planner_node import MAX_PENDING_COSTMAPS, navigator_config
+        from uv_planning.voxel_mapping_node import PoseHistory3D
+        self.p = values
+        self.mode3d = values['mode'] == '3d'
+        self.nav = Navigator3D(navigator_config(values), nav3d_config(values)) if self.mode3d \
+            else Navigator(navigator_config(values))
+        self.poses, self.poses3d = PoseHistory(), PoseHistory3D()
+        self.pose: Any = None
+        self.pending: StampQueue[Any] = StampQueue(MAX_PENDING_COSTMAPS, values['pose_wait_s'])
+        self.plans: list[np.ndarray] = []
+        if np.isfinite(values['goal_x']) and np.isfinite(values['goal_y']):
+            self._publish(self.nav.set_goal(values['goal_x'], values['goal_y']))
+
+    def odometry(self, o: Any, now_s: float) -> None:
+        """A validated ``/odom`` (:class:`uv_common.ros.OdomSample`) taken at ``now_s`` [s]."""
+        from uv_planning.navigator import Pose
+        from uv_planning.navigator3d import Pose3D
+        if self.mode3d:
+            self.pose = Pose3D(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, now_s, depth_m=-o.z)
+            self.nav.update_depth(-o.z)
+            self.poses3d.add(o.t_s, np.array([o.x, o.y, o.z]), np.array([0.0, 0.0, 0.0, 1.0]))
+        else:
+            self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, now_s)
+        self.poses.add(o.t_s, o.x, o.y, o.yaw)
+        self._take_maps(now_s)
+
+    def goal(self, msg: Any) -> None:
+        """A ``/goal_pose`` (the node's checks: frame map, finite)."""
+        p = msg.pose.position
+        if msg.header.frame_id != 'map' or not np.isfinite([p.x, p.y]).all():
+            return
+        t_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.mode3d:
+            xyz = (self.pose.x, self.pose.y, -self.pose.depth_m) if self.pose is not None else None
+            self._publish(self.nav.set_goal3d(p.x, p.y, p.z, t_s, xyz))
+        else:
+            xy = (self.pose.x, self.pose.y) if self.pose is not None else None
+            self._publish(self.nav.set_goal(p.x, p.y, t_s, xy))
+
+    def altitude(self, range_m: float) -> None:
+        """An ``/altitude`` reading [m] (3-D)."""
+        if self.pose is not None and self.mode3d:
+            self.nav.observe_altitude(self.pose.depth_m, float(range_m))
+
+    def map(self, stamp_s: float, grid: Any, costmap: np.ndarray, points: np.ndarray | None, now_s: float) -> None:
+        """A map the mapper published (the costmap on ``grid``; 3-D: the /voxel_map centres)."""
+        centres = None if points is None else np.ascontiguousarray(points, np.float32).astype(float)
+        self.pending.push(stamp_s, (costmap, grid) if not self.mode3d else (centres, None))
+        if self.poses.latest_s is None:
+            self.pending.keep_newest()
+        self._take_maps(now_s)
+
+    def _take_maps(self, now_s: float) -> None:
+        for stamp_s, (values, spec), caught_up in self.pending.pop_ready(self.poses.latest_s):
+            pose = self.poses.at(stamp_s, 0.0) if caught_up else None
+            xy = pose[:2] if pose is not None else (self.pose.x, self.pose.y)
+            if self.mode3d:
+                at = self.poses3d.at(stamp_s, 0.0) if caught_up else None
+                self.nav.update_depth(-at[0][2] if at is not None else self.pose.depth_m)
+                self.nav.take_voxel_map(stamp_s, values, now_s)
+                self._publish(self.nav.replan(stamp_s, xy))
+                self.nav.update_depth(self.pose.depth_m)
+                continue
+            self.nav.take_costmap(stamp_s, values, spec, now_s)
+            self._publish(self.nav.replan(stamp_s, xy))
+
+    def _publish(self, out: Any) -> None:
+        if out.plan is None:
+            return
+        pts = np.asarray(out.plan, float)
+        if not (pts.ndim == 2 and pts.shape[1] == 3):
+            pts = np.hstack([pts.reshape(-1, 2), np.full((len(pts), 1), -self.p['depth_m'])])
+        self.plans.append(pts)
+
+
+def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 600.0,
+                    scene_file: str | Path | None = None, params_dir: str | Path | None = None) -> ReplayReport:
+    """Drive a fresh mapper and navigator from ``bag_dir``'s inputs and compare (module docstring);
+    ``timeout_s`` bounds the wall time (``rate`` is not used: nothing is played in real time).  A bag
+    with ``/voxel_map`` is a 3-D run: its clouds go into a 3-D mapper and navigator, with
+    ``params_dir``'s files and what ``scene_file`` implies (bounds, depth); a 2-D bag uses the nodes'
+    defaults, and ``params_dir``'s files when given.
+
+    Raises:
+        ValueError: a 3-D bag without the scene file or the 3-D parameter folder.
+        TimeoutError: the replay took longer than ``timeout_s``.
+    """
     from uv_common.messages import msg_to_path
-    from uv_common.ros import LATCHED, make_executor
-    from uv_planning.mapper_node import MapperNode
-    from uv_planning.planner_node import PlannerNode
+    from uv_common.pose_history import Pose
+    from uv_common.ros import read_odometry
+    from uv_planning import mapper_node, planner_node
+    from uv_planning.conversions import read_cloud, read_scan
+    from uv_planning.kernels import warm_kernels
+    from uv_planning.mapper import BASE_FRAME, make_mapper
+    from uv_planning.mounts import Mount, MountTable
     from uv_sim.bag import deserialize, read_messages, read_topics
-    from uv_sim.bag_play_node import BagPlayNode
 
     three_d = '/voxel_map' in read_topics(bag_dir)
     kind = REPLAY_3D if three_d else REPLAY_2D
-    recorded_plans = [msg_to_path(deserialize(m)) for m in read_messages(bag_dir, ['/plan'])]
-    recorded_maps = [deserialize(m) for m in read_messages(bag_dir, [kind['map']])]
-    scan_stamps = []
-    for m in read_messages(bag_dir, [kind['sensor']]):
-        st = deserialize(m).header.stamp
-        scan_stamps.append(st.sec + st.nanosec * 1e-9)
-    diagnostics = read_live_mapper_diagnostics(bag_dir, kind['counts'])
-    node_args = {'mapper': {}, 'planner': {}}
+    implied: dict[str, dict[str, Any]] = {'mapper': {}, 'planner': {}}
     if three_d:
         if scene_file is None or params_dir is None:
             raise ValueError('a 3-D replay needs the scene file and the 3-D parameter folder')
         from uv_sim.run_config import load_scene_input, scenario_parameters
         implied = scenario_parameters(load_scene_input(scene_file), scene_file, 0.0, None)
-        for name in node_args:
-            node_args[name] = {'cli_args': ['--ros-args', '--params-file', str(Path(params_dir) / f'{name}.yaml')],
-                               'extra': implied[name]}
-    from uv_sim.warmup import warm_kernels
+    folder = Path(params_dir) if params_dir is not None else None
+    values = {name: _node_values(module.PARAMS, folder / f'{name}.yaml' if folder else None, name,
+                                 {k: v for k, v in implied[name].items() if k != 'use_sim_time'})
+              for name, module in (('mapper', mapper_node), ('planner', planner_node))}
+    mv = values['mapper']
     warm_kernels(three_d)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, args=[])
 
-    def made(cls, name):
-        a = node_args[name]
-        over = {'use_sim_time': True, **a.get('extra', {})}
-        return cls(context=ctx, cli_args=a.get('cli_args', []),
-                   parameter_overrides=[Parameter(k, value=v) for k, v in over.items()])
+    # What the live run made, and which readings its mapper integrated.
+    recorded_plans = [msg_to_path(deserialize(m)) for m in read_messages(bag_dir, ['/plan'])]
+    recorded_maps = [deserialize(m) for m in read_messages(bag_dir, [kind['map']])]
+    headers = (deserialize(m) for m in read_messages(bag_dir, [INTEGRATED_TOPIC]))
+    record = {(_stamp(h.stamp), h.frame_id) for h in headers}
+    diagnostics = read_live_mapper_diagnostics(bag_dir, kind['counts'])
 
-    nodes = [made(MapperNode, 'mapper'), made(PlannerNode, 'planner')]
-    probe = rclpy.create_node('replay_probe', context=ctx)
-    nodes.append(probe)
-    plans: list[np.ndarray] = []
+    mapper = make_mapper(mv, MountTable(BASE_FRAME, [Mount.from_xyz_rpy(
+        BASE_FRAME, mv['radar_frame'], mv['radar_mount_xyz'], mv['radar_mount_rpy'])]))
+    planner = PlannerReplay(values['planner'])
+    quiet = _QuietLog()
     maps: dict[tuple[int, int], bytes] = {}
-    from nav_msgs.msg import OccupancyGrid
-    from sensor_msgs.msg import PointCloud2
-    probe.create_subscription(PathMsg, '/plan', lambda m: plans.append(msg_to_path(m)), LATCHED)
-    probe.create_subscription(PointCloud2 if three_d else OccupancyGrid, kind['map'], lambda m: maps.setdefault(
-        (m.header.stamp.sec, m.header.stamp.nanosec), _cells(m)), 1000)
-    executor = make_executor(ctx)
+    in_bag: list[tuple[tuple[int, int], str]] = []
+    drops: list[str] = []
     deadline = time.monotonic() + timeout_s
-    replay_scans = replay_dropped = 0
-    try:
-        for n in nodes:
-            executor.add_node(n)
-        while nodes[1].count_publishers(kind['map']) == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        if three_d:                          # the sensor mounts first, as the live mapper had them
-            from tf2_msgs.msg import TFMessage
-            static = probe.create_publisher(TFMessage, '/tf_static', LATCHED)
-            for m in read_messages(bag_dir, ['/tf_static']):
-                static.publish(bytes(m.data))
-            first = next(iter(read_messages(bag_dir, [kind['sensor']])), None)
-            frames = {deserialize(first).header.frame_id} if first is not None else set()
-            while any(nodes[0].mounts.lookup(f) is None for f in frames) and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.05)
-        play = BagPlayNode(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(bag_dir)), Parameter('clock', value=True),
-            Parameter('rate', value=float(rate)), Parameter('topics', value=kind['inputs'])])
-        nodes.append(play)
-        executor.add_node(play)
-        while not play.done and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        settle = min(time.monotonic() + 2.0, deadline)          # the last map and plan
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.05)
-        mapper = nodes[0]
-        if three_d:
-            replay_scans, replay_dropped = mapper.voxels.clouds, mapper.voxels.dropped
-        else:
-            replay_scans, replay_dropped = getattr(mapper, 'scans', 0), getattr(mapper, 'dropped', 0)
-    finally:
-        executor.shutdown()
-        for n in reversed(nodes):
-            n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    report = ReplayReport(map_topic=kind['map'], costmaps_recorded=len(recorded_maps),
-                          plans_recorded=len(recorded_plans),
-                          plans_replayed=len(plans), scans_in_bag=len(scan_stamps),
-                          live_diagnostics=len(diagnostics), live_gaps=live_scan_gaps(scan_stamps, diagnostics),
-                          replay_scans_integrated=replay_scans, replay_scans_dropped=replay_dropped)
+
+    def emit(out: Any, now_s: float) -> None:
+        drops.extend(out.dropped)
+        for pub in out.publications:
+            layers = pub.layers
+            cells = (np.ascontiguousarray(layers.points, np.float32).tobytes() if three_d
+                     else np.ascontiguousarray(layers.costmap, np.int8).tobytes())
+            maps.setdefault(pub.stamp, cells)
+            planner.map(pub.stamp_s, mapper.map.grid, layers.costmap, layers.points, now_s)
+
+    for m in read_messages(bag_dir, kind['inputs']):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'replay of {bag_dir} took longer than {timeout_s:g} s')
+        now_s = m.stamp_ns * 1e-9
+        if m.topic == '/odom':
+            o = read_odometry(quiet, m.data)
+            if o is not None:
+                emit(mapper.take_odometry(o.t_s, Pose(o.x, o.y, o.yaw, o.z, o.quaternion)), now_s)
+                planner.odometry(o, now_s)
+        elif m.topic == kind['sensor']:
+            msg = deserialize(m)
+            key = (_stamp(msg.header.stamp), msg.header.frame_id)
+            in_bag.append(key)
+            if record and key not in record:
+                continue                                   # the live mapper did not integrate it
+            got = read_cloud(msg, mv['sonar_range_max_m']) if three_d else read_scan(msg)
+            out = mapper.drop(got) if isinstance(got, str) else mapper.take_reading(got)
+            emit(out, now_s)
+        elif m.topic == '/tf_static':
+            for t in deserialize(m).transforms:
+                tr, q = t.transform.translation, t.transform.rotation
+                try:
+                    mapper.add_mount(Mount.from_transform(t.header.frame_id, t.child_frame_id,
+                                                          (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w)))
+                except ValueError:
+                    continue
+        elif m.topic == '/goal_pose':
+            planner.goal(deserialize(m))
+        elif m.topic == '/altitude':
+            planner.altitude(deserialize(m).range)
+
+    def seconds(key: tuple[tuple[int, int], str]) -> float:
+        return key[0][0] + key[0][1] * 1e-9
+
+    bag_keys = set(in_bag)
+    report = ReplayReport(
+        map_topic=kind['map'], costmaps_recorded=len(recorded_maps), plans_recorded=len(recorded_plans),
+        plans_replayed=len(planner.plans), scans_in_bag=len(in_bag), live_record=bool(record),
+        live_integrated=len(record), live_skipped=sorted(seconds(k) for k in bag_keys - record) if record else [],
+        recorder_missed=sorted(seconds(k) for k in record - bag_keys), live_diagnostics=len(diagnostics),
+        live_gaps=[] if record else live_scan_gaps([seconds(k) for k in in_bag], diagnostics),
+        replay_scans_integrated=mapper.integrated, replay_scans_dropped=mapper.dropped, replay_drop_reasons=drops)
     for m in recorded_maps:
-        key = (m.header.stamp.sec, m.header.stamp.nanosec)
-        if maps.get(key) == _cells(m):
+        key = _stamp(m.header.stamp)
+        if maps.get(key) == bytes(np.asarray(m.data, np.int8)):
             report.costmaps_equal += 1
         else:
             report.differing_costmaps.append(key)
-    for rec, rep in zip(recorded_plans, plans):
+    for rec, rep in zip(recorded_plans, planner.plans):
         if rec.shape != rep.shape or not np.array_equal(rec, rep):
             report.first_plan_difference = (f'plan {report.plans_equal + 1}: recorded {rec.shape[0]} poses '
                                             f'from {rec[:1].round(3).tolist()}, replayed {rep.shape[0]} from '
