@@ -298,10 +298,20 @@ class PlannerReplay:
         if self.pose is not None and self.mode3d:
             self.nav.observe_altitude(self.pose.depth_m, float(range_m))
 
-    def map(self, stamp_s: float, grid: Any, costmap: np.ndarray, points: np.ndarray | None, now_s: float) -> None:
-        """A map the mapper published (the costmap on ``grid``; 3-D: the /voxel_map centres)."""
-        centres = None if points is None else np.ascontiguousarray(points, np.float32).astype(float)
-        self.pending.push(stamp_s, (costmap, grid) if not self.mode3d else (centres, None))
+    def map(self, pub: Any, grid: Any, now_s: float) -> None:
+        """A :class:`~uv_planning.mapper.Publication` of the mapper on ``grid``, read as the node
+        reads the messages (``/costmap`` through its bytes: a float32 resolution; 3-D: the float32
+        ``/voxel_map`` centres).
+        """
+        from types import SimpleNamespace
+
+        from uv_planning.conversions import grid_bytes, read_grid
+        if self.mode3d:
+            item = (np.ascontiguousarray(pub.layers.points, np.float32).astype(float), None)
+        else:
+            stamp = SimpleNamespace(sec=pub.stamp[0], nanosec=pub.stamp[1])
+            item = read_grid(grid_bytes(pub.layers.costmap, grid, 'map', stamp))[2:]
+        self.pending.push(pub.stamp_s, item)
         if self.poses.latest_s is None:
             self.pending.keep_newest()
         self._take_maps(now_s)
@@ -389,7 +399,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
             cells = (np.ascontiguousarray(layers.points, np.float32).tobytes() if three_d
                      else np.ascontiguousarray(layers.costmap, np.int8).tobytes())
             maps.setdefault(pub.stamp, cells)
-            planner.map(pub.stamp_s, mapper.map.grid, layers.costmap, layers.points, now_s)
+            planner.map(pub, mapper.map.grid, now_s)
 
     for m in read_messages(bag_dir, kind['inputs']):
         if time.monotonic() > deadline:
