@@ -4,6 +4,7 @@ recording, replay into fresh planning nodes, and the picture."""
 import signal
 import subprocess
 
+import numpy as np
 import pytest
 import yaml
 from conftest import SCENES
@@ -89,24 +90,54 @@ def test_sigint_mid_record_keeps_every_message(ros, tmp_path):
 def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded):
     from uv_sim.replay import replay_planning
     bag, _ = recorded
-    report = replay_planning(bag, rate=2.0, timeout_s=300.0)
+    report = replay_planning(bag, timeout_s=300.0)
     print(report.summary())
     assert report.costmaps_recorded > 50 and report.plans_recorded >= 2
     assert report.live_diagnostics > 0 and report.scans_in_bag > 100
+    # The live mapper's record of what it integrated is in the bag, and the replay, fed straight
+    # from the bag, integrated every one of those scans: it loses none itself.
+    assert report.live_record and report.live_integrated > 100 and report.replay_missed == 0
     if report.inputs_complete:
-        # The live mapper integrated every scan of the bag and so did the replay: every recorded
-        # costmap, stamp for stamp and cell for cell ...
+        # Every recorded costmap, stamp for stamp and cell for cell ...
         assert report.costmaps_equal == report.costmaps_recorded, report.differing_costmaps[:5]
         # ... and the same plans in the same order (the replay may add the plans of scans
         # recorded after the recording's last /plan).
-        assert report.plans_equal == report.plans_recorded <= report.plans_replayed
+        assert report.plans_equal == report.plans_recorded <= report.plans_replayed, report.first_plan_difference
     else:
-        # Some input was missing (live or in the replay): the report names it, and everything
-        # before it still came back.
-        assert report.explanation()
-        first_gap = report.first_gap_s if report.first_gap_s is not None else -1.0
-        if report.replay_missed == 0 and report.first_difference_s is not None:
-            assert report.first_difference_s >= first_gap, report.summary()
+        # The recorder missed scans the live mapper integrated: the report names them, and
+        # everything before the first still came back.
+        assert report.recorder_missed and report.explanation()
+        if report.first_difference_s is not None:
+            assert report.first_difference_s >= report.first_gap_s, report.summary()
+
+
+def test_replay_skips_the_scans_the_live_mapper_did_not_integrate(recorded, tmp_path):
+    """A scan in the bag that the live mapper never integrated (as when it falls behind) is left out
+    of the replay too, which stays exact; the report counts it."""
+    from uv_sim.replay import replay_planning
+    bag, _ = recorded
+    topics = read_topics(bag)
+    out = tmp_path / 'extra'
+    w = BagWriter(out, 'mcap')
+    for topic, (msgtype, qos) in topics.items():
+        w.add_topic(topic, msgtype, qos)
+    extra_done = False
+    for m in read_messages(bag):
+        w.write(m.topic, m.stamp_ns, m.data)
+        if m.topic == '/scan' and not extra_done and m.stamp_ns > 5_000_000_000:
+            from uv_sim.bag import typestore
+            scan = deserialize(m)
+            scan.header.stamp.nanosec += 1_000_000          # 1 ms later, a wall all round 1 m away
+            scan.ranges = np.full_like(scan.ranges, 1.0)
+            w.write(m.topic, m.stamp_ns, bytes(typestore().serialize_cdr(scan, m.msgtype)))
+            extra_done = True
+    w.close()
+    report = replay_planning(out, timeout_s=300.0)
+    assert extra_done and len(report.live_skipped) == 1 and report.scans_in_bag == report.live_integrated + 1
+    assert report.replay_missed == 0
+    if report.inputs_complete:
+        assert report.costmaps_equal == report.costmaps_recorded, report.differing_costmaps[:5]
+        assert report.plans_equal == report.plans_recorded, report.first_plan_difference
 
 
 def test_live_scan_gaps_name_the_window_of_the_missed_scans():
