@@ -2,10 +2,10 @@
 
 The same commands as ``ros2 run uv_navigation <node> --ros-args --params-file config/<node>.yaml``,
 with the simulator owning /clock at three times real time (so that on two cores every node keeps
-up with its inputs) and ``bag_record`` recording every topic.  Then the bag's /scan, /odom and
-/goal_pose are replayed into a fresh mapper and planner, which must rebuild every recorded
-/costmap and /plan.  Prints the metrics JSON, the replay result and where the bag, the picture and
-the node logs are.
+up with its inputs) and ``bag_record`` recording every topic.  Then the bag's /scan (those the live
+mapper integrated, by ``/mapper/integrated``), /odom and /goal_pose drive a fresh plain mapper and
+navigator straight from the bag, which must rebuild every recorded /costmap and /plan.  Prints the
+metrics JSON, the replay's report and where the bag, the picture and the node logs are.
 """
 
 import os
@@ -33,7 +33,8 @@ def main() -> int:
                          params_dir=ROOT / 'config', quiet=False, log_dir=out, bag_dir=bag)
     print(r.to_json())
     plot_bag(bag, picture, ROOT / 'config' / 'scenes' / 'fig3d.yaml')
-    print('demo: replaying /scan, /odom, /goal_pose into a fresh mapper and planner', file=sys.stderr)
+    print('demo: replaying the integrated /scan, /odom, /goal_pose into a fresh mapper and navigator',
+          file=sys.stderr)
     replay = replay_planning(bag)
     print(f'demo: {"REACHED" if r.exit_code == 0 else "NOT REACHED"} ({r.end_reason}); '
           f'min clearance {r.min_clearance_m:.2f} m\n  replay:  {replay.summary()}\n'

@@ -1,7 +1,8 @@
 """``make demo-3d``: the paper's □ trap in three dimensions (``config/scenes/3d/box_trap.yaml``) end to
 end, each node its own process with the 3-D parameter files (``config/3d``), the simulator owning
 /clock at real time and ``bag_record`` recording every topic; then a picture of the run with its side
-view, and the replay of the bag's inputs into a fresh 3-D mapper and planner.
+view, and the replay: the bag's inputs straight into a fresh plain 3-D mapper and navigator (the
+clouds the live mapper integrated, by ``/mapper/integrated``), which must rebuild every /voxel_map.
 
 Why real time: the simulator's clock runs on whether or not the other processes keep up.  At 3x real
 time on a 2-core machine the 3-D planner's 10 Hz control loop fell behind (about 200 gaps of
@@ -43,8 +44,8 @@ def main() -> int:
                          log_dir=out, bag_dir=bag)
     print(r.to_json())
     plot_bag(bag, picture, SCENE)
-    print('demo-3d: replaying /sonar/points, /odom, /goal_pose, /altitude, /tf_static into a fresh 3-D '
-          'mapper and planner', file=sys.stderr)
+    print('demo-3d: replaying the integrated /sonar/points, /odom, /goal_pose, /altitude, /tf_static into a '
+          'fresh 3-D mapper and navigator', file=sys.stderr)
     replay = replay_planning(bag, scene_file=SCENE, params_dir=ROOT / 'config' / '3d')
     print(f'demo-3d: {"REACHED" if r.exit_code == 0 else "NOT REACHED"} ({r.end_reason}); min 3-D clearance '
           f'{r.min_clearance_m:.2f} m, depths {r.min_depth_m:.2f}–{r.max_depth_m:.2f} m\n'

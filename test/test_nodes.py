@@ -214,6 +214,24 @@ def test_mapper_node_publishes_latched_maps_and_survives_bad_scans(ros):
     late.create_subscription(OccupancyGrid, '/costmap', maps.append, LATCHED)
     assert ros.spin_until(lambda: maps and maps[-1].header.stamp.nanosec == 500_000_000, 10)
     assert maps[-1].header.frame_id == 'map' and 100 in np.asarray(maps[-1].data)   # stamped by the scan
+    # Which scans it integrated, stamp by stamp, for a late subscriber too (a recorder) ...
+    from std_msgs.msg import Header
+
+    from uv_planning.mapper_node import INTEGRATED_QOS, INTEGRATED_TOPIC
+    integrated = []
+    late.create_subscription(Header, INTEGRATED_TOPIC, integrated.append, INTEGRATED_QOS)
+    assert ros.spin_until(lambda: len(integrated) == 6, 10)
+    stamps = [(h.stamp.sec, h.stamp.nanosec) for h in integrated]
+    assert stamps == [(1, 0), (1, 0), (1, 0), (1, 500_000_000), (2, 0), (2, 500_000_000)]
+    # ... and the counts in its typed /diagnostics.
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from uv_common.status import MapperStatus
+    diags = []
+    late.create_subscription(DiagnosticArray, '/diagnostics', diags.append, RELIABLE_10)
+    assert ros.spin_until(lambda: any(MapperStatus.is_from(st) for d in diags for st in d.status), 10)
+    st = next(MapperStatus.from_diagnostic(st) for d in diags for st in d.status if MapperStatus.is_from(st))
+    assert (st.scans, st.dropped_scans, st.clouds) == (6, 1, 0) and st.occupied_cells > 0
 
 
 def test_planner_node_plans_and_reports_unreachable(ros):
