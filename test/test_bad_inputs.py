@@ -408,7 +408,7 @@ def test_mapper_callback_that_raises_is_logged_counted_and_the_node_keeps_runnin
     rig = MapperRig(ros, log)
     diags = []
     rig.ros.nodes[-1].create_subscription(DiagnosticArray, '/diagnostics', diags.append, RELIABLE_10)
-    monkeypatch.setattr(rig.mapper, 'integrate', boom)        # raises inside the /scan or /odom callback
+    monkeypatch.setattr(rig.mapper.mapping.map, 'integrate', boom)    # raises inside the /scan or /odom callback
     rig.t = round(rig.t + 0.1, 6)
     rig.pose(rig.t)
     rig.scan_pub.publish(rig.scan_msg())
