@@ -150,47 +150,16 @@ class MapperNode(rc.GuardedNode):
             f'{grid.resolution:g} m over x [{p["x_min"]:g}, {p["x_max"]:g}], y [{p["y_min"]:g}, '
             f'{p["y_max"]:g}]; passing distance {p["passing_distance_m"]:g} m')
 
-    # ---- what tests and tools read ---------------------------------------------------------------
+    # ---- what tests and tools read of the pipeline, by the names the node had ----------------------
 
-    @property
-    def mapper(self) -> Any:
-        """The map behind the pipeline (its arrays)."""
-        return self.mapping.map
-
-    @property
-    def spec(self) -> Any:
-        """The grid of /map and /costmap."""
-        return self.mapping.map.grid
-
-    @property
-    def mounts(self) -> MountTable:
-        """The sensor mounts in base_link."""
-        return self.mapping.mounts
-
-    @property
-    def poses(self) -> Any:
-        """The pose history."""
-        return self.mapping.poses
-
-    @property
-    def pending_scans(self) -> Any:
-        """Readings waiting for odometry."""
-        return self.mapping.pending
-
-    @property
-    def update_ms(self) -> list[float]:
-        """Recent map update times [ms]."""
-        return self.mapping.update_ms
-
-    @property
-    def scans(self) -> int:
-        """Readings integrated."""
-        return self.mapping.integrated
-
-    @property
-    def dropped(self) -> int:
-        """Readings dropped."""
-        return self.mapping.dropped
+    mapper = property(lambda self: self.mapping.map, doc='The map behind the pipeline (its arrays).')
+    spec = property(lambda self: self.mapping.map.grid, doc='The grid of /map and /costmap.')
+    mounts = property(lambda self: self.mapping.mounts, doc='The sensor mounts in base_link.')
+    poses = property(lambda self: self.mapping.poses, doc='The pose history.')
+    pending_scans = property(lambda self: self.mapping.pending, doc='Readings waiting for odometry.')
+    update_ms = property(lambda self: self.mapping.update_ms, doc='Recent map update times [ms].')
+    scans = property(lambda self: self.mapping.integrated, doc='Readings integrated.')
+    dropped = property(lambda self: self.mapping.dropped, doc='Readings dropped.')
 
     # ---- inputs ----------------------------------------------------------------------------------
 

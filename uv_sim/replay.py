@@ -209,12 +209,32 @@ def read_live_mapper_diagnostics(bag_dir: str | Path, keys: tuple[str, str] = ('
     return sorted(out)
 
 
+def _costmap_cells(layers: Any) -> bytes:
+    return np.ascontiguousarray(layers.costmap, np.int8).tobytes()
+
+
+def _voxel_cells(layers: Any) -> bytes:
+    return np.ascontiguousarray(layers.points, np.float32).tobytes()
+
+
+def _read_scan(msg: Any, values: dict[str, Any]) -> Any:
+    from uv_planning.conversions import read_scan
+    return read_scan(msg)
+
+
+def _read_cloud(msg: Any, values: dict[str, Any]) -> Any:
+    from uv_planning.conversions import read_cloud
+    return read_cloud(msg, values['sonar_range_max_m'])
+
+
 #: What a replay reads and compares: 2-D, the radar's scans into /costmap; 3-D, the sonar's clouds
-#: (placed through /tf_static) into /voxel_map.
+#: (placed through /tf_static) into /voxel_map.  ``read``: a bag message → the mapper's reading;
+#: ``cells``: the published layers → the bytes of the recorded map's data.
 REPLAY_2D = {'inputs': ['/scan', '/odom', '/goal_pose', '/tf_static'], 'sensor': '/scan', 'map': '/costmap',
-             'counts': ('scans', 'dropped_scans')}
+             'counts': ('scans', 'dropped_scans'), 'read': _read_scan, 'cells': _costmap_cells}
 REPLAY_3D = {'inputs': ['/sonar/points', '/odom', '/goal_pose', '/altitude', '/tf_static'],
-             'sensor': '/sonar/points', 'map': '/voxel_map', 'counts': ('clouds', 'dropped_clouds')}
+             'sensor': '/sonar/points', 'map': '/voxel_map', 'counts': ('clouds', 'dropped_clouds'),
+             'read': _read_cloud, 'cells': _voxel_cells}
 
 
 class _QuietLog:
@@ -355,7 +375,6 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     from uv_common.pose_history import Pose
     from uv_common.ros import read_odometry
     from uv_planning import mapper_node, planner_node
-    from uv_planning.conversions import read_cloud, read_scan
     from uv_planning.kernels import warm_kernels
     from uv_planning.mapper import BASE_FRAME, make_mapper
     from uv_planning.mounts import Mount, MountTable
@@ -396,9 +415,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         drops.extend(out.dropped)
         for pub in out.publications:
             layers = pub.layers
-            cells = (np.ascontiguousarray(layers.points, np.float32).tobytes() if three_d
-                     else np.ascontiguousarray(layers.costmap, np.int8).tobytes())
-            maps.setdefault(pub.stamp, cells)
+            maps.setdefault(pub.stamp, kind['cells'](layers))
             planner.map(pub, mapper.map.grid, now_s)
 
     for m in read_messages(bag_dir, kind['inputs']):
@@ -416,7 +433,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
             in_bag.append(key)
             if record and key not in record:
                 continue                                   # the live mapper did not integrate it
-            got = read_cloud(msg, mv['sonar_range_max_m']) if three_d else read_scan(msg)
+            got = kind['read'](msg, mv)
             out = mapper.drop(got) if isinstance(got, str) else mapper.take_reading(got)
             emit(out, now_s)
         elif m.topic == '/tf_static':
