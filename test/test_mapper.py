@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uv_common.pose_history import Pose, PoseHistory
-from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, layer_costmap, layer_costmap_numpy
+from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, CellMarks, layer_costmap, layer_costmap_numpy
 from uv_planning.mapper import Mapper, PipelineConfig, make_mapper
 from uv_planning.mapping import MapperConfig, OccupancyMapper, Scan
 from uv_planning.mounts import Mount, MountTable
@@ -137,12 +137,13 @@ def test_a_changed_passing_distance_recomputes_the_distance_field():
 def test_distance_to_cost_follows_the_ramp():
     d = np.array([[0.0, 1.99, 2.0, 2.5, 2.99, 3.0, 9.0]], np.float32)
     occupied = d == 0.0
-    base = np.full(d.shape, UNKNOWN, np.int8)
-    got = layer_costmap(base, d, occupied, 2.0, 1.0)
-    assert got.tolist() == [[LETHAL, VIRTUAL, SOFT_MAX, math.ceil(SOFT_MAX * 0.5), 1, UNKNOWN, UNKNOWN]]
-    marks = np.array([[False, True, False, True, False, False, True]])
-    got = layer_costmap(base, d, occupied, 2.0, 1.0, marks)
-    assert got.tolist() == [[LETHAL, VIRTUAL, SOFT_MAX, VISITED, 1, UNKNOWN, VISITED]]
+    assert layer_costmap(d, occupied, 2.0, 1.0).tolist() == [[LETHAL, VIRTUAL, SOFT_MAX, 49, 1, 0, 0]]
+    log_odds = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0]], np.float32)       # one cell seen free
+    marks = CellMarks(np.array([[False, True]]), np.zeros(1, np.int64), np.array([0, 1, 0, 1, 0, 0, 1]))
+    got = layer_costmap(d, occupied, 2.0, 1.0, log_odds, -0.3, marks)
+    assert got.tolist() == [[LETHAL, VIRTUAL, SOFT_MAX, VISITED, 1, 0, VISITED]]
+    assert layer_costmap(d, occupied, 2.0, 1.0, log_odds, -0.3)[0, 6] == UNKNOWN
+    assert math.ceil(SOFT_MAX * 0.5) == 49                           # halfway along the 1 m ramp
 
 
 @pytest.mark.parametrize('shape', [(40, 50), (6, 40, 50)])
@@ -151,12 +152,14 @@ def test_compiled_distance_to_cost_equals_numpy_in_2d_and_3d(shape):
     d = rng.uniform(0.0, 4.0, shape).astype(np.float32)
     d.ravel()[:6] = [np.nextafter(np.float32(2.0), -1), 2.0, np.nextafter(np.float32(2.0), 9), 3.0, 0.0, 1.3]
     occupied = rng.random(shape) < 0.05
-    base = rng.choice(np.array([UNKNOWN, 0], np.int8), shape)
-    marks = rng.random(shape[-2:]) < 0.1
+    log_odds = rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+    log_odds.ravel()[:3] = [np.nextafter(np.float32(-0.3), -1), np.float32(-0.3), np.nextafter(np.float32(-0.3), 1)]
+    marks = CellMarks(rng.random((5, 6)) < 0.3, rng.integers(0, 5, shape[-2]), rng.integers(0, 6, shape[-1]))
     for passing, soft in ((2.0, 1.0), (1.3, 0.7), (2.0, 0.0)):
-        for m in (None, marks):
-            np.testing.assert_array_equal(layer_costmap(base, d, occupied, passing, soft, m),
-                                          layer_costmap_numpy(base, d, occupied, passing, soft, m))
+        for lo in (None, log_odds):
+            for m in (None, marks):
+                np.testing.assert_array_equal(layer_costmap(d, occupied, passing, soft, lo, -0.3, m),
+                                              layer_costmap_numpy(d, occupied, passing, soft, lo, -0.3, m))
 
 
 # ---- the one pose history --------------------------------------------------------------------------

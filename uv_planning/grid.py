@@ -257,65 +257,91 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
 
 # ---- distances to costs: the one step from a distance field to the costmap codes --------------------
 
-def layer_costmap_numpy(base: np.ndarray, distance_m: np.ndarray, occupied: np.ndarray,
-                        passing_distance_m: float, soft_cost_distance_m: float,
-                        marks: np.ndarray | None = None) -> np.ndarray:
+@dataclass(frozen=True)
+class CellMarks:
+    """Marked coarse cells (visited too often) as a separable lookup: fine cell (r, c) is marked
+    when ``coarse[rows[r], cols[c]]``.
+    """
+
+    coarse: np.ndarray      # (CH, CW) bool
+    rows: np.ndarray        # (H,) int64: the coarse row of each fine row
+    cols: np.ndarray        # (W,) int64: the coarse column of each fine column
+
+    def fine(self) -> np.ndarray:
+        """The (H, W) mask of marked fine cells."""
+        return self.coarse[self.rows[:, None], self.cols[None, :]]
+
+
+def layer_costmap_numpy(distance_m: np.ndarray, occupied: np.ndarray, passing_distance_m: float,
+                        soft_cost_distance_m: float, log_odds: np.ndarray | None = None,
+                        free_threshold: float = 0.0, marks: CellMarks | None = None) -> np.ndarray:
     """:func:`layer_costmap` in numpy (its reference), with the same float32 arithmetic."""
-    out = np.array(base, np.int8)
     d = np.asarray(distance_m, np.float32)
+    out = np.zeros(d.shape, np.int8)
+    if log_odds is not None:
+        out[:] = UNKNOWN
+        out[np.asarray(log_odds, np.float32) < np.float32(free_threshold)] = FREE
     passing, soft_m = np.float32(passing_distance_m), np.float32(soft_cost_distance_m)
     if soft_cost_distance_m > 0.0:
         frac = (d - passing) / soft_m
         soft = (d >= passing) & (frac < 1.0)
         out[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
-    if marks is not None and marks.any():
-        out[np.broadcast_to(marks, out.shape)] = VISITED
+    if marks is not None:
+        out[np.broadcast_to(marks.fine(), out.shape)] = VISITED
     out[d < passing] = VIRTUAL
     out[np.asarray(occupied, bool)] = LETHAL
     return out
 
 
-def layer_costmap(base: np.ndarray, distance_m: np.ndarray, occupied: np.ndarray,
-                  passing_distance_m: float, soft_cost_distance_m: float,
-                  marks: np.ndarray | None = None) -> np.ndarray:
-    """The costmap codes (int8, the shape of ``base``) from a distance field: ``base`` (−1 unknown,
-    0 free, as the occupancy says), then, in this order of precedence, 1–97 soft cost decaying over
-    ``soft_cost_distance_m`` [m] beyond the passing distance (0 = off), 98 where ``marks`` (visited;
-    ``(H, W)``, every layer), 99 closer than ``passing_distance_m`` [m], 100 ``occupied``.
+def layer_costmap(distance_m: np.ndarray, occupied: np.ndarray, passing_distance_m: float,
+                  soft_cost_distance_m: float, log_odds: np.ndarray | None = None,
+                  free_threshold: float = 0.0, marks: CellMarks | None = None) -> np.ndarray:
+    """The costmap codes (int8) of a distance field [m] (float32) and its occupied cells, in this
+    order of precedence: −1 unknown, or 0 free where ``log_odds`` is below ``free_threshold``
+    (without ``log_odds``: 0 everywhere); 1–97 soft cost decaying over ``soft_cost_distance_m`` [m]
+    beyond the passing distance (0 = off); 98 where ``marks`` (every layer); 99 closer than
+    ``passing_distance_m`` [m]; 100 ``occupied``.
 
-    ``base``, ``distance_m`` (float32 [m]) and ``occupied`` are ``(H, W)`` or ``(L, H, W)``: the 2-D
-    map, the voxel map and the 3-D planner use this one step.  Compiled, with float32 arithmetic
-    (thresholds rounded to float32), cell for cell equal to :func:`layer_costmap_numpy`.
+    Arrays are ``(H, W)`` or ``(L, H, W)``: the 2-D map, the voxel map and the 3-D planner use this
+    one step.  Compiled, one pass, float32 arithmetic (thresholds rounded to float32), cell for cell
+    equal to :func:`layer_costmap_numpy`.
     """
-    shape = np.shape(base)
+    shape = np.shape(distance_m)
     h, w = shape[-2:]
-    b = np.ascontiguousarray(base, np.int8).reshape(-1, h, w)
     d = np.ascontiguousarray(distance_m, np.float32).reshape(-1, h, w)
     occ = np.ascontiguousarray(occupied, np.bool_).reshape(-1, h, w)
-    m = np.zeros((1, 1), np.bool_) if marks is None else np.ascontiguousarray(marks, np.bool_)
-    out = _layer_costmap(b, d, occ, m, marks is not None, np.float32(passing_distance_m),
-                         np.float32(soft_cost_distance_m), soft_cost_distance_m > 0.0)
+    lo = np.zeros((1, 1, 1), np.float32) if log_odds is None else \
+        np.ascontiguousarray(log_odds, np.float32).reshape(-1, h, w)
+    m = marks if marks is not None else CellMarks(np.zeros((1, 1), np.bool_), np.zeros(1, np.int64),
+                                                  np.zeros(1, np.int64))
+    out = _layer_costmap(d, occ, lo, log_odds is not None, np.float32(free_threshold), m.coarse,
+                         np.ascontiguousarray(m.rows, np.int64), np.ascontiguousarray(m.cols, np.int64),
+                         marks is not None, np.float32(passing_distance_m), np.float32(soft_cost_distance_m),
+                         soft_cost_distance_m > 0.0)
     return out.reshape(shape)
 
 
 @njit(cache=True)
-def _layer_costmap(base: np.ndarray, d: np.ndarray, occupied: np.ndarray, marks: np.ndarray, marked: bool,
-                   passing: np.float32, soft_m: np.float32, soft_on: bool) -> np.ndarray:
+def _layer_costmap(d: np.ndarray, occupied: np.ndarray, log_odds: np.ndarray, has_log_odds: bool, free: np.float32,
+                   coarse: np.ndarray, rows: np.ndarray, cols: np.ndarray, marked: bool, passing: np.float32,
+                   soft_m: np.float32, soft_on: bool) -> np.ndarray:
     """:func:`layer_costmap` cell by cell on (L, H, W) arrays, in its order of precedence."""
-    nl, h, w = base.shape
+    nl, h, w = d.shape
     out = np.empty((nl, h, w), np.int8)
     one = np.float32(1.0)
     soft_max = np.float32(SOFT_MAX)
     for k in range(nl):
         for r in range(h):
             for c in range(w):
-                v = base[k, r, c]
+                v = FREE
+                if has_log_odds and not log_odds[k, r, c] < free:
+                    v = UNKNOWN
                 dd = d[k, r, c]
                 if soft_on:
                     frac = (dd - passing) / soft_m
                     if dd >= passing and frac < one:
                         v = min(max(math.ceil(soft_max * (one - frac)), 1), SOFT_MAX)
-                if marked and marks[r, c]:
+                if marked and coarse[rows[r], cols[c]]:
                     v = VISITED
                 if dd < passing:
                     v = VIRTUAL

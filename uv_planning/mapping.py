@@ -32,6 +32,7 @@ from uv_common.pose_history import PlanarPoseHistory, Pose
 from uv_planning.grid import (
     LETHAL,
     UNKNOWN,
+    CellMarks,
     GridSpec,
     ObstacleDistance,
     layer_costmap,
@@ -117,14 +118,21 @@ class VisitCounter:
         self.counts[r, c] += 1
         return True
 
-    def marks(self, threshold: int) -> np.ndarray:
-        """Fine-grid mask of cells in coarse cells entered ``threshold`` times, current excluded."""
+    def cell_marks(self, threshold: int) -> CellMarks | None:
+        """The coarse cells entered ``threshold`` times, current excluded, as a lookup from the fine
+        grid; None when marks are off (``threshold`` 0).
+        """
         if threshold <= 0:
-            return np.zeros(self.spec.shape, bool)
+            return None
         coarse = self.counts >= threshold
         if self.current is not None:
             coarse[self.current] = False
-        return coarse[self._fine_row, self._fine_col]
+        return CellMarks(coarse, self._fine_row.ravel(), self._fine_col.ravel())
+
+    def marks(self, threshold: int) -> np.ndarray:
+        """Fine-grid mask of cells in coarse cells entered ``threshold`` times, current excluded."""
+        m = self.cell_marks(threshold)
+        return np.zeros(self.spec.shape, bool) if m is None else m.fine()
 
 
 class OccupancyMapper:
@@ -232,14 +240,14 @@ class OccupancyMapper:
     def costmap(self) -> np.ndarray:
         """``/costmap`` values (int8, (H, W)) as in the module docstring (:func:`~uv_planning.grid.layer_costmap`)."""
         cfg = self.config
-        return layer_costmap(self.occupancy(), self.distance_m, self.occupied, cfg.passing_distance_m,
-                             cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
+        return layer_costmap(self.distance_m, self.occupied, cfg.passing_distance_m, cfg.soft_cost_distance_m,
+                             self.log_odds, cfg.free_threshold, self.visits.cell_marks(cfg.visit_mark_threshold))
 
     def costmap_numpy(self) -> np.ndarray:
         """:meth:`costmap` in numpy (the reference of the compiled form)."""
         cfg = self.config
-        return layer_costmap_numpy(self.occupancy(), self.distance_m, self.occupied, cfg.passing_distance_m,
-                                   cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
+        return layer_costmap_numpy(self.distance_m, self.occupied, cfg.passing_distance_m, cfg.soft_cost_distance_m,
+                                   self.log_odds, cfg.free_threshold, self.visits.cell_marks(cfg.visit_mark_threshold))
 
     # ---- the mapping pipeline's map (uv_planning.mapper.SensorMap) ----------------------------
 

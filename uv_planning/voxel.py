@@ -502,8 +502,8 @@ class LogOddsVoxelMap:
         """
         cfg = self.config
         s = self._layers(k)
-        return layer_costmap(self.occupancy(k), self.distance_m[s], self.occupied[s], cfg.passing_distance_m,
-                             cfg.soft_cost_distance_m, self.visits.marks(cfg.visit_mark_threshold))
+        return layer_costmap(self.distance_m[s], self.occupied[s], cfg.passing_distance_m, cfg.soft_cost_distance_m,
+                             self.log_odds[s], cfg.free_threshold, self.visits.cell_marks(cfg.visit_mark_threshold))
 
     def costmap_at_depth(self, depth_m: float) -> np.ndarray:
         """The 2-D ``/costmap`` (int8, (ny, nx)) of the layer holding ``depth_m`` [m, positive down]."""
