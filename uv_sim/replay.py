@@ -270,17 +270,16 @@ class PlannerReplay:
     """
 
     def __init__(self, values: dict[str, Any]) -> None:
+        from uv_common.pose_history import PlanarPoseHistory, SpatialPoseHistory
         from uv_common.stamp_sync import StampQueue
-        from uv_planning.mapping import PoseHistory
         from uv_planning.navigator import Navigator
         from uv_planning.navigator3d import Navigator3D, nav3d_config
         from uv_planning.planner_node import MAX_PENDING_COSTMAPS, navigator_config
-        from uv_planning.voxel_mapping_node import PoseHistory3D
         self.p = values
         self.mode3d = values['mode'] == '3d'
         self.nav = Navigator3D(navigator_config(values), nav3d_config(values)) if self.mode3d \
             else Navigator(navigator_config(values))
-        self.poses, self.poses3d = PoseHistory(), PoseHistory3D()
+        self.poses, self.poses3d = PlanarPoseHistory(), SpatialPoseHistory()
         self.pose: Any = None
         self.pending: StampQueue[Any] = StampQueue(MAX_PENDING_COSTMAPS, values['pose_wait_s'])
         self.plans: list[np.ndarray] = []
@@ -372,7 +371,6 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         TimeoutError: the replay took longer than ``timeout_s``.
     """
     from uv_common.messages import msg_to_path
-    from uv_common.pose_history import Pose
     from uv_common.ros import read_odometry
     from uv_planning import mapper_node, planner_node
     from uv_planning.kernels import warm_kernels
@@ -425,7 +423,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         if m.topic == '/odom':
             o = read_odometry(quiet, m.data)
             if o is not None:
-                emit(mapper.take_odometry(o.t_s, Pose(o.x, o.y, o.yaw, o.z, o.quaternion)), now_s)
+                emit(mapper.take_odometry(o.t_s, mapper_node.odometry_pose(o)), now_s)
                 planner.odometry(o, now_s)
         elif m.topic == kind['sensor']:
             msg = deserialize(m)
