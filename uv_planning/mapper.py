@@ -72,8 +72,6 @@ class Reading(Protocol):
 class SensorMap(Protocol):
     """The map behind the pipeline (2-D grid or 3-D voxels): what :class:`Mapper` asks of it."""
 
-    config: MapperConfig
-
     @property
     def grid(self) -> GridSpec:
         """The grid of the published ``/map`` and ``/costmap``."""
