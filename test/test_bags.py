@@ -184,6 +184,7 @@ def test_replay_of_a_3d_bag_rebuilds_the_voxel_maps_and_plans(tmp_path):
     report = replay_planning(bag, rate=2.0, timeout_s=300.0, scene_file=scene, params_dir=CONFIG / '3d')
     print(report.summary())
     assert report.map_topic == '/voxel_map' and report.costmaps_recorded > 50 and report.plans_recorded >= 2
+    assert report.live_record and report.replay_missed == 0     # exactly the clouds the live mapper integrated
     if report.inputs_complete:
         assert report.costmaps_equal == report.costmaps_recorded, report.differing_costmaps[:5]
         assert report.plans_equal >= 2, report.first_plan_difference
