@@ -238,13 +238,10 @@ REPLAY_3D = {'inputs': ['/sonar/points', '/odom', '/goal_pose', '/altitude', '/t
 
 
 class _QuietLog:
-    """The logger :func:`uv_common.ros.read_odometry` warns on: the replay counts, it does not log."""
+    """The logger :func:`uv_common.odometry.read_odometry` warns on: the replay counts, it does not log."""
 
     def warning(self, *args: Any, **kwargs: Any) -> None:
         pass
-
-    def get_logger(self) -> _QuietLog:
-        return self
 
 
 def _node_values(params: Iterable[Any], params_file: Path | None, name: str, extra: dict[str, Any]) -> dict[str, Any]:
@@ -287,7 +284,7 @@ class PlannerReplay:
             self._publish(self.nav.set_goal(values['goal_x'], values['goal_y']))
 
     def odometry(self, o: Any, now_s: float) -> None:
-        """A validated ``/odom`` (:class:`uv_common.ros.OdomSample`) taken at ``now_s`` [s]."""
+        """A validated ``/odom`` (:class:`uv_common.odometry.OdomSample`) taken at ``now_s`` [s]."""
         from uv_planning.navigator import Pose
         from uv_planning.navigator3d import Pose3D
         if self.mode3d:
@@ -371,7 +368,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         TimeoutError: the replay took longer than ``timeout_s``.
     """
     from uv_common.messages import msg_to_path
-    from uv_common.ros import read_odometry
+    from uv_common.odometry import read_odometry
     from uv_planning import mapper_node, planner_node
     from uv_planning.kernels import warm_kernels
     from uv_planning.mapper import BASE_FRAME, make_mapper
