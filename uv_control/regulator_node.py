@@ -8,7 +8,6 @@ and hold depth.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -16,9 +15,10 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Float64MultiArray
 
-from uv_common import cdr
+from uv_common import cdr, config
 from uv_common import ros as rc
 from uv_common.messages import read_path
+from uv_common.status import RegulatorState, RegulatorStatus
 from uv_control.mixer import ThrusterCommand
 from uv_control.regulator import (
     PositionPathRegulator,
@@ -27,6 +27,7 @@ from uv_control.regulator import (
     path_depth_at,
     warm_kernels,
 )
+from uv_control.supervision import Command, Decision, SupervisionConfig, Supervisor
 
 C = RegulatorConfig        # the defaults of the regulator's own fields live there, once
 
@@ -59,37 +60,25 @@ PARAMS = [
     rc.Param('surge_drag_quadratic', C.surge_drag_quadratic, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5),
     rc.Param('thruster_arm_m', C.thruster_arm_m, 'lateral offset of each horizontal thruster [m]',
              0.01, 10.0),
-    rc.Param('odom_timeout_s', 0.5, 'stop the thrusters after this long without /odom [s]',
-             0.01, 60.0),
-    rc.Param('plan_timeout_s', 1.0, 'stop the thrusters after this long without /local_plan [s]',
-             0.01, 60.0),
-    rc.Param('watchdog_timeout_s', 1.0, 'under sim time: stop the horizontal thrusters after this long of '
-             'wall time without /odom (a dead clock owner stops sim-time timers; on the system clock '
-             'odom_timeout_s does it) [s]',
-             0.05, 60.0),
     rc.Param('max_depth_rate_mps', C.max_depth_rate_mps, 'the depth setpoint follows the path at most '
              'this fast [m/s]', 0.01, 10.0),
-    rc.Param('stale_stop_all', False, 'on stale inputs stop the vertical thruster too'),
+    *rc.param_rows(SupervisionConfig),
 ]
 
 MAX_COORDINATE_M = 1e6        # a /local_plan point farther from the origin is not a place
 
 
 class RegulatorNode(rc.GuardedNode):
-    """Runs :class:`PositionPathRegulator` on a timer."""
+    """Runs :class:`PositionPathRegulator` on a timer, as its :class:`Supervisor` decides."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('regulator', **kwargs)
         rc.declare_parameters(self, PARAMS)
+        self.supervisor: Supervisor[VehicleFeedback, np.ndarray] | None = None
         self.load_parameters()
         warm_kernels()                         # compiled (or loaded) now, not at the first tick
-        self.fb: VehicleFeedback | None = None
-        self.odom_s = -math.inf
-        self.path: np.ndarray | None = None
-        self.path_s = -math.inf
         self.depth_target_m = self.p['depth_m']
         self.last_tick_s: float | None = None
-        self.state = 'waiting'
         self.last_cmd = ThrusterCommand(0.0, 0.0, 0.0, False)
         self.rpm_pub = self.create_publisher(Float64MultiArray, '/thrusters/rpm', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
@@ -97,9 +86,6 @@ class RegulatorNode(rc.GuardedNode):
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.path_in = self.create_polled_input(Path, '/local_plan', rc.RELIABLE_1, raw=True, depth=1)
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
-        self.odom_wall_s = time.monotonic()
-        self.watchdog_tripped = False
-        self.watchdog_diag_s = -math.inf
         self.watchdog = None
         self.start_watchdog()
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
@@ -107,12 +93,22 @@ class RegulatorNode(rc.GuardedNode):
         self.get_logger().info(f'V_max {self.p["v_max_mps"]:g} m/s, hover feed-forward '
                                f'{self.regulator.cfg.hover_rpm():.0f} rpm')
 
+    @property
+    def state(self) -> RegulatorState:
+        """The supervision state."""
+        return self.supervisor.state
+
     def load_parameters(self) -> None:
-        """Rebuild the regulator from the parameters (keeps nothing but the gains' history)."""
+        """Rebuild the regulator from the parameters (keeps nothing but the gains' history) and
+        give the supervisor its timeouts (it keeps its inputs and state).
+        """
         self.p = rc.parameter_values(self, PARAMS)
-        fields = RegulatorConfig.__dataclass_fields__
-        cfg = RegulatorConfig(**{k: v for k, v in self.p.items() if k in fields})
-        self.regulator = PositionPathRegulator(cfg)
+        self.regulator = PositionPathRegulator(config.from_values(RegulatorConfig, self.p))
+        cfg = config.from_values(SupervisionConfig, self.p)
+        if self.supervisor is None:
+            self.supervisor = Supervisor(cfg)
+        else:
+            self.supervisor.cfg = cfg
 
     def start_watchdog(self) -> None:
         """(Re)start the steady-clock watchdog under sim time: four looks per ``watchdog_timeout_s``, at
@@ -151,10 +147,8 @@ class RegulatorNode(rc.GuardedNode):
         o = rc.read_odometry(self, msg)
         if o is None:
             return
-        self.fb = VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps)
-        self.odom_s = self.now_s()
-        self.odom_wall_s = time.monotonic()
-        self.watchdog_tripped = False
+        self.supervisor.odometry(VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps), self.now_s(),
+                                 time.monotonic())
 
     def on_path(self, msg: Path | bytes) -> None:
         """The path to follow; empty = stop and hold depth."""
@@ -171,70 +165,63 @@ class RegulatorNode(rc.GuardedNode):
             self.get_logger().warning('dropping /local_plan: non-finite or huge coordinates',
                                       throttle_duration_sec=5.0)
             return
-        self.path_s = self.now_s()
-        self.path = pts if len(pts) else None
-
+        self.supervisor.plan(pts if len(pts) else None, self.now_s())
 
     def check_watchdog(self) -> None:
         """On the steady clock: without /odom for ``watchdog_timeout_s`` of wall time (the clock
         owner died, so sim-time timers stopped too) the horizontal thrusters go to zero.
         """
         self.take_inputs()
-        silent_s = time.monotonic() - self.odom_wall_s
-        if self.fb is None or silent_s < self.p['watchdog_timeout_s']:
-            self.watchdog_tripped = False
-            return
-        first = not self.watchdog_tripped
-        if first:
-            self.get_logger().error(f'no /odom for {silent_s:.1f} s of wall time: horizontal thrusters off')
-        self.watchdog_tripped = True
-        self.state = 'stale odometry (watchdog)'
-        self.last_cmd = self.regulator.hover_only(self.p['stale_stop_all'])
-        self.publish_rpm(self.last_cmd)
-        if first or time.monotonic() - self.watchdog_diag_s >= 1.0:   # sim-time timers are stopped
-            self.watchdog_diag_s = time.monotonic()
-            self.publish_diagnostics()
+        self.act(self.supervisor.watchdog(time.monotonic()), None)
 
     def tick(self) -> None:
         """One control period."""
         self.take_inputs()
-        if self.watchdog_tripped:
+        if self.supervisor.watchdog_tripped:
             return
         now = self.now_s()
         period = now - self.last_tick_s if self.last_tick_s is not None else 1.0 / self.p['control_rate_hz']
         self.last_tick_s = now
-        odom_stale = now - self.odom_s > self.p['odom_timeout_s']
-        plan_stale = now - self.path_s > self.p['plan_timeout_s']
-        if self.fb is None or odom_stale or (plan_stale and self.path is not None):
-            state = 'stale odometry' if self.fb is None or odom_stale else 'stale plan'
-            if state != self.state and self.fb is not None:
-                self.get_logger().warning(f'{state}: horizontal thrusters off',
-                                          throttle_duration_sec=5.0)
-            self.state = state
+        self.act(self.supervisor.tick(now), period)
+
+    def act(self, d: Decision, period_s: float | None) -> None:
+        """Log, compute and publish what the supervisor decided (``period_s``: the control period [s])."""
+        if d.error is not None:
+            self.get_logger().error(d.error)
+        if d.warning is not None:
+            self.get_logger().warning(d.warning, throttle_duration_sec=5.0)
+        sup = self.supervisor
+        if d.command is Command.HOVER_ONLY:
             cmd = self.regulator.hover_only(self.p['stale_stop_all'])
-        elif self.path is None:
-            self.state = 'holding'
-            cmd = self.regulator.stop(self.fb, self.depth_target_m, period)
-        else:
-            self.state = 'following'
+        elif d.command is Command.HOLD:
+            cmd = self.regulator.stop(sup.feedback, self.depth_target_m, period_s)
+        elif d.command is Command.FOLLOW:
+            fb, path = sup.feedback, sup.path
             if self.p['use_path_depth']:
-                self.depth_target_m = path_depth_at(self.path, self.fb.x, self.fb.y, self.p['lookahead_m'])
-            cmd = self.regulator.follow(self.fb, self.path[:, :2], self.depth_target_m, period)
-        self.last_cmd = cmd
-        self.publish_rpm(cmd)
+                self.depth_target_m = path_depth_at(path, fb.x, fb.y, self.p['lookahead_m'])
+            cmd = self.regulator.follow(fb, path[:, :2], self.depth_target_m, period_s)
+        else:
+            cmd = None
+        if cmd is not None:
+            self.last_cmd = cmd
+            self.publish_rpm(cmd)
+        if d.publish_diagnostics:
+            self.publish_diagnostics()
 
     def publish_rpm(self, cmd: ThrusterCommand) -> None:
         """``/thrusters/rpm`` [left, vertical, right] [rev/min] (written as bytes: no message objects)."""
         self.rpm_pub.publish(cdr.float64_multi_array_bytes([float(v) for v in cmd.as_list()], 'left,vertical,right'))
 
-    def publish_diagnostics(self) -> None:
+    def status(self) -> RegulatorStatus:
         """State, saturation, stale inputs."""
-        stale = self.state.startswith('stale')
-        level = rc.ERROR if self.watchdog_tripped else rc.WARN if stale or self.last_cmd.saturated else rc.OK
-        self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(
-            self, level, self.state, saturated=self.last_cmd.saturated,
-            callback_errors=self.callback_errors,
-            rpm=[round(v, 1) for v in self.last_cmd.as_list()], depth_target_m=self.depth_target_m)]))
+        c = self.last_cmd
+        return RegulatorStatus(level=self.supervisor.level(c.saturated), message=str(self.state),
+                               state=self.state, saturated=c.saturated, callback_errors=self.callback_errors,
+                               rpm=[round(v, 1) for v in c.as_list()], depth_target_m=self.depth_target_m)
+
+    def publish_diagnostics(self) -> None:
+        """The :class:`RegulatorStatus` on ``/diagnostics``."""
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, self.status())]))
 
 
 def main(args: list[str] | None = None) -> None:
