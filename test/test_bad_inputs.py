@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
+from uv_common.status import MapperStatus, PlannerStatus, RegulatorStatus, SimulatorStatus
+
 NAN, INF = math.nan, math.inf
 T0 = 10.0                       # first odometry stamp [s] of every mapper case
 VEHICLE = (5.0, 5.0)            # where the mapper's vehicle sits [m]
@@ -390,10 +392,13 @@ def test_regulator_bad_input(ros, log, case, warning):
 
 # ---- a callback that raises anyway ---------------------------------------------------------------
 
+STATUS_OF = {c.NODE: c for c in (MapperStatus, PlannerStatus, RegulatorStatus, SimulatorStatus)}
+
+
 def diag_errors(diags, name: str) -> int:
     """The largest ``callback_errors`` a node reported in /diagnostics."""
-    vals = [int(kv.value) for d in diags for s in d.status if s.name == name
-            for kv in s.values if kv.key == 'callback_errors']
+    kind = STATUS_OF[name]
+    vals = [kind.from_diagnostic(s).callback_errors for d in diags for s in d.status if kind.is_from(s)]
     return max(vals, default=0)
 
 

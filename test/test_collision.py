@@ -11,6 +11,8 @@ from __future__ import annotations
 import pytest
 from rclpy.parameter import Parameter
 
+from uv_common.status import Level, SimulatorStatus
+
 WALL_X, THICKNESS, RADIUS = 1.0, 0.1, 0.3
 FACE_X = WALL_X - THICKNESS / 2                 # the wall's west face [m]
 TOP_SPEED_MPS = 1.44                            # at 2500 rpm (config/vehicle_sim.yaml)
@@ -33,8 +35,8 @@ def stamp_s(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def values(status) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
+def sim_status(status) -> SimulatorStatus:
+    return SimulatorStatus.from_diagnostic(status)
 
 
 def drive_into_the_wall(ros, tmp_path, behaviour: str):
@@ -64,7 +66,7 @@ def drive_into_the_wall(ros, tmp_path, behaviour: str):
 
 
 def collided(diags) -> list:
-    return [s for s in diags if values(s).get('collision') == 'True']
+    return [s for s in diags if sim_status(s).collision]
 
 
 @pytest.mark.parametrize('behaviour', ['stop', 'continue'])
@@ -73,11 +75,11 @@ def test_driving_into_a_wall_is_a_collision_with_an_error_diagnostic(ros, log, t
     assert abs(start_x) < 0.05 and FACE_X - start_x > RADIUS + 0.5     # started well clear
     assert ros.spin_until(lambda: collided(diags), 20)
     first = collided(diags)[0]
-    assert first.level == first.ERROR and first.message == 'collision'
-    assert diags[0] is not first and values(diags[0])['collision'] == 'False'   # the flag was down
+    assert sim_status(first).level is Level.ERROR and sim_status(first).message == 'collision'
+    assert diags[0] is not first and not sim_status(diags[0]).collision       # the flag was down
     assert log.has('[ERROR]', '[vehicle_sim]', 'collision at')
     # Where: the first odometry inside the hull radius of the face, within one tick of travel.
-    t_flag = float(values(first)['sim_time_s'])
+    t_flag = sim_status(first).sim_time_s
     assert ros.spin_until(lambda: odom[-1][0] >= t_flag - 1e-9, 5)
     hit_t, hit_x, _ = next(o for o in odom if o[1] > FACE_X - RADIUS)
     assert hit_t == pytest.approx(t_flag, abs=1e-6)                       # flagged on that very tick
@@ -91,5 +93,5 @@ def test_driving_into_a_wall_is_a_collision_with_an_error_diagnostic(ros, log, t
         assert after[-1][1] > hit_x + 0.8                                  # through the wall, no contact model
         assert all(b[1] > a[1] for a, b in zip(after, after[1:]))
     assert ros.spin_until(lambda: len(collided(diags)) >= 2, 20)          # still flagged, at ERROR
-    assert all(s.level == s.ERROR for s in collided(diags))
+    assert all(sim_status(s).level is Level.ERROR for s in collided(diags))
     assert log.count('collision at') == 1                                 # logged once

@@ -13,6 +13,8 @@ import pytest
 from conftest import SCENES
 from rclpy.parameter import Parameter
 
+from uv_common.status import Level, NavState, PlannerStatus, RegulatorState, RegulatorStatus, SimulatorStatus
+
 
 def stamp_s(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
@@ -72,9 +74,9 @@ def test_vehicle_sim_thrust_decays_to_zero_after_the_command_timeout(ros):
 
     def on_diag(m):
         for s in m.status:
-            if s.name == 'vehicle_sim':
-                v = {kv.key: kv.value for kv in s.values}
-                rpms.append((float(v['sim_time_s']), [float(r) for r in v['rpm'].strip('[]').split(',')]))
+            if SimulatorStatus.is_from(s):
+                v = SimulatorStatus.from_diagnostic(s)
+                rpms.append((v.sim_time_s, v.rpm))
     h.create_subscription(DiagnosticArray, '/diagnostics', on_diag, RELIABLE_10)
     assert ros.spin_until(lambda: rpm_pub.get_subscription_count() and odom, 10)
     t_sent = odom[-1][0]                           # the command arrives at about this sim time
@@ -114,7 +116,8 @@ def test_regulator_watchdog_stops_the_thrusters_when_the_clock_owner_dies(ros):
     h.create_subscription(Float64MultiArray, '/thrusters/rpm',
                           lambda m: cmds.append((time.monotonic(), list(m.data))), 10)
     h.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
-        (time.monotonic(), s) for s in m.status if s.name == 'regulator'), RELIABLE_10)
+        (time.monotonic(), RegulatorStatus.from_diagnostic(s)) for s in m.status if RegulatorStatus.is_from(s)),
+        RELIABLE_10)
     assert ros.spin_until(lambda: clock_pub.get_subscription_count() and odom_pub.get_subscription_count()
                           and path_pub.get_subscription_count() and reg.rpm_pub.get_subscription_count(), 5)
     t = [1.0]
@@ -136,7 +139,7 @@ def test_regulator_watchdog_stops_the_thrusters_when_the_clock_owner_dies(ros):
     assert watchdog_s - 0.05 <= t_zero - died <= watchdog_s + 0.5    # by wall time, not sim time
     assert zero[1] == pytest.approx(reg.regulator.cfg.hover_rpm())   # depth still held against buoyancy
     assert all(c[0] > 1000 for tc, c in cmds[n:] if tc < t_zero)    # the full-thrust command stood until then
-    assert ros.spin_until(lambda: any(s.level == s.ERROR and 'watchdog' in s.message
+    assert ros.spin_until(lambda: any(s.level is Level.ERROR and s.state is RegulatorState.WATCHDOG
                                       for tc, s in diags if tc > died), 3)
     # It keeps saying so (the sim-time timers are stopped) and keeps the thrusters off.
     m = len(cmds)
@@ -227,8 +230,8 @@ def test_planner_stuck_without_an_admissible_rollout_turns_in_place_to_recover(r
     assert ros.spin_until(lambda: rig.plans and len(rig.plans[-1][1].poses) > 10, 5)
     assert ros.spin_until(lambda: rig.local and len(rig.local[-1][1].poses) == 0, 5)
     t_stop = rig.local[-1][0]
-    assert ros.spin_until(lambda: any(s.level == s.WARN and {kv.key: kv.value for kv in s.values}.get('state')
-                                      == 'recovering' for _, s in rig.diags), 3)
+    assert ros.spin_until(lambda: any(p.level is Level.WARN and p.state is NavState.RECOVERING
+                                      for p in (PlannerStatus.from_diagnostic(s) for _, s in rig.diags)), 3)
     assert ros.spin_until(lambda: len(rig.local[-1][1].poses) == 2, 5)
     t_turn, turn = next((t, m) for t, m in rig.local if len(m.poses) == 2)
     assert all(len(m.poses) == 0 for t, m in rig.local if t_stop <= t < t_turn)   # stopped meanwhile

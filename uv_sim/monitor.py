@@ -1,9 +1,10 @@
 """Watching a run from the outside, as any node could: ``/odom``, ``/diagnostics``, ``/goal_pose``.
 
-The planner's state and goal tolerance come from the typed key/values of its ``/diagnostics``
-status (``state``: waiting, following, recovering, reached, failed; ``result``; ``replans``...),
-the collision flag from the simulator's.  The same monitor serves in-process and separate-process
-runs.
+The planner's state and goal tolerance come from its ``/diagnostics`` status read as
+:class:`uv_common.status.PlannerStatus` (``state``: waiting, following, recovering, reached,
+failed; ``result``; ``replans``...), the collision flag from the simulator's
+:class:`uv_common.status.SimulatorStatus`; a status that does not parse is dropped and counted.
+The same monitor serves in-process and separate-process runs.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from uv_common import cdr
+from uv_common.status import NavState, PlannerStatus, S, SimulatorStatus, StatusError
 from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
 from uv_sim.result import ScenarioResult
 
@@ -46,6 +48,7 @@ class Monitor:
         self.planner_has_goal = False
         self.failure: str | None = None
         self.unreachable_since: float | None = None
+        self.dropped_statuses = 0                  # /diagnostics statuses that did not parse
         self.ended: str | None = None              # the end reason, once found: later messages are ignored
         self._watch: tuple[float, Any] | None = None   # (timeout_s, future) while callbacks watch
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', LATCHED)   # a restarted planner keeps it
@@ -98,21 +101,31 @@ class Monitor:
 
     def _diagnostics(self, msg: Any) -> None:
         for st in msg.status:
-            values = {kv.key: kv.value for kv in st.values}
-            if st.name == 'vehicle_sim' and values.get('collision') == 'True':
-                self.result.collision = True
-            if st.name == 'planner':
+            if SimulatorStatus.is_from(st):
+                sim = self._read(SimulatorStatus, st)
+                if sim is not None and sim.collision:
+                    self.result.collision = True
+            elif PlannerStatus.is_from(st):
+                pl = self._read(PlannerStatus, st)
+                if pl is None:
+                    continue
                 r = self.result
-                r.replans = int(values.get('replans', 0))
-                r.planning_ms = {'median': float(values.get('planning_ms_median', 0.0)),
-                                 'max': float(values.get('planning_ms_max', 0.0))}
-                if 'goal_tolerance_m' in values:
-                    self.tol = float(values['goal_tolerance_m'])
-                state = values.get('state', 'waiting')
-                self.planner_has_goal = state != 'waiting'
-                if state == 'reached' and not r.reached_goal:
+                r.replans = pl.replans
+                r.planning_ms = {'median': pl.planning_ms_median, 'max': pl.planning_ms_max}
+                self.tol = pl.goal_tolerance_m
+                self.planner_has_goal = pl.state is not NavState.WAITING
+                if pl.state is NavState.REACHED and not r.reached_goal:
                     r.reached_goal, r.time_to_goal_s = True, self.t
-                self.failure = values.get('result', state) if state == 'failed' else None
+                self.failure = pl.result if pl.state is NavState.FAILED else None
+
+    def _read(self, cls: type[S], st: Any) -> S | None:
+        """``st`` as the typed status ``cls``, or None (dropped, counted, a throttled warning)."""
+        try:
+            return cls.from_diagnostic(st)
+        except StatusError as exc:
+            self.dropped_statuses += 1
+            self.node.get_logger().warning(f'dropping a /diagnostics status: {exc}', throttle_duration_sec=5.0)
+            return None
 
     def listening(self) -> bool:
         """Every node that must hear the goal (by name: the planner subscribes twice) listens."""

@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from uv_common.status import NavState, PlannerStatus, SimulatorStatus, StatusError
 from uv_sim.bag import BagError, deserialize, read_messages
 from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
 from uv_sim.scene import Geometry, Scene, SceneError, load_scene
 from uv_sim.solids import signed_distance
+
+log = logging.getLogger(__name__)
 
 
 def geometry_from_markers(markers) -> tuple[Geometry, dict[str, np.ndarray]]:
@@ -45,8 +49,10 @@ def geometry_from_markers(markers) -> tuple[Geometry, dict[str, np.ndarray]]:
 
 def load_run(bag: str | Path) -> dict:
     """What the picture needs, read from a bag."""
-    run: dict = {'traj': [], 'z': [], 'plans': [], 'costmap': None, 'markers': None, 'planner': None,
-                 'collision': False, 'reached_at': None}
+    run: dict = {'traj': [], 'z': [], 'plans': [], 'costmap': None, 'markers': None,
+                 'planner': None,              # the last PlannerStatus
+                 'collision': False, 'reached_at': None,
+                 'dropped_statuses': 0}        # /diagnostics statuses that did not parse
     for m in read_messages(bag, ['/odom', '/plan', '/costmap', '/scene/markers', '/diagnostics']):
         msg = deserialize(m)
         if m.topic == '/odom':
@@ -62,13 +68,17 @@ def load_run(bag: str | Path) -> dict:
             run['markers'] = msg
         else:
             for st in msg.status:
-                vals = {kv.key: kv.value for kv in st.values}
-                if st.name == 'planner':
-                    run['planner'] = vals
-                    if vals.get('state') == 'reached' and run['reached_at'] is None:
-                        run['reached_at'] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                if st.name == 'vehicle_sim' and vals.get('collision') == 'True':
-                    run['collision'] = True
+                try:
+                    if PlannerStatus.is_from(st):
+                        run['planner'] = pl = PlannerStatus.from_diagnostic(st)
+                        if pl.state is NavState.REACHED and run['reached_at'] is None:
+                            run['reached_at'] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                    elif SimulatorStatus.is_from(st) and SimulatorStatus.from_diagnostic(st).collision:
+                        run['collision'] = True
+                except StatusError:
+                    run['dropped_statuses'] += 1
+    if run['dropped_statuses']:
+        log.warning('%s: dropped %d /diagnostics statuses that did not parse', bag, run['dropped_statuses'])
     run['traj'] = np.array(run['traj']).reshape(-1, 4)
     run['z'] = np.array(run['z'], float)
     return run
@@ -115,15 +125,15 @@ def run_metrics(run: dict, geometry: Geometry, goal: np.ndarray, name: str,
                 goal_tolerance_m: float = 0.5) -> dict:
     """The result JSON of ``run_scenario`` from a recorded run (wall time is not in a bag)."""
     m = trajectory_metrics(run['traj'], geometry, goal, goal_tolerance_m, 0.1)
-    pl = run['planner'] or {}
+    pl: PlannerStatus | None = run['planner']
     t_goal = run['reached_at'] if run['reached_at'] is not None else m.time_to_goal_s   # planner's word first
     return {'scene': name, 'reached_goal': t_goal is not None and not run['collision'],
             'collision': run['collision'], 'min_clearance_m': round(m.min_clearance_m, 3),
             'time_to_goal_s': t_goal, 'path_length_m': round(m.path_length_m, 3),
             'sim_time_s': float(run['traj'][-1, 0]) if len(run['traj']) else 0.0, 'wall_time_s': None,
-            'replans': int(pl.get('replans', sum(len(p) > 0 for p in run['plans']))),
-            'planning_ms': {'median': float(pl.get('planning_ms_median', 0.0)),
-                            'max': float(pl.get('planning_ms_max', 0.0))},
+            'replans': pl.replans if pl is not None else sum(len(p) > 0 for p in run['plans']),
+            'planning_ms': {'median': pl.planning_ms_median if pl is not None else 0.0,
+                            'max': pl.planning_ms_max if pl is not None else 0.0},
             '_min_clearance_index': m.min_clearance_index}
 
 

@@ -38,6 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uv_common import cdr
 from uv_common import ros as rc
+from uv_common.status import Level, SimulatorStatus
 from uv_common.transforms import quaternion_from_rpy
 from uv_planning.mounts import Mount, PlanarMount, rotation_matrix_from_rpy
 from uv_sim.dynamics import VehicleModel, VehicleParams
@@ -373,19 +374,22 @@ class VehicleSimNode(rc.GuardedNode):
         msg.range = float(a) if a >= lo else -math.inf
         return msg
 
-    def diagnostic(self, cmd: np.ndarray) -> rc.DiagnosticStatus:
-        """Collision and thruster saturation."""
+    def status(self, cmd: np.ndarray) -> SimulatorStatus:
+        """Collision and thruster saturation (of the command ``cmd`` [rev/min])."""
         sat = bool(np.any(np.abs(cmd) > self.model.params.max_rpm))
         if self.collided:
-            level, text = rc.ERROR, 'collision'
+            level, text = Level.ERROR, 'collision'
         elif sat:
-            level, text = rc.WARN, 'thruster command saturated'
+            level, text = Level.WARN, 'thruster command saturated'
         else:
-            level, text = rc.OK, 'running'
-        return rc.status(self, level, text, collision=self.collided, saturated=sat,
-                         callback_errors=self.callback_errors,
-                         sim_time_s=self.sim_time_s,
-                         rpm=[round(float(v), 1) for v in self.model.state.rpm])
+            level, text = Level.OK, 'running'
+        return SimulatorStatus(level=level, message=text, collision=self.collided, saturated=sat,
+                               callback_errors=self.callback_errors, sim_time_s=self.sim_time_s,
+                               rpm=[round(float(v), 1) for v in self.model.state.rpm])
+
+    def diagnostic(self, cmd: np.ndarray) -> rc.DiagnosticStatus:
+        """:meth:`status` as the DiagnosticStatus of ``/diagnostics``."""
+        return rc.typed_status(self, self.status(cmd))
 
     def scene_markers(self) -> MarkerArray:
         """Ground-truth obstacles (one marker each), start and goal, latched."""
