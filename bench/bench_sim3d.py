@@ -23,8 +23,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault('NUMBA_CACHE_DIR', str(ROOT / '.venv' / 'numba_cache'))
 
+from uv_common.frames import rotation_matrix_from_rpy  # noqa: E402
 from uv_sim.scene import _inside_polygon, parse_scene  # noqa: E402
-from uv_sim.sonar import Sonar, SonarConfig, cast_rays_3d, rotation_enu  # noqa: E402
+from uv_sim.sonar import Sonar, SonarConfig, cast_rays_3d  # noqa: E402
 
 RANGE_M = 20.0
 STEP_M = 0.05
@@ -107,7 +108,7 @@ def main() -> None:
     sonar = Sonar(SonarConfig(h_fov_rad=math.radians(120), v_fov_rad=math.radians(60), h_beams=128, v_beams=32,
                               range_max_m=RANGE_M))
     origin = np.array([0.0, 0.0, -7.0])
-    dirs = sonar.body_dirs @ rotation_enu(0.0, 0.0, 0.0).T
+    dirs = sonar.body_dirs @ rotation_matrix_from_rpy(0.0, 0.0, 0.0).T
     assert len(dirs) == 4096 and scene.solids.count() >= 20
     t0 = time.perf_counter()
     fast = cast_rays_3d(scene.solids, origin, dirs, RANGE_M)

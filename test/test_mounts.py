@@ -1,15 +1,19 @@
-"""Sensor mounts against rotations worked out by hand (REP-103: Rz(yaw) Ry(pitch) Rx(roll))."""
+"""Frames: sensor mounts, rotations and angles against rotations worked out by hand (REP-103:
+Rz(yaw) Ry(pitch) Rx(roll))."""
 
 import math
 
 import numpy as np
 import pytest
 
-from uv_planning.mounts import (
+from uv_common.frames import (
     Mount,
+    quaternion_from_rpy,
     rotation_matrix_from_quaternion,
     rotation_matrix_from_rpy,
     rpy_from_rotation_matrix,
+    wrap_angle,
+    yaw_from_quaternion,
 )
 
 H = math.pi / 2
@@ -102,3 +106,44 @@ def test_bad_input_is_refused():
         Mount('', 'b')
     with pytest.raises(ValueError, match=r'\(N, 3\)'):
         Mount('a', 'b').transform_points(np.zeros((4, 2)))
+
+
+def elementary(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rz(yaw) Ry(pitch) Rx(roll) as the product of the three elementary rotations."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+@pytest.mark.parametrize('rpy', [(0.0, 0.0, 0.0), (0.1, -0.3, 2.9), (-2.0, 1.2, -0.5), (0.4, H, 0.2)])
+def test_rotation_from_rpy_is_the_product_of_the_elementary_rotations(rpy):
+    r = rotation_matrix_from_rpy(*rpy)
+    np.testing.assert_allclose(r, elementary(*rpy), atol=1e-14)
+    np.testing.assert_allclose(rotation_matrix_from_quaternion(*quaternion_from_rpy(*rpy)), r, atol=1e-14)
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-14)
+
+
+def test_a_level_rotation_has_an_exactly_vertical_z_axis():
+    # The 2-D mapper's tilt check of a level fan sees exactly no tilt.
+    assert rotation_matrix_from_rpy(0.0, 0.0, 0.7)[2, 2] == 1.0
+    np.testing.assert_array_equal(rotation_matrix_from_quaternion(0.0, 0.0, 0.0, 1.0), np.eye(3))
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.3, -1.2, 3.1, -3.1])
+def test_yaw_from_quaternion_of_any_roll_and_pitch(yaw):
+    assert yaw_from_quaternion(*quaternion_from_rpy(0.0, 0.0, yaw)) == pytest.approx(yaw, abs=1e-15)
+    assert yaw_from_quaternion(*quaternion_from_rpy(0.2, -0.1, yaw)) == pytest.approx(yaw, abs=1e-12)
+
+
+def test_wrap_angle_scalars_and_arrays():
+    assert wrap_angle(math.pi) == -math.pi and wrap_angle(-math.pi) == -math.pi
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert isinstance(wrap_angle(7.0), float)
+    a = np.array([0.0, 2 * math.pi + 0.5, -2 * math.pi - 0.5, 100.0])
+    got = wrap_angle(a)
+    assert got.shape == a.shape and np.all((got >= -math.pi) & (got < math.pi))
+    np.testing.assert_allclose(np.cos(got), np.cos(a), atol=1e-12)
+    np.testing.assert_allclose(np.sin(got), np.sin(a), atol=1e-12)

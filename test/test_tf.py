@@ -83,8 +83,8 @@ def test_scan_in_radar_link_sees_the_pillar_from_the_mount(ros, tmp_path):
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import LaserScan
 
+    from uv_common.frames import yaw_from_quaternion
     from uv_common.ros import SENSOR
-    from uv_common.transforms import yaw_from_quaternion
     sim_node(ros, tmp_path, radar_mount_xyz=RADAR_XYZ, radar_mount_rpy=RADAR_RPY)
     probe = ros.node('probe')
     odoms, scans = {}, []
@@ -110,7 +110,7 @@ def test_scan_in_radar_link_sees_the_pillar_from_the_mount(ros, tmp_path):
 
 
 def test_tilted_and_upside_down_fans_in_a_2d_scene():
-    from uv_planning.mounts import rotation_matrix_from_rpy
+    from uv_common.frames import rotation_matrix_from_rpy
     from uv_sim.radar import Radar, RadarConfig
     from uv_sim.scene import Geometry
     g = Geometry(circles=np.array([list(PILLAR)]))
@@ -130,7 +130,7 @@ def test_tilted_and_upside_down_fans_in_a_2d_scene():
 
 
 def test_sonar_is_cast_from_its_mount():
-    from uv_planning.mounts import Mount
+    from uv_common.frames import Mount
     from uv_sim.solids import Solids
     from uv_sim.sonar import Sonar, SonarConfig
     # A box whose south face is at y = 6.5 m; the vehicle at the origin faces east, 5 m deep; the sonar is
@@ -256,7 +256,7 @@ def publish_tf_static(ros, transforms):
 
 
 def test_mapper_places_the_pillar_through_the_tf_static_mount(ros):
-    from uv_common.transforms import quaternion_from_rpy
+    from uv_common.frames import quaternion_from_rpy
     reference = mapper_node(ros)
     feed(reference, 'base_link')                                   # identity mount, scans from the centre
     ref = pillar_cells(reference)
@@ -319,7 +319,7 @@ def test_scan_in_an_unknown_frame_is_dropped_with_a_warning_naming_it(ros):
 
 
 def test_tilted_radar_mount_is_refused_with_a_warning(ros):
-    from uv_common.transforms import quaternion_from_rpy
+    from uv_common.frames import quaternion_from_rpy
     logs = rosout_probe(ros)
     publish_tf_static(ros, [('radar_link', RADAR_XYZ, quaternion_from_rpy(0.3, 0.0, 0.0))])
     mapper = mapper_node(ros)
@@ -330,7 +330,7 @@ def test_tilted_radar_mount_is_refused_with_a_warning(ros):
 
 
 def test_mount_table_follows_chains_and_falls_back_to_parameters():
-    from uv_planning.mounts import Mount, MountTable
+    from uv_common.frames import Mount, MountTable
     table = MountTable('base_link', [Mount('base_link', 'radar_link', 9.0)])
     assert table.lookup('base_link').is_identity()
     assert table.lookup('radar_link').x == 9.0                       # parameters while TF has nothing

@@ -27,8 +27,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from uv_common import cdr, config
+from uv_common.frames import yaw_from_quaternion
 from uv_common.status import Status
-from uv_common.transforms import stamp_to_sec, yaw_from_quaternion
+from uv_common.transforms import stamp_to_sec
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)

@@ -13,12 +13,7 @@ tames it.  The first sample has no predecessor and gives D = 0 (no derivative ki
 
 from __future__ import annotations
 
-import math
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle [rad] to [−π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+from uv_common.frames import wrap_angle
 
 
 class DiscretePD:

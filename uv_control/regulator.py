@@ -50,8 +50,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from uv_common.frames import wrap_angle
 from uv_control.mixer import ThrusterCommand, mix
-from uv_control.pd import DiscretePD, wrap_angle
+from uv_control.pd import DiscretePD
 
 
 @dataclass

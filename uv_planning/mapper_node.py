@@ -30,12 +30,12 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from uv_common import ros as rc
+from uv_common.frames import Mount, MountError, MountTable, PlanarMount
 from uv_common.stamp_sync import StampGuard, StampQueue
 from uv_planning.conversions import grid_bytes, grid_to_msg
 from uv_planning.grid import GridSpec, grid_size_problem
 from uv_planning.kernels import warm_kernels
 from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
-from uv_planning.mounts import Mount, MountError, MountTable, PlanarMount
 from uv_planning.voxel_mapping_node import VoxelMapping
 
 MAX_PENDING_SCANS = 50        # scans waiting for odometry (5 s at 10 Hz)

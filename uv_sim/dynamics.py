@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from uv_common.frames import wrap_angle
+
 
 @dataclass
 class VehicleParams:
@@ -189,11 +191,6 @@ class VehicleState:
     def vector(self) -> np.ndarray:
         """All 15 states in one vector."""
         return np.concatenate([self.eta, self.nu, self.rpm])
-
-
-def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap angles [rad] to [−π, π)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 class VehicleModel:

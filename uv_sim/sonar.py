@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from uv_common.frames import rotation_matrix_from_rpy
 from uv_sim.solids import Solids, lipschitz, polygon_signed_distance_2d, seabed_depth_kernel
 
 _EPS = 1e-12
@@ -188,15 +189,6 @@ def cast_rays_3d(solids: Solids, origin_xyz: np.ndarray, dirs_xyz: np.ndarray, r
                        with_solids, with_seabed)
 
 
-def rotation_enu(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Rz(yaw) Ry(pitch) Rx(roll): ``base_link`` (FLU) to ``map`` (ENU) (REP-103)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 @dataclass
 class SonarConfig:
     """Imaging sonar: fields of view [rad], beams across each, tilt of the fan's centre [rad]
@@ -243,7 +235,7 @@ class Sonar:
         in range.  ``mount``: the sonar's (offset [m], 3×3 rotation) in ``base_link``; None = at the origin.
         """
         cfg = self.config
-        rot = rotation_enu(*map(float, rpy))
+        rot = rotation_matrix_from_rpy(*map(float, rpy))
         origin = np.asarray(position_xyz, float)
         if mount is not None:
             offset, mount_rot = mount
@@ -268,5 +260,5 @@ def altitude(solids: Solids, position_xyz: np.ndarray, rpy: np.ndarray, range_ma
     """Altimeter: distance [m] along ``base_link``'s −z to the seabed; ``+inf`` without one in range."""
     if solids.seabed is None:
         return math.inf
-    down = rotation_enu(*map(float, rpy)) @ np.array([0.0, 0.0, -1.0])
+    down = rotation_matrix_from_rpy(*map(float, rpy)) @ np.array([0.0, 0.0, -1.0])
     return float(cast_rays_3d(solids, position_xyz, down[None, :], range_max_m, with_solids=False)[0])

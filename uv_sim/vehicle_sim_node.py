@@ -38,9 +38,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uv_common import cdr
 from uv_common import ros as rc
+from uv_common.frames import Mount, PlanarMount, quaternion_from_rpy, rotation_matrix_from_rpy
 from uv_common.status import Level, SimulatorStatus
-from uv_common.transforms import quaternion_from_rpy
-from uv_planning.mounts import Mount, PlanarMount, rotation_matrix_from_rpy
 from uv_sim.dynamics import VehicleModel, VehicleParams
 from uv_sim.radar import Radar, RadarConfig
 from uv_sim.scene import Scene, SceneError, check_start_clearance, distance, load_scene

@@ -1,9 +1,14 @@
-"""Sensor mounts: where a sensor frame sits in its parent frame (no rclpy).
+"""Frames and geometry in one room (no rclpy): angles, rotations, and the sensor mounts.
+
+Conventions (REP-103): ``map`` is ENU, ``base_link`` FLU; quaternions are (x, y, z, w) as in
+geometry_msgs/Quaternion; roll, pitch, yaw [rad] are the angles of Rz(yaw) Ry(pitch) Rx(roll)
+(tf2's setRPY).  The rotation matrices come from scipy's :class:`~scipy.spatial.transform.Rotation`;
+the scalar conversions the 2-D runs feed on every message (quaternion from roll/pitch/yaw for
+``/odom``, yaw from a quaternion for the regulator and the mapper) stay closed forms, so their
+results are the bits they always were.
 
 A mount is the transform parent ← child of TF (`base_link → radar_link`): a point p given in the
-child frame is ``R @ p + t`` in the parent frame. Rotations are roll, pitch, yaw [rad] of
-Rz(yaw) Ry(pitch) Rx(roll) (REP-103, the convention of tf2's setRPY); quaternions are (x, y, z, w)
-as in geometry_msgs/Quaternion.
+child frame is ``R @ p + t`` in the parent frame.
 """
 
 from __future__ import annotations
@@ -11,22 +16,36 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from uv_common.transforms import quaternion_from_rpy
+A = TypeVar('A', float, np.ndarray)
+
+
+def wrap_angle(a: A) -> A:
+    """An angle [rad] (or an array of them) wrapped to [−π, π)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the rotation Rz(yaw) Ry(pitch) Rx(roll); angles [rad]."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Yaw [rad] of a quaternion (the rotation about z of its Rz Ry Rx angles)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def rotation_matrix_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """3×3 rotation Rz(yaw) Ry(pitch) Rx(roll); angles [rad]."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    """3×3 rotation Rz(yaw) Ry(pitch) Rx(roll); angles [rad] (e.g. ``base_link`` → ``map``)."""
+    return Rotation.from_euler('ZYX', [yaw, pitch, roll]).as_matrix()
 
 
 def rotation_matrix_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
@@ -37,18 +56,15 @@ def rotation_matrix_from_quaternion(x: float, y: float, z: float, w: float) -> n
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(n) or n < 1e-12:
         raise ValueError(f'quaternion ({x}, {y}, {z}, {w}) has no rotation: zero or not finite')
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return Rotation.from_quat([x / n, y / n, z / n, w / n]).as_matrix()
 
 
 def rpy_from_rotation_matrix(r: np.ndarray) -> tuple[float, float, float]:
     """(roll, pitch, yaw) [rad] with Rz(yaw) Ry(pitch) Rx(roll) = ``r``; pitch in [-π/2, π/2].
 
     At pitch = ±π/2 only roll ∓ yaw is defined: roll is then 0 and yaw carries the rotation.
+    (scipy's ``as_euler`` does the same but warns of the gimbal lock each time: a sensor pointing
+    straight down is a mount, not a problem.)
     """
     sp = -float(r[2, 0])
     pitch = math.asin(max(-1.0, min(1.0, sp)))
