@@ -50,35 +50,39 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from uv_common.config import setting
 from uv_common.frames import wrap_angle
+from uv_common.vehicle import THRUSTERS
 from uv_control.mixer import ThrusterCommand, mix
 from uv_control.pd import DiscretePD
 
 
 @dataclass
 class RegulatorConfig:
-    """Gains named as in the paper (RPM per unit error), limits and the vehicle's constants."""
+    """Gains named as in the paper, limits and the vehicle's constants (the node's parameters)."""
 
-    v_max_mps: float = 1.0
-    lookahead_m: float = 1.5
-    arrival_radius_m: float = 0.25       # inside it: brake and hold (the end of eq. 9's slow-down)
-    slowdown_a_per_m: float = 3.0        # a of eq. 9 [1/m]
-    slowdown_b: float = 1.5              # b of eq. 9 [-]
-    surge_kp: float = 40.0       # k_p1 of eq. 5, surge [N / (m/s)]
-    surge_kd: float = 0.0        # k_d1 of eq. 5, surge [N / (m/s²)]
-    depth_kp: float = 20.0       # k_p2 of eq. 6, depth [N / m]
-    depth_kd: float = 30.0       # k_d2 of eq. 6, depth [N / (m/s)]
-    yaw_kp: float = 8.0          # k_p3 of eq. 7, yaw [N·m / rad]
-    yaw_kd: float = 3.0          # k_d3 of eq. 7, yaw [N·m / (rad/s)]
-    derivative_filter_s: float = 0.1
-    max_rpm: float = 2500.0
-    thrust_coeff_n_per_rpm2: float = 3.5e-6
-    net_weight_n: float = -2.0           # W − B; negative = positively buoyant
-    surge_drag_linear: float = 4.03      # −X_u [N/(m/s)]
-    surge_drag_quadratic: float = 18.18  # −X_u|u| [N/(m/s)²]
-
-    thruster_arm_m: float = 0.2          # lateral offset of each horizontal thruster
-    max_depth_rate_mps: float = 0.4      # the depth setpoint moves at most this fast [m/s]
+    v_max_mps: float = setting(1.0, 'V_max of eq. 8 [m/s]', 0.01, 10.0)
+    lookahead_m: float = setting(1.5, 'distance along the path to the point steered at [m]', 0.05, 50.0)
+    arrival_radius_m: float = setting(0.25, 'brake and hold inside this distance of the final point [m] '
+                                      '(the end of eq. 9\'s slow-down)', 0.0, 10.0)
+    slowdown_a_per_m: float = setting(3.0, 'a of eq. 9: sigmoid steepness [1/m]', 0.01, 100.0)
+    slowdown_b: float = setting(1.5, 'b of eq. 9: speed halves at b/a metres from the final point', 0.0, 100.0)
+    surge_kp: float = setting(40.0, 'k_p1 of eq. 5: surge P gain [N/(m/s)]', 0.0, 1e5)
+    surge_kd: float = setting(0.0, 'k_d1 of eq. 5: surge D gain [N/(m/s²)]', 0.0, 1e5)
+    depth_kp: float = setting(20.0, 'k_p2 of eq. 6: depth P gain [N/m]', 0.0, 1e5)
+    depth_kd: float = setting(30.0, 'k_d2 of eq. 6: depth D gain [N/(m/s)]', 0.0, 1e5)
+    yaw_kp: float = setting(8.0, 'k_p3 of eq. 7: yaw P gain [N·m/rad]', 0.0, 1e5)
+    yaw_kd: float = setting(3.0, 'k_d3 of eq. 7: yaw D gain [N·m/(rad/s)]', 0.0, 1e5)
+    derivative_filter_s: float = setting(0.1, 'first-order filter on the D-components [s]; 0 = none', 0.0, 10.0)
+    net_weight_n: float = setting(-2.0, 'W − B [N] (negative = positively buoyant)', -1e5, 1e5)
+    surge_drag_linear: float = setting(4.03, 'surge drag −X_u [N/(m/s)]', 0.0, 1e5)
+    surge_drag_quadratic: float = setting(18.18, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5)
+    max_depth_rate_mps: float = setting(0.4, 'the depth setpoint follows the path at most this fast [m/s]',
+                                        0.01, 10.0)
+    # The thrusters: the vehicle's, shared with the simulator (their parameter rows: ThrusterConfig).
+    max_rpm: float = THRUSTERS.max_rpm
+    thrust_coeff_n_per_rpm2: float = THRUSTERS.thrust_coeff_n_per_rpm2
+    thruster_arm_m: float = THRUSTERS.thruster_arm_m
 
     def hover_rpm(self) -> float:
         """Eq. (6)'s feed-forward: vertical RPM whose thrust cancels W − B (positive = up)."""

@@ -19,6 +19,7 @@ from uv_common import cdr, config
 from uv_common import ros as rc
 from uv_common.messages import read_path
 from uv_common.status import RegulatorState, RegulatorStatus
+from uv_common.vehicle import ThrusterConfig
 from uv_control.mixer import ThrusterCommand
 from uv_control.regulator import (
     PositionPathRegulator,
@@ -29,39 +30,14 @@ from uv_control.regulator import (
 )
 from uv_control.supervision import Command, Decision, SupervisionConfig, Supervisor
 
-C = RegulatorConfig        # the defaults of the regulator's own fields live there, once
-
 PARAMS = [
     rc.Param('control_rate_hz', 20.0, 'regulator rate [Hz]; T of eqs. 5–7 is the measured period',
              1.0, 1000.0),
-    rc.Param('v_max_mps', C.v_max_mps, 'V_max of eq. 8 [m/s]', 0.01, 10.0),
-    rc.Param('lookahead_m', C.lookahead_m, 'distance along the path to the point steered at [m]', 0.05, 50.0),
-    rc.Param('arrival_radius_m', C.arrival_radius_m, 'brake and hold inside this distance of the final '
-             'point [m]', 0.0, 10.0),
-    rc.Param('slowdown_a_per_m', C.slowdown_a_per_m, 'a of eq. 9: sigmoid steepness [1/m]', 0.01, 100.0),
-    rc.Param('slowdown_b', C.slowdown_b, 'b of eq. 9: speed halves at b/a metres from the final point',
-             0.0, 100.0),
-    rc.Param('surge_kp', C.surge_kp, 'k_p1 of eq. 5: surge P gain [N/(m/s)]', 0.0, 1e5),
-    rc.Param('surge_kd', C.surge_kd, 'k_d1 of eq. 5: surge D gain [N/(m/s²)]', 0.0, 1e5),
-    rc.Param('depth_kp', C.depth_kp, 'k_p2 of eq. 6: depth P gain [N/m]', 0.0, 1e5),
-    rc.Param('depth_kd', C.depth_kd, 'k_d2 of eq. 6: depth D gain [N/(m/s)]', 0.0, 1e5),
-    rc.Param('yaw_kp', C.yaw_kp, 'k_p3 of eq. 7: yaw P gain [N·m/rad]', 0.0, 1e5),
-    rc.Param('yaw_kd', C.yaw_kd, 'k_d3 of eq. 7: yaw D gain [N·m/(rad/s)]', 0.0, 1e5),
-    rc.Param('derivative_filter_s', C.derivative_filter_s, 'first-order filter on the D-components [s]; '
-             '0 = none', 0.0, 10.0),
     rc.Param('depth_m', 2.0, 'depth held before the first path and when a path has no depth [m]',
              0.0, 11000.0),
     rc.Param('use_path_depth', True, 'hold the depth of the path at the lookahead point (z = −depth)'),
-    rc.Param('max_rpm', C.max_rpm, 'thruster limit [rev/min]', 1.0, 1e5),
-    rc.Param('thrust_coeff_n_per_rpm2', C.thrust_coeff_n_per_rpm2, 'b in thrust = b n |n| [N/rpm²]',
-             1e-12, 1.0),
-    rc.Param('net_weight_n', C.net_weight_n, 'W − B [N] (negative = positively buoyant)', -1e5, 1e5),
-    rc.Param('surge_drag_linear', C.surge_drag_linear, 'surge drag −X_u [N/(m/s)]', 0.0, 1e5),
-    rc.Param('surge_drag_quadratic', C.surge_drag_quadratic, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5),
-    rc.Param('thruster_arm_m', C.thruster_arm_m, 'lateral offset of each horizontal thruster [m]',
-             0.01, 10.0),
-    rc.Param('max_depth_rate_mps', C.max_depth_rate_mps, 'the depth setpoint follows the path at most '
-             'this fast [m/s]', 0.01, 10.0),
+    *rc.param_rows(RegulatorConfig),
+    *rc.param_rows(ThrusterConfig),
     *rc.param_rows(SupervisionConfig),
 ]
 

@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from uv_common.frames import wrap_angle
+from uv_common.vehicle import THRUSTERS
 
 
 @dataclass
@@ -47,10 +48,10 @@ class VehicleParams:
     added_mass: tuple[float, ...] = (5.5, 12.7, 14.57, 0.12, 0.12, 0.12)   # −X_u̇ … −N_ṙ
     linear_damping: tuple[float, ...] = (4.03, 6.22, 5.18, 0.07, 0.07, 0.07)  # −X_u … −N_r
     quadratic_damping: tuple[float, ...] = (18.18, 21.66, 36.99, 1.55, 1.55, 1.55)  # −X_u|u| …
-    thrust_coeff_n_per_rpm2: float = 3.5e-6      # b in thrust = b n |n|
-    max_rpm: float = 2500.0
+    thrust_coeff_n_per_rpm2: float = THRUSTERS.thrust_coeff_n_per_rpm2      # b in thrust = b n |n|
+    max_rpm: float = THRUSTERS.max_rpm
     thruster_time_constant_s: float = 0.1
-    arm_m: float = 0.2                           # lateral offset of each horizontal thruster
+    arm_m: float = THRUSTERS.thruster_arm_m      # lateral offset of each horizontal thruster
 
     @property
     def weight_n(self) -> float:

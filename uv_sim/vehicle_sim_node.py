@@ -40,6 +40,7 @@ from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.frames import Mount, PlanarMount, quaternion_from_rpy, rotation_matrix_from_rpy
 from uv_common.status import Level, SimulatorStatus
+from uv_common.vehicle import ThrusterConfig
 from uv_sim.dynamics import VehicleModel, VehicleParams
 from uv_sim.radar import Radar, RadarConfig
 from uv_sim.scene import Scene, SceneError, check_start_clearance, distance, load_scene
@@ -51,6 +52,8 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabilit
 #: /tf_static as tf2_ros's StaticTransformBroadcaster offers it: reliable, transient local, depth 1.
 TF_STATIC_QOS = rc.LATCHED
 RADAR_FRAME, SONAR_FRAME = 'radar_link', 'sonar_link'
+
+V = VehicleParams            # the vehicle's defaults live there (its thrusters': ThrusterConfig)
 
 _PARAMS = [
     rc.Param('scene_file', '', 'scene YAML file (interfaces.md); required'),
@@ -82,12 +85,11 @@ _PARAMS = [
     rc.Param('current_y_mps', 0.0, 'ocean current, north [m/s] in map', -5.0, 5.0),
     rc.Param('force_noise_sigma_n', 0.0, 'random force disturbance σ per axis [N]', 0.0, 100.0),
     rc.Param('noise_seed', 0, 'seed of the force disturbance', 0, 2**31 - 1),
-    rc.Param('mass_kg', 11.5, 'mass [kg]', 0.1, 10000.0),
-    rc.Param('buoyancy_n', 114.8, 'buoyancy [N]', 0.0, 1e6),
-    rc.Param('thrust_coeff_n_per_rpm2', 3.5e-6, 'b in thrust = b n |n| [N/rpm²]', 1e-12, 1.0),
-    rc.Param('max_rpm', 2500.0, 'thruster saturation [rev/min]', 1.0, 1e5),
-    rc.Param('thruster_time_constant_s', 0.1, 'first-order thruster lag (eq. 3) [s]', 1e-3, 10.0),
-    rc.Param('thruster_arm_m', 0.2, 'lateral offset of each horizontal thruster [m]', 0.01, 10.0),
+    rc.Param('mass_kg', V.mass_kg, 'mass [kg]', 0.1, 10000.0),
+    rc.Param('buoyancy_n', V.buoyancy_n, 'buoyancy [N]', 0.0, 1e6),
+    *rc.param_rows(ThrusterConfig),
+    rc.Param('thruster_time_constant_s', V.thruster_time_constant_s, 'first-order thruster lag (eq. 3) [s]',
+             1e-3, 10.0),
     rc.Param('sonar_enabled', False, '3-D imaging sonar on /sonar/points (PointCloud2, sonar_link)'),
     rc.Param('sonar_mount_xyz', [0.0, 0.0, 0.0], 'sonar_link in base_link: offsets x, y, z [m]'),
     rc.Param('sonar_mount_rpy', [0.0, 0.0, 0.0], 'sonar_link in base_link: roll, pitch, yaw [rad] '
