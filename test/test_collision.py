@@ -58,7 +58,7 @@ def drive_into_the_wall(ros, tmp_path, behaviour: str):
     h.create_subscription(Odometry, '/odom', lambda m: odom.append(
         (stamp_s(m.header.stamp), m.pose.pose.position.x, m.twist.twist.linear.x)), 1000)
     h.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
-        s for s in m.status if s.name == 'vehicle_sim'), RELIABLE_10)
+        s for s in m.status if SimulatorStatus.is_from(s)), RELIABLE_10)
     assert ros.spin_until(lambda: rpm.get_subscription_count() and odom, 10)
     start_x = odom[-1][1]
     rpm.publish(Float64MultiArray(data=[2500.0, 0.0, 2500.0]))

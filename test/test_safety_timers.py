@@ -173,7 +173,7 @@ class PlannerRig:
         h.create_subscription(Path, '/plan', lambda m: self.plans.append((time.monotonic(), m)), 10)
         h.create_subscription(Path, '/local_plan', lambda m: self.local.append((time.monotonic(), m)), 10)
         h.create_subscription(DiagnosticArray, '/diagnostics', lambda m: self.diags.extend(
-            (time.monotonic(), s) for s in m.status if s.name == 'planner'), RELIABLE_10)
+            (time.monotonic(), s) for s in m.status if PlannerStatus.is_from(s)), RELIABLE_10)
         assert ros.spin_until(lambda: all(p.get_subscription_count() for p in (
             self.cost_pub, self.odom_pub, self.goal_pub)) and h.count_publishers('/plan')
             and h.count_publishers('/local_plan'), 5)
