@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from uv_sim.scene import Geometry
+from uv_sim.scene import Geometry, Scene, distance
 from uv_sim.solids import Solids
 from uv_sim.sonar import cast_rays_3d
 
@@ -155,3 +155,56 @@ class Radar:
             r = r + self._rng.normal(0.0, cfg.noise_sigma_m, r.shape)
         r = np.where(r > cfg.range_max_m, np.inf, r)
         return np.where(r < cfg.range_min_m, -np.inf, r)
+
+
+class PlanarWorld:
+    """A 2-D scene as the simulator's hull and radar meet it: the obstacles are vertical prisms, so
+    only x, y [m] count (the fan is cast as it always was).
+    """
+
+    def __init__(self, geometry: Geometry) -> None:
+        self.geometry = geometry
+
+    def point(self, pos_xyz: np.ndarray) -> np.ndarray:
+        """The coordinates the clearance depends on: x, y [m]."""
+        return pos_xyz[:2]
+
+    def clearance_m(self, pos_xyz: np.ndarray) -> float:
+        """Distance [m] from an ENU position to the nearest obstacle."""
+        return float(distance(self.geometry, pos_xyz[:2])[0])
+
+    def level_fan(self, radar: Radar, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> np.ndarray:
+        """A level sweep from the sensor's pose (x, y, z [m] ENU, yaw [rad])."""
+        return radar.scan(self.geometry, x_m, y_m, yaw_rad)
+
+    def rotated_fan(self, radar: Radar, origin_xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """A sweep of a fan with any orientation (``rotation``: sensor → map)."""
+        return radar.scan_rotated(self.geometry, origin_xyz[:2], rotation)
+
+
+class SolidWorld:
+    """A 3-D scene as the simulator's hull and radar meet it: solids and seabed, x, y, z [m] count."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+
+    def point(self, pos_xyz: np.ndarray) -> np.ndarray:
+        """The coordinates the clearance depends on: x, y, z [m]."""
+        return pos_xyz
+
+    def clearance_m(self, pos_xyz: np.ndarray) -> float:
+        """Distance [m] from an ENU position to the nearest solid or the seabed."""
+        return float(self.scene.distance_3d(pos_xyz)[0])
+
+    def level_fan(self, radar: Radar, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> np.ndarray:
+        """A horizontal sweep at the sensor's pose (x, y, z [m] ENU, yaw [rad])."""
+        return radar.scan_3d(self.scene.solids, x_m, y_m, z_m, yaw_rad)
+
+    def rotated_fan(self, radar: Radar, origin_xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """A sweep of a fan with any orientation (``rotation``: sensor → map)."""
+        return radar.scan_3d_rotated(self.scene.solids, origin_xyz, rotation)
+
+
+def world_of(scene: Scene) -> PlanarWorld | SolidWorld:
+    """What the simulator's hull and radar meet in ``scene``: the dimension chosen here, once."""
+    return SolidWorld(scene) if scene.is_3d else PlanarWorld(scene.geometry)

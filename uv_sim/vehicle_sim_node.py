@@ -42,8 +42,8 @@ from uv_common.frames import Mount, PlanarMount, quaternion_from_rpy, rotation_m
 from uv_common.status import Level, SimulatorStatus
 from uv_common.vehicle import ThrusterConfig
 from uv_sim.dynamics import VehicleModel, VehicleParams
-from uv_sim.radar import Radar, RadarConfig
-from uv_sim.scene import Scene, SceneError, check_start_clearance, distance, load_scene
+from uv_sim.radar import Radar, RadarConfig, world_of
+from uv_sim.scene import Scene, SceneError, check_start_clearance, load_scene
 from uv_sim.sonar import Sonar, SonarConfig, altitude
 
 #: /tf as tf2_ros's TransformBroadcaster offers it: reliable, volatile, depth 100.
@@ -122,7 +122,7 @@ class VehicleSimNode(rc.GuardedNode):
         p = rc.parameter_values(self, PARAMS)
         self.p = p
         self.scene: Scene = load_scene(p['scene_file'])
-        self.is_3d = self.scene.is_3d                      # the scene does not change
+        self.world = world_of(self.scene)                  # 2-D or 3-D, chosen once: the scene does not change
         check_start_clearance(self.scene, p['vehicle_radius_m'])
         for pre in ('sonar', 'altimeter'):
             if p[f'{pre}_range_min_m'] >= p[f'{pre}_range_max_m']:
@@ -271,14 +271,13 @@ class VehicleSimNode(rc.GuardedNode):
         """
         if pos is None:
             pos, _ = self.model.pose_enu()
-        here = pos if self.is_3d else pos[:2]
+        here = self.world.point(pos)
         # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
         p_eval, d_eval = self.last_distance
         if len(p_eval) == len(here) and \
                 d_eval - float(np.linalg.norm(here - p_eval)) > self.p['vehicle_radius_m'] + 0.05:
             return
-        d = (float(self.scene.distance_3d(pos)[0]) if self.is_3d
-             else float(distance(self.scene.geometry, pos[:2])[0]))
+        d = self.world.clearance_m(pos)
         self.last_distance = (here.copy(), d)
         if d < self.p['vehicle_radius_m'] and not self.collided:
             self.collided = True
@@ -343,15 +342,10 @@ class VehicleSimNode(rc.GuardedNode):
         m = self.radar_mount
         if (m.roll, m.pitch) == (0.0, 0.0):                     # a level mount: the fan as it always was
             x, y, yaw = PlanarMount(m.x, m.y, m.yaw).sensor_pose(pos[0], pos[1], rpy[2])
-            if self.scene.is_3d:
-                return self.radar.scan_3d(self.scene.solids, x, y, pos[2] + m.z, yaw)
-            return self.radar.scan(self.scene.geometry, x, y, yaw)
+            return self.world.level_fan(self.radar, x, y, pos[2] + m.z, yaw)
         turn = rotation_matrix_from_rpy(0.0, 0.0, float(rpy[2]))
         origin = pos + turn @ m.translation()
-        rot = turn @ m.rotation_matrix()
-        if self.scene.is_3d:
-            return self.radar.scan_3d_rotated(self.scene.solids, origin, rot)
-        return self.radar.scan_rotated(self.scene.geometry, origin[:2], rot)
+        return self.world.rotated_fan(self.radar, origin, turn @ m.rotation_matrix())
 
     def sonar_cloud(self) -> PointCloud2:
         """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned beam."""
