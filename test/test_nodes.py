@@ -158,7 +158,7 @@ def test_malformed_rpm_command_is_dropped(ros):
     node = sim_node(ros)
     node.on_rpm(Float64MultiArray(data=[1.0, float('nan'), 2.0]))
     node.on_rpm(Float64MultiArray(data=[1.0, 2.0]))
-    assert np.all(node.cmd == 0.0)
+    assert np.all(node.sim.cmd == 0.0)
 
 
 def make_scan(ranges, frame='base_link', stamp=(1, 0)):

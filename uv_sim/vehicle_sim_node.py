@@ -7,10 +7,13 @@ Subscribes ``/thrusters/rpm``; publishes ``/odom``, ``/tf`` (``map → base_link
 also ``/sonar/points`` (PointCloud2 in ``sonar_link``) and with ``altimeter_enabled`` ``/altitude``
 (Range, ``base_link``).
 
-Each sensor is simulated where its mount puts it: rays start at the mount's origin and point along
-its axes.  The radar's fan is held level against the vehicle's own roll and pitch (as the 2-D mapper
-assumes), so only the vehicle's yaw and the mount's own angles turn it; the sonar turns with the
-whole vehicle.  The default mounts are the identity, which leaves every 2-D result as it was.
+The behaviour (the physics tick, the command timeout, the collision check, the sensors' schedule)
+is :class:`uv_sim.simulator.Simulator`; this node feeds it the commands, steps it on its timer and
+publishes what each step says.  Each sensor is simulated where its mount puts it: rays start at
+the mount's origin and point along its axes.  The radar's fan is held level against the vehicle's
+own roll and pitch (as the 2-D mapper assumes), so only the vehicle's yaw and the mount's own
+angles turn it; the sonar turns with the whole vehicle.  The default mounts are the identity,
+which leaves every 2-D result as it was.
 
 Every parameter is read once at start-up, so every one is declared read-only: a runtime
 ``ros2 param set`` is refused with a reason instead of being accepted and ignored.  In a 3-D scene
@@ -38,13 +41,13 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uv_common import cdr
 from uv_common import ros as rc
-from uv_common.frames import Mount, PlanarMount, quaternion_from_rpy, rotation_matrix_from_rpy
-from uv_common.status import Level, SimulatorStatus
+from uv_common.frames import Mount
 from uv_common.vehicle import ThrusterConfig
 from uv_sim.dynamics import VehicleModel, VehicleParams
-from uv_sim.radar import Radar, RadarConfig, world_of
+from uv_sim.radar import Radar, RadarConfig
 from uv_sim.scene import Scene, SceneError, check_start_clearance, load_scene
-from uv_sim.sonar import Sonar, SonarConfig, altitude
+from uv_sim.simulator import Output, SimConfig, Simulator
+from uv_sim.sonar import Sonar, SonarConfig
 
 #: /tf as tf2_ros's TransformBroadcaster offers it: reliable, volatile, depth 100.
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
@@ -122,7 +125,6 @@ class VehicleSimNode(rc.GuardedNode):
         p = rc.parameter_values(self, PARAMS)
         self.p = p
         self.scene: Scene = load_scene(p['scene_file'])
-        self.world = world_of(self.scene)                  # 2-D or 3-D, chosen once: the scene does not change
         check_start_clearance(self.scene, p['vehicle_radius_m'])
         for pre in ('sonar', 'altimeter'):
             if p[f'{pre}_range_min_m'] >= p[f'{pre}_range_max_m']:
@@ -133,32 +135,29 @@ class VehicleSimNode(rc.GuardedNode):
                            max_rpm=p['max_rpm'], thruster_time_constant_s=p['thruster_time_constant_s'],
                            arm_m=p['thruster_arm_m'])
         # The current is given in ENU (map); the model wants NED.
-        self.model = VehicleModel(vp, (p['current_y_mps'], p['current_x_mps'], 0.0),
-                                  p['force_noise_sigma_n'], p['noise_seed'])
+        model = VehicleModel(vp, (p['current_y_mps'], p['current_x_mps'], 0.0),
+                             p['force_noise_sigma_n'], p['noise_seed'])
         s = self.scene.start
-        self.model.set_pose_enu(s.x, s.y, -s.depth, s.yaw)
+        model.set_pose_enu(s.x, s.y, -s.depth, s.yaw)
         self.radar_mount = Mount.from_xyz_rpy('base_link', RADAR_FRAME, p['radar_mount_xyz'], p['radar_mount_rpy'])
         self.sonar_mount = Mount.from_xyz_rpy('base_link', SONAR_FRAME, p['sonar_mount_xyz'], p['sonar_mount_rpy'])
-        self.radar = Radar(RadarConfig(beams=p['radar_beams'], fov_rad=math.radians(p['radar_fov_deg']),
-                                       range_min_m=p['radar_range_min_m'],
-                                       range_max_m=p['radar_range_max_m'],
-                                       noise_sigma_m=p['radar_noise_sigma_m'], seed=p['radar_seed']))
-        self.sonar = Sonar(SonarConfig(
+        radar = Radar(RadarConfig(beams=p['radar_beams'], fov_rad=math.radians(p['radar_fov_deg']),
+                                  range_min_m=p['radar_range_min_m'], range_max_m=p['radar_range_max_m'],
+                                  noise_sigma_m=p['radar_noise_sigma_m'], seed=p['radar_seed']))
+        sonar = Sonar(SonarConfig(
             h_fov_rad=math.radians(p['sonar_h_fov_deg']), v_fov_rad=math.radians(p['sonar_v_fov_deg']),
             h_beams=p['sonar_h_beams'], v_beams=p['sonar_v_beams'], tilt_rad=math.radians(p['sonar_tilt_deg']),
             range_min_m=p['sonar_range_min_m'], range_max_m=p['sonar_range_max_m'],
             noise_sigma_m=p['sonar_noise_sigma_m'], seed=p['sonar_seed'])) if p['sonar_enabled'] else None
-        self.next_sonar_s = 0.0
-        self.next_altitude_s = 0.0
-        self.tick_s = 1.0 / p['odom_rate_hz']
-        self.substeps = max(int(round(self.tick_s / p['dt_s'])), 1)
-        self.sim_time_s = 0.0
-        self.cmd = np.zeros(3)
-        self.cmd_time_s = -math.inf
-        self.next_scan_s = 0.0
-        self.next_diag_s = 0.0
-        self.collided = False
-        self.last_distance = (np.zeros(2), -math.inf)       # (where, distance [m]) last evaluated
+        tick_s = 1.0 / p['odom_rate_hz']
+        cfg = SimConfig(tick_s=tick_s, substeps=max(int(round(tick_s / p['dt_s'])), 1),
+                        command_timeout_s=p['command_timeout_s'], vehicle_radius_m=p['vehicle_radius_m'],
+                        collision_behavior=p['collision_behavior'], radar_rate_hz=p['radar_rate_hz'],
+                        sonar_rate_hz=p['sonar_rate_hz'] if sonar is not None else None,
+                        altimeter_rate_hz=p['altimeter_rate_hz'] if p['altimeter_enabled'] else None,
+                        altimeter_range_max_m=p['altimeter_range_max_m'], owns_time=p['publish_clock'])
+        self.sim = Simulator(self.scene, model, radar, cfg, self.radar_mount, sonar, self.sonar_mount)
+        self.tick_s = tick_s
 
         self.odom_pub = self.create_publisher(Odometry, '/odom', rc.RELIABLE_10)
         self.tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS) if p['publish_tf'] else None
@@ -167,7 +166,7 @@ class VehicleSimNode(rc.GuardedNode):
         self.marker_pub = self.create_publisher(MarkerArray, '/scene/markers', rc.LATCHED)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10) if p['publish_clock'] else None
-        self.sonar_pub = self.create_publisher(PointCloud2, '/sonar/points', rc.SENSOR) if self.sonar else None
+        self.sonar_pub = self.create_publisher(PointCloud2, '/sonar/points', rc.SENSOR) if self.sim.sonar else None
         self.altitude_pub = (self.create_publisher(Range, '/altitude', rc.SENSOR) if p['altimeter_enabled']
                              else None)
         self.create_subscription(Float64MultiArray, '/thrusters/rpm', self.on_rpm, rc.RELIABLE_1)
@@ -196,14 +195,18 @@ class VehicleSimNode(rc.GuardedNode):
             self.get_logger().warning(f'dropping /thrusters/rpm: need 3 finite values, got {data}',
                                       throttle_duration_sec=5.0)
             return
-        self.cmd = np.asarray(data, float)
-        self.cmd_time_s = self.now_s()
+        self.sim.command(np.asarray(data, float), self.now_s())
 
     def now_s(self) -> float:
         """Simulation time [s]: our own when owning time, else the node clock."""
         if self.clock_pub is not None:
-            return self.sim_time_s
+            return self.sim.time_s
         return self.get_clock().now().nanoseconds * 1e-9
+
+    @property
+    def sim_time_s(self) -> float:
+        """The simulator's time [s]."""
+        return self.sim.time_s
 
     # ---- the physics tick -------------------------------------------------------------------
 
@@ -211,36 +214,29 @@ class VehicleSimNode(rc.GuardedNode):
         """Advance one tick, then publish clock, odometry and (when due) scan and diagnostics."""
         if self.waiting_for_subscribers():
             return
-        now = self.now_s()
-        if self.clock_pub is None and self.sim_time_s == 0.0:     # following the node clock: start there
-            self.sim_time_s = now
-            self.next_scan_s = self.next_sonar_s = self.next_altitude_s = self.next_diag_s = now
-        cmd = self.cmd if now - self.cmd_time_s <= self.p['command_timeout_s'] else np.zeros(3)
-        if not (self.collided and self.p['collision_behavior'] == 'stop'):
-            self.model.step_many(cmd, self.tick_s / self.substeps, self.substeps)
-        self.sim_time_s += self.tick_s
+        step = self.sim.step(self.now_s())
         sec, nanosec = self.stamp_parts()
         if self.clock_pub is not None:
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
-        pos, rpy = self.model.pose_enu()
-        self.check_collision(pos)
-        pose, twist = self.odometry_fields(pos, rpy)
-        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', pose, twist))
+        if step.collision is not None:
+            x, y, z = step.collision.position
+            self.get_logger().error(
+                f'collision at ({x:.2f}, {y:.2f}, depth {-z:.2f}): {step.collision.distance_m:.2f} m from an '
+                f'obstacle, hull radius {self.p["vehicle_radius_m"]:g} m; vehicle ' +
+                ('stopped' if self.p['collision_behavior'] == 'stop' else 'continues'))
+            self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.sim.cmd)]))
+        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist))
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():    # volatile: none missed
             self.tf_pub.publish(cdr.tf_message_bytes(
-                (cdr.TransformFields(sec, nanosec, 'map', 'base_link', pose[:3], pose[3:]),)))
-        if self.sim_time_s >= self.next_scan_s:
-            self.next_scan_s += 1.0 / self.p['radar_rate_hz']
+                (cdr.TransformFields(sec, nanosec, 'map', 'base_link', step.pose[:3], step.pose[3:]),)))
+        if Output.SCAN in step.due:
             self.scan_pub.publish(self.laser_scan())
-        if self.sonar_pub is not None and self.sim_time_s >= self.next_sonar_s:
-            self.next_sonar_s += 1.0 / self.p['sonar_rate_hz']
+        if Output.SONAR in step.due:
             self.sonar_pub.publish(self.sonar_cloud())
-        if self.altitude_pub is not None and self.sim_time_s >= self.next_altitude_s:
-            self.next_altitude_s += 1.0 / self.p['altimeter_rate_hz']
+        if Output.ALTITUDE in step.due:
             self.altitude_pub.publish(self.altitude_range())
-        if self.sim_time_s >= self.next_diag_s:
-            self.next_diag_s += 1.0
-            self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(cmd)]))
+        if Output.DIAGNOSTICS in step.due:
+            self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(step.command_rpm)]))
 
     def waiting_for_subscribers(self) -> bool:
         """True while owned time is held for ``wait_for_subscribers`` (logged once)."""
@@ -265,101 +261,30 @@ class VehicleSimNode(rc.GuardedNode):
         ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
         return divmod(ns, 1_000_000_000)
 
-    def check_collision(self, pos: np.ndarray | None = None) -> None:
-        """Distance from the true position (ENU [m], the model's when not given) to the geometry;
-        a collision is logged once.
-        """
-        if pos is None:
-            pos, _ = self.model.pose_enu()
-        here = self.world.point(pos)
-        # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
-        p_eval, d_eval = self.last_distance
-        if len(p_eval) == len(here) and \
-                d_eval - float(np.linalg.norm(here - p_eval)) > self.p['vehicle_radius_m'] + 0.05:
-            return
-        d = self.world.clearance_m(pos)
-        self.last_distance = (here.copy(), d)
-        if d < self.p['vehicle_radius_m'] and not self.collided:
-            self.collided = True
-            self.get_logger().error(
-                f'collision at ({pos[0]:.2f}, {pos[1]:.2f}, depth {-pos[2]:.2f}): {d:.2f} m from an obstacle, '
-                f'hull radius '
-                f'{self.p["vehicle_radius_m"]:g} m; vehicle ' +
-                ('stopped' if self.p['collision_behavior'] == 'stop' else 'continues'))
-            self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.cmd)]))
-            if self.p['collision_behavior'] == 'stop':
-                self.model.state.nu[:] = 0.0
-
-    # ---- outputs ----------------------------------------------------------------------------
-
-    def odometry_fields(self, pos: np.ndarray | None = None, rpy: np.ndarray | None = None
-                        ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """What :meth:`odometry` holds: pose (x, y, z [m] in ``map``, quaternion x, y, z, w) and
-        body twist (linear [m/s], angular [rad/s] in ``base_link``); the model's pose unless
-        ``pos``, ``rpy`` (ENU [m], roll, pitch, yaw [rad]) are given.
-        """
-        if pos is None or rpy is None:
-            pos, rpy = self.model.pose_enu()
-        tw = self.model.twist_flu()
-        return (*map(float, pos), *quaternion_from_rpy(*map(float, rpy))), tuple(map(float, tw))
-
-    def odometry(self) -> Odometry:
-        """Pose in ``map`` and body twist in ``base_link`` (REP-103/105)."""
-        pos, rpy = self.model.pose_enu()
-        tw = self.model.twist_flu()
-        msg = Odometry()
-        msg.header.stamp = self.stamp()
-        msg.header.frame_id = 'map'
-        msg.child_frame_id = 'base_link'
-        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = map(float, pos)
-        q = quaternion_from_rpy(*map(float, rpy))
-        o = msg.pose.pose.orientation
-        o.x, o.y, o.z, o.w = q
-        t = msg.twist.twist
-        t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = map(float, tw)
-        return msg
-
     def laser_scan(self) -> LaserScan:
         """One radar sweep in ``radar_link`` (REP-117 ranges)."""
-        cfg = self.radar.config
+        radar = self.sim.radar
+        cfg = radar.config
         msg = LaserScan()
         msg.header.stamp = self.stamp()
         msg.header.frame_id = RADAR_FRAME
-        msg.angle_min = float(self.radar.angle_min_rad)
-        msg.angle_max = float(self.radar.angle_max_rad)
-        msg.angle_increment = float(self.radar.angle_increment_rad)
+        msg.angle_min = float(radar.angle_min_rad)
+        msg.angle_max = float(radar.angle_max_rad)
+        msg.angle_increment = float(radar.angle_increment_rad)
         msg.scan_time = 1.0 / self.p['radar_rate_hz']
         msg.range_min = cfg.range_min_m
         msg.range_max = cfg.range_max_m
-        msg.ranges = array.array('f', np.ascontiguousarray(self.radar_ranges(), np.float32).tobytes())
+        msg.ranges = array.array('f', np.ascontiguousarray(self.sim.radar_ranges(), np.float32).tobytes())
         return msg
-
-    def radar_ranges(self) -> np.ndarray:
-        """One sweep's ranges [m] cast from the radar's mount: level fan (held against the vehicle's
-        roll and pitch) turned by the vehicle's yaw and the mount.
-        """
-        pos, rpy = self.model.pose_enu()
-        m = self.radar_mount
-        if (m.roll, m.pitch) == (0.0, 0.0):                     # a level mount: the fan as it always was
-            x, y, yaw = PlanarMount(m.x, m.y, m.yaw).sensor_pose(pos[0], pos[1], rpy[2])
-            return self.world.level_fan(self.radar, x, y, pos[2] + m.z, yaw)
-        turn = rotation_matrix_from_rpy(0.0, 0.0, float(rpy[2]))
-        origin = pos + turn @ m.translation()
-        return self.world.rotated_fan(self.radar, origin, turn @ m.rotation_matrix())
 
     def sonar_cloud(self) -> PointCloud2:
         """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned beam."""
-        pos, rpy = self.model.pose_enu()
-        m = self.sonar_mount
-        mount = None if m.is_identity() else (m.translation(), m.rotation_matrix())
-        pts = self.sonar.points(self.scene.solids, pos, rpy, mount)
-        return point_cloud(pts, self.stamp(), SONAR_FRAME, ('x', 'y', 'z', 'range'))
+        return point_cloud(self.sim.sonar_points(), self.stamp(), SONAR_FRAME, ('x', 'y', 'z', 'range'))
 
     def altitude_range(self) -> Range:
         """Altimeter reading: straight down to the seabed, ``+inf`` without one in range (REP-117)."""
-        pos, rpy = self.model.pose_enu()
         lo, hi = self.p['altimeter_range_min_m'], self.p['altimeter_range_max_m']
-        a = altitude(self.scene.solids, pos, rpy, hi)
+        a = self.sim.altitude_m()
         msg = Range()
         msg.header.stamp = self.stamp()
         msg.header.frame_id = 'base_link'
@@ -369,22 +294,9 @@ class VehicleSimNode(rc.GuardedNode):
         msg.range = float(a) if a >= lo else -math.inf
         return msg
 
-    def status(self, cmd: np.ndarray) -> SimulatorStatus:
-        """Collision and thruster saturation (of the command ``cmd`` [rev/min])."""
-        sat = bool(np.any(np.abs(cmd) > self.model.params.max_rpm))
-        if self.collided:
-            level, text = Level.ERROR, 'collision'
-        elif sat:
-            level, text = Level.WARN, 'thruster command saturated'
-        else:
-            level, text = Level.OK, 'running'
-        return SimulatorStatus(level=level, message=text, collision=self.collided, saturated=sat,
-                               callback_errors=self.callback_errors, sim_time_s=self.sim_time_s,
-                               rpm=[round(float(v), 1) for v in self.model.state.rpm])
-
     def diagnostic(self, cmd: np.ndarray) -> rc.DiagnosticStatus:
-        """:meth:`status` as the DiagnosticStatus of ``/diagnostics``."""
-        return rc.typed_status(self, self.status(cmd))
+        """The simulator's status (of the command ``cmd`` [rev/min]) as a ``/diagnostics`` DiagnosticStatus."""
+        return rc.typed_status(self, self.sim.status(cmd, self.callback_errors))
 
     def scene_markers(self) -> MarkerArray:
         """Ground-truth obstacles (one marker each), start and goal, latched."""
