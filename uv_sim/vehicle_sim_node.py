@@ -56,7 +56,9 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabilit
 TF_STATIC_QOS = rc.LATCHED
 RADAR_FRAME, SONAR_FRAME = 'radar_link', 'sonar_link'
 
-V = VehicleParams            # the vehicle's defaults live there (its thrusters': ThrusterConfig)
+# Defaults that the algorithm's config classes own (the thrusters': ThrusterConfig); angles there are
+# in rad, here in deg, and the parameters' noise defaults are the node's own.
+V, R, S = VehicleParams, RadarConfig, SonarConfig
 
 _PARAMS = [
     rc.Param('scene_file', '', 'scene YAML file (interfaces.md); required'),
@@ -77,13 +79,13 @@ _PARAMS = [
     rc.Param('radar_mount_xyz', [0.0, 0.0, 0.0], 'radar_link in base_link: offsets x, y, z [m]'),
     rc.Param('radar_mount_rpy', [0.0, 0.0, 0.0], 'radar_link in base_link: roll, pitch, yaw [rad] '
              '(Rz Ry Rx, as tf2 setRPY)'),
-    rc.Param('radar_beams', 360, 'beams per sweep', 1, 10000),
+    rc.Param('radar_beams', R.beams, 'beams per sweep', 1, 10000),
     rc.Param('radar_fov_deg', 360.0, 'field of view [deg]', 1.0, 360.0),
-    rc.Param('radar_range_min_m', 0.1, 'minimum range [m]', 0.0, 100.0),
-    rc.Param('radar_range_max_m', 10.0, 'maximum range [m]', 0.1, 1000.0),
+    rc.Param('radar_range_min_m', R.range_min_m, 'minimum range [m]', 0.0, 100.0),
+    rc.Param('radar_range_max_m', R.range_max_m, 'maximum range [m]', 0.1, 1000.0),
     rc.Param('radar_rate_hz', 10.0, 'sweeps per second [Hz]', 0.1, 100.0),
     rc.Param('radar_noise_sigma_m', 0.01, 'range noise σ [m]', 0.0, 10.0),
-    rc.Param('radar_seed', 0, 'seed of the range noise', 0, 2**31 - 1),
+    rc.Param('radar_seed', R.seed, 'seed of the range noise', 0, 2**31 - 1),
     rc.Param('current_x_mps', 0.0, 'ocean current, east [m/s] in map', -5.0, 5.0),
     rc.Param('current_y_mps', 0.0, 'ocean current, north [m/s] in map', -5.0, 5.0),
     rc.Param('force_noise_sigma_n', 0.0, 'random force disturbance σ per axis [N]', 0.0, 100.0),
@@ -99,14 +101,14 @@ _PARAMS = [
              '(Rz Ry Rx, as tf2 setRPY)'),
     rc.Param('sonar_h_fov_deg', 120.0, 'sonar horizontal field of view [deg]', 1.0, 360.0),
     rc.Param('sonar_v_fov_deg', 60.0, 'sonar vertical field of view [deg]', 0.0, 180.0),
-    rc.Param('sonar_h_beams', 64, 'sonar beams across the horizontal field of view', 1, 1024),
-    rc.Param('sonar_v_beams', 16, 'sonar beams across the vertical field of view', 1, 256),
+    rc.Param('sonar_h_beams', S.h_beams, 'sonar beams across the horizontal field of view', 1, 1024),
+    rc.Param('sonar_v_beams', S.v_beams, 'sonar beams across the vertical field of view', 1, 256),
     rc.Param('sonar_tilt_deg', 0.0, 'elevation of the sonar fan centre, positive up [deg]', -90.0, 90.0),
-    rc.Param('sonar_range_min_m', 0.3, 'sonar minimum range [m]', 0.0, 100.0),
-    rc.Param('sonar_range_max_m', 20.0, 'sonar maximum range [m]', 0.1, 1000.0),
+    rc.Param('sonar_range_min_m', S.range_min_m, 'sonar minimum range [m]', 0.0, 100.0),
+    rc.Param('sonar_range_max_m', S.range_max_m, 'sonar maximum range [m]', 0.1, 1000.0),
     rc.Param('sonar_rate_hz', 5.0, 'sonar pings per second [Hz]', 0.1, 100.0),
     rc.Param('sonar_noise_sigma_m', 0.02, 'sonar range noise σ [m]', 0.0, 10.0),
-    rc.Param('sonar_seed', 0, 'seed of the sonar range noise', 0, 2**31 - 1),
+    rc.Param('sonar_seed', S.seed, 'seed of the sonar range noise', 0, 2**31 - 1),
     rc.Param('altimeter_enabled', False, 'altimeter on /altitude (Range, straight down to the seabed)'),
     rc.Param('altimeter_range_min_m', 0.1, 'altimeter minimum range [m]', 0.0, 100.0),
     rc.Param('altimeter_range_max_m', 50.0, 'altimeter maximum range [m]', 0.1, 1000.0),
