@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from uv_common import cdr
-from uv_common.transforms import stamp_to_sec, yaw_from_quaternion
+from uv_common.frames import yaw_from_quaternion
+from uv_common.transforms import stamp_to_sec
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ from tf2_msgs.msg import TFMessage
 
 from uv_common import ros as rc
 from uv_common.config import from_values
+from uv_common.frames import Mount, MountTable
 from uv_common.pose_history import Pose
 from uv_common.status import Level, MapperStatus
 from uv_planning.conversions import grid_bytes, grid_to_msg, read_cloud, read_scan, scan_problem, xyz_cloud
@@ -45,7 +46,6 @@ from uv_planning.grid import grid_size_problem
 from uv_planning.kernels import warm_kernels
 from uv_planning.mapper import BASE_FRAME, MODES, MapperOutput, PipelineConfig, make_mapper
 from uv_planning.mapping import MapperConfig
-from uv_planning.mounts import Mount, MountTable
 from uv_planning.voxel import VoxelGridConfig
 
 __all__ = ['MapperNode', 'PARAMS', 'SENSORS', 'scan_problem', 'main']

@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from uv_common.config import setting
+from uv_common.frames import Mount, MountError, PlanarMount
 from uv_common.pose_history import PlanarPoseHistory, Pose
 from uv_planning.grid import (
     LETHAL,
@@ -39,7 +40,6 @@ from uv_planning.grid import (
     layer_costmap_numpy,
     passing_distance_setting,
 )
-from uv_planning.mounts import Mount, MountError, PlanarMount
 
 MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
 

@@ -367,12 +367,12 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         ValueError: a 3-D bag without the scene file or the 3-D parameter folder.
         TimeoutError: the replay took longer than ``timeout_s``.
     """
+    from uv_common.frames import Mount, MountTable
     from uv_common.messages import msg_to_path
     from uv_common.odometry import read_odometry
     from uv_planning import mapper_node, planner_node
     from uv_planning.kernels import warm_kernels
     from uv_planning.mapper import BASE_FRAME, make_mapper
-    from uv_planning.mounts import Mount, MountTable
     from uv_sim.bag import deserialize, read_messages, read_topics
 
     three_d = '/voxel_map' in read_topics(bag_dir)
