@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from uv_common.frames import Mount, MountTable
-from uv_common.pose_history import Pose, PoseHistory
+from uv_common.frames import Mount, MountTable, Pose, PoseHistory
 from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED, CellMarks, layer_costmap, layer_costmap_numpy
 from uv_planning.mapper import Mapper, PipelineConfig, make_mapper
 from uv_planning.mapping import MapperConfig, OccupancyMapper, Scan

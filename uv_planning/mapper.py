@@ -35,8 +35,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from uv_common.config import from_values, setting
-from uv_common.frames import Mount, MountTable
-from uv_common.pose_history import Pose, PoseHistory
+from uv_common.frames import Mount, MountTable, Pose, PoseHistory
 from uv_common.stamp_sync import StampGuard, StampQueue
 from uv_planning.grid import GridSpec
 from uv_planning.mapping import MapLayers, MapperConfig, OccupancyMapper

@@ -38,8 +38,7 @@ from tf2_msgs.msg import TFMessage
 
 from uv_common import ros as rc
 from uv_common.config import from_values
-from uv_common.frames import Mount, MountTable
-from uv_common.pose_history import Pose
+from uv_common.frames import Mount, MountTable, Pose
 from uv_common.status import Level, MapperStatus
 from uv_planning.conversions import grid_bytes, grid_to_msg, read_cloud, read_scan, scan_problem, xyz_cloud
 from uv_planning.grid import grid_size_problem

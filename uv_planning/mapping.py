@@ -28,8 +28,7 @@ import numpy as np
 from numba import njit
 
 from uv_common.config import setting
-from uv_common.frames import Mount, MountError, PlanarMount
-from uv_common.pose_history import PlanarPoseHistory, Pose
+from uv_common.frames import Mount, MountError, PlanarMount, PlanarPoseHistory, Pose
 from uv_planning.grid import (
     LETHAL,
     UNKNOWN,

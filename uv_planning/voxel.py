@@ -46,8 +46,7 @@ import numpy as np
 from numba import njit
 
 from uv_common.config import setting
-from uv_common.frames import Mount
-from uv_common.pose_history import Pose
+from uv_common.frames import Mount, Pose
 from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
 from uv_planning.mapping import MapLayers, MapperConfig, VisitCounter
 

@@ -5,7 +5,7 @@ map behind the one pipeline (:mod:`uv_planning.mapper`); the conversions live in
 :mod:`uv_planning.conversions`, the pose history in :mod:`uv_common.pose_history`.
 """
 
-from uv_common.pose_history import SpatialPoseHistory as PoseHistory3D
+from uv_common.frames import SpatialPoseHistory as PoseHistory3D
 from uv_planning.conversions import cloud_xyz, xyz_cloud
 
 __all__ = ['PoseHistory3D', 'cloud_xyz', 'xyz_cloud']

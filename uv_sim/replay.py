@@ -267,7 +267,7 @@ class PlannerReplay:
     """
 
     def __init__(self, values: dict[str, Any]) -> None:
-        from uv_common.pose_history import PlanarPoseHistory, SpatialPoseHistory
+        from uv_common.frames import PlanarPoseHistory, SpatialPoseHistory
         from uv_common.stamp_sync import StampQueue
         from uv_planning.navigator import Navigator
         from uv_planning.navigator3d import Navigator3D, nav3d_config
