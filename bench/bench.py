@@ -154,13 +154,13 @@ def first_plan_in_fresh_process() -> dict:
 
 
 def dwa_row(repeats=50) -> dict:
-    from uv_planning.dwa import Critics, DwaConfig, PathReference, dwa_step
+    from uv_planning.dwa import Critics, DistanceField, DwaConfig, PathReference, dwa_step
     from uv_planning.grid import GridSpec, obstacle_distance_m
     spec = GridSpec.from_bounds(0, 0, 25, 25, 0.1)
     occ = np.zeros(spec.shape, bool)
     occ[118:125, 148:155] = True                               # a post 2.5 m off the path
     dist = obstacle_distance_m(occ, spec)
-    crit = Critics(DwaConfig(), spec, dist)
+    crit = Critics(DwaConfig(), DistanceField(spec, dist))
     xs = np.linspace(1, 24, 231)
     path = PathReference(np.stack([xs, xs], axis=1))
     times, _ = timed(lambda: dwa_step(5.0, 5.0, 0.7, 0.8, 0.1, path, crit), repeats)

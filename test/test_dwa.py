@@ -6,6 +6,7 @@ import pytest
 
 from uv_planning.dwa import (
     Critics,
+    DistanceField,
     DwaConfig,
     NoAdmissibleRollout,
     PathReference,
@@ -22,7 +23,7 @@ SPEC = GridSpec.from_bounds(0, 0, 25, 25, 0.1)
 
 
 def critics_for(occupied, cfg, **parts):
-    return Critics(cfg, SPEC, obstacle_distance_m(occupied, SPEC), **parts)
+    return Critics(cfg, DistanceField(SPEC, obstacle_distance_m(occupied, SPEC)), **parts)
 
 
 def straight_path(y=5.0):

@@ -5,10 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from uv_common.status import Level, NavState, PlannerStatus
 from uv_planning.astar import AStarConfig
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid import LETHAL, GridSpec
-from uv_planning.navigator import Navigator, NavigatorConfig, NavState, Pose
+from uv_planning.grid_parts import FlatClearance, GridMap, GridPlanner
+from uv_planning.navigator import Navigator, NavigatorConfig, Pose
 
 SPEC = GridSpec(0.0, 0.0, 0.1, 100, 100)                          # 10 m × 10 m
 FREE = np.zeros(SPEC.shape, np.int8)
@@ -16,6 +18,16 @@ FREE = np.zeros(SPEC.shape, np.int8)
 
 def config(**kw):
     return NavigatorConfig(dwa=DwaConfig(passing_distance_m=0.5), planning_margin_m=0.1, **kw)
+
+
+def grid_navigator(cfg):
+    """The navigator with the 2-D parts (A* on the grid, its distance field)."""
+    return Navigator(cfg, GridPlanner(), FlatClearance())
+
+
+def published(st):
+    """The status as a reader gets it: through its key/values."""
+    return PlannerStatus.from_key_values(st.to_key_values(), st.level, st.message)
 
 
 def pose(x, y, yaw=0.0, v=0.0, t=0.0):
@@ -29,18 +41,18 @@ def on_grid(spec, pts):
 
 def following(t_s=0.0):
     """A navigator with a costmap taken at ``t_s``, a goal at (8, 8) and its plan from (1, 1)."""
-    nav = Navigator(config())
-    nav.take_costmap(t_s, FREE, SPEC, t_s)
+    nav = grid_navigator(config())
+    nav.take_map(t_s, GridMap(FREE, SPEC), t_s)
     out = nav.set_goal(8.0, 8.0, 0.0, (1.0, 1.0))
     assert out.plan is not None and len(out.plan) > 10
     return nav
 
 
 def test_states_from_waiting_to_reached():
-    nav = Navigator(config())
-    assert nav.state is NavState.WAITING and nav.status()[2]['state'] == 'waiting'
+    nav = grid_navigator(config())
+    assert nav.state is NavState.WAITING and published(nav.status()).state is NavState.WAITING
     assert nav.step(0.0, pose(1, 1)).local is None                # no goal: nothing to publish
-    nav.take_costmap(0.0, FREE, SPEC, 0.0)
+    nav.take_map(0.0, GridMap(FREE, SPEC), 0.0)
     out = nav.set_goal(8.0, 8.0, 0.0, (1.0, 1.0))
     assert nav.state is NavState.FOLLOWING and nav.replans == 1
     assert out.plan[-1] == pytest.approx([8.0, 8.0])              # ends on the goal itself
@@ -50,24 +62,24 @@ def test_states_from_waiting_to_reached():
     assert nav.set_goal(8.0, 8.0, 0.2, (1.0, 1.0)).events == []   # the same goal again: nothing new
     near = nav.step(0.2, pose(7.8, 8.0, v=0.05, t=0.2))
     assert nav.state is NavState.REACHED and near.diagnostics and len(near.local) == 0
-    level, text, values = nav.status()
-    assert (level, text) == ('ok', 'goal reached')
-    assert {k: values[k] for k in ('state', 'result', 'replans', 'goal_tolerance_m')} == {
-        'state': 'reached', 'result': 'reached', 'replans': 1, 'goal_tolerance_m': 0.5}
-    assert {'planning_ms_median', 'planning_ms_max'} <= set(values)
+    st = published(nav.status())
+    assert (st.level, st.message) == (Level.OK, 'goal reached')
+    assert (st.state, st.result, st.replans, st.goal_tolerance_m) == (NavState.REACHED, 'reached', 1, 0.5)
+    assert st.plans == 1 and 0.0 < st.planning_ms_median <= st.planning_ms_max
 
 
 def test_unreachable_goal_fails_stops_and_recovers_when_the_wall_opens():
     nav = following()
     walled = FREE.copy()
     walled[:, 50] = LETHAL
-    nav.take_costmap(0.5, walled, SPEC, 0.5)
+    nav.take_map(0.5, GridMap(walled, SPEC), 0.5)
     out = nav.replan(0.5, (1.0, 1.0))
     assert nav.state is NavState.FAILED and nav.failure == 'NoPath'
     assert len(out.plan) == 0 and len(out.local) == 0 and out.diagnostics
-    assert nav.status()[:2] == ('error', 'no path: NoPath') and nav.status()[2]['result'] == 'NoPath'
+    st = published(nav.status())
+    assert (st.level, st.message, st.result) == (Level.ERROR, 'no path: NoPath', 'NoPath')
     assert len(nav.step(0.6, pose(1, 1, t=0.6)).local) == 0
-    nav.take_costmap(1.0, FREE, SPEC, 1.0)
+    nav.take_map(1.0, GridMap(FREE, SPEC), 1.0)
     again = nav.replan(1.0, (1.0, 1.0))                           # a failure forces a plan
     assert nav.state is NavState.FOLLOWING and len(again.plan) > 10
     assert 'path found again' in [e.text for e in again.events]
@@ -76,9 +88,9 @@ def test_unreachable_goal_fails_stops_and_recovers_when_the_wall_opens():
 def test_goal_stamped_after_the_costmap_waits_for_the_next_one():
     nav = following(t_s=10.0)
     assert nav.set_goal(8.0, 2.0, 10.5, (1.0, 1.0)).plan is None  # for a later map
-    nav.take_costmap(10.25, FREE, SPEC, 10.25)
+    nav.take_map(10.25, GridMap(FREE, SPEC), 10.25)
     assert nav.replan(10.25, (1.0, 1.0)).plan is None
-    nav.take_costmap(10.5, FREE, SPEC, 10.5)
+    nav.take_map(10.5, GridMap(FREE, SPEC), 10.5)
     assert nav.replan(10.5, (1.0, 1.0)).plan[-1] == pytest.approx([8.0, 2.0])
 
 
@@ -87,22 +99,22 @@ def test_grid_of_another_size_resolution_or_origin_is_planned_on_anew():
     for t, spec in enumerate([GridSpec(0.0, 0.0, 0.2, 50, 50),      # coarser, same area
                               GridSpec(-5.0, -5.0, 0.1, 200, 200),  # larger, shifted origin
                               GridSpec(0.0, 0.0, 0.1, 100, 100)], start=1):
-        nav.take_costmap(float(t), np.zeros(spec.shape, np.int8), spec, float(t))
+        nav.take_map(float(t), GridMap(np.zeros(spec.shape, np.int8), spec), float(t))
         out = nav.replan(float(t), (1.0, 1.0))
         assert out.plan is not None and on_grid(spec, out.plan) and out.plan[-1] == pytest.approx([8.0, 8.0])
         assert nav.state is NavState.FOLLOWING
     empty = GridSpec(0.0, 0.0, 0.1, 0, 0)                          # 0 × 0: nowhere to plan
-    nav.take_costmap(4.0, np.zeros(empty.shape, np.int8), empty, 4.0)
+    nav.take_map(4.0, GridMap(np.zeros(empty.shape, np.int8), empty), 4.0)
     out = nav.replan(4.0, (1.0, 1.0))
     assert nav.state is NavState.FAILED and len(out.plan) == 0
     assert len(nav.step(4.05, pose(1, 1, t=4.05)).local) == 0
-    nav.take_costmap(4.5, FREE, SPEC, 4.5)
+    nav.take_map(4.5, GridMap(FREE, SPEC), 4.5)
     assert len(nav.replan(4.5, (1.0, 1.0)).plan) > 10 and nav.state is NavState.FOLLOWING
 
 
 def test_static_map_is_replanned_on_by_the_control_step():
-    nav = Navigator(config())
-    nav.take_costmap(0.0, FREE, SPEC, 0.0)                         # published once
+    nav = grid_navigator(config())
+    nav.take_map(0.0, GridMap(FREE, SPEC), 0.0)                         # published once
     nav.set_goal(8.0, 8.0, 0.0)                                    # no pose yet: no plan
     assert nav.replans == 0
     early = nav.step(1.0, pose(1, 1, t=1.0))
@@ -110,24 +122,24 @@ def test_static_map_is_replanned_on_by_the_control_step():
     late = nav.step(2.0, pose(1, 1, t=2.0))                        # costmap_timeout_s: a static map
     assert late.plan is not None and len(late.local) > 2 and nav.stale is None
     for t in (30.0, 300.0):
-        assert len(nav.step(t, pose(1, 1, t=t)).local) > 2 and nav.status()[0] == 'ok'
+        assert len(nav.step(t, pose(1, 1, t=t)).local) > 2 and nav.status().level is Level.OK
 
 
 def test_a_mapper_that_stops_publishing_stops_the_vehicle_until_it_is_back():
     nav = following()
     for t in (0.5, 1.0):                                           # publishing regularly
-        nav.take_costmap(t, FREE, SPEC, t)
+        nav.take_map(t, GridMap(FREE, SPEC), t)
         nav.replan(t, (1.0, 1.0))
     assert len(nav.step(1.1, pose(1, 1, t=1.1)).local) > 2
     stale = nav.step(3.0, pose(1, 1, t=3.0))                      # 2 s without a costmap
     assert len(stale.local) == 0 and stale.plan is None and stale.diagnostics
     assert [e.level for e in stale.events] == ['warning'] and 'costmap' in stale.events[0].text
-    assert nav.status()[0] == 'error' and nav.status()[2]['stale_input'] == 'costmap'
+    assert nav.status().level is Level.ERROR and published(nav.status()).stale_input == 'costmap'
     assert nav.state is NavState.FOLLOWING                         # the goal is kept
     assert nav.step(3.1, pose(1, 1, t=3.1)).events == []           # said once
-    nav.take_costmap(4.0, FREE, SPEC, 4.0)                         # the mapper is back
+    nav.take_map(4.0, GridMap(FREE, SPEC), 4.0)                         # the mapper is back
     back = nav.step(4.1, pose(1, 1, t=4.1))
-    assert len(back.local) > 2 and back.diagnostics and nav.stale is None and nav.status()[0] == 'ok'
+    assert len(back.local) > 2 and back.diagnostics and nav.stale is None and nav.status().level is Level.OK
 
 
 def test_stale_or_missing_odometry_stops_the_vehicle():
@@ -144,10 +156,10 @@ def test_stale_or_missing_odometry_stops_the_vehicle():
 def test_no_admissible_rollout_then_recovery_turn_then_replan():
     cfg = NavigatorConfig(dwa=DwaConfig(passing_distance_m=0.5), planning_margin_m=0.1,
                           stuck_timeout_s=0.3, recovery_duration_s=0.5)
-    nav = Navigator(cfg)
+    nav = grid_navigator(cfg)
     wall = FREE.copy()
     wall[5:95, 25] = LETHAL                                        # 1 m ahead of (1.5, 5)
-    nav.take_costmap(0.0, wall, SPEC, 0.0)
+    nav.take_map(0.0, GridMap(wall, SPEC), 0.0)
     nav.set_goal(8.0, 5.0, 0.0, (1.5, 5.0))
     assert nav.reference is not None
     fast = pose(1.5, 5.0, yaw=0.0, v=1.0, t=0.0)                    # 1 m/s at the wall: cannot brake
@@ -166,8 +178,9 @@ def test_no_admissible_rollout_then_recovery_turn_then_replan():
 
 def test_configure_keeps_the_path_and_unknown_heuristics_are_refused():
     nav = following()
-    cells = nav.cells.copy()
-    nav.configure(config(replan_rate_hz=5.0))
-    assert np.array_equal(nav.cells, cells) and nav.critics is not None and nav.policy.rate_hz == 5.0
+    cells = nav.planner.cells.copy()
+    nav.configure(config(replan_rate_hz=5.0), AStarConfig(heuristic='euclidean'))
+    assert np.array_equal(nav.planner.cells, cells) and nav.critics is not None and nav.policy.rate_hz == 5.0
+    assert nav.planner.astar.heuristic == 'euclidean' and nav.planner.astar.goal_tolerance_m == 0.5
     with pytest.raises(ValueError, match='bogus'):
-        NavigatorConfig(astar=AStarConfig(heuristic='bogus'))
+        AStarConfig(heuristic='bogus')

@@ -1,4 +1,4 @@
-"""The 3-D navigator's pure parts against geometry: the voxel costmap and its windowed update, the
+"""The navigator with its 3-D parts, against geometry: the voxel costmap and its windowed update, the
 depth profile, the blocked-path trigger, the depth-aware field, and plans over a wall."""
 
 import math
@@ -9,19 +9,19 @@ from scipy import ndimage
 
 from uv_planning.astar3d import AStar3DConfig
 from uv_planning.grid import LETHAL, VIRTUAL
-from uv_planning.navigator import NavigatorConfig
-from uv_planning.navigator3d import (
+from uv_planning.navigator import Navigator, NavigatorConfig, Pose
+from uv_planning.replanning import path_blocked
+from uv_planning.voxel import VoxelSpec
+from uv_planning.voxel_parts import (
+    DepthClearance,
     Nav3DConfig,
-    Navigator3D,
-    Pose3D,
+    VoxelPlanner,
     anticipate_depth,
     occupied_from_centres,
-    path_blocked3d,
     resample_polyline,
     update_voxel_costmap,
     voxel_costmap,
 )
-from uv_planning.voxel import VoxelSpec
 
 SPEC = VoxelSpec.from_bounds(0.0, 0.0, 10.0, 10.0, 8.0, 0.25)
 
@@ -92,27 +92,30 @@ def test_blocked_path_only_for_newly_impassable_voxels_ahead():
     cost = np.zeros(SPEC.shape, np.int8)
     cells = np.array([[4, 1, 1], [4, 1, 2], [4, 1, 3]])
     planned = cost[cells[:, 0], cells[:, 1], cells[:, 2]]
-    assert not path_blocked3d(cost, cells, planned, 0)
+    assert not path_blocked(cost, cells, planned, 0)
     cost[4, 1, 3] = VIRTUAL
-    assert path_blocked3d(cost, cells, planned, 1)
+    assert path_blocked(cost, cells, planned, 1)
     cost[4, 1, 3] = 0
     cost[4, 1, 1] = LETHAL
-    assert not path_blocked3d(cost, cells, planned, 1)          # behind the vehicle
+    assert not path_blocked(cost, cells, planned, 1)          # behind the vehicle
 
 
-def navigator(goal_depth=5.0, min_depth=1.0):
-    cfg = NavigatorConfig(planning_margin_m=0.3)
-    nav = Navigator3D(cfg, Nav3DConfig(spec=SPEC, astar=AStar3DConfig(min_depth_m=min_depth)))
-    nav.update_depth(5.0)
-    return nav
+def navigator(min_depth=1.0):
+    """The navigator with the 3-D parts; the vehicle is at 5 m depth in the calls below."""
+    cfg3d = Nav3DConfig(spec=SPEC, astar=AStar3DConfig(min_depth_m=min_depth))
+    return Navigator(NavigatorConfig(planning_margin_m=0.3), VoxelPlanner(cfg3d), DepthClearance(cfg3d))
+
+
+def pose3d(x, y, depth, t=0.0):
+    return Pose(x, y, 0.0, 0.0, 0.0, t, depth_m=depth)
 
 
 def test_plan_goes_over_a_wall_with_clearance_and_below_the_minimum_depth():
     nav = navigator()
     centres = wall_centres(SPEC, 5.0, 4.0)
-    nav.set_goal3d(9.0, 5.0, -5.0)
-    nav.take_voxel_map(0.0, centres, 0.0)
-    out = nav.replan(0.0, (1.0, 5.0))
+    nav.set_goal(9.0, 5.0, z=-5.0)
+    nav.take_map(0.0, centres, 0.0)
+    out = nav.replan(0.0, (1.0, 5.0, 5.0))
     pts = out.plan
     assert pts is not None and pts.shape[1] == 3 and len(pts) > 2
     np.testing.assert_allclose(pts[-1], [9.0, 5.0, -5.0])
@@ -124,43 +127,53 @@ def test_plan_goes_over_a_wall_with_clearance_and_below_the_minimum_depth():
 
 def test_goal_z_zero_keeps_the_depth_and_reached_is_3d():
     nav = navigator()
-    nav.set_goal3d(2.0, 2.0, 0.0, xyz=(2.0, 2.0, -5.0))
+    nav.set_goal(2.0, 2.0, at=(2.0, 2.0, 5.0), z=0.0)
     assert nav.goal_depth_m == 5.0
-    nav.take_voxel_map(0.0, np.zeros((0, 3)), 0.0)
-    pose = Pose3D(2.0, 2.0, 0.0, 0.0, 0.0, 0.0, depth_m=5.0)
-    nav.step(0.0, pose)
+    nav.take_map(0.0, np.zeros((0, 3)), 0.0)
+    nav.step(0.0, pose3d(2.0, 2.0, 5.0))
     assert nav.reached
-    nav.set_goal3d(2.0, 2.0, -7.0)
+    nav.set_goal(2.0, 2.0, z=-7.0)
     assert nav.goal_depth_m == 7.0 and not nav.reached
-    nav.step(0.1, Pose3D(2.0, 2.0, 0.0, 0.0, 0.0, 0.1, depth_m=5.0))
+    nav.step(0.1, pose3d(2.0, 2.0, 5.0, t=0.1))
     assert not nav.reached                                      # 2 m above the goal
+
+
+def test_a_depth_keeping_goal_sent_before_any_pose_takes_the_first_depth():
+    nav = navigator()
+    nav.set_goal(9.0, 5.0)                                      # z = 0, the depth not known yet
+    assert math.isnan(nav.goal_depth_m)
+    nav.take_map(0.0, np.zeros((0, 3)), 0.0)
+    out = nav.replan(0.0, (1.0, 5.0, 4.0))
+    assert nav.goal_depth_m == 4.0 and out.plan is not None
+    np.testing.assert_allclose(out.plan[-1], [9.0, 5.0, -4.0])
 
 
 def test_local_plan_carries_the_path_depth_and_the_field_reads_3d_distance():
     nav = navigator()
     centres = wall_centres(SPEC, 5.0, 4.0)
-    nav.set_goal3d(9.0, 5.0, -5.0)
-    nav.take_voxel_map(0.0, centres, 0.0)
-    nav.replan(0.0, (1.0, 5.0))
-    out = nav.step(0.0, Pose3D(1.0, 5.0, 0.0, 0.0, 0.0, 0.0, depth_m=5.0))
+    nav.set_goal(9.0, 5.0, z=-5.0)
+    nav.take_map(0.0, centres, 0.0)
+    nav.replan(0.0, (1.0, 5.0, 5.0))
+    out = nav.step(0.0, pose3d(1.0, 5.0, 5.0))
     assert out.local is not None and out.local.shape[1] == 3
     j = nav.reference.tree.query(out.local[:, :2])[1]
     np.testing.assert_allclose(out.local[:, 2], -nav.path_depth_m[j])
     # The field: 3-D distance to the wall at the vehicle's depth (the wall's voxel centres at x = 5.125).
-    d = nav.field3d.at(np.array([3.0]), np.array([5.0]), np.array([1.0]))
-    assert d[0] == pytest.approx(min(math.hypot(5.125 - 3.125, 4.125 - 1.125), nav.field3d.distance_m.max()), abs=1e-5)
+    field = nav.clearance.field_now
+    d = field.at(np.array([3.0]), np.array([5.0]), np.array([1.0]))
+    assert d[0] == pytest.approx(min(math.hypot(5.125 - 3.125, 4.125 - 1.125), field.distance_m.max()), abs=1e-5)
 
 
 def test_speed_limit_falls_with_the_depth_error():
     nav = navigator()
-    nav.set_goal3d(9.0, 5.0, -5.0)
-    nav.take_voxel_map(0.0, wall_centres(SPEC, 5.0, 4.0), 0.0)
-    nav.replan(0.0, (1.0, 5.0))
+    nav.set_goal(9.0, 5.0, z=-5.0)
+    nav.take_map(0.0, wall_centres(SPEC, 5.0, 4.0), 0.0)
+    nav.replan(0.0, (1.0, 5.0, 5.0))
     i = nav.reference.nearest_index(1.0, 5.0)
-    nav.depth_now_m = nav.path_depth_m[i]
-    assert nav.speed_limit_mps(1.0, 5.0) == nav.cfg.dwa.max_speed_mps
-    nav.depth_now_m = nav.path_depth_m[i] + 5.0
-    assert nav.speed_limit_mps(1.0, 5.0) == pytest.approx(nav.cfg.dwa.max_speed_mps * 0.15)
+    on_path = pose3d(1.0, 5.0, nav.path_depth_m[i])
+    assert nav.clearance.speed_limit_mps(on_path, nav.route) == nav.cfg.dwa.max_speed_mps
+    below = pose3d(1.0, 5.0, nav.path_depth_m[i] + 5.0)
+    assert nav.clearance.speed_limit_mps(below, nav.route) == pytest.approx(nav.cfg.dwa.max_speed_mps * 0.15)
 
 
 def test_unreachable_goal_fails_typed_with_an_empty_3d_plan():
@@ -169,8 +182,8 @@ def test_unreachable_goal_fails_typed_with_an_empty_3d_plan():
     x, y, z = SPEC.voxel_to_world(k, r, c)
     shell = (np.abs(np.maximum(np.abs(x - 8.0), np.abs(y - 8.0)) - 1.5) < 0.2)
     centres = np.stack([x[shell], y[shell], z[shell]], axis=1)   # a box around the goal, every depth
-    nav.set_goal3d(8.0, 8.0, -5.0)
-    nav.take_voxel_map(0.0, centres, 0.0)
-    out = nav.replan(0.0, (1.0, 1.0))
+    nav.set_goal(8.0, 8.0, z=-5.0)
+    nav.take_map(0.0, centres, 0.0)
+    out = nav.replan(0.0, (1.0, 1.0, 5.0))
     assert nav.failure in ('NoPath', 'GoalOccupied')
     assert out.plan is not None and out.plan.shape == (0, 3)

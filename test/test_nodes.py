@@ -241,7 +241,7 @@ def test_planner_node_plans_and_reports_unreachable(ros):
     assert ros.spin_until(lambda: planner.pose is not None, 5)
     # Stamped by another clock than the odometry: taken at once, at the latest pose.
     cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
-    assert ros.spin_until(lambda: planner.nav.costmap is not None, 5)
+    assert ros.spin_until(lambda: planner.nav.has_map, 5)
     goal = PoseStamped()
     goal.header.frame_id = 'map'
     goal.pose.position.x, goal.pose.position.y = 8.0, 8.0
@@ -304,7 +304,7 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
     assert planner.nav.replans == 1
     assert [event(t, free) for t in (1.5, 2.0, 2.5)] == [1, 1, 1]   # periodic plan at 2.0 not taken
     blocked = free.copy()
-    r, c = planner.nav.cells[len(planner.nav.cells) // 2]
+    r, c = planner.nav.planner.cells[len(planner.nav.planner.cells) // 2]
     blocked[r - 1:r + 2, c - 1:c + 2] = LETHAL
     assert [event(t, blocked) for t in (3.0, 3.5, 4.0)] == [2, 2, 2]
     send_goal(8.0, 2.0, 4.2)                                      # after the newest costmap ...

@@ -7,11 +7,10 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from test_nodes import make_odom
 
-ERROR = DiagnosticStatus.ERROR
+from uv_common.status import Level, NavState
 SPEC_KW = dict(origin_x=0.0, origin_y=0.0, resolution=0.1, width=100, height=100)
 
 
@@ -118,12 +117,18 @@ class Rig:
         return self.ros.spin_until(tick, timeout_s)
 
     def status(self):
-        """The planner's latest diagnostic values and level."""
+        """The planner's latest diagnostics (PlannerStatus), None before the first."""
+        from uv_common.status import PlannerStatus
         for d in reversed(self.diags):
             for s in d.status:
-                if s.name == 'planner':
-                    return s.level, {kv.key: kv.value for kv in s.values}
-        return None, {}
+                if PlannerStatus.is_from(s):
+                    return PlannerStatus.from_diagnostic(s)
+        return None
+
+    def stale_input(self):
+        """The latest diagnostics' stale input, None before the first."""
+        st = self.status()
+        return st.stale_input if st is not None else None
 
     def stopped(self):
         return bool(self.local) and len(self.local[-1].poses) == 0
@@ -136,7 +141,7 @@ class Rig:
         self.odom()
         assert self.ros.spin_until(lambda: self.planner.pose is not None, 5)
         self.cost_pub.publish(self.costmap())
-        assert self.spin_with_odom(lambda: self.planner.nav.costmap is not None)
+        assert self.spin_with_odom(lambda: self.planner.nav.has_map)
         self.goal(x, y)
         assert self.spin_with_odom(lambda: self.plans and len(self.plans[-1].poses) > 10 and self.moving())
 
@@ -158,7 +163,7 @@ def test_costmap_of_another_size_resolution_or_origin_is_planned_on(ros):
         rig.cost_pub.publish(rig.costmap(**spec_kw))
         assert rig.spin_with_odom(lambda n=n: len(rig.plans) > n), spec_kw
         spec = GridSpec(**{**SPEC_KW, **spec_kw})
-        got = rig.planner.nav.spec                                          # float32 in the message
+        got = rig.planner.nav.planner.spec                                          # float32 in the message
         assert (got.width, got.height, got.origin_x, got.origin_y) == (spec.width, spec.height, spec.origin_x,
                                                                        spec.origin_y)
         assert got.resolution == pytest.approx(spec.resolution)
@@ -200,12 +205,12 @@ def test_mapper_that_stops_publishing_stops_the_vehicle_until_it_is_back(ros):
     rig = Rig(ros, costmap_timeout_s=0.4, control_rate_hz=20.0)
     rig.following_a_goal()
     assert rig.spin_with_odom(lambda: rig.planner.nav.costmap_regular, costmaps=True)   # a mapper
-    assert rig.spin_with_odom(lambda: rig.stopped() and rig.status()[1].get('stale_input') == 'costmap')
-    level, values = rig.status()
-    assert level == ERROR and values['state'] == 'following'                    # ERROR; the goal is kept
+    assert rig.spin_with_odom(lambda: rig.stopped() and rig.stale_input() == 'costmap')
+    st = rig.status()
+    assert st.level == Level.ERROR and st.state is NavState.FOLLOWING   # ERROR; the goal is kept
     assert rig.logs.said('warning', 'no costmap for 0.4 s')
     rig.cost_pub.publish(rig.costmap())                                     # the mapper is back
-    assert rig.spin_with_odom(lambda: rig.moving() and rig.status()[1].get('stale_input') == 'none')
+    assert rig.spin_with_odom(lambda: rig.moving() and rig.stale_input() == 'none')
 
 
 def test_a_static_map_keeps_the_vehicle_going(ros):
@@ -217,14 +222,14 @@ def test_a_static_map_keeps_the_vehicle_going(ros):
     assert all(len(m.poses) > 2 for m in rig.local[n:])
     assert rig.planner.nav.stale is None and not rig.planner.nav.costmap_regular
     # The diagnostic comes at 1 Hz: wait (with a deadline) for one that reports the inputs.
-    assert rig.spin_with_odom(lambda: rig.status()[1].get('stale_input') == 'none')
+    assert rig.spin_with_odom(lambda: rig.stale_input() == 'none')
 
 
 def test_stale_odometry_stops_the_vehicle(ros):
     rig = Rig(ros, costmap_timeout_s=3600.0, odom_timeout_s=0.3, control_rate_hz=20.0)
     rig.following_a_goal()
-    assert ros.spin_until(lambda: rig.stopped() and rig.status()[1].get('stale_input') == 'odometry', 5)
-    assert rig.status()[0] == ERROR and rig.logs.said('warning', 'no odometry for 0.3 s')
+    assert ros.spin_until(lambda: rig.stopped() and rig.stale_input() == 'odometry', 5)
+    assert rig.status().level == Level.ERROR and rig.logs.said('warning', 'no odometry for 0.3 s')
     assert rig.spin_with_odom(rig.moving)                                   # odometry back: moving again
 
 
@@ -232,7 +237,7 @@ def test_goal_in_another_frame_is_dropped_with_a_warning(ros):
     rig = Rig(ros, costmap_timeout_s=3600.0)
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
-    assert rig.spin_with_odom(lambda: rig.planner.nav.costmap is not None)
+    assert rig.spin_with_odom(lambda: rig.planner.nav.has_map)
     rig.goal(8.0, 8.0, frame='odom')
     assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 1)
     rig.goal(math.nan, 8.0)
@@ -260,7 +265,7 @@ def test_parameter_changes_are_validated_before_they_are_accepted(ros):
         res = set_remote(name, 3.0)
         assert not res.successful and 'read-only' in res.reason
     assert set_remote('heuristic', 'euclidean').successful
-    assert rig.planner.nav.cfg.astar.heuristic == 'euclidean'
+    assert rig.planner.nav.planner.astar.heuristic == 'euclidean'
     assert set_remote('control_rate_hz', 20.0).successful
     assert rig.planner.timer.timer_period_ns == 50_000_000
     rig.following_a_goal()                                                  # alive

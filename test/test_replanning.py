@@ -2,6 +2,7 @@ import numpy as np
 
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid import LETHAL, GridSpec
+from uv_planning.grid_parts import FlatClearance, GridMap, GridPlanner
 from uv_planning.navigator import Navigator, NavigatorConfig
 from uv_planning.replanning import ReplanPolicy, path_blocked
 
@@ -23,20 +24,20 @@ def simulate(costmaps, goals, rate_hz=1.0):
     cell (0, 0): returns how many plans were taken and their cells.
     """
     nav = Navigator(NavigatorConfig(replan_rate_hz=rate_hz, dwa=DwaConfig(passing_distance_m=0.0),
-                                    planning_margin_m=0.0))
+                                    planning_margin_m=0.0), GridPlanner(), FlatClearance())
     shape = costmaps[0].shape
     spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
     xy = tuple(float(v) for v in spec.cell_to_world(0, 0))
     paths, last_goal = [], None
     for k, (cm, goal) in enumerate(zip(costmaps, goals)):
         t = 0.25 * k
-        nav.take_costmap(t, cm, spec, t)
+        nav.take_map(t, GridMap(cm, spec), t)
         outs = []
         if goal != last_goal:
             outs.append(nav.set_goal(*(float(v) for v in spec.cell_to_world(*goal)), t, xy))
             last_goal = goal
         outs.append(nav.replan(t, xy))
-        paths += [nav.cells for out in outs if out.plan is not None]
+        paths += [nav.planner.cells for out in outs if out.plan is not None]
     return nav.replans, paths
 
 

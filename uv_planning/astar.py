@@ -67,15 +67,26 @@ class Timeout(PlanningError):
 
 @dataclass
 class AStarConfig:
-    """Parameters of :func:`plan_on_costmap`."""
+    """Parameters of :func:`plan_on_costmap` (``goal_tolerance_m``: the radius [m] searched for a
+    passable goal cell; the navigator sets it to its goal tolerance).
+    """
 
     heuristic: str = 'octile'
     allow_corner_cutting: bool = False
     unknown_cost: float = 1.0
     soft_cost_weight: float = 5.0
     escape_penalty: float = 50.0
-    goal_tolerance_m: float = 0.5
+    goal_tolerance_m: float = 0.0
     max_expansions: int = 5_000_000
+
+    def __post_init__(self) -> None:
+        """Refuse what would fail later, at planning time.
+
+        Raises:
+            ValueError: unknown heuristic.
+        """
+        if self.heuristic not in HEURISTICS:
+            raise ValueError(f'heuristic {self.heuristic!r} is not one of {sorted(HEURISTICS)}')
 
 
 @dataclass

@@ -71,7 +71,10 @@ IMPASSABLE = np.inf
 
 @dataclass
 class AStar3DConfig:
-    """Parameters of :func:`plan_on_costmap3d` (distances [m], weights dimensionless)."""
+    """Parameters of :func:`plan_on_costmap3d` (distances [m], weights dimensionless;
+    ``goal_tolerance_m``: the radius [m] searched for a passable goal voxel, which the navigator sets
+    to its goal tolerance).
+    """
 
     heuristic: str = 'octile'
     vertical_weight: float = 2.0
@@ -79,10 +82,18 @@ class AStar3DConfig:
     unknown_cost: float = 1.0
     soft_cost_weight: float = 5.0
     escape_penalty: float = 50.0
-    goal_tolerance_m: float = 0.5
-    max_expansions: int = 20_000_000
-    min_depth_m: float = 0.5
+    goal_tolerance_m: float = 0.0
+    max_expansions: int = 5_000_000
+    min_depth_m: float = 1.0
     max_depth_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        """Refuse what would fail later, at planning time.
+
+        Raises:
+            ValueError: unknown heuristic.
+        """
+        _check_heuristic(self.heuristic)
 
 
 @dataclass

@@ -86,11 +86,15 @@ class DwaResult:
     best: int
 
 
-def dynamic_window(v0: float, w0: float, cfg: DwaConfig) -> tuple[float, float, float, float]:
-    """(v_lo, v_hi, w_lo, w_hi): velocities reachable within one control period, within limits."""
+def dynamic_window(v0: float, w0: float, cfg: DwaConfig, max_speed_mps: float | None = None
+                   ) -> tuple[float, float, float, float]:
+    """(v_lo, v_hi, w_lo, w_hi): velocities reachable within one control period, within limits
+    (the top speed ``max_speed_mps`` [m/s] when given, else the configured one).
+    """
+    top = cfg.max_speed_mps if max_speed_mps is None else max_speed_mps
     dv, dw = cfg.accel_mps2 * cfg.control_period_s, cfg.yaw_accel_radps2 * cfg.control_period_s
-    v_lo = min(max(cfg.min_speed_mps, v0 - dv), cfg.max_speed_mps)
-    v_hi = max(min(cfg.max_speed_mps, v0 + dv), cfg.min_speed_mps)
+    v_lo = min(max(cfg.min_speed_mps, v0 - dv), top)
+    v_hi = max(min(top, v0 + dv), cfg.min_speed_mps)
     w_lo = min(max(-cfg.max_yaw_rate_radps, w0 - dw), cfg.max_yaw_rate_radps)
     w_hi = max(min(cfg.max_yaw_rate_radps, w0 + dw), -cfg.max_yaw_rate_radps)
     return v_lo, v_hi, w_lo, w_hi
@@ -465,20 +469,18 @@ def make_critics(cfg: DwaConfig) -> list[Critic]:
 
 
 class Critics:
-    """The parts that judge rollouts on one costmap: weighted critics and admissibility checks.
+    """The parts that judge rollouts on one map: weighted critics and admissibility checks, and the
+    clearance ``field`` they sample (a :class:`DistanceField`, or anything with its ``sample``).
 
     By default the critics are those of ``cfg.weights`` (:func:`make_critics`, weights read
     here) and the one check is :class:`BrakingClearance`; pass ``parts`` / ``checks`` to add or
     replace some (e.g. ``[*make_critics(cfg), my_critic]``).
     """
 
-    def __init__(self, cfg: DwaConfig, spec: GridSpec, obstacle_distance_m: np.ndarray,
-                 parts: Sequence[Critic] | None = None, checks: Sequence[Admissibility] | None = None
-                 ) -> None:
+    def __init__(self, cfg: DwaConfig, field: DistanceField, parts: Sequence[Critic] | None = None,
+                 checks: Sequence[Admissibility] | None = None) -> None:
         self.cfg = cfg
-        self.spec = spec
-        self.distance_m = obstacle_distance_m
-        self.field = DistanceField(spec, obstacle_distance_m)
+        self.field = field
         self.parts: tuple[Critic, ...] = tuple(make_critics(cfg) if parts is None else parts)
         self.checks: tuple[Admissibility, ...] = tuple(
             (BrakingClearance(cfg.accel_mps2, cfg.control_period_s),) if checks is None else checks)
@@ -494,14 +496,16 @@ class Critics:
 
 
 def dwa_step(x: float, y: float, yaw: float, v0: float, w0: float, path: PathReference,
-             critics: Critics, goal_xy: np.ndarray | None = None) -> DwaResult:
-    """One control period of the dynamic-window stage (see the module docstring).
+             critics: Critics, goal_xy: np.ndarray | None = None, max_speed_mps: float | None = None
+             ) -> DwaResult:
+    """One control period of the dynamic-window stage (see the module docstring); the window's top
+    speed is ``max_speed_mps`` [m/s] when given (the critics keep the configured one).
 
     Raises:
         NoAdmissibleRollout: no rollout passes every admissibility check.
     """
     cfg = critics.cfg
-    v_lo, v_hi, w_lo, w_hi = dynamic_window(v0, w0, cfg)
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(v0, w0, cfg, max_speed_mps)
     vs = np.linspace(v_lo, v_hi, cfg.v_samples)
     ws = np.linspace(w_lo, w_hi, cfg.w_samples)
     vv, ww = (a.ravel() for a in np.meshgrid(vs, ws, indexing='ij'))

@@ -34,5 +34,5 @@ def warm_kernels(three_d: bool = False) -> None:
     PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
     DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
     if three_d:
-        from uv_planning.navigator3d import warm_kernels3d
+        from uv_planning.voxel_parts import warm_kernels3d
         warm_kernels3d()

@@ -1,26 +1,42 @@
-"""The planner's behaviour without ROS: goal, costmaps, A* replanning, the dynamic window,
-recovery and stale inputs (no rclpy).
+"""The planner's behaviour without ROS: goal, map, replanning, the dynamic window, recovery and stale
+inputs (no rclpy), written once for 2-D and 3-D.
 
-The planner node feeds a :class:`Navigator` and publishes what it returns:
+A :class:`Navigator` is built from two parts, chosen once where the planner is assembled
+(``planner_node.build_navigator``):
+
+* a :class:`GlobalPlanner` — takes a map, plans from the vehicle to the goal, says whether the path
+  it holds is blocked and what is left of it costs (the 2-D grid A* of ``grid_parts``, the 3-D
+  voxel A* of ``voxel_parts``);
+* a :class:`Clearance` — what the dynamic window's clearance check and critic sample (the 2-D
+  distance field, or the 3-D one at the depths the rollouts are expected to have), the top speed it
+  allows, and the vertical of the local plan.
+
+The planner node feeds the navigator and publishes what it returns:
 
 * :meth:`Navigator.set_goal` — a goal [m] in ``map`` (``/goal_pose``, or the start-up parameters);
-* :meth:`Navigator.take_costmap` then :meth:`Navigator.replan` — a costmap, at the pose of its
-  stamp, with the replanning clock read from the costmaps' stamps (see ``replanning``);
+* :meth:`Navigator.take_map` then :meth:`Navigator.replan` — a map, at the vehicle's place at its
+  stamp, with the replanning clock read from the maps' stamps (see ``replanning``);
 * :meth:`Navigator.step` — each control period: goal reached?, stale inputs, the static-map
   fallback, recovery, one DWA step.
 
 Each returns a :class:`NavOutput`: a new ``/plan`` (if it changed), the ``/local_plan`` points (if
-one is due; empty = stop), log events as values, and whether ``/diagnostics`` is due now.
+one is due; empty = stop), log events as values, and whether ``/diagnostics`` is due now.  Places
+are ``(x, y)`` or ``(x, y, depth)`` [m] (depth positive down; ``(x, y)`` is at depth 0); a
+:class:`Pose` carries its depth.
 
-State (:class:`NavState`, the ``state`` of the planner's diagnostics), by precedence: ``failed``
-(the last plan failed: :attr:`Navigator.failure` holds the error's type name), ``reached`` (within
-the goal tolerance and slower than the settle speed, until a new goal), ``recovering`` (no
-admissible rollout, or turning in place), ``waiting`` (no goal yet), ``following``.
+State (:class:`uv_common.status.NavState`, the ``state`` of the planner's diagnostics), by
+precedence: ``failed`` (the last plan failed: :attr:`Navigator.failure` holds the error's type
+name), ``reached`` (within the goal tolerance and slower than the settle speed, until a new goal),
+``recovering`` (no admissible rollout, or turning in place), ``waiting`` (no goal yet),
+``following``.
+
+Goals: a goal's z exactly 0 keeps the depth the vehicle had when it was sent (interfaces.md); the
+same goal again (not yet reached) changes nothing.
 
 Stale inputs (checked in :meth:`Navigator.step`; the vehicle is told to stop while they last):
 
 * odometry: no pose received for ``odom_timeout_s`` (or none since the first step);
-* costmap: the costmap source was *publishing regularly* — two costmaps arrived less than
+* map: the map source was *publishing regularly* — two maps arrived less than
   ``costmap_timeout_s`` apart at least once — and none arrived for ``costmap_timeout_s``.  A map
   published once (or less often than the timeout: a static map server) never counts as regular:
   then the control step replans on the last map as before (the static-map fallback).  Once
@@ -31,64 +47,53 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
+from typing import Any, Protocol
 
 import numpy as np
 
-from uv_planning import astar as A
-from uv_planning.dwa import Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step, stitch_to_path
-from uv_planning.grid import LETHAL, GridSpec, ObstacleDistance
-from uv_planning.replanning import ReplanPolicy, path_blocked
+from uv_common.config import setting
+from uv_common.status import Level, NavState, PlannerStatus
+from uv_planning.astar import PlanningError
+from uv_planning.dwa import Admissibility, Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step
+from uv_planning.replanning import ReplanPolicy
 
 RECOVERY_TURN_RAD = 2.0 * math.pi / 3.0   # the recovery target's bearing left of the heading [rad]
 WINDOW_MEMORY_S = 1.0                     # the window centres on the last command this long [s]
 PLANNING_MS_KEPT = 1000                   # planning times kept for the statistics
 
-
-class NavState(StrEnum):
-    """The planner's state, as published in its diagnostics (key ``state``)."""
-
-    WAITING = 'waiting'
-    FOLLOWING = 'following'
-    RECOVERING = 'recovering'
-    REACHED = 'reached'
-    FAILED = 'failed'
+Place = tuple[float, float, float]        # x [m], y [m] in map, depth [m] positive down
 
 
 @dataclass(frozen=True)
 class NavigatorConfig:
-    """What the navigator needs besides A* and the dynamic window: replanning triggers, goal
+    """What the navigator needs besides its parts: the dynamic window, replanning triggers, goal
     tolerance [m] and settle speed [m/s], the A* margin [m], timeouts [s].
     """
 
-    astar: A.AStarConfig = field(default_factory=A.AStarConfig)
     dwa: DwaConfig = field(default_factory=DwaConfig)
-    replan_rate_hz: float = 1.0
-    replan_deviation_m: float = 1.0
-    switch_margin: float = 0.1
-    goal_tolerance_m: float = 0.5
-    goal_settle_speed_mps: float = 0.1
-    planning_margin_m: float = 0.3
-    costmap_timeout_s: float = 2.0
-    odom_timeout_s: float = 1.0
-    stuck_timeout_s: float = 3.0
-    recovery_duration_s: float = 6.0
-
-    def __post_init__(self) -> None:
-        """Refuse what would fail later, at planning time.
-
-        Raises:
-            ValueError: unknown A* heuristic.
-        """
-        if self.astar.heuristic not in A.HEURISTICS:
-            raise ValueError(f'heuristic {self.astar.heuristic!r} is not one of {sorted(A.HEURISTICS)}')
+    replan_rate_hz: float = setting(1.0, 'periodic replanning at most this often [Hz]; 0 = off', 0.0, 100.0)
+    replan_deviation_m: float = setting(1.0, 'replan when farther than this from the path [m]', 0.01, 100.0)
+    switch_margin: float = setting(0.1, 'a periodic plan must be this fraction cheaper to replace the path',
+                                   0.0, 1.0)
+    goal_tolerance_m: float = setting(0.5, 'goal reached within this distance [m] ...', 0.01, 100.0)
+    goal_settle_speed_mps: float = setting(0.1, '... and below this speed [m/s]', 0.0, 10.0)
+    planning_margin_m: float = setting(0.3, 'A* also keeps this far beyond the passing distance from '
+                                       'sensed obstacles [m]', 0.0, 10.0)
+    costmap_timeout_s: float = setting(2.0, 'without a /costmap this long: stop if the mapper was '
+                                       'publishing, else (a static map) replan on the control timer [s]',
+                                       0.1, 3600.0)
+    odom_timeout_s: float = setting(1.0, 'without /odom this long: stop [s]', 0.01, 3600.0)
+    stuck_timeout_s: float = setting(3.0, 'no admissible rollout this long starts a recovery [s]', 0.1, 600.0)
+    recovery_duration_s: float = setting(6.0, 'turn in place this long, then replan [s]', 0.1, 600.0)
 
 
 @dataclass(frozen=True)
 class Pose:
     """The vehicle as odometry gives it: position [m] and yaw [rad] in ``map``, surge [m/s] and yaw
-    rate [rad/s], and the time it was received [s] (the clock of ``now_s``).
+    rate [rad/s], the time it was received [s] (the clock of ``now_s``), and its depth [m, positive
+    down].
     """
 
     x: float
@@ -97,6 +102,7 @@ class Pose:
     v_mps: float
     w_radps: float
     received_s: float
+    depth_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -111,8 +117,9 @@ class LogEvent:
 class NavOutput:
     """What to publish after a call.
 
-    ``plan``: the new ``/plan`` points (N, 2) [m] when it changed (empty: no path), else None.
-    ``local``: the ``/local_plan`` points (N, 2) [m] when one is due (empty: stop), else None.
+    ``plan``: the new ``/plan`` points (N, 2) or (N, 3) [m] when it changed (empty: no path), else
+    None.  ``local``: the ``/local_plan`` points when one is due (empty: stop), else None.  Points of
+    two columns are at the node's planning depth; of three, (x, y, z = −depth).
     """
 
     plan: np.ndarray | None = None
@@ -128,29 +135,150 @@ class NavOutput:
 STOP = np.zeros((0, 2))
 
 
-class Navigator:
-    """Goal, costmap, the A* path and the DWA state of one planner (see the module docstring)."""
+@dataclass(frozen=True)
+class Route:
+    """The path followed: its horizontal reference for the critics, and the depth [m] wanted at each
+    of its points (empty: the path has no depth of its own).
+    """
 
-    def __init__(self, cfg: NavigatorConfig) -> None:
+    reference: PathReference
+    depth_m: np.ndarray
+
+
+@dataclass
+class Candidate:
+    """A plan a :class:`GlobalPlanner` found: ``/plan`` points, the route to follow, its cost, the
+    cost of what is left of the path held (``inf``: none, or blocked), a summary for the log, and
+    the part's own record of it (``cells``: what :meth:`GlobalPlanner.adopt` keeps).
+    """
+
+    points: np.ndarray
+    route: Route
+    cost: float
+    held_cost: float
+    summary: str
+    cells: Any = None
+
+
+class GlobalPlanner(Protocol):
+    """The global planner part: a map, A* on it, and the path it holds (cells and their values when
+    planned).
+    """
+
+    point_columns: int                    # columns of its /plan points: 2 (x, y) or 3 (x, y, z)
+
+    def configure(self, cfg: NavigatorConfig, own: Any = None) -> None:
+        """New navigator parameters (the passing distance, the planning margin, the goal tolerance),
+        and the part's own configuration when given.
+        """
+        ...
+
+    def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
+        """An altimeter reading [m] at the vehicle's depth [m]."""
+        ...
+
+    def take_map(self, world_map: Any) -> bool:
+        """Use this map; True when the path held means nothing on it (another grid) and was dropped."""
+        ...
+
+    @property
+    def has_map(self) -> bool:
+        """A map was taken."""
+        ...
+
+    @property
+    def obstacle_distance(self) -> Any:
+        """The map's distance to the nearest sensed obstacle, for the :class:`Clearance` part."""
+        ...
+
+    def goal_distance_m(self, at: Place, goal: Place) -> float:
+        """Distance [m] from ``at`` to the goal, as the goal tolerance counts it."""
+        ...
+
+    def progress(self, at: Place, route: Route | None) -> tuple[int, float]:
+        """(index of the held path's cell nearest to ``at``, distance [m] from the route)."""
+        ...
+
+    def blocked(self, from_index: int) -> bool:
+        """A cell of the held path at or after ``from_index`` became impassable (or is off the map)."""
+        ...
+
+    def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
+        """A plan from ``at`` to ``goal`` on the map.
+
+        Raises:
+            PlanningError: its typed failures.
+        """
+        ...
+
+    def adopt(self, candidate: Candidate) -> None:
+        """Hold this plan's path."""
+        ...
+
+    def drop(self) -> None:
+        """Hold no path."""
+        ...
+
+
+class ClearanceField(Protocol):
+    """What the clearance check and critic sample: distance [m] to the nearest sensed obstacle."""
+
+    def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Distance [m] at ``map`` points (any shape, or (S, K) rollout points); 0 off the map."""
+        ...
+
+
+class Clearance(Protocol):
+    """The clearance part: the field the dynamic window samples, the checks it must pass, the top
+    speed of the window, and the vertical of the local plan.
+    """
+
+    def configure(self, cfg: NavigatorConfig, own: Any = None) -> None:
+        """New navigator parameters, and the part's own configuration when given."""
+        ...
+
+    def field(self, obstacle_distance: Any) -> ClearanceField:
+        """The field of a new map's obstacle distance (:attr:`GlobalPlanner.obstacle_distance`)."""
+        ...
+
+    def checks(self) -> Sequence[Admissibility] | None:
+        """The admissibility checks of the window (None: the dynamic window's default)."""
+        ...
+
+    def prepare(self, pose: Pose, route: Route | None) -> float | None:
+        """Set the field for this control period; the window's top speed [m/s] (None: the configured one)."""
+        ...
+
+    def local_plan(self, traj_xy: np.ndarray, pose: Pose, route: Route, goal_xy: np.ndarray) -> np.ndarray:
+        """The ``/local_plan`` from the chosen rollout (K, 2) [m]."""
+        ...
+
+    def with_vertical(self, points: np.ndarray, pose: Pose | None, route: Route | None) -> np.ndarray:
+        """``/local_plan`` points as published (with their z, when the part gives one)."""
+        ...
+
+
+class Navigator:
+    """Goal, map, the path and the DWA state of one planner (see the module docstring)."""
+
+    def __init__(self, cfg: NavigatorConfig, planner: GlobalPlanner, clearance: Clearance) -> None:
         self.cfg = cfg
+        self.planner = planner
+        self.clearance = clearance
         self.policy = ReplanPolicy(cfg.replan_rate_hz, cfg.replan_deviation_m, cfg.switch_margin)
-        self.astar_workspace = A.AStarWorkspace()
-        # The goal and the costmap planned on.
-        self.goal: np.ndarray | None = None
-        self.goal_s = 0.0                      # its stamp [s]: planned on the first costmap not older
+        # The goal and the map planned on.
+        self.goal: np.ndarray | None = None    # (x, y) [m]
+        self.goal_depth_m = math.nan           # NaN while a depth-keeping goal waits for a depth
+        self.goal_keeps_depth = False          # the goal's z was 0: hold the depth it was sent at
+        self.goal_s = 0.0                      # its stamp [s]: planned on the first map not older
         self.goal_changed = False
-        self.costmap: np.ndarray | None = None
-        self.spec: GridSpec | None = None
-        self.costmap_s = -math.inf             # stamp of the costmap planned on [s]
+        self.depth_now_m: float | None = None  # the vehicle's, last seen [m]
+        self.costmap_s = -math.inf             # stamp of the map planned on [s]
         self.costmap_received_s = -math.inf    # when it was taken (clock of now_s) [s]
-        self.costmap_regular = False           # two costmaps came less than the timeout apart
+        self.costmap_regular = False           # two maps came less than the timeout apart
         self.critics: Critics | None = None
-        self.margin_mask: np.ndarray | None = None
-        self.obstacle_field: ObstacleDistance | None = None   # kept from costmap to costmap
-        # The A* path.
-        self.cells = np.zeros((0, 2), np.int64)
-        self.planned_values = np.zeros(0, np.int8)
-        self.reference: PathReference | None = None
+        # The path.
+        self.route: Route | None = None
         self.failure: str | None = None        # type name of the last PlanningError
         self.force = False                     # replan at the next chance, whatever the triggers
         # The dynamic window.
@@ -163,19 +291,42 @@ class Navigator:
         # Statistics.
         self.replans = 0
         self.planning_ms: list[float] = []
+        self.planner.configure(cfg)
+        self.clearance.configure(cfg)
 
     # ---- configuration and state -------------------------------------------------------------
 
-    def configure(self, cfg: NavigatorConfig) -> None:
-        """New parameters: the replanning clock, the path and the distance field are kept."""
+    def configure(self, cfg: NavigatorConfig, planner_cfg: Any = None, clearance_cfg: Any = None) -> None:
+        """New parameters (the parts' own too, when given): the replanning clock, the path and the
+        map are kept.
+        """
         last_plan_s = self.policy.last_plan_s
         self.cfg = cfg
         self.policy = ReplanPolicy(cfg.replan_rate_hz, cfg.replan_deviation_m, cfg.switch_margin)
         self.policy.last_plan_s = last_plan_s
-        self.astar_workspace = A.AStarWorkspace()
+        self.planner.configure(cfg, planner_cfg)
+        self.clearance.configure(cfg, clearance_cfg)
         if self.critics is not None:
-            self.critics = Critics(cfg.dwa, self.spec, self.critics.distance_m)
-            self.margin_mask = self.critics.distance_m < cfg.dwa.passing_distance_m + cfg.planning_margin_m
+            self._build_critics()
+
+    def _build_critics(self) -> None:
+        self.critics = Critics(self.cfg.dwa, self.clearance.field(self.planner.obstacle_distance),
+                               checks=self.clearance.checks())
+
+    @property
+    def reference(self) -> PathReference | None:
+        """The route's horizontal reference, None without a path."""
+        return self.route.reference if self.route is not None else None
+
+    @property
+    def path_depth_m(self) -> np.ndarray:
+        """The route's depth [m] per point (empty: none)."""
+        return self.route.depth_m if self.route is not None else np.zeros(0)
+
+    @property
+    def has_map(self) -> bool:
+        """A map was taken."""
+        return self.planner.has_map
 
     @property
     def state(self) -> NavState:
@@ -190,147 +341,145 @@ class Navigator:
             return NavState.WAITING
         return NavState.FOLLOWING
 
-    def status(self) -> tuple[str, str, dict[str, object]]:
-        """(level ``ok``/``warn``/``error``, message, typed key/values) for ``/diagnostics``."""
+    def status(self) -> PlannerStatus:
+        """The planner's ``/diagnostics`` (the node adds its own counters)."""
         state = self.state
         if state is NavState.FAILED:
-            level, text = 'error', f'no path: {self.failure}'
+            level, text = Level.ERROR, f'no path: {self.failure}'
         elif state is NavState.REACHED:
-            level, text = 'ok', 'goal reached'
+            level, text = Level.OK, 'goal reached'
         elif state is NavState.RECOVERING:
-            level, text = 'warn', 'no admissible rollout'
+            level, text = Level.WARN, 'no admissible rollout'
         elif state is NavState.WAITING:
-            level, text = 'ok', 'waiting for a goal'
+            level, text = Level.OK, 'waiting for a goal'
         else:
-            level, text = 'ok', 'following path'
+            level, text = Level.OK, 'following path'
         if self.stale is not None:
-            level, text = 'error', f'stale {self.stale}: vehicle stopped'
+            level, text = Level.ERROR, f'stale {self.stale}: vehicle stopped'
         ms = self.planning_ms
-        return level, text, {
-            'state': state.value, 'goal_tolerance_m': self.cfg.goal_tolerance_m,
-            'result': self.failure or ('reached' if self.reached else 'ok'),
-            'replans': self.replans, 'planning_ms_median': float(np.median(ms)) if ms else 0.0,
-            'planning_ms_max': max(ms) if ms else 0.0, 'plans': len(ms),
-            'stale_input': self.stale or 'none'}
+        return PlannerStatus(
+            level=level, message=text, state=state, goal_tolerance_m=self.cfg.goal_tolerance_m,
+            result=self.failure or ('reached' if self.reached else 'ok'), replans=self.replans,
+            planning_ms_median=float(np.median(ms)) if ms else 0.0, planning_ms_max=max(ms) if ms else 0.0,
+            plans=len(ms), stale_input=self.stale or 'none')
 
     # ---- inputs ------------------------------------------------------------------------------
 
-    def set_goal(self, x: float, y: float, stamp_s: float = 0.0,
-                 xy: tuple[float, float] | None = None) -> NavOutput:
-        """A goal [m] in ``map`` stamped ``stamp_s`` [s]; the vehicle at ``xy`` [m] if known.
+    def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
+        """An altimeter reading: the vehicle ``altitude_m`` [m] above the seabed at ``depth_m`` [m]."""
+        self.planner.observe_altitude(depth_m, altitude_m)
+
+    def _place(self, at: Sequence[float]) -> Place:
+        """``(x, y)`` or ``(x, y, depth)`` [m] as a place; a depth-keeping goal learns its depth."""
+        place = (float(at[0]), float(at[1]), float(at[2]) if len(at) > 2 else 0.0)
+        if self.goal_keeps_depth and math.isnan(self.goal_depth_m):
+            self.goal_depth_m = place[2]
+        return place
+
+    def _goal_place(self) -> Place:
+        return float(self.goal[0]), float(self.goal[1]), self.goal_depth_m
+
+    def set_goal(self, x: float, y: float, stamp_s: float = 0.0, at: Sequence[float] | None = None,
+                 z: float = 0.0) -> NavOutput:
+        """A goal (x, y, z) [m] in ``map`` stamped ``stamp_s`` [s]; the vehicle ``at`` (x, y[, depth])
+        [m] if known.  ``z`` exactly 0 keeps the vehicle's depth (at ``at``, else when known).
 
         The same goal again (not yet reached) changes nothing.  A goal stamped after the newest
-        costmap (by more than the costmap timeout: another clock) is planned at once, like one
-        stamped 0 or older than the costmap; one stamped in between, on the next costmap.
+        map (by more than the map timeout: another clock) is planned at once, like one stamped 0
+        or older than the map; one stamped in between, on the next map.
         """
         out = NavOutput()
-        if self.goal is not None and not self.reached and (x, y) == tuple(self.goal):
+        keeps = z == 0.0
+        if at is not None:
+            self.depth_now_m = float(at[2]) if len(at) > 2 else 0.0
+        depth = -z if not keeps else (self.depth_now_m if self.depth_now_m is not None else math.nan)
+        if (self.goal is not None and not self.reached and (x, y) == tuple(self.goal)
+                and keeps == self.goal_keeps_depth and (keeps or depth == self.goal_depth_m)):
             return out
         if stamp_s > self.costmap_s + self.cfg.costmap_timeout_s:
             stamp_s = 0.0
         self.goal = np.array([x, y])
+        self.goal_depth_m, self.goal_keeps_depth = depth, keeps
         self.goal_s = stamp_s
         self.goal_changed = True
         self.reached = False
         self.failure = None
         out.log('info', f'goal ({x:.2f}, {y:.2f})')
-        if self.costmap is not None and stamp_s <= self.costmap_s and xy is not None:
-            self._replan(self.costmap_s, xy, out)
+        if self.planner.has_map and stamp_s <= self.costmap_s and at is not None:
+            self._replan(self.costmap_s, self._place(at), out)
         return out
 
-    def take_costmap(self, stamp_s: float, values: np.ndarray, spec: GridSpec, received_s: float) -> None:
-        """Use this costmap (stamped ``stamp_s``, taken at ``received_s`` [s]): the obstacle distance
-        field for the critics and the planning margin.  On a grid of another size, resolution or
-        origin the path's cells mean nothing: the next :meth:`replan` plans anew.
+    def take_map(self, stamp_s: float, world_map: Any, received_s: float) -> None:
+        """Use this map (the planner part's kind: a costmap or the occupied voxels), stamped
+        ``stamp_s``, taken at ``received_s`` [s]: the planner's costmap, the clearance field and the
+        critics.  On a grid of another size, resolution or origin the path's cells mean nothing:
+        the next :meth:`replan` plans anew.
         """
-        if self.spec is not None and spec != self.spec:
-            self.cells = np.zeros((0, 2), np.int64)
-            self.planned_values = np.zeros(0, np.int8)
+        if self.planner.take_map(world_map):
             self.force = True
         if received_s - self.costmap_received_s < self.cfg.costmap_timeout_s:
             self.costmap_regular = True
-        self.costmap, self.spec, self.costmap_s = values, spec, stamp_s
+        self.costmap_s = stamp_s
         self.costmap_received_s = received_s
-        if self.obstacle_field is None or self.obstacle_field.spec != spec:
-            self.obstacle_field = ObstacleDistance(spec)
-        dist = self.obstacle_field.distances(values == LETHAL)
-        self.critics = Critics(self.cfg.dwa, spec, dist)
-        self.margin_mask = dist < self.cfg.dwa.passing_distance_m + self.cfg.planning_margin_m
+        self._build_critics()
 
-    # ---- A* ----------------------------------------------------------------------------------
+    # ---- the global plan ---------------------------------------------------------------------
 
-    def replan(self, now_s: float, xy: tuple[float, float]) -> NavOutput:
-        """Plan from ``xy`` [m] at time ``now_s`` [s] if a trigger says so (see ``replanning``);
-        nothing to do within the goal tolerance, or for a goal meant for a later costmap.
+    def replan(self, now_s: float, at: Sequence[float]) -> NavOutput:
+        """Plan from ``at`` (x, y[, depth]) [m] at time ``now_s`` [s] if a trigger says so (see
+        ``replanning``); nothing to do within the goal tolerance, or for a goal meant for a later map.
         """
         out = NavOutput()
-        self._replan(now_s, xy, out)
+        self._replan(now_s, self._place(at), out)
         return out
 
-    def _replan(self, now_s: float, xy: tuple[float, float], out: NavOutput) -> None:
-        if self.goal is None or self.costmap is None:
+    def _replan(self, now_s: float, at: Place, out: NavOutput) -> None:
+        if self.goal is None or not self.planner.has_map or math.isnan(self.goal_depth_m):
             return
-        if math.hypot(self.goal[0] - xy[0], self.goal[1] - xy[1]) <= self.cfg.goal_tolerance_m:
+        goal = self._goal_place()
+        if self.planner.goal_distance_m(at, goal) <= self.cfg.goal_tolerance_m:
             return
         if self.goal_changed and self.goal_s > now_s:
             return
-        i, deviation = 0, 0.0
-        if self.reference is not None:
-            d, j = self.reference.tree.query(xy)            # nearest path point: progress, deviation
-            i, deviation = int(j), float(d)
-        blocked = path_blocked(self.costmap, self.cells, self.planned_values, i)
-        forced = self.force or self.failure is not None or self.reference is None
+        i, deviation = self.planner.progress(at, self.route)
+        blocked = self.planner.blocked(i)
+        forced = self.force or self.failure is not None or self.route is None
         reasons = self.policy.reasons(now_s, self.goal_changed, blocked, deviation, forced)
         if not reasons:
             return
         self.policy.last_plan_s = now_s
         self.force = False
-        start = tuple(int(v) for v in self.spec.world_to_cell(xy[0], xy[1]))
-        goal = tuple(int(v) for v in self.spec.world_to_cell(self.goal[0], self.goal[1]))
         t0 = time.perf_counter()
         try:
-            result = A.plan_on_costmap(self.costmap, start, goal, self.spec.resolution, self.cfg.astar,
-                                       self.margin_mask, self.astar_workspace)
-        except A.PlanningError as exc:
+            found = self.planner.plan(at, goal, i, blocked)
+        except PlanningError as exc:
             self.planning_ms.append((time.perf_counter() - t0) * 1e3)
             self._fail(type(exc).__name__, str(exc), out)
             return
         self.planning_ms.append((time.perf_counter() - t0) * 1e3)
         self.planning_ms = self.planning_ms[-PLANNING_MS_KEPT:]
-        mult = A.step_multipliers(self.costmap, self.cfg.astar)
-        current = A.path_cost(mult, self.cells[i:]) if len(self.cells) and not blocked else math.inf
         self.goal_changed = False
-        if not self.policy.accept(reasons, current, result.cost):
+        if not self.policy.accept(reasons, found.held_cost, found.cost):
             return
         if self.failure is not None:
             out.log('info', 'path found again')
         self.failure = None
-        self.cells = result.cells
-        self.planned_values = self.costmap[result.cells[:, 0], result.cells[:, 1]]
-        x, y = self.spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
-        pts = np.stack([x, y], axis=1)
-        pts[-1] = self.goal if result.goal_cell == goal else pts[-1]
-        self.reference = PathReference(pts)
+        self.planner.adopt(found)
+        self.route = found.route
         self.replans += 1
-        out.plan = pts
-        out.log('debug', f'plan ({", ".join(reasons)}): {len(pts)} cells, cost {result.cost:.0f}, '
-                         f'{result.expansions} expansions')
+        out.plan = found.points
+        out.log('debug', f'plan ({", ".join(reasons)}): {found.summary}')
 
     def _fail(self, kind: str, text: str, out: NavOutput) -> None:
         """A typed planning failure: logged once per kind; empty /plan, stop, diagnostics now."""
         if self.failure != kind:
             out.log('error', f'no plan: {text}')
         self.failure = kind
-        self.cells = np.zeros((0, 2), np.int64)
-        self.planned_values = np.zeros(0, np.int8)
-        self.reference = None
-        out.plan = STOP
+        self.planner.drop()
+        self.route = None
+        out.plan = np.zeros((0, self.planner.point_columns))
         out.local = STOP
         out.diagnostics = True
-
-    def _goal_distance_m(self, x: float, y: float) -> float:
-        """Distance [m] from the vehicle at (x, y) to the goal (the 3-D navigator adds depth)."""
-        return math.hypot(self.goal[0] - x, self.goal[1] - y)
 
     # ---- the dynamic window ------------------------------------------------------------------
 
@@ -364,8 +513,14 @@ class Navigator:
     def step(self, now_s: float, pose: Pose | None) -> NavOutput:
         """One control period at ``now_s`` [s] with the latest ``pose``: goal reached?, stale
         inputs (stop), the static-map fallback, recovery, else one DWA step → ``local``.
-        Nothing is due (``local`` None) without a goal, or before the first pose and costmap.
+        Nothing is due (``local`` None) without a goal, or before the first pose and map.
         """
+        out = self._step(now_s, pose)
+        if out.local is not None:
+            out.local = self.clearance.with_vertical(out.local, pose, self.route)
+        return out
+
+    def _step(self, now_s: float, pose: Pose | None) -> NavOutput:
         out = NavOutput()
         if self.first_step_s is None:
             self.first_step_s = now_s
@@ -374,11 +529,14 @@ class Navigator:
         if pose is None:                                    # no odometry yet: stop after the timeout
             self._check_stale(now_s, pose, out)
             return out
+        self.depth_now_m = pose.depth_m
+        here = self._place((pose.x, pose.y, pose.depth_m))
         if self.critics is None:
             return out
+        top_mps = self.clearance.prepare(pose, self.route)
         x, y, yaw, v, w = pose.x, pose.y, pose.yaw, pose.v_mps, pose.w_radps
         previous, self.last_command = self.last_command, None   # kept only by a DWA step below
-        if not self.reached and self._goal_distance_m(x, y) <= self.cfg.goal_tolerance_m \
+        if not self.reached and self.planner.goal_distance_m(here, self._goal_place()) <= self.cfg.goal_tolerance_m \
                 and abs(v) < self.cfg.goal_settle_speed_mps:
             self.reached = True
             out.log('info', f'goal reached at ({x:.2f}, {y:.2f})')
@@ -386,8 +544,8 @@ class Navigator:
         if self._check_stale(now_s, pose, out):
             return out
         if not self.reached and now_s - self.costmap_received_s >= self.cfg.costmap_timeout_s:
-            self._replan(now_s, (x, y), out)                # no costmap events: a static map
-        if self.reached or self.failure is not None or self.reference is None:
+            self._replan(now_s, here, out)                  # no map events: a static map
+        if self.reached or self.failure is not None or self.route is None:
             out.local = STOP
             return out
         if self.recovery_until is not None:
@@ -399,8 +557,8 @@ class Navigator:
             self.recovery_until = None
             self.force = True
             out.log('info', 'recovery done, replanning')
-            self._replan(now_s, (x, y), out)
-            if self.reference is None:                      # the replan failed: stop
+            self._replan(now_s, here, out)
+            if self.route is None:                          # the replan failed: stop
                 out.local = STOP
                 return out
         # The window is centred on the (v, ω) chosen in the step before, not on the measured
@@ -410,7 +568,7 @@ class Navigator:
         if previous is not None and now_s - previous[2] <= WINDOW_MEMORY_S:
             v, w = previous[:2]
         try:
-            res = dwa_step(x, y, yaw, v, w, self.reference, self.critics, self.goal)
+            res = dwa_step(x, y, yaw, v, w, self.route.reference, self.critics, self.goal, max_speed_mps=top_mps)
         except NoAdmissibleRollout as exc:
             out.local = STOP
             self.force = True
@@ -426,10 +584,5 @@ class Navigator:
             return out
         self.stuck_since = None
         self.last_command = (res.v_mps, res.w_radps, now_s)
-        out.local = self._local_plan(res.trajectory[:, :2])
+        out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self.route, self.goal)
         return out
-
-    def _local_plan(self, traj_xy: np.ndarray) -> np.ndarray:
-        """The ``/local_plan`` from the chosen rollout: it, then the next part of the path."""
-        return stitch_to_path(traj_xy, self.reference, self.goal)
-

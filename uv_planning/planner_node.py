@@ -28,6 +28,7 @@ is the same goal and changes nothing.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -40,16 +41,19 @@ from uv_common import ros as rc
 from uv_common.messages import path_bytes
 from uv_common.stamp_sync import StampQueue
 from uv_planning import astar as A
+from uv_planning import astar3d as A3
 from uv_planning.conversions import read_grid
 from uv_planning.dwa import DwaConfig
-from uv_planning.grid import GridSpec
+from uv_planning.grid_parts import FlatClearance, GridMap, GridPlanner
 from uv_planning.kernels import warm_kernels
 from uv_planning.mapping import PoseHistory
 from uv_planning.navigator import Navigator, NavigatorConfig, NavOutput, Pose
-from uv_planning.navigator3d import Navigator3D, Pose3D, nav3d_config
+from uv_planning.voxel import VoxelSpec
 from uv_planning.voxel_mapping_node import PoseHistory3D, cloud_xyz
+from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
 
-MAX_PENDING_COSTMAPS = 50     # costmaps waiting for odometry
+MAX_PENDING_COSTMAPS = 50     # maps waiting for odometry
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion
 
 PARAMS = [
     rc.Param('heuristic', 'octile', 'A* heuristic', choices=('octile', 'euclidean', 'paper', 'dijkstra')),
@@ -119,16 +123,7 @@ PARAMS = [
 
 
 def navigator_config(p: dict[str, Any]) -> NavigatorConfig:
-    """The navigator's configuration from parameter values.
-
-    Raises:
-        ValueError: a value the navigator refuses (an unknown heuristic).
-    """
-    astar = A.AStarConfig(
-        heuristic=p['heuristic'], allow_corner_cutting=p['allow_corner_cutting'],
-        unknown_cost=p['unknown_cost'], soft_cost_weight=p['soft_cost_weight'],
-        escape_penalty=p['escape_penalty'], goal_tolerance_m=p['goal_tolerance_m'],
-        max_expansions=p['max_expansions'])
+    """The navigator's configuration from parameter values."""
     dwa = DwaConfig(
         max_speed_mps=p['max_speed_mps'], max_yaw_rate_radps=p['max_yaw_rate_radps'],
         accel_mps2=p['accel_mps2'], yaw_accel_radps2=p['yaw_accel_radps2'],
@@ -138,11 +133,69 @@ def navigator_config(p: dict[str, Any]) -> NavigatorConfig:
         lookahead_m=p['lookahead_m'],
         weights={k: p[f'weight_{k}'] for k in ('clearance', 'path_distance', 'heading', 'speed', 'progress')})
     return NavigatorConfig(
-        astar=astar, dwa=dwa, replan_rate_hz=p['replan_rate_hz'], replan_deviation_m=p['replan_deviation_m'],
+        dwa=dwa, replan_rate_hz=p['replan_rate_hz'], replan_deviation_m=p['replan_deviation_m'],
         switch_margin=p['switch_margin'], goal_tolerance_m=p['goal_tolerance_m'],
         goal_settle_speed_mps=p['goal_settle_speed_mps'], planning_margin_m=p['planning_margin_m'],
         costmap_timeout_s=p['costmap_timeout_s'], odom_timeout_s=p['odom_timeout_s'],
         stuck_timeout_s=p['stuck_timeout_s'], recovery_duration_s=p['recovery_duration_s'])
+
+
+def astar_config(p: dict[str, Any]) -> A.AStarConfig:
+    """The 2-D A* configuration from parameter values.
+
+    Raises:
+        ValueError: an unknown heuristic.
+    """
+    return A.AStarConfig(
+        heuristic=p['heuristic'], allow_corner_cutting=p['allow_corner_cutting'],
+        unknown_cost=p['unknown_cost'], soft_cost_weight=p['soft_cost_weight'],
+        escape_penalty=p['escape_penalty'], max_expansions=p['max_expansions'])
+
+
+def nav3d_config(p: dict[str, Any]) -> Nav3DConfig:
+    """The 3-D parts' configuration from parameter values (the A* ones shared with 2-D).
+
+    Raises:
+        ValueError: an unknown heuristic.
+    """
+    spec = VoxelSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['depth_max_m'],
+                                 p['resolution_m'])
+    astar = A3.AStar3DConfig(
+        heuristic=p['heuristic'], vertical_weight=p['vertical_weight'],
+        allow_corner_cutting=p['allow_corner_cutting'], unknown_cost=p['unknown_cost'],
+        soft_cost_weight=p['soft_cost_weight'], escape_penalty=p['escape_penalty'],
+        max_expansions=p['max_expansions'], min_depth_m=p['min_depth_m'])
+    return Nav3DConfig(spec=spec, astar=astar, soft_cost_distance_m=p['soft_cost_distance_m'],
+                       max_depth_rate_mps=p['max_depth_rate_mps'])
+
+
+def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:
+    """(global planner's, clearance part's) own configurations for the ``mode`` parameter."""
+    if p['mode'] == '3d':
+        cfg3d = nav3d_config(p)
+        return cfg3d, cfg3d
+    return astar_config(p), None
+
+
+def build_navigator(p: dict[str, Any]) -> Navigator:
+    """The navigator for the ``mode`` parameter: its parts chosen here, once (2-D: A* on the
+    ``/costmap`` grid and its distance field; 3-D: A* on the voxels of ``/voxel_map`` and the
+    depth-aware field).
+    """
+    planner_cfg, clearance_cfg = part_configs(p)
+    if p['mode'] == '3d':
+        return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg))
+    return Navigator(navigator_config(p), GridPlanner(planner_cfg), FlatClearance())
+
+
+def check_parameters(p: dict[str, Any]) -> None:
+    """Build every configuration once, so that a refused value is refused with its reason.
+
+    Raises:
+        ValueError: a value a configuration refuses.
+    """
+    navigator_config(p)
+    part_configs(p)
 
 
 class PlannerNode(rc.GuardedNode):
@@ -150,22 +203,19 @@ class PlannerNode(rc.GuardedNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('planner', **kwargs)
-        rc.declare_parameters(self, PARAMS, [rc.builds(navigator_config)])
+        rc.declare_parameters(self, PARAMS, [rc.builds(check_parameters)])
         self.p = rc.parameter_values(self, PARAMS)
-        self.mode3d = self.p['mode'] == '3d'
-        warm_kernels(self.mode3d)               # compiled (or loaded) now, not at the first plan
-        self.nav = Navigator3D(navigator_config(self.p), nav3d_config(self.p)) if self.mode3d \
-            else Navigator(navigator_config(self.p))
-        self.poses3d = PoseHistory3D()
+        warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
+        self.nav = build_navigator(self.p)
         self.pose: Pose | None = None
         self.poses = PoseHistory()
-        self.pending_costmaps: StampQueue[tuple[np.ndarray, GridSpec]] = StampQueue(
-            MAX_PENDING_COSTMAPS, self.p['pose_wait_s'])
+        self.positions = PoseHistory3D()        # the depth at a map's stamp
+        self.pending_maps: StampQueue[Any] = StampQueue(MAX_PENDING_COSTMAPS, self.p['pose_wait_s'])
         self.dropped = {'costmap': 0, 'goal': 0}
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
-        if self.mode3d:
+        if self.p['mode'] == '3d':              # the map input of the parts chosen above
             self.create_subscription(PointCloud2, '/voxel_map', self.on_voxel_map, rc.LATCHED)
             self.create_subscription(Range, '/altitude', self.on_altitude, rc.SENSOR)
         else:
@@ -188,11 +238,8 @@ class PlannerNode(rc.GuardedNode):
         """Changed parameters (already validated) to the navigator, the queue and the timer."""
         rate = self.p['control_rate_hz']
         self.p = rc.parameter_values(self, PARAMS)
-        if self.mode3d:
-            self.nav.configure(navigator_config(self.p), nav3d_config(self.p))
-        else:
-            self.nav.configure(navigator_config(self.p))
-        self.pending_costmaps.max_wait_s = self.p['pose_wait_s']
+        self.nav.configure(navigator_config(self.p), *part_configs(self.p))
+        self.pending_maps.max_wait_s = self.p['pose_wait_s']
         if self.p['control_rate_hz'] != rate:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
@@ -217,32 +264,24 @@ class PlannerNode(rc.GuardedNode):
             self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
                                       f'"map") or non-finite position', throttle_duration_sec=5.0)
             return
-        xy = (self.pose.x, self.pose.y) if self.pose is not None else None
-        if self.mode3d:
-            xyz = (self.pose.x, self.pose.y, -self.pose.depth_m) if self.pose is not None else None
-            self.publish(self.nav.set_goal3d(p.x, p.y, p.z, rc.stamp_to_sec(msg.header.stamp), xyz))
-            return
-        self.publish(self.nav.set_goal(p.x, p.y, rc.stamp_to_sec(msg.header.stamp), xy))
+        at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
+        self.publish(self.nav.set_goal(p.x, p.y, rc.stamp_to_sec(msg.header.stamp), at, z=p.z))
 
     def on_altitude(self, msg: Range) -> None:
-        """3-D: the altimeter's distance to the seabed below, which bounds how deep paths go."""
+        """The altimeter's distance to the seabed below, which bounds how deep paths go."""
         self.take_odom()
-        if self.pose is not None and self.mode3d:
+        if self.pose is not None:
             self.nav.observe_altitude(self.pose.depth_m, float(msg.range))
 
     def on_odom(self, msg: Odometry | bytes) -> None:
-        """Vehicle pose and body velocity; costmaps waiting for this pose are planned on."""
+        """Vehicle pose and body velocity; maps waiting for this pose are planned on."""
         o = rc.read_odometry(self, msg)
         if o is None:
             return
-        if self.mode3d:
-            self.pose = Pose3D(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, self.now_s(), depth_m=-o.z)
-            self.nav.update_depth(-o.z)
-            self.poses3d.add(o.t_s, np.array([o.x, o.y, o.z]), np.array([0.0, 0.0, 0.0, 1.0]))
-        else:
-            self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, self.now_s())
+        self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, self.now_s(), depth_m=-o.z)
         self.poses.add(o.t_s, o.x, o.y, o.yaw)
-        self.take_costmaps()
+        self.positions.add(o.t_s, np.array([o.x, o.y, o.z]), IDENTITY)
+        self.take_maps()
 
     def on_costmap(self, msg: OccupancyGrid | bytes) -> None:
         """A new costmap (a message, or its bytes: read without rclpy's message objects): queued
@@ -257,10 +296,7 @@ class PlannerNode(rc.GuardedNode):
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /costmap: {exc}', throttle_duration_sec=5.0)
             return
-        self.pending_costmaps.push(stamp_s, (values, spec))
-        if self.poses.latest_s is None:
-            self.pending_costmaps.keep_newest()            # no pose yet: only the newest matters
-        self.take_costmaps()
+        self.queue_map(stamp_s, GridMap(values, spec))
 
     def on_voxel_map(self, msg: PointCloud2) -> None:
         """A new ``/voxel_map``: queued until odometry reaches its stamp, as a costmap."""
@@ -273,27 +309,27 @@ class PlannerNode(rc.GuardedNode):
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /voxel_map: {exc}', throttle_duration_sec=5.0)
             return
-        self.pending_costmaps.push(rc.stamp_to_sec(msg.header.stamp), (centres, None))
-        if self.poses.latest_s is None:
-            self.pending_costmaps.keep_newest()
-        self.take_costmaps()
+        self.queue_map(rc.stamp_to_sec(msg.header.stamp), centres)
 
-    def take_costmaps(self) -> None:
-        """Plan on each queued costmap whose pose is known: interpolated at its stamp, or the
-        latest one when the stamp is older than the odometry kept or far ahead of it (clocks that
+    def queue_map(self, stamp_s: float, world_map: Any) -> None:
+        """A map waits for odometry to reach its stamp (only the newest, before any pose)."""
+        self.pending_maps.push(stamp_s, world_map)
+        if self.poses.latest_s is None:
+            self.pending_maps.keep_newest()                # no pose yet: only the newest matters
+        self.take_maps()
+
+    def take_maps(self) -> None:
+        """Plan on each queued map whose pose is known: interpolated at its stamp, or the latest
+        one when the stamp is older than the odometry kept or far ahead of it (clocks that
         disagree, a map stamped 0).
         """
-        for stamp_s, (values, spec), caught_up in self.pending_costmaps.pop_ready(self.poses.latest_s):
+        for stamp_s, world_map, caught_up in self.pending_maps.pop_ready(self.poses.latest_s):
             pose = self.poses.at(stamp_s, 0.0) if caught_up else None
-            if self.mode3d:
-                at = self.poses3d.at(stamp_s, 0.0) if caught_up else None
-                self.nav.update_depth(-at[0][2] if at is not None else self.pose.depth_m)
-                self.nav.take_voxel_map(stamp_s, values, self.now_s())
-                self.publish(self.nav.replan(stamp_s, pose[:2] if pose is not None else (self.pose.x, self.pose.y)))
-                self.nav.update_depth(self.pose.depth_m)
-                continue
-            self.nav.take_costmap(stamp_s, values, spec, self.now_s())
-            self.publish(self.nav.replan(stamp_s, pose[:2] if pose is not None else (self.pose.x, self.pose.y)))
+            position = self.positions.at(stamp_s, 0.0) if caught_up else None
+            xy = pose[:2] if pose is not None else (self.pose.x, self.pose.y)
+            depth = -float(position[0][2]) if position is not None else self.pose.depth_m
+            self.nav.take_map(stamp_s, world_map, self.now_s())
+            self.publish(self.nav.replan(stamp_s, (xy[0], xy[1], depth)))
 
     def control(self) -> None:
         """Each control period: one navigator step → /local_plan."""
@@ -331,11 +367,9 @@ class PlannerNode(rc.GuardedNode):
 
     def publish_diagnostics(self) -> None:
         """The navigator's state and statistics, and the inputs dropped."""
-        level, text, values = self.nav.status()
-        self.diag_pub.publish(rc.diagnostic_array(self, [rc.status(
-            self, {'ok': rc.OK, 'warn': rc.WARN, 'error': rc.ERROR}[level], text, **values,
-            dropped_costmaps=self.dropped['costmap'], dropped_goals=self.dropped['goal'],
-            callback_errors=self.callback_errors)]))
+        st = replace(self.nav.status(), dropped_costmaps=self.dropped['costmap'],
+                     dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors)
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 
 
 def main(args: list[str] | None = None) -> None:

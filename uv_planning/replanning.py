@@ -13,7 +13,7 @@ A periodic plan replaces the current path only when it is cheaper than what is l
 one by the fraction ``switch_margin``; every other reason takes the new path.  This keeps the path
 from flipping between two near-equal ways around an obstacle.
 
-The planner node asks at every costmap it takes, with the costmap's stamp as ``now_s``, so the
+The navigator asks at every map it takes, with the map's stamp as ``now_s``, so the
 decisions depend on the messages only (see ``planner_node``).
 """
 
@@ -64,14 +64,14 @@ def path_blocked(costmap: np.ndarray, cells: np.ndarray, planned_values: np.ndar
                  from_index: int) -> bool:
     """True when a path cell at or after ``from_index`` is impassable now but was not when the
     path was planned (cells the path was allowed to escape through stay allowed), or lies off
-    ``costmap`` (a grid of another size: the path must be planned anew).
+    ``costmap`` (a grid of another size: the path must be planned anew).  Cells (N, D) index a
+    costmap of D dimensions (rows, columns; or layers, rows, columns).
     """
     if len(cells) == 0:
         return False
     ahead = cells[from_index:]
-    h, w = costmap.shape
-    if np.any((ahead < 0) | (ahead >= (h, w))):
+    if np.any((ahead < 0) | (ahead >= costmap.shape)):
         return True
-    now = costmap[ahead[:, 0], ahead[:, 1]].astype(np.int16)
+    now = costmap[tuple(ahead.T)].astype(np.int16)
     before = planned_values[from_index:].astype(np.int16)
     return bool(np.any((now >= VISITED) & (before < VISITED)))

@@ -1,0 +1,454 @@
+"""The navigator's 3-D parts (no rclpy): A* on the voxel map, and the 3-D distance field the dynamic
+window samples at the depths its rollouts are expected to have.
+
+* :class:`VoxelPlanner` (a :class:`uv_planning.navigator.GlobalPlanner`): its map is ``/voxel_map``
+  (the centres of the voxels the mapper holds occupied); it rebuilds the 3-D costmap from them
+  (:func:`voxel_costmap`: 100 occupied, 99 closer than the passing distance, 1–97 soft cost over
+  ``soft_cost_distance_m``, 0 elsewhere; the seabed is occupied voxels like any other; unknown
+  voxels are free, as in 2-D) and the capped 3-D distance field; it plans with
+  :func:`uv_planning.astar3d.plan_on_costmap3d` from the vehicle's voxel to the goal's (depth limits
+  ``min_depth_m``/``max_depth_m`` and the deepest seabed the altimeter saw, vertical steps weighted
+  by ``vertical_weight``); the voxel path is shortened by :func:`uv_planning.astar3d.shortcut3d`
+  (every shortcut segment crosses only voxels passable in the costmap *with* the planning margin,
+  so it keeps the clearance the voxel path kept) and resampled every ``path_spacing_m`` for the
+  critics: ``/plan`` is (N, 3) with ``z = −depth``, its depth anticipated (:func:`anticipate_depth`);
+  the goal is reached within the goal tolerance in 3-D;
+* :class:`DepthClearance` (a :class:`uv_planning.navigator.Clearance`): the dynamic window still
+  chooses (v, ω) in the horizontal plane, but its clearance check and critic read a
+  :class:`DepthProfileField`: the 3-D distance at each rollout point's *expected depth* — the depth
+  moves from the vehicle's toward the path's depth (at the path point the rollout heads for) no
+  faster than ``max_depth_rate_mps``; the window's top speed falls with the depth error; the
+  ``/local_plan`` carries the depth profile of the 3-D path (each point's z is the path's z at the
+  nearest path point), or holds the first depth out of reach ahead.
+
+The visited-cell marks of the 2-D costmap are not carried by ``/voxel_map`` (occupied centres only):
+the 3-D planner plans without them (a □ trap is left over the top).
+
+The distance-to-cost step of the voxel costmap (:func:`voxel_costmap`, :func:`update_voxel_costmap`)
+lives here until the mapper's one such function replaces it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from uv_planning import astar3d as A3
+from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
+from uv_planning.grid import LETHAL, SOFT_MAX, VIRTUAL
+from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
+from uv_planning.replanning import path_blocked
+from uv_planning.voxel import VoxelSpec, squared_distance_voxels
+
+
+@dataclass(frozen=True)
+class Nav3DConfig:
+    """The 3-D additions: grid [m], depth limits [m], vertical weight, distances [m], rates [m/s]."""
+
+    spec: VoxelSpec
+    astar: A3.AStar3DConfig = field(default_factory=A3.AStar3DConfig)
+    soft_cost_distance_m: float = 1.0
+    max_depth_rate_mps: float = 0.4
+    path_spacing_m: float = 0.25
+    shortcut: bool = True
+    depth_follow_m: float = 0.75
+    depth_lag_s: float = 1.0
+    brake_decel_mps2: float = 0.2
+    depth_error_full_speed_m: float = 0.5
+    depth_error_slowest_m: float = 2.0
+    slowest_fraction: float = 0.15
+
+
+def occupied_from_centres(spec: VoxelSpec, centres_xyz: np.ndarray) -> np.ndarray:
+    """Boolean (nz, ny, nx) grid holding the voxels of ``map`` points (N, 3) [m]; points off the grid dropped."""
+    occ = np.zeros(spec.shape, bool)
+    p = np.asarray(centres_xyz, float).reshape(-1, 3)
+    if len(p):
+        k, r, c = spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
+        ok = spec.in_bounds(k, r, c)
+        occ[k[ok], r[ok], c[ok]] = True
+    return occ
+
+
+def voxel_costmap(spec: VoxelSpec, occupied: np.ndarray, passing_distance_m: float,
+                  soft_cost_distance_m: float, cap_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(costmap int8 (nz, ny, nx), distance [m] float32 capped at ``cap_m``) of an occupancy grid.
+
+    Costmap codes as the 2-D ``/costmap``: 100 occupied, 99 closer than ``passing_distance_m`` to an
+    occupied voxel centre, 1–97 soft cost decaying over ``soft_cost_distance_m`` beyond it, 0 free.
+    """
+    res = spec.resolution
+    cap_m = max(cap_m, passing_distance_m + soft_cost_distance_m)
+    d2 = squared_distance_voxels(np.ascontiguousarray(occupied), cap_m / res)
+    dist = np.minimum(np.sqrt(d2) * np.float32(res), np.float32(cap_m))
+    cost = np.zeros(spec.shape, np.int8)
+    if soft_cost_distance_m > 0.0:
+        frac = (dist - passing_distance_m) / soft_cost_distance_m
+        soft = (dist >= passing_distance_m) & (frac < 1.0)
+        cost[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
+    cost[dist < passing_distance_m] = VIRTUAL
+    cost[occupied] = LETHAL
+    return cost, dist
+
+
+def update_voxel_costmap(spec: VoxelSpec, occupied: np.ndarray, cost: np.ndarray, dist: np.ndarray,
+                         box: tuple[int, int, int, int, int, int], passing_distance_m: float,
+                         soft_cost_distance_m: float, cap_m: float) -> None:
+    """:func:`voxel_costmap` in place where the voxels of the half-open box (k0, k1, r0, r1, c0, c1)
+    changed: exact in the box grown by the cap when computed on the box grown by twice the cap.
+    """
+    res = spec.resolution
+    n = int(math.ceil(cap_m / res)) + 1
+    lo = [max(a - n, 0) for a in box[0::2]]
+    hi = [min(b + n, m) for b, m in zip(box[1::2], spec.shape)]
+    lo_i = [max(a - 2 * n, 0) for a in box[0::2]]
+    hi_i = [min(b + 2 * n, m) for b, m in zip(box[1::2], spec.shape)]
+    inner = tuple(slice(a, b) for a, b in zip(lo_i, hi_i))
+    sub_spec = VoxelSpec(0.0, 0.0, 0.0, res, hi_i[2] - lo_i[2], hi_i[1] - lo_i[1], hi_i[0] - lo_i[0])
+    c, d = voxel_costmap(sub_spec, occupied[inner], passing_distance_m, soft_cost_distance_m, cap_m)
+    out = tuple(slice(a, b) for a, b in zip(lo, hi))
+    rel = tuple(slice(a - ai, b - ai) for a, b, ai in zip(lo, hi, lo_i))
+    cost[out] = c[rel]
+    dist[out] = d[rel]
+
+
+def anticipate_depth(arc_m: np.ndarray, depth_m: np.ndarray, slope: float) -> np.ndarray:
+    """A depth profile [m] along a path (arc length ``arc_m`` [m]) that reaches each depth the path
+    needs *before* the point that needs it, changing by ``slope`` per metre on the way (the vehicle
+    climbs and dives slower than it moves ahead): built backward from the path's end, the shallowest
+    of the climbs ahead where one comes, else the deepest of the dives ahead.  The caller checks the
+    result against the costmap (anticipating may lead into an obstacle the path went round).
+    """
+    d = np.asarray(depth_m, float)
+    up, down = d.copy(), d.copy()
+    for i in range(len(d) - 2, -1, -1):
+        step = slope * (arc_m[i + 1] - arc_m[i])
+        up[i] = min(d[i], up[i + 1] + step)
+        down[i] = max(d[i], down[i + 1] - step)
+    return np.where(up < d, up, down)
+
+
+def resample_polyline(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points of a polyline (N, D) every ``spacing_m`` [m] at most, its vertices kept."""
+    if len(points) < 2:
+        return np.asarray(points, float).copy()
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        n = max(int(math.ceil(np.linalg.norm(b - a) / spacing_m)), 1)
+        t = (np.arange(1, n + 1) / n)[:, None]
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+class DepthProfileField:
+    """The 3-D distance field [m] sampled at the depths rollouts are expected to have.
+
+    ``sample(x, y)`` with (S, K) rollout points: point k of rollout s is at the depth that moves from
+    ``depth_now_m`` toward the path's depth — interpolated from the path point nearest to the vehicle
+    to the one nearest to the rollout's end — by at most ``max_depth_rate_mps`` × t_k.  Any other
+    shape: the vehicle's depth.  0 off the grid (as the 2-D field); distances less ``bias_m`` (voxel size).
+    """
+
+    def __init__(self, spec: VoxelSpec, distance_m: np.ndarray, rollout_dt_s: float, max_depth_rate_mps: float
+                 ) -> None:
+        self.spec = spec
+        self.distance_m = distance_m
+        self.dt_s = rollout_dt_s
+        self.rate_mps = max_depth_rate_mps
+        self.depth_now_m = 0.0
+        self.path: PathReference | None = None
+        self.path_depth_m = np.zeros(0)
+        self.index_now = 0
+        self.lag_s = 0.0                  # the depth starts to change this late [s]
+        self.bias_m = 0.0                 # taken off every distance [m]
+
+    def set_state(self, depth_now_m: float, path: PathReference | None, path_depth_m: np.ndarray,
+                  index_now: int) -> None:
+        """The vehicle's depth [m], the path and its depth [m] per point, the path point nearest to the vehicle."""
+        self.depth_now_m, self.path, self.path_depth_m, self.index_now = depth_now_m, path, path_depth_m, index_now
+
+    def at(self, x: np.ndarray, y: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
+        """Distance [m] at ``map`` points (depth positive down); 0 off the grid."""
+        k, r, c = self.spec.world_to_voxel(x, y, -np.asarray(depth_m, float))
+        ok = self.spec.in_bounds(k, r, c)
+        out = np.zeros(np.shape(ok), np.float32)
+        out[ok] = self.distance_m[k[ok], r[ok], c[ok]]
+        return np.maximum(out - self.bias_m, 0.0)
+
+    def rollout_depths(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(S, K) expected depth [m] of rollout points (see the class docstring)."""
+        s, kk = x.shape
+        d0 = self.depth_now_m
+        if self.path is None or len(self.path_depth_m) == 0:
+            return np.full((s, kk), d0)
+        _, end = self.path.tree.query(np.stack([x[:, -1], y[:, -1]], axis=1))
+        frac = np.arange(1, kk + 1) / kk
+        idx = np.rint(self.index_now + (np.asarray(end)[:, None] - self.index_now) * frac[None, :]).astype(np.int64)
+        target = self.path_depth_m[np.clip(idx, 0, len(self.path_depth_m) - 1)]
+        reach = self.rate_mps * np.maximum(self.dt_s * np.arange(1, kk + 1) - self.lag_s, 0.0)[None, :]
+        return np.clip(target, d0 - reach, d0 + reach)
+
+    def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Distance [m] at rollout points (S, K) at their expected depths, else at the vehicle's depth."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.ndim == 2:
+            return self.at(x, y, self.rollout_depths(x, y))
+        return self.at(x, y, np.full(x.shape, self.depth_now_m))
+
+
+class VoxelPlanner:
+    """A* on the voxel costmap rebuilt from ``/voxel_map``, the path's voxels (see the module docstring)."""
+
+    point_columns = 3
+
+    def __init__(self, cfg3d: Nav3DConfig) -> None:
+        self.cfg3d = cfg3d
+        self.vspec = cfg3d.spec
+        self.astar = cfg3d.astar
+        self.workspace = A3.AStar3DWorkspace()
+        self.deepest_seabed_m = -math.inf          # from the altimeter: paths stay above it
+        self.occupied3d: np.ndarray | None = None
+        self.costmap3d: np.ndarray | None = None
+        self.distance3d: np.ndarray | None = None
+        self.margin3d: np.ndarray | None = None
+        self.cells = np.zeros((0, 3), np.int64)
+        self.planned_values = np.zeros(0, np.int8)
+        self.cells_tree: cKDTree | None = None
+        self.passing_m = self.margin_m = self.cap_m = 0.0
+        self.slope = 0.0                           # of the anticipated depth profile [m/m]
+
+    def configure(self, cfg: NavigatorConfig, cfg3d: Nav3DConfig | None = None) -> None:
+        """New parameters (the grid itself stays: it is read-only); A*'s goal tolerance is the
+        navigator's.
+        """
+        if cfg3d is not None:
+            self.cfg3d = cfg3d
+        self.astar = replace(self.cfg3d.astar, goal_tolerance_m=cfg.goal_tolerance_m)
+        dwa = cfg.dwa
+        self.passing_m = dwa.passing_distance_m
+        self.margin_m = dwa.passing_distance_m + cfg.planning_margin_m
+        self.cap_m = max(self.margin_m, dwa.passing_distance_m + dwa.clearance_margin_m + dwa.lookahead_m,
+                         dwa.passing_distance_m + self.cfg3d.soft_cost_distance_m)
+        self.slope = 0.8 * self.cfg3d.max_depth_rate_mps / max(dwa.max_speed_mps, 1e-6)
+        if self.distance3d is not None:
+            self.margin3d = self.distance3d < self.margin_m
+
+    @property
+    def has_map(self) -> bool:
+        """A voxel map was taken."""
+        return self.costmap3d is not None
+
+    @property
+    def obstacle_distance(self) -> tuple[VoxelSpec, np.ndarray]:
+        """(grid, capped 3-D distance [m] to the occupied voxels)."""
+        return self.vspec, self.distance3d
+
+    def take_map(self, world_map: np.ndarray) -> bool:
+        """Use this ``/voxel_map`` (occupied voxel centres (N, 3) [m] in ``map``): the 3-D costmap and
+        distance field, rebuilt where voxels changed.  The grid never changes: False.
+        """
+        occ = occupied_from_centres(self.vspec, world_map)
+        args = (self.passing_m, self.cfg3d.soft_cost_distance_m, self.cap_m)
+        if self.occupied3d is None or self.costmap3d is None:
+            self.costmap3d, self.distance3d = voxel_costmap(self.vspec, occ, *args)
+        else:
+            changed = np.nonzero(occ != self.occupied3d)
+            if len(changed[0]):
+                box = tuple(v for a in changed for v in (int(a.min()), int(a.max()) + 1))
+                update_voxel_costmap(self.vspec, occ, self.costmap3d, self.distance3d, box, *args)
+        self.occupied3d = occ
+        self.margin3d = self.distance3d < self.margin_m
+        return False
+
+    def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
+        """An altimeter reading [m] at the vehicle's depth [m]: the deepest seabed seen bounds how
+        deep a path may go (less the passing distance).
+        """
+        if math.isfinite(altitude_m) and altitude_m > 0.0 and math.isfinite(depth_m):
+            self.deepest_seabed_m = max(self.deepest_seabed_m, depth_m + altitude_m)
+
+    def goal_distance_m(self, at: Place, goal: Place) -> float:
+        """3-D distance [m] (horizontal while the goal's depth is not known)."""
+        dz = at[2] - goal[2]
+        return math.sqrt((goal[0] - at[0]) ** 2 + (goal[1] - at[1]) ** 2 + (0.0 if math.isnan(dz) else dz) ** 2)
+
+    def progress(self, at: Place, route: Route | None) -> tuple[int, float]:
+        """The held voxel nearest to ``at``, and the horizontal distance [m] from the route."""
+        i, deviation = 0, 0.0
+        if route is not None:
+            d, _ = route.reference.tree.query((at[0], at[1]))
+            deviation = float(d)
+        if self.cells_tree is not None and len(self.cells):
+            _, j = self.cells_tree.query([at[0], at[1], -at[2]])
+            i = int(j)
+        return i, deviation
+
+    def blocked(self, from_index: int) -> bool:
+        """:func:`uv_planning.replanning.path_blocked` on the held voxels."""
+        return path_blocked(self.costmap3d, self.cells, self.planned_values, from_index)
+
+    def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
+        """A* from the vehicle's voxel to the goal's, shortcut, resampled, with the anticipated depth.
+
+        Raises:
+            PlanningError: A*'s typed failures.
+        """
+        spec = self.vspec
+        start = tuple(int(v) for v in spec.world_to_voxel(at[0], at[1], -at[2]))
+        goal_v = tuple(int(v) for v in spec.world_to_voxel(goal[0], goal[1], -goal[2]))
+        start = tuple(int(np.clip(a, 0, n - 1)) for a, n in zip(start, spec.shape))
+        goal_v = tuple(int(np.clip(a, 0, n - 1)) for a, n in zip(goal_v, spec.shape))
+        cfg = self.astar
+        if math.isfinite(self.deepest_seabed_m):
+            # Not under the seabed: voxels below what the sonar saw of it are unknown, and unknown
+            # counts as free, so without this A* may route beneath it (seen at 3× real time).
+            cfg = replace(cfg, max_depth_m=min(cfg.max_depth_m, self.deepest_seabed_m - self.passing_m))
+        result = A3.plan_on_costmap3d(self.costmap3d, start, goal_v, spec, cfg, self.margin3d, self.workspace)
+        mult = A3.step_multipliers3d(self.costmap3d, spec, cfg)
+        if not result.ignored_extra_blocked:
+            mult[self.margin3d] = A3.IMPASSABLE
+        held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight)
+                if len(self.cells) and not held_blocked else math.inf)
+        way = result.cells if result.escaped_start or not self.cfg3d.shortcut else A3.shortcut3d(mult, result.cells)
+        pts = A3.cells_to_world(spec, way)
+        if result.goal_cell == goal_v:
+            pts[-1] = [goal[0], goal[1], -goal[2]]
+        pts = self._anticipated(resample_polyline(pts, self.cfg3d.path_spacing_m), mult)
+        return Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]), cost=result.cost,
+                         held_cost=held, cells=result.cells,
+                         summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
+                                 f'{result.expansions} expansions')
+
+    def _anticipated(self, pts: np.ndarray, mult: np.ndarray) -> np.ndarray:
+        """The path with :func:`anticipate_depth`'s profile (slope: 0.8 × the depth rate over the top
+        speed) at every point where it lies in a passable voxel; elsewhere as planned.
+        """
+        if len(pts) < 2:
+            return pts
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts[:, :2], axis=0).T))])
+        depth = anticipate_depth(arc, -pts[:, 2], self.slope)
+        k, r, c = self.vspec.world_to_voxel(pts[:, 0], pts[:, 1], -depth)
+        ok = self.vspec.in_bounds(k, r, c)
+        ok[ok] = np.isfinite(mult[k[ok], r[ok], c[ok]])
+        ok[0] = True                                   # the start may lie in a band it escapes
+        return np.column_stack([pts[:, :2], np.where(ok, -depth, pts[:, 2])])
+
+    def adopt(self, candidate: Candidate) -> None:
+        """Hold its voxels, their values now, and a tree of their centres."""
+        cells = candidate.cells
+        self.cells = cells
+        self.planned_values = self.costmap3d[cells[:, 0], cells[:, 1], cells[:, 2]]
+        self.cells_tree = cKDTree(A3.cells_to_world(self.vspec, cells))
+
+    def drop(self) -> None:
+        """Hold no path."""
+        self.cells = np.zeros((0, 3), np.int64)
+        self.planned_values = np.zeros(0, np.int8)
+        self.cells_tree = None
+
+
+class DepthClearance:
+    """The 3-D distance field at the rollouts' expected depths, gentler braking, the top speed by
+    the depth error, and the depth profile of the local plan (see the module docstring).
+    """
+
+    def __init__(self, cfg3d: Nav3DConfig) -> None:
+        self.cfg3d = cfg3d
+        self.dwa = DwaConfig()
+        self.field_now: DepthProfileField | None = None
+
+    def configure(self, cfg: NavigatorConfig, cfg3d: Nav3DConfig | None = None) -> None:
+        """New parameters."""
+        if cfg3d is not None:
+            self.cfg3d = cfg3d
+        self.dwa = cfg.dwa
+
+    def field(self, obstacle_distance: tuple[VoxelSpec, np.ndarray]) -> DepthProfileField:
+        """A depth-profile field on the voxel distance (the one :meth:`prepare` sets each period)."""
+        spec, distance = obstacle_distance
+        self.field_now = DepthProfileField(spec, distance, self.dwa.rollout_dt_s, self.cfg3d.max_depth_rate_mps)
+        self.field_now.lag_s = self.cfg3d.depth_lag_s
+        return self.field_now
+
+    def checks(self) -> list[BrakingClearance]:
+        """Braking judged at a gentler deceleration than 2-D's: in 3-D the horizontal path may lead
+        straight at an obstacle the vehicle is to pass over or under, so it brakes head-on.
+        """
+        return [BrakingClearance(min(self.cfg3d.brake_decel_mps2, self.dwa.accel_mps2), self.dwa.control_period_s)]
+
+    def prepare(self, pose: Pose, route: Route | None) -> float:
+        """The field's depths for this period; the top speed (:meth:`speed_limit_mps`)."""
+        if self.field_now is not None:
+            index = route.reference.nearest_index(pose.x, pose.y) if route is not None else 0
+            self.field_now.set_state(pose.depth_m, route.reference if route is not None else None,
+                                     route.depth_m if route is not None else np.zeros(0), index)
+        return self.speed_limit_mps(pose, route)
+
+    def speed_limit_mps(self, pose: Pose, route: Route | None) -> float:
+        """The dynamic window's top speed [m/s]: full within ``depth_error_full_speed_m`` of the path's
+        depth (at the path point nearest to the vehicle), down to ``slowest_fraction`` of it at
+        ``depth_error_slowest_m``: the vehicle moves on only as fast as its depth follows.
+        """
+        top = self.dwa.max_speed_mps
+        if route is None or len(route.depth_m) == 0:
+            return top
+        c = self.cfg3d
+        err = abs(route.depth_m[route.reference.nearest_index(pose.x, pose.y)] - pose.depth_m)
+        span = max(c.depth_error_slowest_m - c.depth_error_full_speed_m, 1e-6)
+        frac = 1.0 - (err - c.depth_error_full_speed_m) / span
+        return top * float(np.clip(frac, c.slowest_fraction, 1.0))
+
+    def local_plan(self, traj_xy: np.ndarray, pose: Pose, route: Route, goal_xy: np.ndarray) -> np.ndarray:
+        """The rollout, then the next part of the path only when the vehicle is within
+        ``depth_follow_m`` of the path's depth: below or above it, the local plan ends with the
+        rollout, so the regulator slows down (eq. 9) while the depth catches up.
+        """
+        if len(route.depth_m):
+            i = route.reference.nearest_index(*traj_xy[0])
+            ahead = route.depth_m[i:i + max(int(4.0 / self.cfg3d.path_spacing_m), 1)]
+            off = np.abs(ahead - pose.depth_m) > self.cfg3d.depth_follow_m
+            if off.any():
+                # Hold, along the rollout, the first depth ahead that is out of reach: the vehicle
+                # climbs or dives toward it while it slows (else it would hold the depth next to
+                # it, never reach the one ahead, and never move on).
+                target_z = -float(ahead[int(np.argmax(off))])
+                return np.column_stack([traj_xy[:, :2], np.full(len(traj_xy), target_z)])
+        return stitch_to_path(traj_xy, route.reference, goal_xy)
+
+    def with_vertical(self, points: np.ndarray, pose: Pose | None, route: Route | None) -> np.ndarray:
+        """(N, 3) points: z of the path point nearest to each (the vehicle's depth without a path)."""
+        pts_xy = np.asarray(points, float)
+        if pts_xy.shape[1] == 3:
+            return pts_xy
+        if len(pts_xy) == 0:
+            return np.zeros((0, 3))
+        if route is None or len(route.depth_m) == 0:
+            z = np.full(len(pts_xy), -(pose.depth_m if pose is not None else 0.0))
+        else:
+            _, j = route.reference.tree.query(pts_xy)
+            z = -route.depth_m[np.asarray(j)]
+        return np.hstack([pts_xy, z[:, None]])
+
+
+__all__ = ['warm_kernels3d', 'anticipate_depth', 'update_voxel_costmap', 'Nav3DConfig', 'VoxelPlanner',
+           'DepthClearance', 'DepthProfileField', 'voxel_costmap', 'occupied_from_centres', 'resample_polyline']
+
+
+def warm_kernels3d() -> None:
+    """Compile (or load from numba's cache) the 3-D kernels on a tiny grid, so no node stalls on
+    compilation mid-run.
+    """
+    from uv_planning.mapping import MapperConfig
+    from uv_planning.voxel import LogOddsVoxelMap
+    spec = VoxelSpec.from_bounds(0.0, 0.0, 2.0, 2.0, 2.0, 0.5)
+    vm = LogOddsVoxelMap(spec, MapperConfig(passing_distance_m=0.5, soft_cost_distance_m=0.0))
+    vm.insert_cloud(np.array([[1.6, 1.6, -1.6]]), np.array([0.2, 0.2, -0.2]), 10.0)
+    cost, _ = voxel_costmap(spec, vm.occupied, 0.5, 0.5, 1.0)
+    cfg = A3.AStar3DConfig(min_depth_m=0.0)
+    for h in ('octile', 'paper'):
+        res = A3.plan_on_costmap3d(np.zeros(spec.shape, np.int8), (0, 0, 0), (3, 3, 3), spec,
+                                   A3.AStar3DConfig(heuristic=h, min_depth_m=0.0))
+    A3.shortcut3d(A3.step_multipliers3d(cost, spec, cfg), res.cells)
