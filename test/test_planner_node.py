@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 from test_nodes import make_odom
 
 from uv_common.status import Level, NavState
+
 SPEC_KW = dict(origin_x=0.0, origin_y=0.0, resolution=0.1, width=100, height=100)
 
 
