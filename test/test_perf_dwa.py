@@ -1,4 +1,6 @@
-"""The path walk of PathReference.nearest against the KD-tree: the same distances and indices."""
+"""The dynamic window's compiled loops (uv_planning.dwa_kernels) against their references: the path
+walk of PathReference.nearest against the KD-tree, the grid sampling against indexing, the rollout
+arcs against numpy: the same floats."""
 
 import numpy as np
 import pytest
@@ -54,22 +56,17 @@ def test_compiled_sample_equals_indexing(dtype):
 @pytest.mark.parametrize('seed', range(6))
 def test_compiled_rollout_equals_numpy(seed):
     from uv_planning.dwa import rollout
+    from uv_planning.dwa_kernels import unicycle_arcs_numpy
     rng = np.random.default_rng(seed)
     vs, ws = np.linspace(0.0, 1.0, 21), np.linspace(-0.8, 0.8, 41)
     ws[20] = 0.0 if seed % 2 else 3e-5                   # a straight and a nearly straight sample
     v, w = (a.ravel() for a in np.meshgrid(vs, ws, indexing='ij'))
     x0, y0, yaw0 = rng.uniform(-10, 10), rng.uniform(-10, 10), rng.uniform(-np.pi, np.pi)
     ro = rollout(x0, y0, yaw0, v, w, 3.0, 0.1)
-    # The numpy form the compiled loop replaces.
-    t = 0.1 * np.arange(1, 31)
-    w_arc = np.where(np.abs(w) < 1e-4, np.where(w < 0, -1e-4, 1e-4), w)
-    w_unique, which = np.unique(w_arc, return_inverse=True)
-    yaw_arc = yaw0 + w_unique[:, None] * t[None, :]
-    sin_arc, cos_arc = (np.sin(yaw_arc) - np.sin(yaw0))[which], (np.cos(yaw_arc) - np.cos(yaw0))[which]
-    r = (v / w_arc)[:, None]
-    np.testing.assert_array_equal(ro.x, x0 + r * sin_arc)
-    np.testing.assert_array_equal(ro.y, y0 - r * cos_arc)
-    np.testing.assert_array_equal(ro.yaw, yaw0 + w[:, None] * t[None, :])
+    x, y, yaw = unicycle_arcs_numpy(x0, y0, yaw0, v, w, 0.1 * np.arange(1, 31))   # the numpy form
+    np.testing.assert_array_equal(ro.x, x)
+    np.testing.assert_array_equal(ro.y, y)
+    np.testing.assert_array_equal(ro.yaw, yaw)
 
 
 def test_nearest_index_is_the_kd_trees():
