@@ -31,12 +31,15 @@ Failures are exceptions, never a one-point path: :class:`StartOccupied`, :class:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
 
+from uv_common.config import setting
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 HEURISTICS = {'octile': 0, 'euclidean': 1, 'paper': 2, 'dijkstra': 3}
@@ -71,13 +74,14 @@ class AStarConfig:
     passable goal cell; the navigator sets it to its goal tolerance).
     """
 
-    heuristic: str = 'octile'
-    allow_corner_cutting: bool = False
-    unknown_cost: float = 1.0
-    soft_cost_weight: float = 5.0
-    escape_penalty: float = 50.0
+    heuristic: str = setting('octile', 'A* heuristic', choices=tuple(HEURISTICS))
+    allow_corner_cutting: bool = setting(False, 'let diagonal steps cut the corner of a blocked cell')
+    unknown_cost: float = setting(1.0, 'step-cost multiplier of unknown cells (1 = free)', 1.0, 100.0)
+    soft_cost_weight: float = setting(5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0)
+    escape_penalty: float = setting(50.0, 'step-cost multiplier inside a virtual obstacle when the vehicle '
+                                    'must leave it', 1.0, 1e6)
     goal_tolerance_m: float = 0.0
-    max_expansions: int = 5_000_000
+    max_expansions: int = setting(5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1)
 
     def __post_init__(self) -> None:
         """Refuse what would fail later, at planning time.
@@ -87,6 +91,14 @@ class AStarConfig:
         """
         if self.heuristic not in HEURISTICS:
             raise ValueError(f'heuristic {self.heuristic!r} is not one of {sorted(HEURISTICS)}')
+
+
+def same_setting(name: str) -> Any:
+    """A fresh dataclass field with :class:`AStarConfig`'s default and setting of ``name``: the 3-D
+    A* shares these parameters, written once here.
+    """
+    f = {f.name: f for f in dataclasses.fields(AStarConfig)}[name]
+    return dataclasses.field(default=f.default, metadata=f.metadata)
 
 
 @dataclass

@@ -47,6 +47,7 @@ import numpy as np
 from numba import njit
 
 # The binary heap of (f bits, cell) pairs and the path read-back are the 2-D kernel's, shared.
+from uv_common.config import setting
 from uv_planning.astar import (
     GoalOccupied,
     NoPath,
@@ -57,6 +58,7 @@ from uv_planning.astar import (
     _heap_pop,
     _heap_sift_up,
     _trace,
+    same_setting,
 )
 from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
 from uv_planning.voxel import VoxelSpec, _dda
@@ -76,15 +78,15 @@ class AStar3DConfig:
     to its goal tolerance).
     """
 
-    heuristic: str = 'octile'
-    vertical_weight: float = 2.0
-    allow_corner_cutting: bool = False
-    unknown_cost: float = 1.0
-    soft_cost_weight: float = 5.0
-    escape_penalty: float = 50.0
+    heuristic: str = same_setting('heuristic')
+    vertical_weight: float = setting(2.0, '3-D: a vertical metre costs this many horizontal ones', 0.1, 100.0)
+    allow_corner_cutting: bool = same_setting('allow_corner_cutting')
+    unknown_cost: float = same_setting('unknown_cost')
+    soft_cost_weight: float = same_setting('soft_cost_weight')
+    escape_penalty: float = same_setting('escape_penalty')
     goal_tolerance_m: float = 0.0
-    max_expansions: int = 5_000_000
-    min_depth_m: float = 1.0
+    max_expansions: int = same_setting('max_expansions')
+    min_depth_m: float = setting(1.0, '3-D: paths stay at least this deep [m]', 0.0, 11000.0)
     max_depth_m: float = math.inf
 
     def __post_init__(self) -> None:

@@ -33,8 +33,9 @@ from typing import ClassVar, Protocol
 import numpy as np
 from scipy.spatial import cKDTree
 
+from uv_common.config import setting
 from uv_planning.dwa_kernels import PathBlocks, sample_bordered, sample_bordered_numpy, unicycle_arcs
-from uv_planning.grid import GridSpec
+from uv_planning.grid import GridSpec, passing_distance_setting
 
 
 class NoAdmissibleRollout(Exception):
@@ -43,21 +44,24 @@ class NoAdmissibleRollout(Exception):
 
 @dataclass
 class DwaConfig:
-    """Limits [m/s, rad/s], accelerations [m/s², rad/s²], sampling and critic weights."""
+    """Limits [m/s, rad/s], accelerations [m/s², rad/s²], sampling and critic weights (the
+    ``weights`` are the planner's ``weight_<name>`` parameters; ``control_period_s`` is its control
+    rate's).
+    """
 
-    max_speed_mps: float = 1.0
+    max_speed_mps: float = setting(1.0, 'DWA speed limit [m/s]', 0.01, 10.0)
     min_speed_mps: float = 0.0
-    max_yaw_rate_radps: float = 0.8
-    accel_mps2: float = 0.5
-    yaw_accel_radps2: float = 2.0
+    max_yaw_rate_radps: float = setting(0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0)
+    accel_mps2: float = setting(0.5, 'DWA surge acceleration [m/s²]', 0.01, 10.0)
+    yaw_accel_radps2: float = setting(2.0, 'DWA yaw acceleration [rad/s²]', 0.01, 100.0)
     control_period_s: float = 0.1
-    predict_time_s: float = 3.0
-    rollout_dt_s: float = 0.1
-    v_samples: int = 21
-    w_samples: int = 41
-    passing_distance_m: float = 2.0
-    clearance_margin_m: float = 0.15
-    lookahead_m: float = 2.0
+    predict_time_s: float = setting(3.0, 'DWA rollout horizon [s]', 0.1, 30.0)
+    rollout_dt_s: float = setting(0.1, 'DWA rollout step [s]', 0.01, 1.0)
+    v_samples: int = setting(21, 'DWA speed samples', 1, 200)
+    w_samples: int = setting(41, 'DWA yaw-rate samples', 1, 400)
+    passing_distance_m: float = passing_distance_setting()
+    clearance_margin_m: float = setting(0.15, 'added to the passing distance for rollouts [m]', 0.0, 10.0)
+    lookahead_m: float = setting(2.0, 'DWA lookahead along the A* path [m]', 0.1, 50.0)
     weights: dict[str, float] = field(default_factory=lambda: {
         'clearance': 0.5, 'path_distance': 3.0, 'heading': 0.6, 'speed': 0.4, 'progress': 1.0})
 

@@ -38,6 +38,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
 
 from uv_common import ros as rc
+from uv_common.config import from_values, settings
 from uv_common.messages import path_bytes
 from uv_common.stamp_sync import StampQueue
 from uv_planning import astar as A
@@ -55,56 +56,16 @@ from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
 MAX_PENDING_COSTMAPS = 50     # maps waiting for odometry
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion
 
-PARAMS = [
-    rc.Param('heuristic', 'octile', 'A* heuristic', choices=('octile', 'euclidean', 'paper', 'dijkstra')),
-    rc.Param('allow_corner_cutting', False, 'let diagonal steps cut the corner of a blocked cell'),
-    rc.Param('unknown_cost', 1.0, 'step-cost multiplier of unknown cells (1 = free)', 1.0, 100.0),
-    rc.Param('soft_cost_weight', 5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0),
-    rc.Param('escape_penalty', 50.0, 'step-cost multiplier inside a virtual obstacle when the '
-             'vehicle must leave it', 1.0, 1e6),
-    rc.Param('goal_tolerance_m', 0.5, 'goal reached within this distance [m] ...', 0.01, 100.0),
-    rc.Param('goal_settle_speed_mps', 0.1, '... and below this speed [m/s]', 0.0, 10.0),
-    rc.Param('max_expansions', 5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1),
-    rc.Param('planning_margin_m', 0.3, 'A* also keeps this far beyond the passing distance from '
-             'sensed obstacles [m]', 0.0, 10.0),
+# The node's own parameters; the rest are the config classes' (their one home: default, unit, range).
+NODE_PARAMS = [
     rc.Param('goal_x', math.nan, 'goal at start-up, east [m] in map (NaN = wait for /goal_pose)',
              read_only=True),
     rc.Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)',
              read_only=True),
     rc.Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
-    rc.Param('replan_rate_hz', 1.0, 'periodic replanning at most this often [Hz]; 0 = off',
-             0.0, 100.0),
-    rc.Param('replan_deviation_m', 1.0, 'replan when farther than this from the path [m]',
-             0.01, 100.0),
-    rc.Param('switch_margin', 0.1, 'a periodic plan must be this fraction cheaper to replace the '
-             'path', 0.0, 1.0),
     rc.Param('pose_wait_s', 1.0, 'a costmap stamped at most this far ahead of the odometry waits '
              'for it [s]', 0.0, 10.0),
-    rc.Param('costmap_timeout_s', 2.0, 'without a /costmap this long: stop if the mapper was '
-             'publishing, else (a static map) replan on the control timer [s]', 0.1, 3600.0),
-    rc.Param('odom_timeout_s', 1.0, 'without /odom this long: stop [s]', 0.01, 3600.0),
     rc.Param('control_rate_hz', 10.0, '/local_plan rate [Hz]', 0.1, 100.0),
-    rc.Param('max_speed_mps', 1.0, 'DWA speed limit [m/s]', 0.01, 10.0),
-    rc.Param('max_yaw_rate_radps', 0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0),
-    rc.Param('accel_mps2', 0.5, 'DWA surge acceleration [m/s²]', 0.01, 10.0),
-    rc.Param('yaw_accel_radps2', 2.0, 'DWA yaw acceleration [rad/s²]', 0.01, 100.0),
-    rc.Param('predict_time_s', 3.0, 'DWA rollout horizon [s]', 0.1, 30.0),
-    rc.Param('rollout_dt_s', 0.1, 'DWA rollout step [s]', 0.01, 1.0),
-    rc.Param('v_samples', 21, 'DWA speed samples', 1, 200),
-    rc.Param('w_samples', 41, 'DWA yaw-rate samples', 1, 400),
-    rc.Param('passing_distance_m', 2.0, 'no rollout passes a sensed obstacle closer [m]',
-             0.0, 100.0),
-    rc.Param('clearance_margin_m', 0.15, 'added to the passing distance for rollouts [m]',
-             0.0, 10.0),
-    rc.Param('lookahead_m', 2.0, 'DWA lookahead along the A* path [m]', 0.1, 50.0),
-    rc.Param('weight_clearance', 0.5, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('weight_path_distance', 3.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('weight_heading', 0.6, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('weight_speed', 0.4, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('weight_progress', 1.0, 'DWA critic weight (0 = off)', 0.0, 100.0),
-    rc.Param('stuck_timeout_s', 3.0, 'no admissible rollout this long starts a recovery [s]',
-             0.1, 600.0),
-    rc.Param('recovery_duration_s', 6.0, 'turn in place this long, then replan [s]', 0.1, 600.0),
     rc.Param('mode', '2d', '2d: A* on /costmap; 3d: A* on the voxels of /voxel_map, /plan with z = -depth',
              choices=('2d', '3d'), read_only=True),
     rc.Param('resolution_m', 0.25, '3-D: voxel size, as the mapper\'s [m]', 0.01, 10.0, read_only=True),
@@ -113,31 +74,24 @@ PARAMS = [
     rc.Param('x_max', 22.5, '3-D: scene bounds, east edge [m] in map', -1e5, 1e5, read_only=True),
     rc.Param('y_max', 22.5, '3-D: scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True),
     rc.Param('depth_max_m', 20.0, '3-D: the voxel grid spans depths [0, this] [m]', 0.1, 11000.0, read_only=True),
-    rc.Param('min_depth_m', 1.0, '3-D: paths stay at least this deep [m]', 0.0, 11000.0),
-    rc.Param('vertical_weight', 2.0, '3-D: a vertical metre costs this many horizontal ones', 0.1, 100.0),
-    rc.Param('max_depth_rate_mps', 0.4, '3-D: rollouts change depth at most this fast (the regulator\'s '
-             'setpoint rate) [m/s]', 0.01, 10.0),
-    rc.Param('soft_cost_distance_m', 1.0, '3-D: soft cost decays over this distance beyond the passing '
-             'distance [m]; 0 = off', 0.0, 100.0),
+]
+WEIGHTS = tuple(DwaConfig().weights)          # the critics, each weighted by a weight_<name> parameter
+PARAMS = [
+    *rc.param_rows(A.AStarConfig),
+    *rc.param_rows(NavigatorConfig),
+    *rc.param_rows(DwaConfig),
+    *[rc.Param(f'weight_{k}', w, 'DWA critic weight (0 = off)', 0.0, 100.0) for k, w in DwaConfig().weights.items()],
+    *rc.param_rows(A3.AStar3DConfig, skip=[n for n, _, _ in settings(A.AStarConfig)]),
+    *rc.param_rows(Nav3DConfig),
+    *NODE_PARAMS,
 ]
 
 
 def navigator_config(p: dict[str, Any]) -> NavigatorConfig:
     """The navigator's configuration from parameter values."""
-    dwa = DwaConfig(
-        max_speed_mps=p['max_speed_mps'], max_yaw_rate_radps=p['max_yaw_rate_radps'],
-        accel_mps2=p['accel_mps2'], yaw_accel_radps2=p['yaw_accel_radps2'],
-        control_period_s=1.0 / p['control_rate_hz'], predict_time_s=p['predict_time_s'],
-        rollout_dt_s=p['rollout_dt_s'], v_samples=p['v_samples'], w_samples=p['w_samples'],
-        passing_distance_m=p['passing_distance_m'], clearance_margin_m=p['clearance_margin_m'],
-        lookahead_m=p['lookahead_m'],
-        weights={k: p[f'weight_{k}'] for k in ('clearance', 'path_distance', 'heading', 'speed', 'progress')})
-    return NavigatorConfig(
-        dwa=dwa, replan_rate_hz=p['replan_rate_hz'], replan_deviation_m=p['replan_deviation_m'],
-        switch_margin=p['switch_margin'], goal_tolerance_m=p['goal_tolerance_m'],
-        goal_settle_speed_mps=p['goal_settle_speed_mps'], planning_margin_m=p['planning_margin_m'],
-        costmap_timeout_s=p['costmap_timeout_s'], odom_timeout_s=p['odom_timeout_s'],
-        stuck_timeout_s=p['stuck_timeout_s'], recovery_duration_s=p['recovery_duration_s'])
+    dwa = from_values(DwaConfig, p, control_period_s=1.0 / p['control_rate_hz'],
+                      weights={k: p[f'weight_{k}'] for k in WEIGHTS})
+    return from_values(NavigatorConfig, p, dwa=dwa)
 
 
 def astar_config(p: dict[str, Any]) -> A.AStarConfig:
@@ -146,10 +100,7 @@ def astar_config(p: dict[str, Any]) -> A.AStarConfig:
     Raises:
         ValueError: an unknown heuristic.
     """
-    return A.AStarConfig(
-        heuristic=p['heuristic'], allow_corner_cutting=p['allow_corner_cutting'],
-        unknown_cost=p['unknown_cost'], soft_cost_weight=p['soft_cost_weight'],
-        escape_penalty=p['escape_penalty'], max_expansions=p['max_expansions'])
+    return from_values(A.AStarConfig, p)
 
 
 def nav3d_config(p: dict[str, Any]) -> Nav3DConfig:
@@ -160,13 +111,7 @@ def nav3d_config(p: dict[str, Any]) -> Nav3DConfig:
     """
     spec = VoxelSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['depth_max_m'],
                                  p['resolution_m'])
-    astar = A3.AStar3DConfig(
-        heuristic=p['heuristic'], vertical_weight=p['vertical_weight'],
-        allow_corner_cutting=p['allow_corner_cutting'], unknown_cost=p['unknown_cost'],
-        soft_cost_weight=p['soft_cost_weight'], escape_penalty=p['escape_penalty'],
-        max_expansions=p['max_expansions'], min_depth_m=p['min_depth_m'])
-    return Nav3DConfig(spec=spec, astar=astar, soft_cost_distance_m=p['soft_cost_distance_m'],
-                       max_depth_rate_mps=p['max_depth_rate_mps'])
+    return from_values(Nav3DConfig, p, spec=spec, astar=from_values(A3.AStar3DConfig, p))
 
 
 def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
+from uv_common.config import setting
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import LETHAL, SOFT_MAX, VIRTUAL
@@ -50,8 +51,10 @@ class Nav3DConfig:
 
     spec: VoxelSpec
     astar: A3.AStar3DConfig = field(default_factory=A3.AStar3DConfig)
-    soft_cost_distance_m: float = 1.0
-    max_depth_rate_mps: float = 0.4
+    soft_cost_distance_m: float = setting(1.0, '3-D: soft cost decays over this distance beyond the passing '
+                                          'distance [m]; 0 = off', 0.0, 100.0)
+    max_depth_rate_mps: float = setting(0.4, '3-D: rollouts change depth at most this fast (the regulator\'s '
+                                        'setpoint rate) [m/s]', 0.01, 10.0)
     path_spacing_m: float = 0.25
     shortcut: bool = True
     depth_follow_m: float = 0.75
