@@ -32,19 +32,15 @@ Failures are exceptions, never a one-point path: :class:`StartOccupied`, :class:
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from uv_common.config import setting
+from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, search, trace
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
-HEURISTICS = {'octile': 0, 'euclidean': 1, 'paper': 2, 'dijkstra': 3}
-STRAIGHT_COST = 10.0
-DIAGONAL_COST = 14.0
 IMPASSABLE = np.inf
 
 
@@ -115,175 +111,8 @@ class PlanResult:
 
 
 # --------------------------------------------------------------------------------------------
-# The search kernel (compiled)
+# The search: uv_planning.astar_kernel's, with the 8 moves of the 10/14 grid
 # --------------------------------------------------------------------------------------------
-#
-# How it is fast (each trick keeps the search exact):
-#
-# * The multiplier grid is padded with one ring of impassable cells, so a neighbour is
-#   ``cur + offset`` with no bounds test.
-# * ``g`` and the parents live in a reusable :class:`AStarWorkspace`; a generation stamp per
-#   cell says whether they belong to this search, so nothing of size "all cells" is reset.
-# * The open list is a binary heap of (key, cell) int64 pairs.  The key is the bit pattern of
-#   f = g + h: for f >= 0 it orders exactly as the float does.  Taking the root walks the hole
-#   down along the smaller child without a data-dependent branch (sentinel keys past the end)
-#   and then lets the last entry climb back up.
-# * A neighbour whose f equals the current f goes on a LIFO stack instead of the heap: every
-#   stack entry has that same f, and the stack is only taken from while the heap's root is not
-#   smaller, so it always holds a least-f cell (also with the inconsistent ``paper`` h, whose f
-#   can drop: such a neighbour goes to the heap and comes out first).  Taking the newest stack
-#   entry first prefers the deeper cell among ties.
-
-_MAX_KEY = np.iinfo(np.int64).max
-
-
-@njit(cache=True)
-def heuristic_cost(dr: int, dc: int, kind: int) -> float:
-    """H of eq. (10) for a cell ``dr`` rows and ``dc`` columns from the goal."""
-    ar, ac = abs(dr), abs(dc)
-    if kind == 0:
-        return STRAIGHT_COST * max(ar, ac) + (DIAGONAL_COST - STRAIGHT_COST) * min(ar, ac)
-    if kind == 1:
-        return DIAGONAL_COST / math.sqrt(2.0) * math.sqrt(ar * ar + ac * ac)
-    if kind == 2:
-        return STRAIGHT_COST * (ar + ac)
-    return 0.0
-
-
-@njit(cache=True)
-def _heap_pop(heap: np.ndarray, size: int) -> int:
-    """Remove the root of a heap of ``size`` (key, cell) pairs; return its cell."""
-    cell = heap[1]
-    size -= 1
-    last_key, last_cell = heap[2 * size], heap[2 * size + 1]
-    heap[2 * size] = _MAX_KEY                       # sentinels: a missing child never wins
-    heap[2 * size + 2] = _MAX_KEY
-    i, child = 0, 1
-    while child < size:
-        child += heap[2 * child + 2] < heap[2 * child]
-        heap[2 * i], heap[2 * i + 1] = heap[2 * child], heap[2 * child + 1]
-        i, child = child, 2 * child + 1
-    _heap_sift_up(heap, i, last_key, last_cell)
-    return cell
-
-
-@njit(cache=True)
-def _heap_sift_up(heap: np.ndarray, i: int, key: int, cell: int) -> None:
-    """Put (key, cell) at slot ``i`` and let it climb to its place."""
-    while i > 0:
-        parent = (i - 1) >> 1
-        if key >= heap[2 * parent]:
-            break
-        heap[2 * i], heap[2 * i + 1] = heap[2 * parent], heap[2 * parent + 1]
-        i = parent
-    heap[2 * i], heap[2 * i + 1] = key, cell
-
-
-@njit(cache=True)
-def _grown(a: np.ndarray, used: int) -> np.ndarray:
-    out = np.empty(2 * a.shape[0], a.dtype)
-    out[:used] = a[:used]
-    return out
-
-
-@njit(cache=True)
-def astar_search(mult: np.ndarray, width: int, g: np.ndarray, parent: np.ndarray,
-                 stamp: np.ndarray, generation: int, heap: np.ndarray, start: int, goal: int,
-                 heuristic: int, allow_corner_cutting: bool, max_expansions: int):
-    """The paper's A* steps 1–3 on a padded, flattened grid of step-cost multipliers.
-
-    ``mult`` is row-major with ``width`` columns and an impassable (``inf``) border ring.
-    ``g``/``parent`` entries count only where ``stamp == generation`` (open) or
-    ``generation + 1`` (closed).  Returns ``(status, g_goal, expansions, heap)``: status 0 found,
-    1 open list empty (no path), 2 expansion budget spent; ``heap`` may have been grown.
-    """
-    w = width
-    offsets = np.array([-w, w, -1, 1, -w - 1, -w + 1, w - 1, w + 1])
-    side_a = np.array([0, 0, 0, 0, -w, -w, w, w])            # the two cells a diagonal passes
-    side_b = np.array([0, 0, 0, 0, -1, 1, -1, 1])
-    d_row = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
-    d_col = np.array([0, 0, -1, 1, -1, 1, -1, 1])
-    f_bits = np.empty(1)
-    f_key = f_bits.view(np.int64)
-    closed = generation + 1
-    goal_r, goal_c = goal // w, goal % w
-    stack = np.empty(64, np.int64)
-    top = 0
-    # Step 1: the starting cell goes to the open list.
-    g[start], parent[start], stamp[start] = 0.0, -1, generation
-    f_bits[0] = heuristic_cost(start // w - goal_r, start % w - goal_c, heuristic)
-    heap[0], heap[1] = f_key[0], start
-    size = 1
-    f_cur = heap[0]
-    expansions = 0
-    while size > 0 or top > 0:
-        # Step 2a: the open cell with the least f becomes current.
-        if top > 0 and (size == 0 or f_cur <= heap[0]):
-            top -= 1
-            cur = stack[top]
-        else:
-            f_cur = heap[0]
-            cur = _heap_pop(heap, size)
-            size -= 1
-        # Step 2b: current moves to the closed list (stale open entries are skipped).
-        if stamp[cur] == closed:
-            continue
-        stamp[cur] = closed
-        g_cur = g[cur]
-        if cur == goal:
-            return 0, g_cur, expansions, heap
-        expansions += 1
-        if expansions > max_expansions:
-            return 2, np.inf, expansions, heap
-        if 2 * size + 20 > heap.shape[0]:
-            heap = _grown(heap, 2 * size)
-        if top + 8 > stack.shape[0]:
-            stack = _grown(stack, top)
-        row = cur // w
-        col = cur - row * w
-        # Step 2c: the eight neighbours.
-        for k in range(8):
-            nb = cur + offsets[k]
-            m = mult[nb]
-            if m == np.inf or stamp[nb] == closed:       # 2c-i: obstacle or closed: ignored
-                continue
-            if k < 4:
-                g_new = g_cur + STRAIGHT_COST * m
-            else:
-                if not allow_corner_cutting and (mult[cur + side_a[k]] == np.inf
-                                                 or mult[cur + side_b[k]] == np.inf):
-                    continue
-                g_new = g_cur + DIAGONAL_COST * m
-            if stamp[nb] == generation and g_new >= g[nb]:
-                continue
-            g[nb], parent[nb], stamp[nb] = g_new, cur, generation   # 2c-ii/iii: new or cheaper
-            f_bits[0] = g_new + heuristic_cost(row + d_row[k] - goal_r, col + d_col[k] - goal_c,
-                                               heuristic)
-            if f_key[0] == f_cur:
-                stack[top] = nb
-                top += 1
-            else:
-                _heap_sift_up(heap, size, f_key[0], nb)
-                size += 1
-    # Step 2d: the open list is empty and the goal was not reached.
-    return 1, np.inf, expansions, heap
-
-
-@njit(cache=True)
-def _trace(parent: np.ndarray, goal: int) -> np.ndarray:
-    """Step 3: read the path back from the goal through the parents."""
-    count = 1
-    cur = goal
-    while parent[cur] >= 0:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
-
 
 class AStarWorkspace:
     """Buffers of one grid shape, kept between searches (the planner replans on one map).
@@ -307,6 +136,7 @@ class AStarWorkspace:
             self.g = np.empty(n)
             self.parent = np.empty(n, np.int32)
             self.stamp = np.zeros(n, np.int32)
+            self.moves = grid_moves(w + 2)
             self._generation = 0
         self.padded[1:-1, 1:-1] = step_mult
         self._generation += 2
@@ -334,14 +164,14 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     generation = ws.prepare(step_mult)
     pw = w + 2
     s, g = (start[0] + 1) * pw + start[1] + 1, (goal[0] + 1) * pw + goal[1] + 1
-    status, cost, expansions, ws.heap = astar_search(
-        ws.padded.ravel(), pw, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
-        HEURISTICS[heuristic], allow_corner_cutting, max_expansions)
+    status, cost, expansions, ws.heap = search(
+        ws.padded.ravel(), h + 2, pw, *ws.moves, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
+        HEURISTICS[heuristic], 1.0, 1.0, allow_corner_cutting, max_expansions)
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} cells expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    flat = _trace(ws.parent, g)
+    flat = trace(ws.parent, g)
     return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
                       expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
 

@@ -46,20 +46,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-# The binary heap of (f bits, cell) pairs and the path read-back are the 2-D kernel's, shared.
 from uv_common.config import setting
-from uv_planning.astar import (
-    GoalOccupied,
-    NoPath,
-    PlanningError,
-    StartOccupied,
-    Timeout,
-    _grown,
-    _heap_pop,
-    _heap_sift_up,
-    _trace,
-    same_setting,
-)
+from uv_planning.astar import GoalOccupied, NoPath, PlanningError, StartOccupied, Timeout, same_setting
+from uv_planning.astar_kernel import HEURISTICS, VOXEL_KINDS, search, trace, voxel_heuristic, voxel_moves
 from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
 from uv_planning.voxel import VoxelSpec, _dda
 
@@ -67,7 +56,6 @@ __all__ = ['HEURISTICS', 'AStar3DConfig', 'AStar3DWorkspace', 'PlanResult3D', 'a
            'step_multipliers3d', 'plan_on_costmap3d', 'nearest_passable3d', 'path_cost3d', 'path_length3d_m',
            'cells_to_world', 'shortcut3d', 'PlanningError', 'StartOccupied', 'GoalOccupied', 'NoPath', 'Timeout']
 
-HEURISTICS = {'octile': 0, 'euclidean': 1, 'paper': 2, 'dijkstra': 3}
 IMPASSABLE = np.inf
 
 
@@ -115,145 +103,13 @@ class PlanResult3D:
 
 
 # --------------------------------------------------------------------------------------------
-# The search kernel (compiled); the tricks are those of uv_planning.astar (see its comments):
-# padded grid, generation stamps, (f bits, cell) int64 heap with a branch-free pop, a LIFO stack
-# for neighbours whose f equals the current f.
+# The search: uv_planning.astar_kernel's, with the 26 moves of the voxel grid
 # --------------------------------------------------------------------------------------------
 
 
-
-@njit(cache=True)
 def heuristic_cost3d(dk: int, dr: int, dc: int, kind: int, w: float) -> float:
-    """H of eq. (10) in 3-D for a voxel (dk, dr, dc) from the goal, vertical weight ``w``."""
-    ar, ac, c = abs(dr), abs(dc), abs(dk)
-    if kind == 0:
-        a, b = max(ar, ac), min(ar, ac)
-        l3 = math.sqrt(2.0 + w * w)
-        if c <= b:
-            return c * l3 + (b - c) * math.sqrt(2.0) + (a - b)
-        l2v = math.sqrt(1.0 + w * w)
-        if c <= a:
-            return b * l3 + (c - b) * l2v + (a - c)
-        return b * l3 + (a - b) * l2v + (c - a) * w
-    if kind == 1:
-        return math.sqrt(ar * ar + ac * ac + w * w * c * c)
-    if kind == 2:
-        return ar + ac + w * c
-    return 0.0
-
-
-@njit(cache=True)
-def _moves(py: int, px: int, w: float):
-    """The 26 moves: flat offsets, (dk, dr, dc), base costs and side voxels.
-
-    The side voxels of a move are the other corners of the box it spans (0, 2 or 6 of them).
-    """
-    off = np.empty(26, np.int64)
-    dkrc = np.empty((26, 3), np.int64)
-    cost = np.empty(26)
-    sides = np.zeros((26, 6), np.int64)
-    nsides = np.zeros(26, np.int64)
-    m = 0
-    for dk in range(-1, 2):
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                if dk == 0 and dr == 0 and dc == 0:
-                    continue
-                off[m] = (dk * py + dr) * px + dc
-                dkrc[m, 0], dkrc[m, 1], dkrc[m, 2] = dk, dr, dc
-                cost[m] = math.sqrt(dc * dc + dr * dr + w * w * dk * dk)
-                for sk in range(2):                     # sub-moves: each component kept or not
-                    for sr in range(2):
-                        for sc in range(2):
-                            a, b, c = dk * sk, dr * sr, dc * sc
-                            if (a == 0 and b == 0 and c == 0) or (a == dk and b == dr and c == dc):
-                                continue
-                            if (sk and dk == 0) or (sr and dr == 0) or (sc and dc == 0):
-                                continue
-                            sides[m, nsides[m]] = (a * py + b) * px + c
-                            nsides[m] += 1
-                m += 1
-    return off, dkrc, cost, sides, nsides
-
-
-@njit(cache=True)
-def astar3d_search(mult: np.ndarray, py: int, px: int, g: np.ndarray, parent: np.ndarray,
-                   stamp: np.ndarray, generation: int, heap: np.ndarray, start: int, goal: int,
-                   heuristic: int, vertical_weight: float, heuristic_scale: float,
-                   allow_corner_cutting: bool, max_expansions: int):
-    """A* steps 1–3 on a padded, flattened voxel grid of step-cost multipliers.
-
-    ``mult`` is (k, row, col)-major with ``py`` rows and ``px`` columns per layer and an
-    impassable (``inf``) border.  ``g``/``parent`` count only where ``stamp == generation`` (open)
-    or ``generation + 1`` (closed).  Returns ``(status, g_goal, expansions, heap)``: status 0
-    found, 1 no path, 2 expansion budget spent.
-    """
-    off, dkrc, cost, sides, nsides = _moves(py, px, vertical_weight)
-    layer = py * px
-    f_bits = np.empty(1)
-    f_key = f_bits.view(np.int64)
-    closed = generation + 1
-    gk, gr, gc = goal // layer, (goal // px) % py, goal % px
-    stack = np.empty(256, np.int64)
-    top = 0
-    g[start], parent[start], stamp[start] = 0.0, -1, generation
-    f_bits[0] = heuristic_scale * heuristic_cost3d(start // layer - gk, (start // px) % py - gr,
-                                                   start % px - gc, heuristic, vertical_weight)
-    heap[0], heap[1] = f_key[0], start
-    size = 1
-    f_cur = heap[0]
-    expansions = 0
-    while size > 0 or top > 0:
-        if top > 0 and (size == 0 or f_cur <= heap[0]):
-            top -= 1
-            cur = stack[top]
-        else:
-            f_cur = heap[0]
-            cur = _heap_pop(heap, size)
-            size -= 1
-        if stamp[cur] == closed:
-            continue
-        stamp[cur] = closed
-        g_cur = g[cur]
-        if cur == goal:
-            return 0, g_cur, expansions, heap
-        expansions += 1
-        if expansions > max_expansions:
-            return 2, np.inf, expansions, heap
-        if 2 * size + 60 > heap.shape[0]:
-            heap = _grown(heap, 2 * size)
-        if top + 26 > stack.shape[0]:
-            stack = _grown(stack, top)
-        ck = cur // layer
-        cr = (cur // px) % py
-        cc = cur % px
-        for m in range(26):
-            nb = cur + off[m]
-            mu = mult[nb]
-            if mu == np.inf or stamp[nb] == closed:
-                continue
-            if not allow_corner_cutting:
-                blocked = False
-                for s in range(nsides[m]):
-                    if mult[cur + sides[m, s]] == np.inf:
-                        blocked = True
-                        break
-                if blocked:
-                    continue
-            g_new = g_cur + cost[m] * mu
-            if stamp[nb] == generation and g_new >= g[nb]:
-                continue
-            g[nb], parent[nb], stamp[nb] = g_new, cur, generation
-            f_bits[0] = g_new + heuristic_scale * heuristic_cost3d(
-                ck + dkrc[m, 0] - gk, cr + dkrc[m, 1] - gr, cc + dkrc[m, 2] - gc, heuristic,
-                vertical_weight)
-            if f_key[0] == f_cur:
-                stack[top] = nb
-                top += 1
-            else:
-                _heap_sift_up(heap, size, f_key[0], nb)
-                size += 1
-    return 1, np.inf, expansions, heap
+    """H of eq. (10) in 3-D for a voxel (dk, dr, dc) from the goal, vertical weight ``w`` (the kernel's)."""
+    return voxel_heuristic(dk, dr, dc, kind, w)
 
 
 class AStar3DWorkspace:
@@ -267,6 +123,7 @@ class AStar3DWorkspace:
         self.shape: tuple[int, int, int] | None = None
         self.heap = np.empty(1 << 16, np.int64)
         self._generation = 0
+        self._moves_for: float | None = None
 
     @property
     def memory_bytes(self) -> int:
@@ -287,7 +144,16 @@ class AStar3DWorkspace:
             self.parent = np.empty(n, np.int32)
             self.stamp = np.zeros(n, np.int32)
             self._generation = 0
+            self._moves_for = None
         return self.padded[1:-1, 1:-1, 1:-1]
+
+    def moves(self, vertical_weight: float) -> tuple[np.ndarray, ...]:
+        """The neighbour table of this grid and vertical weight (kept while they stay)."""
+        if self._moves_for != vertical_weight:
+            nz, ny, nx = self.shape
+            self._moves = voxel_moves(ny + 2, nx + 2, float(vertical_weight))
+            self._moves_for = vertical_weight
+        return self._moves
 
     def next_generation(self) -> int:
         """Stamp of a new search."""
@@ -312,14 +178,15 @@ def _search(ws: AStar3DWorkspace, start: tuple[int, int, int], goal: tuple[int, 
     def flat(v: tuple[int, int, int]) -> int:
         return ((v[0] + 1) * py + v[1] + 1) * px + v[2] + 1
     s, g = flat(start), flat(goal)
-    status, cost, expansions, ws.heap = astar3d_search(
-        ws.padded.ravel(), py, px, ws.g, ws.parent, ws.stamp, ws.next_generation(), ws.heap, s, g,
-        kind, float(vertical_weight), float(heuristic_scale), allow_corner_cutting, int(max_expansions))
+    status, cost, expansions, ws.heap = search(
+        ws.padded.ravel(), py, px, *ws.moves(vertical_weight), ws.g, ws.parent, ws.stamp, ws.next_generation(),
+        ws.heap, s, g, kind + VOXEL_KINDS, float(vertical_weight), float(heuristic_scale), allow_corner_cutting,
+        int(max_expansions))
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} voxels expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    path = _trace(ws.parent, g)
+    path = trace(ws.parent, g)
     cells = np.stack([path // (py * px) - 1, (path // px) % py - 1, path % px - 1], axis=1)
     return PlanResult3D(cells=cells, cost=float(cost), expansions=int(expansions),
                         goal_cell=(int(goal[0]), int(goal[1]), int(goal[2])))
