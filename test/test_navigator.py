@@ -184,3 +184,65 @@ def test_configure_keeps_the_path_and_unknown_heuristics_are_refused():
     assert nav.planner.astar.heuristic == 'euclidean' and nav.planner.astar.goal_tolerance_m == 0.5
     with pytest.raises(ValueError, match='bogus'):
         AStarConfig(heuristic='bogus')
+
+
+# ---- one navigator, either parts --------------------------------------------------------------
+# The state machine, the replanning policy, stale inputs and the goal logic are written once; the
+# same scenario runs on the 2-D grid parts and on the 3-D voxel parts.
+
+def grid_case():
+    """(navigator, free map, map walling the goal in, goal z) on a 10 m grid."""
+    walled = FREE.copy()
+    walled[:, 50] = LETHAL
+    return grid_navigator(config()), GridMap(FREE, SPEC), GridMap(walled, SPEC), -2.0
+
+
+def voxel_case():
+    """The same on a 10 m × 10 m × 8 m voxel grid: a wall across x = 5 m at every depth."""
+    from uv_planning.voxel import VoxelSpec
+    from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
+    spec = VoxelSpec.from_bounds(0.0, 0.0, 10.0, 10.0, 8.0, 0.25)
+    k, r = np.mgrid[0:spec.nz, 0:spec.ny]
+    x, y, z = spec.voxel_to_world(k.ravel(), r.ravel(), np.full(k.size, 20))
+    wall = np.stack([x, y, z], axis=1)
+    cfg3d = Nav3DConfig(spec=spec)
+    nav = Navigator(config(), VoxelPlanner(cfg3d), DepthClearance(cfg3d))
+    return nav, np.zeros((0, 3)), wall, -2.0
+
+
+@pytest.mark.parametrize('case', [grid_case, voxel_case], ids=['grid', 'voxels'])
+def test_the_same_navigator_follows_fails_recovers_and_stops_on_a_stale_map(case):
+    nav, free, walled, z = case()
+    columns = nav.planner.point_columns
+    assert nav.state is NavState.WAITING
+    nav.take_map(0.0, free, 0.0)
+    out = nav.set_goal(8.0, 8.0, 0.0, (1.0, 1.0, 2.0), z=z)
+    assert nav.state is NavState.FOLLOWING and out.plan.shape[1] == columns
+    assert out.plan[-1][:2] == pytest.approx([8.0, 8.0])
+    step = nav.step(0.1, Pose(1.0, 1.0, math.pi / 4, 0.0, 0.0, 0.1, depth_m=2.0))
+    assert len(step.local) > 2
+    nav.take_map(0.5, walled, 0.5)                                  # the goal walled in
+    fail = nav.replan(0.5, (1.0, 1.0, 2.0))
+    assert nav.state is NavState.FAILED and fail.plan.shape == (0, columns) and fail.diagnostics
+    assert nav.status().level is Level.ERROR
+    nav.take_map(1.0, free, 1.0)                                    # open again; regular now
+    again = nav.replan(1.0, (1.0, 1.0, 2.0))
+    assert nav.state is NavState.FOLLOWING and 'path found again' in [e.text for e in again.events]
+    stale = nav.step(3.0, Pose(1.0, 1.0, 0.0, 0.0, 0.0, 3.0, depth_m=2.0))  # 2 s without a map
+    assert len(stale.local) == 0 and nav.stale == 'costmap' and nav.state is NavState.FOLLOWING
+    nav.take_map(3.5, free, 3.5)
+    assert len(nav.step(3.6, Pose(1.0, 1.0, 0.0, 0.0, 0.0, 3.6, depth_m=2.0)).local) > 2
+    near = nav.step(3.7, Pose(7.9, 8.0, 0.0, 0.05, 0.0, 3.7, depth_m=2.0))
+    assert nav.state is NavState.REACHED and len(near.local) == 0 and near.diagnostics
+
+
+def test_the_parts_are_chosen_once_from_the_mode_parameter():
+    from uv_planning.planner_node import PARAMS, build_navigator
+    from uv_planning.voxel_parts import DepthClearance, VoxelPlanner
+    p = {row.name: row.default for row in PARAMS}
+    flat = build_navigator(p)
+    assert isinstance(flat.planner, GridPlanner) and isinstance(flat.clearance, FlatClearance)
+    deep = build_navigator({**p, 'mode': '3d'})
+    assert isinstance(deep.planner, VoxelPlanner) and isinstance(deep.clearance, DepthClearance)
+    assert deep.planner.astar.max_expansions == flat.planner.astar.max_expansions == 5_000_000
+    assert deep.planner.astar.goal_tolerance_m == flat.planner.astar.goal_tolerance_m == deep.cfg.goal_tolerance_m
