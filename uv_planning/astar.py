@@ -32,8 +32,9 @@ Failures are exceptions, never a one-point path: :class:`StartOccupied`, :class:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -42,6 +43,7 @@ from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, g
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 IMPASSABLE = np.inf
+R = TypeVar('R')
 
 
 class PlanningError(Exception):
@@ -192,29 +194,75 @@ def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block
     return mult
 
 
-def _escape_region(blocked: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """The 8-connected patch of blocked (but not sensed) cells holding the start."""
+def escape_region(blocked: np.ndarray, start: tuple[int, ...]) -> np.ndarray:
+    """The patch of blocked (but not sensed) cells holding the start, connected through faces, edges
+    and corners (8-connected on a grid, 26 on voxels).
+    """
     from scipy import ndimage  # here, not at the top: it adds ~0.25 s to the first plan
-    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3)))
+    labels, _ = ndimage.label(blocked, structure=np.ones((3,) * blocked.ndim))
     return labels == labels[start]
 
 
-def nearest_passable(mult: np.ndarray, cell: tuple[int, int], radius_cells: int
-                     ) -> tuple[int, int] | None:
-    """The passable cell nearest to ``cell`` within ``radius_cells``, or None."""
-    h, w = mult.shape
-    r, c = cell
-    r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), \
-        max(c - radius_cells, 0), min(c + radius_cells + 1, w)
-    if r0 >= r1 or c0 >= c1:
+def nearest_passable(mult: np.ndarray, cell: tuple[int, ...], radius_cells: int) -> tuple[int, ...] | None:
+    """The passable cell (or voxel) nearest to ``cell`` within ``radius_cells`` (a disc, a ball), or
+    None; the first in row-major order among equally near ones.
+    """
+    lo = [max(a - radius_cells, 0) for a in cell]
+    hi = [min(a + radius_cells + 1, n) for a, n in zip(cell, mult.shape)]
+    if any(a >= b for a, b in zip(lo, hi)):
         return None
-    rr, cc = np.mgrid[r0:r1, c0:c1]
-    d2 = (rr - r) ** 2 + (cc - c) ** 2
-    ok = np.isfinite(mult[r0:r1, c0:c1]) & (d2 <= radius_cells ** 2)
+    window = tuple(slice(a, b) for a, b in zip(lo, hi))
+    grids = np.mgrid[window]
+    d2 = sum((g - a) ** 2 for g, a in zip(grids, cell))
+    ok = np.isfinite(mult[window]) & (d2 <= radius_cells ** 2)
     if not ok.any():
         return None
     i = np.argmin(np.where(ok, d2, np.iinfo(np.int64).max))
-    return int(rr.ravel()[i]), int(cc.ravel()[i])
+    return tuple(int(g.ravel()[i]) for g in grids)
+
+
+def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...],
+                        extra_blocked: np.ndarray | None, escape_penalty: float, goal_tolerance_m: float,
+                        goal_radius_cells: int, multipliers: Callable[[bool], np.ndarray],
+                        find: Callable[[np.ndarray, tuple[int, ...], bool], R], word: str = 'cell') -> R:
+    """The attempts of :func:`plan_on_costmap` (and of its 3-D twin), on a grid or on voxels.
+
+    With the visit marks, then (if any) without; with ``extra_blocked``, then without.  In each:
+    ``multipliers(marks_block)`` (a grid to change), the extra mask impassable, the blocked patch
+    around an impassable start passable at ``escape_penalty``, an impassable goal replaced by the
+    nearest passable cell within ``goal_radius_cells``; then ``find(mult, target, escaped)`` (A*).  The
+    first that finds a path gives it (its flags set); else the last failure is raised.
+    """
+    last_error: PlanningError | None = None
+    has_marks = bool((costmap == VISITED).any())
+    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
+                for extra in ((True, False) if extra_blocked is not None else (False,))]
+    for marks_block, use_extra in attempts:
+        mult = multipliers(marks_block)
+        if use_extra:
+            mult[extra_blocked] = IMPASSABLE
+        escaped = not np.isfinite(mult[start])
+        if escaped:
+            blocked = ~np.isfinite(mult) & (costmap != LETHAL)
+            mult[escape_region(blocked, start)] = escape_penalty
+        target = goal
+        if not np.isfinite(mult[goal]):
+            target = nearest_passable(mult, goal, goal_radius_cells)
+            if target is None:
+                last_error = GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
+                                          'are impassable')
+                continue
+        try:
+            result = find(mult, target, escaped)
+        except (NoPath, GoalOccupied) as exc:
+            last_error = exc
+            continue
+        result.ignored_visit_marks = not marks_block
+        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
+        result.escaped_start = escaped
+        return result
+    assert last_error is not None
+    raise last_error
 
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
@@ -242,38 +290,11 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         raise GoalOccupied(f'goal cell {goal} is off the {h}×{w} grid')
     if costmap[start] > VIRTUAL:
         raise StartOccupied(f'start cell {start} is a sensed obstacle')
-    last_error: PlanningError | None = None
-    has_marks = bool((costmap == VISITED).any())
-    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
-                for extra in ((True, False) if extra_blocked is not None else (False,))]
-    for marks_block, use_extra in attempts:
-        mult = step_multipliers(costmap, config, marks_block)
-        if use_extra:
-            mult[extra_blocked] = IMPASSABLE
-        escaped = not np.isfinite(mult[start])
-        if escaped:
-            blocked = ~np.isfinite(mult) & (costmap != LETHAL)
-            mult[_escape_region(blocked, start)] = config.escape_penalty
-        target = goal
-        if not np.isfinite(mult[goal]):
-            target = nearest_passable(mult, goal, int(config.goal_tolerance_m / resolution_m))
-            if target is None:
-                last_error = GoalOccupied(
-                    f'goal cell {goal} and all cells within {config.goal_tolerance_m:g} m are '
-                    'impassable')
-                continue
-        try:
-            result = astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
-                           config.max_expansions, workspace)
-        except (NoPath, GoalOccupied) as exc:
-            last_error = exc
-            continue
-        result.ignored_visit_marks = not marks_block
-        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
-        result.escaped_start = escaped
-        return result
-    assert last_error is not None
-    raise last_error
+    return plan_with_fallbacks(
+        costmap, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
+        int(config.goal_tolerance_m / resolution_m), lambda marks_block: step_multipliers(costmap, config, marks_block),
+        lambda mult, target, escaped: astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
+                                            config.max_expansions, workspace))
 
 
 def path_cost(step_mult: np.ndarray, cells: np.ndarray) -> float:

@@ -47,13 +47,21 @@ import numpy as np
 from numba import njit
 
 from uv_common.config import setting
-from uv_planning.astar import GoalOccupied, NoPath, PlanningError, StartOccupied, Timeout, same_setting
+from uv_planning.astar import (
+    GoalOccupied,
+    NoPath,
+    PlanningError,
+    StartOccupied,
+    Timeout,
+    plan_with_fallbacks,
+    same_setting,
+)
 from uv_planning.astar_kernel import HEURISTICS, VOXEL_KINDS, search, trace, voxel_heuristic, voxel_moves
-from uv_planning.grid import LETHAL, SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
+from uv_planning.grid import SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
 from uv_planning.voxel import VoxelSpec, _dda
 
 __all__ = ['HEURISTICS', 'AStar3DConfig', 'AStar3DWorkspace', 'PlanResult3D', 'astar3d', 'heuristic_cost3d',
-           'step_multipliers3d', 'plan_on_costmap3d', 'nearest_passable3d', 'path_cost3d', 'path_length3d_m',
+           'step_multipliers3d', 'plan_on_costmap3d', 'path_cost3d', 'path_length3d_m',
            'cells_to_world', 'shortcut3d', 'PlanningError', 'StartOccupied', 'GoalOccupied', 'NoPath', 'Timeout']
 
 IMPASSABLE = np.inf
@@ -260,29 +268,6 @@ def step_multipliers3d(costmap3d: np.ndarray, spec: VoxelSpec, config: AStar3DCo
     return out
 
 
-def _escape_region(blocked: np.ndarray, start: tuple[int, int, int]) -> np.ndarray:
-    """The 26-connected patch of blocked (but not sensed) voxels holding the start."""
-    from scipy import ndimage
-    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3, 3)))
-    return labels == labels[start]
-
-
-def nearest_passable3d(mult: np.ndarray, cell: tuple[int, int, int], radius_voxels: int
-                       ) -> tuple[int, int, int] | None:
-    """The passable voxel nearest to ``cell`` within ``radius_voxels`` (a ball), or None."""
-    lo = [max(a - radius_voxels, 0) for a in cell]
-    hi = [min(a + radius_voxels + 1, n) for a, n in zip(cell, mult.shape)]
-    if any(a >= b for a, b in zip(lo, hi)):
-        return None
-    kk, rr, cc = np.mgrid[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
-    d2 = (kk - cell[0]) ** 2 + (rr - cell[1]) ** 2 + (cc - cell[2]) ** 2
-    ok = np.isfinite(mult[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]) & (d2 <= radius_voxels ** 2)
-    if not ok.any():
-        return None
-    i = np.argmin(np.where(ok, d2, np.iinfo(np.int64).max))
-    return int(kk.ravel()[i]), int(rr.ravel()[i]), int(cc.ravel()[i])
-
-
 def plan_on_costmap3d(costmap3d: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int],
                       spec: VoxelSpec, config: AStar3DConfig, extra_blocked: np.ndarray | None = None,
                       workspace: AStar3DWorkspace | None = None) -> PlanResult3D:
@@ -309,39 +294,14 @@ def plan_on_costmap3d(costmap3d: np.ndarray, start: tuple[int, int, int], goal: 
     _check_heuristic(config.heuristic)
     ws = workspace if workspace is not None else AStar3DWorkspace()
     h_scale = min(1.0, config.unknown_cost)
-    has_marks = bool((costmap3d == VISITED).any())
-    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
-                for extra in ((True, False) if extra_blocked is not None else (False,))]
-    last_error: PlanningError | None = None
-    radius = int(config.goal_tolerance_m / spec.resolution)
-    for marks_block, use_extra in attempts:
-        mult = step_multipliers3d(costmap3d, spec, config, marks_block, out=ws.prepare(shape))
-        if use_extra:
-            mult[extra_blocked] = IMPASSABLE
-        escaped = not np.isfinite(mult[start])
-        if escaped:
-            blocked = ~np.isfinite(mult) & (costmap3d != LETHAL)
-            mult[_escape_region(blocked, start)] = config.escape_penalty
-        target = goal
-        if not np.isfinite(mult[goal]):
-            target = nearest_passable3d(mult, goal, radius)
-            if target is None:
-                last_error = GoalOccupied(f'goal voxel {goal} and all voxels within '
-                                          f'{config.goal_tolerance_m:g} m are impassable')
-                continue
-        try:
-            result = _search(ws, start, target, config.heuristic, config.vertical_weight,
-                             min(h_scale, config.escape_penalty) if escaped else h_scale,
-                             config.allow_corner_cutting, config.max_expansions)
-        except NoPath as exc:
-            last_error = exc
-            continue
-        result.ignored_visit_marks = not marks_block
-        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
-        result.escaped_start = escaped
-        return result
-    assert last_error is not None
-    raise last_error
+    return plan_with_fallbacks(
+        costmap3d, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
+        int(config.goal_tolerance_m / spec.resolution),
+        lambda marks_block: step_multipliers3d(costmap3d, spec, config, marks_block, out=ws.prepare(shape)),
+        lambda mult, target, escaped: _search(ws, start, target, config.heuristic, config.vertical_weight,
+                                              min(h_scale, config.escape_penalty) if escaped else h_scale,
+                                              config.allow_corner_cutting, config.max_expansions),
+        word='voxel')
 
 
 def path_cost3d(step_mult: np.ndarray, cells: np.ndarray, vertical_weight: float = 1.0) -> float:
