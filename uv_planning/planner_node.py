@@ -1,11 +1,14 @@
-"""``planner``: A* on the costmap, then the dynamic window, for the regulator to follow.
+"""``planner``: A* on the map, then the dynamic window, for the regulator to follow.
 
-Subscribes ``/costmap``, ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient
-local, on change), ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and
-``/diagnostics``.  The behaviour is :class:`uv_planning.navigator.Navigator`'s; this node turns
-messages and parameters into its calls and its outputs into messages.
+Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/altitude`` (3d) —,
+``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient local, on change),
+``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and ``/diagnostics``
+(:class:`uv_common.status.PlannerStatus`).  The behaviour is
+:class:`uv_planning.navigator.Navigator`'s, built from the parts of the mode, chosen once here
+(:func:`build_navigator`); this node turns messages and parameters into its calls and its outputs
+into messages.  Its parameters are those of the config classes (their one home) and its own.
 
-A* runs on costmap events, at the pose interpolated at the costmap's stamp (a costmap waits up to
+A* runs on map events, at the pose interpolated at the map's stamp (a map waits up to
 ``pose_wait_s`` for odometry to reach its stamp), with the replanning clock read from those stamps:
 the plans are a function of the messages, not of when they arrive, so replaying a bag's ``/scan``
 and ``/odom`` through a fresh mapper and planner gives the recorded ``/plan`` again.  A goal stamped
