@@ -237,7 +237,8 @@ def test_the_same_navigator_follows_fails_recovers_and_stops_on_a_stale_map(case
 
 
 def test_the_parts_are_chosen_once_from_the_mode_parameter():
-    from uv_planning.planner_node import PARAMS, build_navigator
+    from uv_planning.planner_node import PARAMS
+    from uv_planning.planner_setup import build_navigator
     from uv_planning.voxel_parts import DepthClearance, VoxelPlanner
     p = {row.name: row.default for row in PARAMS}
     flat = build_navigator(p)

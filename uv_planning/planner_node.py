@@ -4,9 +4,10 @@ Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/alti
 ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient local, on change),
 ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and ``/diagnostics``
 (:class:`uv_common.status.PlannerStatus`).  The behaviour is
-:class:`uv_planning.navigator.Navigator`'s, built from the parts of the mode, chosen once here
-(:func:`build_navigator`); this node turns messages and parameters into its calls and its outputs
-into messages.  Its parameters are those of the config classes (their one home) and its own.
+:class:`uv_planning.navigator.Navigator`'s, built from the parts of the mode, chosen once
+(``planner_setup.build_navigator``); this node turns messages and parameters into its calls and
+its outputs into messages.  Its parameters are those of the config classes (their one home) and
+its own.
 
 A* runs on map events, at the pose interpolated at the map's stamp (a map waits up to
 ``pose_wait_s`` for odometry to reach its stamp), with the replanning clock read from those stamps:
@@ -41,20 +42,20 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
 
 from uv_common import ros as rc
-from uv_common.config import from_values, settings
+from uv_common.config import settings
 from uv_common.messages import path_bytes
 from uv_common.stamp_sync import StampQueue
 from uv_planning import astar as A
 from uv_planning import astar3d as A3
 from uv_planning.conversions import read_grid
 from uv_planning.dwa import DwaConfig
-from uv_planning.grid_parts import FlatClearance, GridMap, GridPlanner
+from uv_planning.grid_parts import GridMap
 from uv_planning.kernels import warm_kernels
 from uv_planning.mapping import PoseHistory
-from uv_planning.navigator import Navigator, NavigatorConfig, NavOutput, Pose
-from uv_planning.voxel import VoxelSpec
+from uv_planning.navigator import NavigatorConfig, NavOutput, Pose
+from uv_planning.planner_setup import build_navigator, check_parameters, navigator_config, part_configs
 from uv_planning.voxel_mapping_node import PoseHistory3D, cloud_xyz
-from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
+from uv_planning.voxel_parts import Nav3DConfig
 
 MAX_PENDING_COSTMAPS = 50     # maps waiting for odometry
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion
@@ -78,7 +79,6 @@ NODE_PARAMS = [
     rc.Param('y_max', 22.5, '3-D: scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True),
     rc.Param('depth_max_m', 20.0, '3-D: the voxel grid spans depths [0, this] [m]', 0.1, 11000.0, read_only=True),
 ]
-WEIGHTS = tuple(DwaConfig().weights)          # the critics, each weighted by a weight_<name> parameter
 PARAMS = [
     *rc.param_rows(A.AStarConfig),
     *rc.param_rows(NavigatorConfig),
@@ -88,62 +88,6 @@ PARAMS = [
     *rc.param_rows(Nav3DConfig),
     *NODE_PARAMS,
 ]
-
-
-def navigator_config(p: dict[str, Any]) -> NavigatorConfig:
-    """The navigator's configuration from parameter values."""
-    dwa = from_values(DwaConfig, p, control_period_s=1.0 / p['control_rate_hz'],
-                      weights={k: p[f'weight_{k}'] for k in WEIGHTS})
-    return from_values(NavigatorConfig, p, dwa=dwa)
-
-
-def astar_config(p: dict[str, Any]) -> A.AStarConfig:
-    """The 2-D A* configuration from parameter values.
-
-    Raises:
-        ValueError: an unknown heuristic.
-    """
-    return from_values(A.AStarConfig, p)
-
-
-def nav3d_config(p: dict[str, Any]) -> Nav3DConfig:
-    """The 3-D parts' configuration from parameter values (the A* ones shared with 2-D).
-
-    Raises:
-        ValueError: an unknown heuristic.
-    """
-    spec = VoxelSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['depth_max_m'],
-                                 p['resolution_m'])
-    return from_values(Nav3DConfig, p, spec=spec, astar=from_values(A3.AStar3DConfig, p))
-
-
-def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:
-    """(global planner's, clearance part's) own configurations for the ``mode`` parameter."""
-    if p['mode'] == '3d':
-        cfg3d = nav3d_config(p)
-        return cfg3d, cfg3d
-    return astar_config(p), None
-
-
-def build_navigator(p: dict[str, Any]) -> Navigator:
-    """The navigator for the ``mode`` parameter: its parts chosen here, once (2-D: A* on the
-    ``/costmap`` grid and its distance field; 3-D: A* on the voxels of ``/voxel_map`` and the
-    depth-aware field).
-    """
-    planner_cfg, clearance_cfg = part_configs(p)
-    if p['mode'] == '3d':
-        return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg))
-    return Navigator(navigator_config(p), GridPlanner(planner_cfg), FlatClearance())
-
-
-def check_parameters(p: dict[str, Any]) -> None:
-    """Build every configuration once, so that a refused value is refused with its reason.
-
-    Raises:
-        ValueError: a value a configuration refuses.
-    """
-    navigator_config(p)
-    part_configs(p)
 
 
 class PlannerNode(rc.GuardedNode):
