@@ -141,6 +141,16 @@ class PathReference:
         return self.points[min(j, len(self.points) - 1)]
 
 
+class ClearanceField(Protocol):
+    """What the clearance check and critic sample: distance [m] to the nearest sensed obstacle (the
+    2-D :class:`DistanceField`, or a 3-D one at the rollouts' expected depths).
+    """
+
+    def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Distance [m] at ``map`` points (any shape, or (S, K) rollout points); 0 off the map."""
+        ...
+
+
 class DistanceField:
     """Distance [m] to the nearest sensed obstacle, sampled at world points (0 off the grid)."""
 
@@ -175,7 +185,7 @@ class RolloutContext:
     path: PathReference             # the A* path
     target_xy: np.ndarray           # its lookahead point [m]
     arc_now_m: float                # arc length of its point nearest to the vehicle [m]
-    field: DistanceField            # 2-D distance to sensed obstacles
+    field: ClearanceField           # distance to sensed obstacles
     here_m: float                   # distance from the vehicle to the nearest sensed obstacle [m]
     limit_m: float                  # no rollout point may be closer than this [m]
 
@@ -368,14 +378,14 @@ def make_critics(cfg: DwaConfig) -> list[Critic]:
 
 class Critics:
     """The parts that judge rollouts on one map: weighted critics and admissibility checks, and the
-    clearance ``field`` they sample (a :class:`DistanceField`, or anything with its ``sample``).
+    clearance ``field`` they sample.
 
     By default the critics are those of ``cfg.weights`` (:func:`make_critics`, weights read
     here) and the one check is :class:`BrakingClearance`; pass ``parts`` / ``checks`` to add or
     replace some (e.g. ``[*make_critics(cfg), my_critic]``).
     """
 
-    def __init__(self, cfg: DwaConfig, field: DistanceField, parts: Sequence[Critic] | None = None,
+    def __init__(self, cfg: DwaConfig, field: ClearanceField, parts: Sequence[Critic] | None = None,
                  checks: Sequence[Admissibility] | None = None) -> None:
         self.cfg = cfg
         self.field = field

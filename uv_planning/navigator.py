@@ -56,7 +56,15 @@ import numpy as np
 from uv_common.config import setting
 from uv_common.status import Level, NavState, PlannerStatus
 from uv_planning.astar import PlanningError
-from uv_planning.dwa import Admissibility, Critics, DwaConfig, NoAdmissibleRollout, PathReference, dwa_step
+from uv_planning.dwa import (
+    Admissibility,
+    ClearanceField,
+    Critics,
+    DwaConfig,
+    NoAdmissibleRollout,
+    PathReference,
+    dwa_step,
+)
 from uv_planning.replanning import ReplanPolicy
 
 RECOVERY_TURN_RAD = 2.0 * math.pi / 3.0   # the recovery target's bearing left of the heading [rad]
@@ -217,14 +225,6 @@ class GlobalPlanner(Protocol):
 
     def drop(self) -> None:
         """Hold no path."""
-        ...
-
-
-class ClearanceField(Protocol):
-    """What the clearance check and critic sample: distance [m] to the nearest sensed obstacle."""
-
-    def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Distance [m] at ``map`` points (any shape, or (S, K) rollout points); 0 off the map."""
         ...
 
 
