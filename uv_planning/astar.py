@@ -31,18 +31,19 @@ Failures are exceptions, never a one-point path: :class:`StartOccupied`, :class:
 
 from __future__ import annotations
 
-import math
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
-from numba import njit
 
+from uv_common.config import setting
+from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, search, trace
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
-HEURISTICS = {'octile': 0, 'euclidean': 1, 'paper': 2, 'dijkstra': 3}
-STRAIGHT_COST = 10.0
-DIAGONAL_COST = 14.0
 IMPASSABLE = np.inf
+R = TypeVar('R')
 
 
 class PlanningError(Exception):
@@ -67,15 +68,35 @@ class Timeout(PlanningError):
 
 @dataclass
 class AStarConfig:
-    """Parameters of :func:`plan_on_costmap`."""
+    """Parameters of :func:`plan_on_costmap` (``goal_tolerance_m``: the radius [m] searched for a
+    passable goal cell; the navigator sets it to its goal tolerance).
+    """
 
-    heuristic: str = 'octile'
-    allow_corner_cutting: bool = False
-    unknown_cost: float = 1.0
-    soft_cost_weight: float = 5.0
-    escape_penalty: float = 50.0
-    goal_tolerance_m: float = 0.5
-    max_expansions: int = 5_000_000
+    heuristic: str = setting('octile', 'A* heuristic', choices=tuple(HEURISTICS))
+    allow_corner_cutting: bool = setting(False, 'let diagonal steps cut the corner of a blocked cell')
+    unknown_cost: float = setting(1.0, 'step-cost multiplier of unknown cells (1 = free)', 1.0, 100.0)
+    soft_cost_weight: float = setting(5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0)
+    escape_penalty: float = setting(50.0, 'step-cost multiplier inside a virtual obstacle when the vehicle '
+                                    'must leave it', 1.0, 1e6)
+    goal_tolerance_m: float = 0.0
+    max_expansions: int = setting(5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1)
+
+    def __post_init__(self) -> None:
+        """Refuse what would fail later, at planning time.
+
+        Raises:
+            ValueError: unknown heuristic.
+        """
+        if self.heuristic not in HEURISTICS:
+            raise ValueError(f'heuristic {self.heuristic!r} is not one of {sorted(HEURISTICS)}')
+
+
+def same_setting(name: str) -> Any:
+    """A fresh dataclass field with :class:`AStarConfig`'s default and setting of ``name``: the 3-D
+    A* shares these parameters, written once here.
+    """
+    f = {f.name: f for f in dataclasses.fields(AStarConfig)}[name]
+    return dataclasses.field(default=f.default, metadata=f.metadata)
 
 
 @dataclass
@@ -92,175 +113,8 @@ class PlanResult:
 
 
 # --------------------------------------------------------------------------------------------
-# The search kernel (compiled)
+# The search: uv_planning.astar_kernel's, with the 8 moves of the 10/14 grid
 # --------------------------------------------------------------------------------------------
-#
-# How it is fast (each trick keeps the search exact):
-#
-# * The multiplier grid is padded with one ring of impassable cells, so a neighbour is
-#   ``cur + offset`` with no bounds test.
-# * ``g`` and the parents live in a reusable :class:`AStarWorkspace`; a generation stamp per
-#   cell says whether they belong to this search, so nothing of size "all cells" is reset.
-# * The open list is a binary heap of (key, cell) int64 pairs.  The key is the bit pattern of
-#   f = g + h: for f >= 0 it orders exactly as the float does.  Taking the root walks the hole
-#   down along the smaller child without a data-dependent branch (sentinel keys past the end)
-#   and then lets the last entry climb back up.
-# * A neighbour whose f equals the current f goes on a LIFO stack instead of the heap: every
-#   stack entry has that same f, and the stack is only taken from while the heap's root is not
-#   smaller, so it always holds a least-f cell (also with the inconsistent ``paper`` h, whose f
-#   can drop: such a neighbour goes to the heap and comes out first).  Taking the newest stack
-#   entry first prefers the deeper cell among ties.
-
-_MAX_KEY = np.iinfo(np.int64).max
-
-
-@njit(cache=True)
-def heuristic_cost(dr: int, dc: int, kind: int) -> float:
-    """H of eq. (10) for a cell ``dr`` rows and ``dc`` columns from the goal."""
-    ar, ac = abs(dr), abs(dc)
-    if kind == 0:
-        return STRAIGHT_COST * max(ar, ac) + (DIAGONAL_COST - STRAIGHT_COST) * min(ar, ac)
-    if kind == 1:
-        return DIAGONAL_COST / math.sqrt(2.0) * math.sqrt(ar * ar + ac * ac)
-    if kind == 2:
-        return STRAIGHT_COST * (ar + ac)
-    return 0.0
-
-
-@njit(cache=True)
-def _heap_pop(heap: np.ndarray, size: int) -> int:
-    """Remove the root of a heap of ``size`` (key, cell) pairs; return its cell."""
-    cell = heap[1]
-    size -= 1
-    last_key, last_cell = heap[2 * size], heap[2 * size + 1]
-    heap[2 * size] = _MAX_KEY                       # sentinels: a missing child never wins
-    heap[2 * size + 2] = _MAX_KEY
-    i, child = 0, 1
-    while child < size:
-        child += heap[2 * child + 2] < heap[2 * child]
-        heap[2 * i], heap[2 * i + 1] = heap[2 * child], heap[2 * child + 1]
-        i, child = child, 2 * child + 1
-    _heap_sift_up(heap, i, last_key, last_cell)
-    return cell
-
-
-@njit(cache=True)
-def _heap_sift_up(heap: np.ndarray, i: int, key: int, cell: int) -> None:
-    """Put (key, cell) at slot ``i`` and let it climb to its place."""
-    while i > 0:
-        parent = (i - 1) >> 1
-        if key >= heap[2 * parent]:
-            break
-        heap[2 * i], heap[2 * i + 1] = heap[2 * parent], heap[2 * parent + 1]
-        i = parent
-    heap[2 * i], heap[2 * i + 1] = key, cell
-
-
-@njit(cache=True)
-def _grown(a: np.ndarray, used: int) -> np.ndarray:
-    out = np.empty(2 * a.shape[0], a.dtype)
-    out[:used] = a[:used]
-    return out
-
-
-@njit(cache=True)
-def astar_search(mult: np.ndarray, width: int, g: np.ndarray, parent: np.ndarray,
-                 stamp: np.ndarray, generation: int, heap: np.ndarray, start: int, goal: int,
-                 heuristic: int, allow_corner_cutting: bool, max_expansions: int):
-    """The paper's A* steps 1–3 on a padded, flattened grid of step-cost multipliers.
-
-    ``mult`` is row-major with ``width`` columns and an impassable (``inf``) border ring.
-    ``g``/``parent`` entries count only where ``stamp == generation`` (open) or
-    ``generation + 1`` (closed).  Returns ``(status, g_goal, expansions, heap)``: status 0 found,
-    1 open list empty (no path), 2 expansion budget spent; ``heap`` may have been grown.
-    """
-    w = width
-    offsets = np.array([-w, w, -1, 1, -w - 1, -w + 1, w - 1, w + 1])
-    side_a = np.array([0, 0, 0, 0, -w, -w, w, w])            # the two cells a diagonal passes
-    side_b = np.array([0, 0, 0, 0, -1, 1, -1, 1])
-    d_row = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
-    d_col = np.array([0, 0, -1, 1, -1, 1, -1, 1])
-    f_bits = np.empty(1)
-    f_key = f_bits.view(np.int64)
-    closed = generation + 1
-    goal_r, goal_c = goal // w, goal % w
-    stack = np.empty(64, np.int64)
-    top = 0
-    # Step 1: the starting cell goes to the open list.
-    g[start], parent[start], stamp[start] = 0.0, -1, generation
-    f_bits[0] = heuristic_cost(start // w - goal_r, start % w - goal_c, heuristic)
-    heap[0], heap[1] = f_key[0], start
-    size = 1
-    f_cur = heap[0]
-    expansions = 0
-    while size > 0 or top > 0:
-        # Step 2a: the open cell with the least f becomes current.
-        if top > 0 and (size == 0 or f_cur <= heap[0]):
-            top -= 1
-            cur = stack[top]
-        else:
-            f_cur = heap[0]
-            cur = _heap_pop(heap, size)
-            size -= 1
-        # Step 2b: current moves to the closed list (stale open entries are skipped).
-        if stamp[cur] == closed:
-            continue
-        stamp[cur] = closed
-        g_cur = g[cur]
-        if cur == goal:
-            return 0, g_cur, expansions, heap
-        expansions += 1
-        if expansions > max_expansions:
-            return 2, np.inf, expansions, heap
-        if 2 * size + 20 > heap.shape[0]:
-            heap = _grown(heap, 2 * size)
-        if top + 8 > stack.shape[0]:
-            stack = _grown(stack, top)
-        row = cur // w
-        col = cur - row * w
-        # Step 2c: the eight neighbours.
-        for k in range(8):
-            nb = cur + offsets[k]
-            m = mult[nb]
-            if m == np.inf or stamp[nb] == closed:       # 2c-i: obstacle or closed: ignored
-                continue
-            if k < 4:
-                g_new = g_cur + STRAIGHT_COST * m
-            else:
-                if not allow_corner_cutting and (mult[cur + side_a[k]] == np.inf
-                                                 or mult[cur + side_b[k]] == np.inf):
-                    continue
-                g_new = g_cur + DIAGONAL_COST * m
-            if stamp[nb] == generation and g_new >= g[nb]:
-                continue
-            g[nb], parent[nb], stamp[nb] = g_new, cur, generation   # 2c-ii/iii: new or cheaper
-            f_bits[0] = g_new + heuristic_cost(row + d_row[k] - goal_r, col + d_col[k] - goal_c,
-                                               heuristic)
-            if f_key[0] == f_cur:
-                stack[top] = nb
-                top += 1
-            else:
-                _heap_sift_up(heap, size, f_key[0], nb)
-                size += 1
-    # Step 2d: the open list is empty and the goal was not reached.
-    return 1, np.inf, expansions, heap
-
-
-@njit(cache=True)
-def _trace(parent: np.ndarray, goal: int) -> np.ndarray:
-    """Step 3: read the path back from the goal through the parents."""
-    count = 1
-    cur = goal
-    while parent[cur] >= 0:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
-
 
 class AStarWorkspace:
     """Buffers of one grid shape, kept between searches (the planner replans on one map).
@@ -284,6 +138,7 @@ class AStarWorkspace:
             self.g = np.empty(n)
             self.parent = np.empty(n, np.int32)
             self.stamp = np.zeros(n, np.int32)
+            self.moves = grid_moves(w + 2)
             self._generation = 0
         self.padded[1:-1, 1:-1] = step_mult
         self._generation += 2
@@ -311,14 +166,14 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     generation = ws.prepare(step_mult)
     pw = w + 2
     s, g = (start[0] + 1) * pw + start[1] + 1, (goal[0] + 1) * pw + goal[1] + 1
-    status, cost, expansions, ws.heap = astar_search(
-        ws.padded.ravel(), pw, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
-        HEURISTICS[heuristic], allow_corner_cutting, max_expansions)
+    status, cost, expansions, ws.heap = search(
+        ws.padded.ravel(), h + 2, pw, *ws.moves, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
+        HEURISTICS[heuristic], 1.0, 1.0, allow_corner_cutting, max_expansions)
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} cells expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    flat = _trace(ws.parent, g)
+    flat = trace(ws.parent, g)
     return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
                       expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
 
@@ -339,29 +194,75 @@ def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block
     return mult
 
 
-def _escape_region(blocked: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """The 8-connected patch of blocked (but not sensed) cells holding the start."""
+def escape_region(blocked: np.ndarray, start: tuple[int, ...]) -> np.ndarray:
+    """The patch of blocked (but not sensed) cells holding the start, connected through faces, edges
+    and corners (8-connected on a grid, 26 on voxels).
+    """
     from scipy import ndimage  # here, not at the top: it adds ~0.25 s to the first plan
-    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3)))
+    labels, _ = ndimage.label(blocked, structure=np.ones((3,) * blocked.ndim))
     return labels == labels[start]
 
 
-def nearest_passable(mult: np.ndarray, cell: tuple[int, int], radius_cells: int
-                     ) -> tuple[int, int] | None:
-    """The passable cell nearest to ``cell`` within ``radius_cells``, or None."""
-    h, w = mult.shape
-    r, c = cell
-    r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), \
-        max(c - radius_cells, 0), min(c + radius_cells + 1, w)
-    if r0 >= r1 or c0 >= c1:
+def nearest_passable(mult: np.ndarray, cell: tuple[int, ...], radius_cells: int) -> tuple[int, ...] | None:
+    """The passable cell (or voxel) nearest to ``cell`` within ``radius_cells`` (a disc, a ball), or
+    None; the first in row-major order among equally near ones.
+    """
+    lo = [max(a - radius_cells, 0) for a in cell]
+    hi = [min(a + radius_cells + 1, n) for a, n in zip(cell, mult.shape)]
+    if any(a >= b for a, b in zip(lo, hi)):
         return None
-    rr, cc = np.mgrid[r0:r1, c0:c1]
-    d2 = (rr - r) ** 2 + (cc - c) ** 2
-    ok = np.isfinite(mult[r0:r1, c0:c1]) & (d2 <= radius_cells ** 2)
+    window = tuple(slice(a, b) for a, b in zip(lo, hi))
+    grids = np.mgrid[window]
+    d2 = sum((g - a) ** 2 for g, a in zip(grids, cell))
+    ok = np.isfinite(mult[window]) & (d2 <= radius_cells ** 2)
     if not ok.any():
         return None
     i = np.argmin(np.where(ok, d2, np.iinfo(np.int64).max))
-    return int(rr.ravel()[i]), int(cc.ravel()[i])
+    return tuple(int(g.ravel()[i]) for g in grids)
+
+
+def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...],
+                        extra_blocked: np.ndarray | None, escape_penalty: float, goal_tolerance_m: float,
+                        goal_radius_cells: int, multipliers: Callable[[bool], np.ndarray],
+                        find: Callable[[np.ndarray, tuple[int, ...], bool], R], word: str = 'cell') -> R:
+    """The attempts of :func:`plan_on_costmap` (and of its 3-D twin), on a grid or on voxels.
+
+    With the visit marks, then (if any) without; with ``extra_blocked``, then without.  In each:
+    ``multipliers(marks_block)`` (a grid to change), the extra mask impassable, the blocked patch
+    around an impassable start passable at ``escape_penalty``, an impassable goal replaced by the
+    nearest passable cell within ``goal_radius_cells``; then ``find(mult, target, escaped)`` (A*).  The
+    first that finds a path gives it (its flags set); else the last failure is raised.
+    """
+    last_error: PlanningError | None = None
+    has_marks = bool((costmap == VISITED).any())
+    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
+                for extra in ((True, False) if extra_blocked is not None else (False,))]
+    for marks_block, use_extra in attempts:
+        mult = multipliers(marks_block)
+        if use_extra:
+            mult[extra_blocked] = IMPASSABLE
+        escaped = not np.isfinite(mult[start])
+        if escaped:
+            blocked = ~np.isfinite(mult) & (costmap != LETHAL)
+            mult[escape_region(blocked, start)] = escape_penalty
+        target = goal
+        if not np.isfinite(mult[goal]):
+            target = nearest_passable(mult, goal, goal_radius_cells)
+            if target is None:
+                last_error = GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
+                                          'are impassable')
+                continue
+        try:
+            result = find(mult, target, escaped)
+        except (NoPath, GoalOccupied) as exc:
+            last_error = exc
+            continue
+        result.ignored_visit_marks = not marks_block
+        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
+        result.escaped_start = escaped
+        return result
+    assert last_error is not None
+    raise last_error
 
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
@@ -389,38 +290,11 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         raise GoalOccupied(f'goal cell {goal} is off the {h}×{w} grid')
     if costmap[start] > VIRTUAL:
         raise StartOccupied(f'start cell {start} is a sensed obstacle')
-    last_error: PlanningError | None = None
-    has_marks = bool((costmap == VISITED).any())
-    attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
-                for extra in ((True, False) if extra_blocked is not None else (False,))]
-    for marks_block, use_extra in attempts:
-        mult = step_multipliers(costmap, config, marks_block)
-        if use_extra:
-            mult[extra_blocked] = IMPASSABLE
-        escaped = not np.isfinite(mult[start])
-        if escaped:
-            blocked = ~np.isfinite(mult) & (costmap != LETHAL)
-            mult[_escape_region(blocked, start)] = config.escape_penalty
-        target = goal
-        if not np.isfinite(mult[goal]):
-            target = nearest_passable(mult, goal, int(config.goal_tolerance_m / resolution_m))
-            if target is None:
-                last_error = GoalOccupied(
-                    f'goal cell {goal} and all cells within {config.goal_tolerance_m:g} m are '
-                    'impassable')
-                continue
-        try:
-            result = astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
-                           config.max_expansions, workspace)
-        except (NoPath, GoalOccupied) as exc:
-            last_error = exc
-            continue
-        result.ignored_visit_marks = not marks_block
-        result.ignored_extra_blocked = extra_blocked is not None and not use_extra
-        result.escaped_start = escaped
-        return result
-    assert last_error is not None
-    raise last_error
+    return plan_with_fallbacks(
+        costmap, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
+        int(config.goal_tolerance_m / resolution_m), lambda marks_block: step_multipliers(costmap, config, marks_block),
+        lambda mult, target, escaped: astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
+                                            config.max_expansions, workspace))
 
 
 def path_cost(step_mult: np.ndarray, cells: np.ndarray) -> float:

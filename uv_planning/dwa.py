@@ -25,17 +25,17 @@ bring it closer are admissible, so it can back out.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar, Protocol
 
 import numpy as np
-from numba import njit
 from scipy.spatial import cKDTree
 
-from uv_planning.grid import GridSpec
+from uv_common.config import setting
+from uv_planning.dwa_kernels import PathBlocks, sample_bordered, sample_bordered_numpy, unicycle_arcs
+from uv_planning.grid import GridSpec, passing_distance_setting
 
 
 class NoAdmissibleRollout(Exception):
@@ -44,21 +44,24 @@ class NoAdmissibleRollout(Exception):
 
 @dataclass
 class DwaConfig:
-    """Limits [m/s, rad/s], accelerations [m/s², rad/s²], sampling and critic weights."""
+    """Limits [m/s, rad/s], accelerations [m/s², rad/s²], sampling and critic weights (the
+    ``weights`` are the planner's ``weight_<name>`` parameters; ``control_period_s`` is its control
+    rate's).
+    """
 
-    max_speed_mps: float = 1.0
+    max_speed_mps: float = setting(1.0, 'DWA speed limit [m/s]', 0.01, 10.0)
     min_speed_mps: float = 0.0
-    max_yaw_rate_radps: float = 0.8
-    accel_mps2: float = 0.5
-    yaw_accel_radps2: float = 2.0
+    max_yaw_rate_radps: float = setting(0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0)
+    accel_mps2: float = setting(0.5, 'DWA surge acceleration [m/s²]', 0.01, 10.0)
+    yaw_accel_radps2: float = setting(2.0, 'DWA yaw acceleration [rad/s²]', 0.01, 100.0)
     control_period_s: float = 0.1
-    predict_time_s: float = 3.0
-    rollout_dt_s: float = 0.1
-    v_samples: int = 21
-    w_samples: int = 41
-    passing_distance_m: float = 2.0
-    clearance_margin_m: float = 0.15
-    lookahead_m: float = 2.0
+    predict_time_s: float = setting(3.0, 'DWA rollout horizon [s]', 0.1, 30.0)
+    rollout_dt_s: float = setting(0.1, 'DWA rollout step [s]', 0.01, 1.0)
+    v_samples: int = setting(21, 'DWA speed samples', 1, 200)
+    w_samples: int = setting(41, 'DWA yaw-rate samples', 1, 400)
+    passing_distance_m: float = passing_distance_setting()
+    clearance_margin_m: float = setting(0.15, 'added to the passing distance for rollouts [m]', 0.0, 10.0)
+    lookahead_m: float = setting(2.0, 'DWA lookahead along the A* path [m]', 0.1, 50.0)
     weights: dict[str, float] = field(default_factory=lambda: {
         'clearance': 0.5, 'path_distance': 3.0, 'heading': 0.6, 'speed': 0.4, 'progress': 1.0})
 
@@ -86,11 +89,15 @@ class DwaResult:
     best: int
 
 
-def dynamic_window(v0: float, w0: float, cfg: DwaConfig) -> tuple[float, float, float, float]:
-    """(v_lo, v_hi, w_lo, w_hi): velocities reachable within one control period, within limits."""
+def dynamic_window(v0: float, w0: float, cfg: DwaConfig, max_speed_mps: float | None = None
+                   ) -> tuple[float, float, float, float]:
+    """(v_lo, v_hi, w_lo, w_hi): velocities reachable within one control period, within limits
+    (the top speed ``max_speed_mps`` [m/s] when given, else the configured one).
+    """
+    top = cfg.max_speed_mps if max_speed_mps is None else max_speed_mps
     dv, dw = cfg.accel_mps2 * cfg.control_period_s, cfg.yaw_accel_radps2 * cfg.control_period_s
-    v_lo = min(max(cfg.min_speed_mps, v0 - dv), cfg.max_speed_mps)
-    v_hi = max(min(cfg.max_speed_mps, v0 + dv), cfg.min_speed_mps)
+    v_lo = min(max(cfg.min_speed_mps, v0 - dv), top)
+    v_hi = max(min(top, v0 + dv), cfg.min_speed_mps)
     w_lo = min(max(-cfg.max_yaw_rate_radps, w0 - dw), cfg.max_yaw_rate_radps)
     w_hi = max(min(cfg.max_yaw_rate_radps, w0 + dw), -cfg.max_yaw_rate_radps)
     return v_lo, v_hi, w_lo, w_hi
@@ -103,34 +110,8 @@ def rollout(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray,
     """
     k = max(int(round(predict_time_s / dt_s)), 1)
     t = dt_s * np.arange(1, k + 1)
-    # Exact arcs.  |ω| below 1e-4 rad/s is taken as 1e-4: over 3 s at 1 m/s that bends a straight
-    # line by under half a millimetre, and one formula serves every sample.
-    w_arc = np.where(np.abs(w) < 1e-4, np.where(w < 0, -1e-4, 1e-4), w)
-    # The trigonometry depends on ω only: once per distinct ω (a window has few), then gathered.
-    w_unique, which = np.unique(w_arc, return_inverse=True)
-    yaw_arc = yaw0 + w_unique[:, None] * t[None, :]
-    sin_u, cos_u = np.sin(yaw_arc) - np.sin(yaw0), np.cos(yaw_arc) - np.cos(yaw0)
-    x, y, yaw = _arcs(float(x0), float(y0), float(yaw0), np.ascontiguousarray(v, float), np.ascontiguousarray(w, float),
-                      np.ascontiguousarray(w_arc, float), which.astype(np.int64).ravel(), sin_u, cos_u, t)
+    x, y, yaw = unicycle_arcs(x0, y0, yaw0, v, w, t)      # exact arcs (dwa_kernels)
     return Rollouts(v=v, w=w, x=x, y=y, yaw=yaw)
-
-
-@njit(cache=True)
-def _arcs(x0: float, y0: float, yaw0: float, v: np.ndarray, w: np.ndarray, w_arc: np.ndarray, which: np.ndarray,
-          sin_u: np.ndarray, cos_u: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rollout points of :func:`rollout` from the trigonometry of each distinct ω (rows of
-    ``sin_u``, ``cos_u``; sample s uses row ``which[s]``): x0 + (v/ω)·sin, y0 − (v/ω)·cos, yaw0 + ω t.
-    """
-    n, k = v.shape[0], t.shape[0]
-    x, y, yaw = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
-    for s in range(n):
-        r = v[s] / w_arc[s]
-        u = which[s]
-        for j in range(k):
-            x[s, j] = x0 + r * sin_u[u, j]
-            y[s, j] = y0 - r * cos_u[u, j]
-            yaw[s, j] = yaw0 + w[s] * t[j]
-    return x, y, yaw
 
 
 class PathReference:
@@ -141,29 +122,13 @@ class PathReference:
         self.tree = cKDTree(self.points)
         seg = np.hypot(*np.diff(self.points, axis=0).T) if len(self.points) > 1 else np.zeros(0)
         self.arc = np.concatenate([[0.0], np.cumsum(seg)])
-        self._xs = np.ascontiguousarray(self.points[:, 0]) if self.points.ndim == 2 else np.zeros(0)
-        self._ys = np.ascontiguousarray(self.points[:, 1]) if self.points.ndim == 2 else np.zeros(0)
-        nb = -(-len(self._xs) // BLOCK_POINTS)
-        pad = np.full(nb * BLOCK_POINTS - len(self._xs), np.nan)
-        bx = np.concatenate([self._xs, pad]).reshape(nb, BLOCK_POINTS)
-        by = np.concatenate([self._ys, pad]).reshape(nb, BLOCK_POINTS)
-        self._cx, self._cy = np.nanmean(bx, axis=1), np.nanmean(by, axis=1)
-        r = np.nanmax(np.hypot(bx - self._cx[:, None], by - self._cy[:, None]), axis=1) if nb else np.zeros(0)
-        self._radius = r * (1.0 + 1e-12) + 1e-9
+        self._blocks = PathBlocks(self.points, self.tree)
 
     def nearest(self, qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance [m] to, and index of, the nearest path point of every query point (flat
-        arrays): what ``tree.query`` answers, the same floats, by blocks of the path with their
-        bounding circles (the tree itself only settles exact ties).
+        arrays): what ``tree.query`` answers, the same floats (:class:`uv_planning.dwa_kernels.PathBlocks`).
         """
-        qx, qy = np.ascontiguousarray(qx, float), np.ascontiguousarray(qy, float)
-        if len(self._xs) == 0 or not (np.isfinite(self._radius).all() and np.isfinite(qx).all()
-                                      and np.isfinite(qy).all()):
-            return self.tree.query(np.stack([qx, qy], axis=1))
-        d, i, tied = _nearest_on_path(self._xs, self._ys, self._cx, self._cy, self._radius, qx, qy)
-        if tied.any():                    # the KD-tree's choice among equally near points
-            i[tied] = self.tree.query(np.stack([qx[tied], qy[tied]], axis=1))[1]
-        return d, i
+        return self._blocks.nearest(qx, qy)
 
     def nearest_index(self, x: float, y: float) -> int:
         """Index of the path point nearest to (x, y) (the KD-tree's, by :meth:`nearest`)."""
@@ -176,48 +141,14 @@ class PathReference:
         return self.points[min(j, len(self.points) - 1)]
 
 
-BLOCK_POINTS = 16          # path points per bounding circle of PathReference.nearest
-
-
-@njit(cache=True)
-def _nearest_on_path(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray, radius: np.ndarray,
-                     qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest of the points (px, py) [m] to each query point: distance ``sqrt(dx² + dy²)`` of the
-    least ``dx² + dy²`` (as the KD-tree computes it), the lowest index at it, and whether another
-    point is exactly as near.  Exact: the points come in blocks of ``BLOCK_POINTS`` within
-    ``radius`` of (cx, cy); a block whose circle lies farther than the best so far (by 1e-9 m) is
-    skipped.
+class ClearanceField(Protocol):
+    """What the clearance check and critic sample: distance [m] to the nearest sensed obstacle (the
+    2-D :class:`DistanceField`, or a 3-D one at the rollouts' expected depths).
     """
-    n, m, nb = px.shape[0], qx.shape[0], cx.shape[0]
-    dist = np.empty(m)
-    idx = np.empty(m, np.int64)
-    tied = np.zeros(m, np.bool_)
-    margin = 1e-9
-    seed = 0
-    for j in range(m):
-        x, y = qx[j], qy[j]
-        dx, dy = x - px[seed], y - py[seed]        # the previous answer bounds this one (neighbours)
-        best2, bi, tie = dx * dx + dy * dy, seed, False
-        best = math.sqrt(best2)
-        for b in range(nb):
-            ex, ey = x - cx[b], y - cy[b]
-            reach = best + radius[b] + margin
-            if ex * ex + ey * ey > reach * reach:   # the whole block is farther than the best
-                continue
-            for k in range(b * BLOCK_POINTS, min((b + 1) * BLOCK_POINTS, n)):
-                dx, dy = x - px[k], y - py[k]
-                d2 = dx * dx + dy * dy              # compared squared, as the KD-tree does
-                if d2 < best2:
-                    best2, bi, tie = d2, k, False
-                    best = math.sqrt(d2)
-                elif d2 == best2 and k != bi:
-                    tie = True                      # the KD-tree will choose
-                    bi = min(bi, k)
-        dist[j] = best
-        idx[j] = bi
-        tied[j] = tie
-        seed = bi
-    return dist, idx, tied
+
+    def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Distance [m] at ``map`` points (any shape, or (S, K) rollout points); 0 off the map."""
+        ...
 
 
 class DistanceField:
@@ -231,33 +162,14 @@ class DistanceField:
     def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance [m] at world points [m] (any shape), 0 off the grid."""
         x, y = np.asarray(x, float), np.asarray(y, float)
+        h, w = self.distance_m.shape
         if x.shape == y.shape and x.size and np.isfinite(x).all() and np.isfinite(y).all():
-            h, w = self.distance_m.shape
-            out = _sample_bordered(self._bordered, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
-                                   float(self.spec.origin_x), float(self.spec.origin_y),
-                                   float(self.spec.resolution), h, w)
+            out = sample_bordered(self._bordered, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
+                                  float(self.spec.origin_x), float(self.spec.origin_y), float(self.spec.resolution),
+                                  h, w)
             return out.reshape(x.shape)
         r, c = self.spec.world_to_cell(x, y)
-        h, w = self.distance_m.shape
-        np.clip(r + 1, 0, h + 1, out=r)
-        np.clip(c + 1, 0, w + 1, out=c)
-        return self._bordered.take(r * (w + 2) + c)
-
-
-@njit(cache=True)
-def _sample_bordered(bordered: np.ndarray, x: np.ndarray, y: np.ndarray, origin_x: float, origin_y: float,
-                     res: float, h: int, w: int) -> np.ndarray:
-    """:meth:`DistanceField.sample` on finite points: the cell of ``GridSpec.world_to_cell``
-    (``floor((x − x0) / res)``), clipped into the ring of 0 around the grid.
-    """
-    out = np.empty(x.shape[0], bordered.dtype)
-    for i in range(x.shape[0]):
-        c = int(math.floor((x[i] - origin_x) / res)) + 1
-        r = int(math.floor((y[i] - origin_y) / res)) + 1
-        c = min(max(c, 0), w + 1)
-        r = min(max(r, 0), h + 1)
-        out[i] = bordered[r * (w + 2) + c]
-    return out
+        return sample_bordered_numpy(self._bordered, r, c, h, w)
 
 
 @dataclass(frozen=True)
@@ -273,7 +185,7 @@ class RolloutContext:
     path: PathReference             # the A* path
     target_xy: np.ndarray           # its lookahead point [m]
     arc_now_m: float                # arc length of its point nearest to the vehicle [m]
-    field: DistanceField            # 2-D distance to sensed obstacles
+    field: ClearanceField           # distance to sensed obstacles
     here_m: float                   # distance from the vehicle to the nearest sensed obstacle [m]
     limit_m: float                  # no rollout point may be closer than this [m]
 
@@ -465,20 +377,18 @@ def make_critics(cfg: DwaConfig) -> list[Critic]:
 
 
 class Critics:
-    """The parts that judge rollouts on one costmap: weighted critics and admissibility checks.
+    """The parts that judge rollouts on one map: weighted critics and admissibility checks, and the
+    clearance ``field`` they sample.
 
     By default the critics are those of ``cfg.weights`` (:func:`make_critics`, weights read
     here) and the one check is :class:`BrakingClearance`; pass ``parts`` / ``checks`` to add or
     replace some (e.g. ``[*make_critics(cfg), my_critic]``).
     """
 
-    def __init__(self, cfg: DwaConfig, spec: GridSpec, obstacle_distance_m: np.ndarray,
-                 parts: Sequence[Critic] | None = None, checks: Sequence[Admissibility] | None = None
-                 ) -> None:
+    def __init__(self, cfg: DwaConfig, field: ClearanceField, parts: Sequence[Critic] | None = None,
+                 checks: Sequence[Admissibility] | None = None) -> None:
         self.cfg = cfg
-        self.spec = spec
-        self.distance_m = obstacle_distance_m
-        self.field = DistanceField(spec, obstacle_distance_m)
+        self.field = field
         self.parts: tuple[Critic, ...] = tuple(make_critics(cfg) if parts is None else parts)
         self.checks: tuple[Admissibility, ...] = tuple(
             (BrakingClearance(cfg.accel_mps2, cfg.control_period_s),) if checks is None else checks)
@@ -494,14 +404,16 @@ class Critics:
 
 
 def dwa_step(x: float, y: float, yaw: float, v0: float, w0: float, path: PathReference,
-             critics: Critics, goal_xy: np.ndarray | None = None) -> DwaResult:
-    """One control period of the dynamic-window stage (see the module docstring).
+             critics: Critics, goal_xy: np.ndarray | None = None, max_speed_mps: float | None = None
+             ) -> DwaResult:
+    """One control period of the dynamic-window stage (see the module docstring); the window's top
+    speed is ``max_speed_mps`` [m/s] when given (the critics keep the configured one).
 
     Raises:
         NoAdmissibleRollout: no rollout passes every admissibility check.
     """
     cfg = critics.cfg
-    v_lo, v_hi, w_lo, w_hi = dynamic_window(v0, w0, cfg)
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(v0, w0, cfg, max_speed_mps)
     vs = np.linspace(v_lo, v_hi, cfg.v_samples)
     ws = np.linspace(w_lo, w_hi, cfg.w_samples)
     vv, ww = (a.ravel() for a in np.meshgrid(vs, ws, indexing='ij'))
