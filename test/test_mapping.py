@@ -3,8 +3,9 @@ import itertools
 import numpy as np
 import pytest
 
+from uv_common.frames import PlanarPoseHistory as PoseHistory
 from uv_planning.grid import LETHAL, VIRTUAL, VISITED, GridSpec
-from uv_planning.mapping import MapperConfig, OccupancyMapper, PoseHistory
+from uv_planning.mapping import MapperConfig, OccupancyMapper
 from uv_sim.radar import Radar, RadarConfig
 from uv_sim.scene import parse_scene
 

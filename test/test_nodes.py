@@ -256,10 +256,10 @@ def test_planner_node_plans_and_reports_unreachable(ros):
     cm = np.zeros(spec.shape, np.int8)
     assert ros.spin_until(lambda: goal_pub.get_subscription_count() and odom_pub.get_subscription_count(), 5)
     odom_pub.publish(make_odom(1.0, 1.0))
-    assert ros.spin_until(lambda: planner.pose is not None, 5)
+    assert ros.spin_until(lambda: planner.planner.pose is not None, 5)
     # Stamped by another clock than the odometry: taken at once, at the latest pose.
     cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
-    assert ros.spin_until(lambda: planner.nav.has_map, 5)
+    assert ros.spin_until(lambda: planner.planner.nav.has_map, 5)
     goal = PoseStamped()
     goal.header.frame_id = 'map'
     goal.pose.position.x, goal.pose.position.y = 8.0, 8.0
@@ -272,7 +272,7 @@ def test_planner_node_plans_and_reports_unreachable(ros):
     cost_pub.publish(grid_to_msg(cm, spec, 'map', h.get_clock().now().to_msg()))
     assert ros.spin_until(lambda: plans and len(plans[-1].poses) == 0, 10)
     assert ros.spin_until(lambda: any(s.name == 'planner' and s.level == s.ERROR for d in diags for s in d.status), 10)
-    assert planner.nav.failure == 'NoPath'
+    assert planner.planner.nav.failure == 'NoPath'
     assert ros.spin_until(lambda: local and len(local[-1].poses) == 0, 5)
 
 
@@ -303,10 +303,10 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
     def event(t_s, cm):
         stamp = (int(t_s), int(round(t_s % 1 * 1e9)))
         odom_pub.publish(make_odom(1.0, 1.0, stamp=stamp))
-        assert ros.spin_until(lambda: planner.poses.latest_s == pytest.approx(t_s), 5)
+        assert ros.spin_until(lambda: planner.planner.poses.latest_s == pytest.approx(t_s), 5)
         cost_pub.publish(grid_to_msg(cm, spec, 'map', Time(sec=stamp[0], nanosec=stamp[1])))
-        assert ros.spin_until(lambda: planner.nav.costmap_s == pytest.approx(t_s), 5)
-        return planner.nav.replans
+        assert ros.spin_until(lambda: planner.planner.nav.costmap_s == pytest.approx(t_s), 5)
+        return planner.planner.nav.replans
 
     def send_goal(x, y, t_s):
         g = PoseStamped()
@@ -314,19 +314,20 @@ def test_planner_replans_on_costmap_events_once_per_cause(ros):
         g.header.stamp.sec, g.header.stamp.nanosec = int(t_s), int(round(t_s % 1 * 1e9))
         g.pose.position.x, g.pose.position.y = x, y
         goal_pub.publish(g)
-        assert ros.spin_until(lambda: planner.nav.goal is not None and tuple(planner.nav.goal) == (x, y), 5)
+        nav = planner.planner.nav
+        assert ros.spin_until(lambda: nav.goal is not None and tuple(nav.goal) == (x, y), 5)
 
     free = np.zeros(spec.shape, np.int8)
     assert event(1.0, free) == 0                                  # no goal yet
     send_goal(8.0, 8.0, 0.0)                                      # stamped 0: planned at once
-    assert planner.nav.replans == 1
+    assert planner.planner.nav.replans == 1
     assert [event(t, free) for t in (1.5, 2.0, 2.5)] == [1, 1, 1]   # periodic plan at 2.0 not taken
     blocked = free.copy()
-    r, c = planner.nav.planner.cells[len(planner.nav.planner.cells) // 2]
+    r, c = planner.planner.nav.planner.cells[len(planner.planner.nav.planner.cells) // 2]
     blocked[r - 1:r + 2, c - 1:c + 2] = LETHAL
     assert [event(t, blocked) for t in (3.0, 3.5, 4.0)] == [2, 2, 2]
     send_goal(8.0, 2.0, 4.2)                                      # after the newest costmap ...
-    assert planner.nav.replans == 2
+    assert planner.planner.nav.replans == 2
     assert [event(t, blocked) for t in (4.5, 5.0, 5.5, 6.0)] == [3, 3, 3, 3]   # ... planned on the next
     assert ros.spin_until(lambda: len(plans) == 3, 5)
     end = plans[-1].poses[-1].pose.position

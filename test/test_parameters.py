@@ -34,17 +34,18 @@ SHARED = [('passing_distance_m', 'mapper', 'planner'),
           ('max_rpm', 'vehicle_sim', 'regulator'),
           ('thruster_arm_m', 'vehicle_sim', 'regulator')]
 
-#: (node, config class) pairs whose disagreement issue 23 names and another part of it removes.
-KNOWN = {('planner', 'AStar3DConfig'): 'issue 23 §4: the planner node and AStar3DConfig disagree on '
-                                       'max_expansions (5 M / 20 M) and min_depth_m (1.0 / 0.5 m)'}
+#: (node, config class) pairs known to disagree, with why (none: issue 23 made them one).
+KNOWN: dict[tuple[str, str], str] = {}
 
 #: Config classes that no node builds from its parameters, with why (none today).
 NOT_A_NODES: dict[str, str] = {}
 
 
 def _defines_params(tree: ast.Module) -> bool:
+    """A module-level ``PARAMS``: assigned there, or imported from the plain module that makes it."""
     return any(isinstance(n, (ast.Assign, ast.AnnAssign)) and any(
         isinstance(t, ast.Name) and t.id == 'PARAMS' for t in (n.targets if isinstance(n, ast.Assign) else [n.target]))
+        or isinstance(n, ast.ImportFrom) and any(a.name == 'PARAMS' and a.asname is None for a in n.names)
         for n in tree.body)
 
 
@@ -103,10 +104,10 @@ def _called_name(call: ast.Call) -> str:
 
 @cache
 def own_defaults(node: str) -> frozenset[tuple[str, str]]:
-    """(class, field) pairs the node gives its own default, written once where it makes its rows:
-    ``param_rows(AStar3DConfig, max_expansions=5_000_000)``."""
+    """(class, field) pairs the node gives its own default, written once where its rows are made (in
+    its module or one it imports): ``param_rows(VoxelGridConfig, resolution_m=0.25)``."""
     out = set()
-    for n in ast.walk(trees()[node_module(node)]):
+    for n in (n for mod in reach(node_module(node)) for n in ast.walk(trees()[mod])):
         if isinstance(n, ast.Call) and _called_name(n) == 'param_rows' and n.args:
             out.update((_name(n.args[0]), kw.arg) for kw in n.keywords if kw.arg and kw.arg != 'skip')
     return frozenset(out)
@@ -147,6 +148,10 @@ def configs_of(node: str) -> tuple[frozenset[str], dict[tuple[str, str], str]]:
 
 
 def _default(f: dataclasses.Field):
+    """A field's default; None (a field's "absent", e.g. no such sensor) declares none, as a
+    field without a default does."""
+    if f.default is None:
+        return dataclasses.MISSING
     if f.default is not dataclasses.MISSING:
         return f.default
     if f.default_factory is not dataclasses.MISSING:

@@ -140,9 +140,9 @@ class Rig:
     def following_a_goal(self, x=8.0, y=8.0):
         """Odometry, a costmap, a goal: a plan and local plans."""
         self.odom()
-        assert self.ros.spin_until(lambda: self.planner.pose is not None, 5)
+        assert self.ros.spin_until(lambda: self.planner.planner.pose is not None, 5)
         self.cost_pub.publish(self.costmap())
-        assert self.spin_with_odom(lambda: self.planner.nav.has_map)
+        assert self.spin_with_odom(lambda: self.planner.planner.nav.has_map)
         self.goal(x, y)
         assert self.spin_with_odom(lambda: self.plans and len(self.plans[-1].poses) > 10 and self.moving())
 
@@ -164,7 +164,7 @@ def test_costmap_of_another_size_resolution_or_origin_is_planned_on(ros):
         rig.cost_pub.publish(rig.costmap(**spec_kw))
         assert rig.spin_with_odom(lambda n=n: len(rig.plans) > n), spec_kw
         spec = GridSpec(**{**SPEC_KW, **spec_kw})
-        got = rig.planner.nav.planner.spec                                          # float32 in the message
+        got = rig.planner.planner.nav.planner.spec                                          # float32 in the message
         assert (got.width, got.height, got.origin_x, got.origin_y) == (spec.width, spec.height, spec.origin_x,
                                                                        spec.origin_y)
         assert got.resolution == pytest.approx(spec.resolution)
@@ -173,7 +173,7 @@ def test_costmap_of_another_size_resolution_or_origin_is_planned_on(ros):
             cells = np.array([spec.world_to_cell(p.pose.position.x, p.pose.position.y) for p in rig.plans[-1].poses])
             assert spec.in_bounds(cells[:, 0], cells[:, 1]).all()
         else:
-            assert len(rig.plans[-1].poses) == 0 and rig.planner.nav.failure == 'StartOccupied'
+            assert len(rig.plans[-1].poses) == 0 and rig.planner.planner.nav.failure == 'StartOccupied'
             assert rig.spin_with_odom(rig.stopped)
     assert rig.spin_with_odom(rig.moving)                                   # alive, and on its way again
 
@@ -199,13 +199,13 @@ def test_costmap_of_bad_geometry_is_dropped_with_a_warning(ros, field, value, sa
     walled = np.zeros((100, 100), np.int8)
     walled[:, 50] = 100
     rig.cost_pub.publish(rig.costmap(walled))                              # alive: a good map is planned on
-    assert rig.spin_with_odom(lambda: len(rig.plans) > n and rig.planner.nav.failure == 'NoPath')
+    assert rig.spin_with_odom(lambda: len(rig.plans) > n and rig.planner.planner.nav.failure == 'NoPath')
 
 
 def test_mapper_that_stops_publishing_stops_the_vehicle_until_it_is_back(ros):
     rig = Rig(ros, costmap_timeout_s=0.4, control_rate_hz=20.0)
     rig.following_a_goal()
-    assert rig.spin_with_odom(lambda: rig.planner.nav.costmap_regular, costmaps=True)   # a mapper
+    assert rig.spin_with_odom(lambda: rig.planner.planner.nav.costmap_regular, costmaps=True)   # a mapper
     assert rig.spin_with_odom(lambda: rig.stopped() and rig.stale_input() == 'costmap')
     st = rig.status()
     assert st.level == Level.ERROR and st.state is NavState.FOLLOWING   # ERROR; the goal is kept
@@ -221,7 +221,7 @@ def test_a_static_map_keeps_the_vehicle_going(ros):
     t0 = time.monotonic()                                                   # past 5 timeouts
     assert rig.spin_with_odom(lambda: len(rig.local) > n + 5 and time.monotonic() - t0 > 1.0, 10.0)
     assert all(len(m.poses) > 2 for m in rig.local[n:])
-    assert rig.planner.nav.stale is None and not rig.planner.nav.costmap_regular
+    assert rig.planner.planner.nav.stale is None and not rig.planner.planner.nav.costmap_regular
     # The diagnostic comes at 1 Hz: wait (with a deadline) for one that reports the inputs.
     assert rig.spin_with_odom(lambda: rig.stale_input() == 'none')
 
@@ -238,12 +238,12 @@ def test_goal_in_another_frame_is_dropped_with_a_warning(ros):
     rig = Rig(ros, costmap_timeout_s=3600.0)
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
-    assert rig.spin_with_odom(lambda: rig.planner.nav.has_map)
+    assert rig.spin_with_odom(lambda: rig.planner.planner.nav.has_map)
     rig.goal(8.0, 8.0, frame='odom')
     assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 1)
     rig.goal(math.nan, 8.0)
     assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 2)
-    assert rig.logs.said('warning', 'dropping /goal_pose: frame "odom"') and rig.planner.nav.goal is None
+    assert rig.logs.said('warning', 'dropping /goal_pose: frame "odom"') and rig.planner.planner.nav.goal is None
     rig.goal(8.0, 2.0)
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 2.0)))
 
@@ -266,7 +266,7 @@ def test_parameter_changes_are_validated_before_they_are_accepted(ros):
         res = set_remote(name, 3.0)
         assert not res.successful and 'read-only' in res.reason
     assert set_remote('heuristic', 'euclidean').successful
-    assert rig.planner.nav.planner.astar.heuristic == 'euclidean'
+    assert rig.planner.planner.nav.planner.astar.heuristic == 'euclidean'
     assert set_remote('control_rate_hz', 20.0).successful
     assert rig.planner.timer.timer_period_ns == 50_000_000
     rig.following_a_goal()                                                  # alive
@@ -276,13 +276,13 @@ def test_restarted_planner_gets_a_latched_goal_again(ros):
     from uv_common.ros import LATCHED
     rig = Rig(ros, goal_qos=LATCHED, costmap_timeout_s=3600.0)
     rig.goal(8.0, 8.0)
-    assert ros.spin_until(lambda: rig.planner.nav.goal is not None, 5)
+    assert ros.spin_until(lambda: rig.planner.planner.nav.goal is not None, 5)
     ros.executor.remove_node(rig.planner)
     ros.nodes.remove(rig.planner)
     rig.planner.destroy_node()
     second = rig.start_planner(costmap_timeout_s=3600.0)                    # restarted after the goal
-    assert ros.spin_until(lambda: second.nav.goal is not None, 5)
-    assert tuple(second.nav.goal) == (8.0, 8.0)
+    assert ros.spin_until(lambda: second.planner.nav.goal is not None, 5)
+    assert tuple(second.planner.nav.goal) == (8.0, 8.0)
     rig.planner = second
     rig.odom()
     rig.cost_pub.publish(rig.costmap())

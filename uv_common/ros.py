@@ -18,7 +18,6 @@ import threading
 import traceback
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from uv_common import cdr, config, odometry, rclpy_take
+from uv_common import cdr, odometry, rclpy_take
+from uv_common.config import Param, _float_list, param_rows  # noqa: F401 - rc.Param, rc.param_rows for the nodes
 from uv_common.odometry import OdomSample
 from uv_common.status import Status
 
@@ -47,58 +47,6 @@ OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, Diagnostic
 
 class ParameterError(ValueError):
     """A parameter value that cannot be used; the message names the node, the parameter and why."""
-
-
-@dataclass(frozen=True)
-class Param:
-    """One declared parameter: default, description with unit, inclusive range (None = any),
-    the allowed strings of an enumeration, and whether an empty string is a value (else it is
-    refused: an empty required path is "not set").
-    """
-
-    name: str
-    default: Any
-    description: str
-    low: float | None = None
-    high: float | None = None
-    read_only: bool = False
-    choices: tuple[str, ...] | None = None
-    allow_empty: bool = False
-
-    def problem(self, value: Any) -> str | None:
-        """Why ``value`` is not acceptable for this parameter, or None."""
-        if isinstance(self.default, str):
-            if not isinstance(value, str):
-                return f'expected a string, got {value!r}'
-            if self.choices is not None and value not in self.choices:
-                return f'{value!r} is not one of {", ".join(self.choices)}'
-            if not value and not self.allow_empty:
-                return 'required (an empty string is not a value)'
-            return None
-        if _float_list(self.default):
-            if not isinstance(value, (list, tuple)) or len(value) != len(self.default) or \
-                    not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                            for v in value):
-                shown = list(value) if isinstance(value, (list, tuple)) else value
-                return f'expected {len(self.default)} finite numbers, got {shown!r}'
-            return None
-        if isinstance(self.default, bool):
-            return None if isinstance(value, bool) else f'expected true or false, got {value!r}'
-        if isinstance(self.default, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                return f'expected a number, got {value!r}'
-            if isinstance(self.default, int) and not isinstance(value, int):
-                return f'expected an integer, got {value!r}'
-            if self.low is not None and not (value >= self.low):
-                return f'{value!r} is below the minimum {self.low:g}'
-            if self.high is not None and not (value <= self.high):
-                return f'{value!r} is above the maximum {self.high:g}'
-        return None
-
-
-def _float_list(default: Any) -> bool:
-    """True for the default of a float-array parameter (a mount's offsets or angles)."""
-    return isinstance(default, (list, tuple)) and bool(default) and all(isinstance(v, float) for v in default)
 
 
 #: A check across parameters: the values by name → a reason they do not fit together, or None.
@@ -205,21 +153,6 @@ def _validate(node: Node, rows: dict[str, Param], constraints: Sequence[Constrai
         if reason is not None:
             return SetParametersResult(successful=False, reason=reason)
     return SetParametersResult(successful=True)
-
-
-def param_rows(cls: type, *, skip: Sequence[str] = (), **renamed_defaults: Any) -> list[Param]:
-    """The parameter rows of a config dataclass's :func:`uv_common.config.setting` fields (the one
-    home of their defaults, units and ranges); ``skip`` leaves some out, keyword arguments give
-    a node's own default for a field (written once, there).
-    """
-    rows = []
-    for name, default, s in config.settings(cls):
-        if name in skip:
-            continue
-        default = renamed_defaults.get(name, default)
-        rows.append(Param(name, list(default) if isinstance(default, tuple) else default, s.description,
-                          s.low, s.high, read_only=s.read_only, choices=s.choices, allow_empty=s.allow_empty))
-    return rows
 
 
 def parameter_values(node: Node, table: Sequence[Param]) -> dict[str, Any]:

@@ -66,6 +66,11 @@ class Timeout(PlanningError):
     """The expansion budget ran out."""
 
 
+#: The goal tolerance [m]: the navigator's parameter (its one home of range and description) and the
+#: radius the A* configurations search for a passable goal cell, which the navigator sets to it.
+GOAL_TOLERANCE_M = 0.5
+
+
 @dataclass
 class AStarConfig:
     """Parameters of :func:`plan_on_costmap` (``goal_tolerance_m``: the radius [m] searched for a
@@ -78,7 +83,7 @@ class AStarConfig:
     soft_cost_weight: float = setting(5.0, 'step-cost multiplier added at soft cost 97', 0.0, 100.0)
     escape_penalty: float = setting(50.0, 'step-cost multiplier inside a virtual obstacle when the vehicle '
                                     'must leave it', 1.0, 1e6)
-    goal_tolerance_m: float = 0.0
+    goal_tolerance_m: float = GOAL_TOLERANCE_M
     max_expansions: int = setting(5_000_000, 'A* expansion budget (then Timeout)', 1, 2**31 - 1)
 
     def __post_init__(self) -> None:

@@ -48,6 +48,7 @@ from numba import njit
 
 from uv_common.config import setting
 from uv_planning.astar import (
+    GOAL_TOLERANCE_M,
     GoalOccupied,
     NoPath,
     PlanningError,
@@ -80,7 +81,7 @@ class AStar3DConfig:
     unknown_cost: float = same_setting('unknown_cost')
     soft_cost_weight: float = same_setting('soft_cost_weight')
     escape_penalty: float = same_setting('escape_penalty')
-    goal_tolerance_m: float = 0.0
+    goal_tolerance_m: float = GOAL_TOLERANCE_M
     max_expansions: int = same_setting('max_expansions')
     min_depth_m: float = setting(1.0, '3-D: paths stay at least this deep [m]', 0.0, 11000.0)
     max_depth_m: float = math.inf

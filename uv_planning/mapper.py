@@ -8,7 +8,7 @@ odometry and sensor readings as arrays and stamps, and it returns typed outputs
    ``MAX_PENDING`` wait; one stamped more than ``max_scan_lead_s`` ahead of the odometry is dropped,
    not waited for);
 2. **pose at the stamp through the mount**: the vehicle's pose interpolated at the stamp
-   (:class:`uv_common.pose_history.PoseHistory`; none within ``pose_tolerance_s``: dropped),
+   (:class:`uv_common.frames.PoseHistory`; none within ``pose_tolerance_s``: dropped),
    composed with the mount of the reading's frame in ``base_link`` (:class:`MountTable`);
 3. **map update**: the map integrates the reading; the cell entries of the odometry up to the
    stamp are counted first;
@@ -34,10 +34,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from uv_common.config import from_values, setting
+from uv_common.config import Param, from_values, param_rows, setting
 from uv_common.frames import Mount, MountTable, Pose, PoseHistory
+from uv_common.odometry import OdomSample
 from uv_common.stamp_sync import StampGuard, StampQueue
-from uv_planning.grid import GridSpec
+from uv_planning.grid import GridSpec, grid_size_problem
 from uv_planning.mapping import MapLayers, MapperConfig, OccupancyMapper
 from uv_planning.voxel import LogOddsVoxelMap, VoxelGridConfig
 
@@ -277,3 +278,41 @@ def make_mapper(values: Mapping[str, Any], mounts: MountTable) -> Mapper:
     else:
         sensor_map = OccupancyMapper(geometry.grid(), config)
     return Mapper(sensor_map, from_values(PipelineConfig, values), mounts)
+
+
+# ---- the mapper node's parameters (rows made from the config classes, their one home) ----
+
+PARAMS = [
+    *param_rows(VoxelGridConfig, skip=('depth_max_m',)),
+    *param_rows(MapperConfig),
+    *param_rows(PipelineConfig),
+    Param('mode', '2d', '2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and '
+             '/map and /costmap as the layer at the vehicle\'s depth', choices=MODES, read_only=True),
+    *param_rows(VoxelGridConfig, skip=('resolution_m', 'x_min', 'y_min', 'x_max', 'y_max')),
+    Param('sonar_range_max_m', 20.0, '3-D: returns farther than this clear up to it and mark nothing [m]',
+             0.1, 1000.0),
+    Param('radar_frame', 'radar_link', 'the frame radar_mount_xyz/rpy place in base_link, used '
+             'while /tf_static gives no mount for it', read_only=True),
+    Param('radar_mount_xyz', [0.0, 0.0, 0.0], 'radar_frame in base_link without /tf_static: '
+             'offsets x, y, z [m]', read_only=True),
+    Param('radar_mount_rpy', [0.0, 0.0, 0.0], 'radar_frame in base_link without /tf_static: '
+             'roll, pitch, yaw [rad] (Rz Ry Rx, as tf2 setRPY)', read_only=True),
+]
+
+CONSTRAINTS = [
+    lambda p: None if p['x_min'] < p['x_max'] and p['y_min'] < p['y_max'] else
+    f'bounds x [{p["x_min"]:g}, {p["x_max"]:g}], y [{p["y_min"]:g}, {p["y_max"]:g}] are empty',
+    lambda p: None if p['log_odds_min'] < p['log_odds_max'] else
+    f'log_odds_min {p["log_odds_min"]:g} must be below log_odds_max {p["log_odds_max"]:g}',
+    lambda p: None if p['log_odds_min'] <= p['free_threshold'] < p['occupied_threshold'] <= p['log_odds_max']
+    else 'want log_odds_min <= free_threshold < occupied_threshold <= log_odds_max',
+    lambda p: grid_size_problem(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['resolution_m']),
+    lambda p: None if p['radar_frame'] != BASE_FRAME or not any(p['radar_mount_xyz'] + p['radar_mount_rpy'])
+    else f'radar_frame {BASE_FRAME} is the vehicle itself: its mount is the identity, not '
+         f'{p["radar_mount_xyz"]} / {p["radar_mount_rpy"]}',
+]
+
+
+def odometry_pose(o: OdomSample) -> Pose:
+    """The pose history's sample of a validated odometry message."""
+    return Pose(o.x, o.y, o.yaw, o.z, o.quaternion)

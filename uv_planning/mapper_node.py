@@ -38,14 +38,20 @@ from tf2_msgs.msg import TFMessage
 
 from uv_common import ros as rc
 from uv_common.config import from_values
-from uv_common.frames import Mount, MountTable, Pose
+from uv_common.frames import Mount, MountTable
 from uv_common.status import Level, MapperStatus
 from uv_planning.conversions import grid_bytes, grid_to_msg, read_cloud, read_scan, scan_problem, xyz_cloud
-from uv_planning.grid import grid_size_problem
 from uv_planning.kernels import warm_kernels
-from uv_planning.mapper import BASE_FRAME, MODES, MapperOutput, PipelineConfig, make_mapper
+from uv_planning.mapper import (
+    BASE_FRAME,
+    CONSTRAINTS,
+    PARAMS,
+    MapperOutput,
+    PipelineConfig,
+    make_mapper,
+    odometry_pose,
+)
 from uv_planning.mapping import MapperConfig
-from uv_planning.voxel import VoxelGridConfig
 
 __all__ = ['MapperNode', 'PARAMS', 'SENSORS', 'scan_problem', 'main']
 
@@ -56,37 +62,6 @@ TF_STATIC_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 INTEGRATED_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 INTEGRATED_TOPIC = '/mapper/integrated'
-
-PARAMS = [
-    *rc.param_rows(VoxelGridConfig, skip=('depth_max_m',)),
-    *rc.param_rows(MapperConfig),
-    *rc.param_rows(PipelineConfig),
-    rc.Param('mode', '2d', '2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and '
-             '/map and /costmap as the layer at the vehicle\'s depth', choices=MODES, read_only=True),
-    *rc.param_rows(VoxelGridConfig, skip=('resolution_m', 'x_min', 'y_min', 'x_max', 'y_max')),
-    rc.Param('sonar_range_max_m', 20.0, '3-D: returns farther than this clear up to it and mark nothing [m]',
-             0.1, 1000.0),
-    rc.Param('radar_frame', 'radar_link', 'the frame radar_mount_xyz/rpy place in base_link, used '
-             'while /tf_static gives no mount for it', read_only=True),
-    rc.Param('radar_mount_xyz', [0.0, 0.0, 0.0], 'radar_frame in base_link without /tf_static: '
-             'offsets x, y, z [m]', read_only=True),
-    rc.Param('radar_mount_rpy', [0.0, 0.0, 0.0], 'radar_frame in base_link without /tf_static: '
-             'roll, pitch, yaw [rad] (Rz Ry Rx, as tf2 setRPY)', read_only=True),
-]
-
-CONSTRAINTS = [
-    lambda p: None if p['x_min'] < p['x_max'] and p['y_min'] < p['y_max'] else
-    f'bounds x [{p["x_min"]:g}, {p["x_max"]:g}], y [{p["y_min"]:g}, {p["y_max"]:g}] are empty',
-    lambda p: None if p['log_odds_min'] < p['log_odds_max'] else
-    f'log_odds_min {p["log_odds_min"]:g} must be below log_odds_max {p["log_odds_max"]:g}',
-    lambda p: None if p['log_odds_min'] <= p['free_threshold'] < p['occupied_threshold'] <= p['log_odds_max']
-    else 'want log_odds_min <= free_threshold < occupied_threshold <= log_odds_max',
-    lambda p: grid_size_problem(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['resolution_m']),
-    lambda p: None if p['radar_frame'] != BASE_FRAME or not any(p['radar_mount_xyz'] + p['radar_mount_rpy'])
-    else f'radar_frame {BASE_FRAME} is the vehicle itself: its mount is the identity, not '
-         f'{p["radar_mount_xyz"]} / {p["radar_mount_rpy"]}',
-]
-
 
 @dataclass(frozen=True)
 class SensorInput:
@@ -110,11 +85,6 @@ SENSORS = {
                       ('clouds', 'dropped_clouds', 'cloud_ms_median', 'cloud_ms_max', 'occupied_voxels'),
                       points_topic='/voxel_map'),
 }
-
-
-def odometry_pose(o: rc.OdomSample) -> Pose:
-    """The pose history's sample of a validated odometry message."""
-    return Pose(o.x, o.y, o.yaw, o.z, o.quaternion)
 
 
 class MapperNode(rc.GuardedNode):

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from uv_common.config import setting
-from uv_common.frames import Mount, MountError, PlanarMount, PlanarPoseHistory, Pose
+from uv_common.frames import Mount, MountError, PlanarMount, Pose
 from uv_planning.grid import (
     LETHAL,
     UNKNOWN,
@@ -41,9 +41,6 @@ from uv_planning.grid import (
 )
 
 MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
-
-#: The planner node's 2-D pose history (one history: :mod:`uv_common.pose_history`).
-PoseHistory = PlanarPoseHistory
 
 
 @dataclass

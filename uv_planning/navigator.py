@@ -55,7 +55,7 @@ import numpy as np
 
 from uv_common.config import setting
 from uv_common.status import Level, NavState, PlannerStatus
-from uv_planning.astar import PlanningError
+from uv_planning.astar import GOAL_TOLERANCE_M, PlanningError
 from uv_planning.dwa import (
     Admissibility,
     ClearanceField,
@@ -85,7 +85,7 @@ class NavigatorConfig:
     replan_deviation_m: float = setting(1.0, 'replan when farther than this from the path [m]', 0.01, 100.0)
     switch_margin: float = setting(0.1, 'a periodic plan must be this fraction cheaper to replace the path',
                                    0.0, 1.0)
-    goal_tolerance_m: float = setting(0.5, 'goal reached within this distance [m] ...', 0.01, 100.0)
+    goal_tolerance_m: float = setting(GOAL_TOLERANCE_M, 'goal reached within this distance [m] ...', 0.01, 100.0)
     goal_settle_speed_mps: float = setting(0.1, '... and below this speed [m/s]', 0.0, 10.0)
     planning_margin_m: float = setting(0.3, 'A* also keeps this far beyond the passing distance from '
                                        'sensed obstacles [m]', 0.0, 10.0)

@@ -42,52 +42,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
 
 from uv_common import ros as rc
-from uv_common.config import settings
 from uv_common.messages import path_bytes
-from uv_common.stamp_sync import StampQueue
-from uv_planning import astar as A
-from uv_planning import astar3d as A3
-from uv_planning.conversions import read_grid
-from uv_planning.dwa import DwaConfig
+from uv_common.transforms import stamp_to_sec
+from uv_planning.conversions import cloud_xyz, read_grid
 from uv_planning.grid_parts import GridMap
 from uv_planning.kernels import warm_kernels
-from uv_planning.mapping import PoseHistory
-from uv_planning.navigator import NavigatorConfig, NavOutput, Pose
-from uv_planning.planner_setup import build_navigator, check_parameters, navigator_config, part_configs
-from uv_planning.voxel_mapping_node import PoseHistory3D, cloud_xyz
-from uv_planning.voxel_parts import Nav3DConfig
-
-MAX_PENDING_COSTMAPS = 50     # maps waiting for odometry
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion
-
-# The node's own parameters; the rest are the config classes' (their one home: default, unit, range).
-NODE_PARAMS = [
-    rc.Param('goal_x', math.nan, 'goal at start-up, east [m] in map (NaN = wait for /goal_pose)',
-             read_only=True),
-    rc.Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)',
-             read_only=True),
-    rc.Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
-    rc.Param('pose_wait_s', 1.0, 'a costmap stamped at most this far ahead of the odometry waits '
-             'for it [s]', 0.0, 10.0),
-    rc.Param('control_rate_hz', 10.0, '/local_plan rate [Hz]', 0.1, 100.0),
-    rc.Param('mode', '2d', '2d: A* on /costmap; 3d: A* on the voxels of /voxel_map, /plan with z = -depth',
-             choices=('2d', '3d'), read_only=True),
-    rc.Param('resolution_m', 0.25, '3-D: voxel size, as the mapper\'s [m]', 0.01, 10.0, read_only=True),
-    rc.Param('x_min', -2.5, '3-D: scene bounds, west edge [m] in map', -1e5, 1e5, read_only=True),
-    rc.Param('y_min', -2.5, '3-D: scene bounds, south edge [m] in map', -1e5, 1e5, read_only=True),
-    rc.Param('x_max', 22.5, '3-D: scene bounds, east edge [m] in map', -1e5, 1e5, read_only=True),
-    rc.Param('y_max', 22.5, '3-D: scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True),
-    rc.Param('depth_max_m', 20.0, '3-D: the voxel grid spans depths [0, this] [m]', 0.1, 11000.0, read_only=True),
-]
-PARAMS = [
-    *rc.param_rows(A.AStarConfig),
-    *rc.param_rows(NavigatorConfig),
-    *rc.param_rows(DwaConfig),
-    *[rc.Param(f'weight_{k}', w, 'DWA critic weight (0 = off)', 0.0, 100.0) for k, w in DwaConfig().weights.items()],
-    *rc.param_rows(A3.AStar3DConfig, skip=[n for n, _, _ in settings(A.AStarConfig)]),
-    *rc.param_rows(Nav3DConfig),
-    *NODE_PARAMS,
-]
+from uv_planning.navigator import NavOutput
+from uv_planning.planner import Planner
+from uv_planning.planner_setup import PARAMS, check_parameters
 
 
 class PlannerNode(rc.GuardedNode):
@@ -98,11 +60,7 @@ class PlannerNode(rc.GuardedNode):
         rc.declare_parameters(self, PARAMS, [rc.builds(check_parameters)])
         self.p = rc.parameter_values(self, PARAMS)
         warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
-        self.nav = build_navigator(self.p)
-        self.pose: Pose | None = None
-        self.poses = PoseHistory()
-        self.positions = PoseHistory3D()        # the depth at a map's stamp
-        self.pending_maps: StampQueue[Any] = StampQueue(MAX_PENDING_COSTMAPS, self.p['pose_wait_s'])
+        self.planner = Planner(self.p)
         self.dropped = {'costmap': 0, 'goal': 0}
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
@@ -121,7 +79,7 @@ class PlannerNode(rc.GuardedNode):
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
         if math.isfinite(self.p['goal_x']) and math.isfinite(self.p['goal_y']):
-            self.publish(self.nav.set_goal(self.p['goal_x'], self.p['goal_y']))
+            self.publish(self.planner.nav.set_goal(self.p['goal_x'], self.p['goal_y']))
         self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
                                f'{self.p["passing_distance_m"]:g} m, replanning at '
                                f'{self.p["replan_rate_hz"]:g} Hz')
@@ -130,8 +88,7 @@ class PlannerNode(rc.GuardedNode):
         """Changed parameters (already validated) to the navigator, the queue and the timer."""
         rate = self.p['control_rate_hz']
         self.p = rc.parameter_values(self, PARAMS)
-        self.nav.configure(navigator_config(self.p), *part_configs(self.p))
-        self.pending_maps.max_wait_s = self.p['pose_wait_s']
+        self.planner.configure(self.p)
         if self.p['control_rate_hz'] != rate:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
@@ -156,24 +113,20 @@ class PlannerNode(rc.GuardedNode):
             self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
                                       f'"map") or non-finite position', throttle_duration_sec=5.0)
             return
-        at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
-        self.publish(self.nav.set_goal(p.x, p.y, rc.stamp_to_sec(msg.header.stamp), at, z=p.z))
+        self.publish(self.planner.goal(p.x, p.y, p.z, stamp_to_sec(msg.header.stamp)))
 
     def on_altitude(self, msg: Range) -> None:
         """The altimeter's distance to the seabed below, which bounds how deep paths go."""
         self.take_odom()
-        if self.pose is not None:
-            self.nav.observe_altitude(self.pose.depth_m, float(msg.range))
+        self.planner.altitude(float(msg.range))
 
     def on_odom(self, msg: Odometry | bytes) -> None:
         """Vehicle pose and body velocity; maps waiting for this pose are planned on."""
         o = rc.read_odometry(self, msg)
         if o is None:
             return
-        self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, self.now_s(), depth_m=-o.z)
-        self.poses.add(o.t_s, o.x, o.y, o.yaw)
-        self.positions.add(o.t_s, np.array([o.x, o.y, o.z]), IDENTITY)
-        self.take_maps()
+        for out in self.planner.odometry(o, self.now_s()):
+            self.publish(out)
 
     def on_costmap(self, msg: OccupancyGrid | bytes) -> None:
         """A new costmap (a message, or its bytes: read without rclpy's message objects): queued
@@ -201,32 +154,17 @@ class PlannerNode(rc.GuardedNode):
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /voxel_map: {exc}', throttle_duration_sec=5.0)
             return
-        self.queue_map(rc.stamp_to_sec(msg.header.stamp), centres)
+        self.queue_map(stamp_to_sec(msg.header.stamp), centres)
 
     def queue_map(self, stamp_s: float, world_map: Any) -> None:
-        """A map waits for odometry to reach its stamp (only the newest, before any pose)."""
-        self.pending_maps.push(stamp_s, world_map)
-        if self.poses.latest_s is None:
-            self.pending_maps.keep_newest()                # no pose yet: only the newest matters
-        self.take_maps()
-
-    def take_maps(self) -> None:
-        """Plan on each queued map whose pose is known: interpolated at its stamp, or the latest
-        one when the stamp is older than the odometry kept or far ahead of it (clocks that
-        disagree, a map stamped 0).
-        """
-        for stamp_s, world_map, caught_up in self.pending_maps.pop_ready(self.poses.latest_s):
-            pose = self.poses.at(stamp_s, 0.0) if caught_up else None
-            position = self.positions.at(stamp_s, 0.0) if caught_up else None
-            xy = pose[:2] if pose is not None else (self.pose.x, self.pose.y)
-            depth = -float(position[0][2]) if position is not None else self.pose.depth_m
-            self.nav.take_map(stamp_s, world_map, self.now_s())
-            self.publish(self.nav.replan(stamp_s, (xy[0], xy[1], depth)))
+        """A map to plan on once odometry reaches its stamp (:meth:`Planner.map`)."""
+        for out in self.planner.map(stamp_s, world_map, self.now_s()):
+            self.publish(out)
 
     def control(self) -> None:
         """Each control period: one navigator step → /local_plan."""
         self.take_odom()
-        self.publish(self.nav.step(self.now_s(), self.pose))
+        self.publish(self.planner.step(self.now_s()))
 
     # ---- outputs ----------------------------------------------------------------------------
 
@@ -259,7 +197,7 @@ class PlannerNode(rc.GuardedNode):
 
     def publish_diagnostics(self) -> None:
         """The navigator's state and statistics, and the inputs dropped."""
-        st = replace(self.nav.status(), dropped_costmaps=self.dropped['costmap'],
+        st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
                      dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors)
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 

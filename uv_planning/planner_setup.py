@@ -1,22 +1,23 @@
-"""The planner assembled from its parameter values (no rclpy): the configurations, and the
-navigator's parts chosen once from the ``mode`` parameter.
+"""The planner assembled from its parameter values (no rclpy): the parameter rows (:data:`PARAMS`,
+made from the config classes, their one home), the configurations, and the navigator's parts
+chosen once from the ``mode`` parameter.
 
-The planner node declares the parameters (``planner_node.PARAMS``, made from the config classes)
-and calls :func:`build_navigator` with their values; a replay or a test can build the same
-navigator from the same values without ROS.
+The planner node declares :data:`PARAMS` and calls :func:`build_navigator` with their values; a
+replay or a test builds the same navigator from the same values without ROS.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
-from uv_common.config import from_values
+from uv_common.config import Param, from_values, param_rows, settings
 from uv_planning import astar as A
 from uv_planning import astar3d as A3
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid_parts import FlatClearance, GridPlanner
 from uv_planning.navigator import Navigator, NavigatorConfig
-from uv_planning.voxel import VoxelSpec
+from uv_planning.voxel import VoxelGridConfig, VoxelSpec
 from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
 
 WEIGHTS = tuple(DwaConfig().weights)          # the critics, each weighted by a weight_<name> parameter
@@ -76,3 +77,28 @@ def check_parameters(p: dict[str, Any]) -> None:
     """
     navigator_config(p)
     part_configs(p)
+
+
+# The node's own parameters; the rest are the config classes' (their one home: default, unit, range).
+NODE_PARAMS = [
+    Param('goal_x', math.nan, 'goal at start-up, east [m] in map (NaN = wait for /goal_pose)',
+             read_only=True),
+    Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)',
+             read_only=True),
+    Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
+    Param('pose_wait_s', 1.0, 'a costmap stamped at most this far ahead of the odometry waits '
+             'for it [s]', 0.0, 10.0),
+    Param('control_rate_hz', 10.0, '/local_plan rate [Hz]', 0.1, 100.0),
+    Param('mode', '2d', '2d: A* on /costmap; 3d: A* on the voxels of /voxel_map, /plan with z = -depth',
+             choices=('2d', '3d'), read_only=True),
+]
+PARAMS = [
+    *param_rows(A.AStarConfig),
+    *param_rows(NavigatorConfig),
+    *param_rows(DwaConfig),
+    *[Param(f'weight_{k}', w, 'DWA critic weight (0 = off)', 0.0, 100.0) for k, w in DwaConfig().weights.items()],
+    *param_rows(A3.AStar3DConfig, skip=[n for n, _, _ in settings(A.AStarConfig)]),
+    *param_rows(Nav3DConfig),
+    *param_rows(VoxelGridConfig, resolution_m=0.25),    # 3-D: the mapper's voxel grid, one home
+    *NODE_PARAMS,
+]

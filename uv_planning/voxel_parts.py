@@ -24,8 +24,7 @@ window samples at the depths its rollouts are expected to have.
 The visited-cell marks of the 2-D costmap are not carried by ``/voxel_map`` (occupied centres only):
 the 3-D planner plans without them (a □ trap is left over the top).
 
-The distance-to-cost step of the voxel costmap (:func:`voxel_costmap`, :func:`update_voxel_costmap`)
-lives here until the mapper's one such function replaces it.
+The voxel costmap's distance-to-cost step is the package's one (:func:`uv_planning.grid.layer_costmap`).
 """
 
 from __future__ import annotations
@@ -39,7 +38,7 @@ from scipy.spatial import cKDTree
 from uv_common.config import setting
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
-from uv_planning.grid import LETHAL, SOFT_MAX, VIRTUAL
+from uv_planning.grid import layer_costmap
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.voxel import VoxelSpec, squared_distance_voxels
@@ -87,14 +86,7 @@ def voxel_costmap(spec: VoxelSpec, occupied: np.ndarray, passing_distance_m: flo
     cap_m = max(cap_m, passing_distance_m + soft_cost_distance_m)
     d2 = squared_distance_voxels(np.ascontiguousarray(occupied), cap_m / res)
     dist = np.minimum(np.sqrt(d2) * np.float32(res), np.float32(cap_m))
-    cost = np.zeros(spec.shape, np.int8)
-    if soft_cost_distance_m > 0.0:
-        frac = (dist - passing_distance_m) / soft_cost_distance_m
-        soft = (dist >= passing_distance_m) & (frac < 1.0)
-        cost[soft] = np.clip(np.ceil(SOFT_MAX * (1.0 - frac[soft])), 1, SOFT_MAX).astype(np.int8)
-    cost[dist < passing_distance_m] = VIRTUAL
-    cost[occupied] = LETHAL
-    return cost, dist
+    return layer_costmap(dist, occupied, passing_distance_m, soft_cost_distance_m), dist
 
 
 def update_voxel_costmap(spec: VoxelSpec, occupied: np.ndarray, cost: np.ndarray, dist: np.ndarray,

@@ -260,59 +260,34 @@ def _stamp(st: Any) -> tuple[int, int]:
 
 
 class PlannerReplay:
-    """The planner node's calls on the plain navigator (its current public API), fed from the
-    replay: odometry, goals, altitude and the rebuilt maps → the ``/plan`` s it publishes, as the
-    node's ``publish_path`` writes them ((N, 3) positions [m]).  The one place to adapt when the
-    navigator's API changes.
+    """The planner node's behaviour (:class:`uv_planning.planner.Planner`, the code the node runs)
+    fed from the replay: odometry, goals, altitude and the rebuilt maps → the ``/plan`` s it
+    publishes, as the node writes them ((N, 3) positions [m]).
     """
 
     def __init__(self, values: dict[str, Any]) -> None:
-        from uv_common.frames import PlanarPoseHistory, SpatialPoseHistory
-        from uv_common.stamp_sync import StampQueue
-        from uv_planning.navigator import Navigator
-        from uv_planning.navigator3d import Navigator3D, nav3d_config
-        from uv_planning.planner_node import MAX_PENDING_COSTMAPS, navigator_config
+        from uv_planning.planner import Planner
         self.p = values
-        self.mode3d = values['mode'] == '3d'
-        self.nav = Navigator3D(navigator_config(values), nav3d_config(values)) if self.mode3d \
-            else Navigator(navigator_config(values))
-        self.poses, self.poses3d = PlanarPoseHistory(), SpatialPoseHistory()
-        self.pose: Any = None
-        self.pending: StampQueue[Any] = StampQueue(MAX_PENDING_COSTMAPS, values['pose_wait_s'])
+        self.planner = Planner(values)
         self.plans: list[np.ndarray] = []
         if np.isfinite(values['goal_x']) and np.isfinite(values['goal_y']):
-            self._publish(self.nav.set_goal(values['goal_x'], values['goal_y']))
+            self._publish(self.planner.nav.set_goal(values['goal_x'], values['goal_y']))
 
     def odometry(self, o: Any, now_s: float) -> None:
         """A validated ``/odom`` (:class:`uv_common.odometry.OdomSample`) taken at ``now_s`` [s]."""
-        from uv_planning.navigator import Pose
-        from uv_planning.navigator3d import Pose3D
-        if self.mode3d:
-            self.pose = Pose3D(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, now_s, depth_m=-o.z)
-            self.nav.update_depth(-o.z)
-            self.poses3d.add(o.t_s, np.array([o.x, o.y, o.z]), np.array([0.0, 0.0, 0.0, 1.0]))
-        else:
-            self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, now_s)
-        self.poses.add(o.t_s, o.x, o.y, o.yaw)
-        self._take_maps(now_s)
+        for out in self.planner.odometry(o, now_s):
+            self._publish(out)
 
     def goal(self, msg: Any) -> None:
         """A ``/goal_pose`` (the node's checks: frame map, finite)."""
         p = msg.pose.position
         if msg.header.frame_id != 'map' or not np.isfinite([p.x, p.y]).all():
             return
-        t_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if self.mode3d:
-            xyz = (self.pose.x, self.pose.y, -self.pose.depth_m) if self.pose is not None else None
-            self._publish(self.nav.set_goal3d(p.x, p.y, p.z, t_s, xyz))
-        else:
-            xy = (self.pose.x, self.pose.y) if self.pose is not None else None
-            self._publish(self.nav.set_goal(p.x, p.y, t_s, xy))
+        self._publish(self.planner.goal(p.x, p.y, p.z, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
     def altitude(self, range_m: float) -> None:
         """An ``/altitude`` reading [m] (3-D)."""
-        if self.pose is not None and self.mode3d:
-            self.nav.observe_altitude(self.pose.depth_m, float(range_m))
+        self.planner.altitude(float(range_m))
 
     def map(self, pub: Any, grid: Any, now_s: float) -> None:
         """A :class:`~uv_planning.mapper.Publication` of the mapper on ``grid``, read as the node
@@ -322,29 +297,14 @@ class PlannerReplay:
         from types import SimpleNamespace
 
         from uv_planning.conversions import grid_bytes, read_grid
-        if self.mode3d:
-            item = (np.ascontiguousarray(pub.layers.points, np.float32).astype(float), None)
+        from uv_planning.grid_parts import GridMap
+        if self.p['mode'] == '3d':
+            world_map: Any = np.ascontiguousarray(pub.layers.points, np.float32).astype(float)
         else:
             stamp = SimpleNamespace(sec=pub.stamp[0], nanosec=pub.stamp[1])
-            item = read_grid(grid_bytes(pub.layers.costmap, grid, 'map', stamp))[2:]
-        self.pending.push(pub.stamp_s, item)
-        if self.poses.latest_s is None:
-            self.pending.keep_newest()
-        self._take_maps(now_s)
-
-    def _take_maps(self, now_s: float) -> None:
-        for stamp_s, (values, spec), caught_up in self.pending.pop_ready(self.poses.latest_s):
-            pose = self.poses.at(stamp_s, 0.0) if caught_up else None
-            xy = pose[:2] if pose is not None else (self.pose.x, self.pose.y)
-            if self.mode3d:
-                at = self.poses3d.at(stamp_s, 0.0) if caught_up else None
-                self.nav.update_depth(-at[0][2] if at is not None else self.pose.depth_m)
-                self.nav.take_voxel_map(stamp_s, values, now_s)
-                self._publish(self.nav.replan(stamp_s, xy))
-                self.nav.update_depth(self.pose.depth_m)
-                continue
-            self.nav.take_costmap(stamp_s, values, spec, now_s)
-            self._publish(self.nav.replan(stamp_s, xy))
+            world_map = GridMap(*read_grid(grid_bytes(pub.layers.costmap, grid, 'map', stamp))[2:])
+        for out in self.planner.map(pub.stamp_s, world_map, now_s):
+            self._publish(out)
 
     def _publish(self, out: Any) -> None:
         if out.plan is None:
@@ -370,9 +330,10 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     from uv_common.frames import Mount, MountTable
     from uv_common.messages import msg_to_path
     from uv_common.odometry import read_odometry
-    from uv_planning import mapper_node, planner_node
+    from uv_planning import planner_setup
     from uv_planning.kernels import warm_kernels
-    from uv_planning.mapper import BASE_FRAME, make_mapper
+    from uv_planning.mapper import BASE_FRAME, make_mapper, odometry_pose
+    from uv_planning.mapper import PARAMS as MAPPER_PARAMS
     from uv_sim.bag import deserialize, read_messages, read_topics
 
     three_d = '/voxel_map' in read_topics(bag_dir)
@@ -384,9 +345,9 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         from uv_sim.run_config import load_scene_input, scenario_parameters
         implied = scenario_parameters(load_scene_input(scene_file), scene_file, 0.0, None)
     folder = Path(params_dir) if params_dir is not None else None
-    values = {name: _node_values(module.PARAMS, folder / f'{name}.yaml' if folder else None, name,
+    values = {name: _node_values(rows, folder / f'{name}.yaml' if folder else None, name,
                                  {k: v for k, v in implied[name].items() if k != 'use_sim_time'})
-              for name, module in (('mapper', mapper_node), ('planner', planner_node))}
+              for name, rows in (('mapper', MAPPER_PARAMS), ('planner', planner_setup.PARAMS))}
     mv = values['mapper']
     warm_kernels(three_d)
 
@@ -420,7 +381,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         if m.topic == '/odom':
             o = read_odometry(quiet, m.data)
             if o is not None:
-                emit(mapper.take_odometry(o.t_s, mapper_node.odometry_pose(o)), now_s)
+                emit(mapper.take_odometry(o.t_s, odometry_pose(o)), now_s)
                 planner.odometry(o, now_s)
         elif m.topic == kind['sensor']:
             msg = deserialize(m)
