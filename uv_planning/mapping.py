@@ -131,17 +131,27 @@ class VisitCounter:
         return np.zeros(self.spec.shape, bool) if m is None else m.fine()
 
 
-class OccupancyMapper:
+class LogOddsCells:
+    """What the 2-D grid and the voxel map hold alike: log-odds and occupied cells of ``shape``, the
+    distance field [m] capped at the passing plus soft-cost distance, and the visit counts on the
+    horizontal ``grid``.
+    """
+
+    def __init__(self, shape: tuple[int, ...], grid: GridSpec, config: MapperConfig) -> None:
+        self.config = config
+        self.log_odds = np.zeros(shape, np.float32)
+        self.occupied = np.zeros(shape, bool)
+        self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
+        self.distance_m = np.full(shape, self.max_distance_m, np.float32)
+        self.visits = VisitCounter(grid, config.visit_cell_size_m)
+
+
+class OccupancyMapper(LogOddsCells):
     """Log-odds occupancy grid with a windowed distance field and visit counts."""
 
     def __init__(self, spec: GridSpec, config: MapperConfig) -> None:
+        super().__init__(spec.shape, spec, config)
         self.spec = spec
-        self.config = config
-        self.log_odds = np.zeros(spec.shape, np.float32)
-        self.occupied = np.zeros(spec.shape, bool)
-        self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
-        self.distance_m = np.full(spec.shape, self.max_distance_m, np.float32)
-        self.visits = VisitCounter(spec, config.visit_cell_size_m)
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
         self._field = ObstacleDistance(spec)                 # exact, uncapped
 

@@ -48,7 +48,7 @@ from numba import njit
 from uv_common.config import setting
 from uv_common.frames import Mount, Pose
 from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
-from uv_planning.mapping import MapLayers, MapperConfig, VisitCounter
+from uv_planning.mapping import LogOddsCells, MapLayers, MapperConfig
 
 _INF32 = np.float32(np.inf)
 
@@ -389,17 +389,12 @@ def squared_distance_voxels(occ: np.ndarray, cap_voxels: float) -> np.ndarray:
 # The voxel map
 # --------------------------------------------------------------------------------------------
 
-class LogOddsVoxelMap:
+class LogOddsVoxelMap(LogOddsCells):
     """Log-odds voxel map with a windowed 3-D distance field and visit counts (module docstring)."""
 
     def __init__(self, spec: VoxelSpec, config: MapperConfig) -> None:
+        super().__init__(spec.shape, spec.grid, config)
         self.spec = spec
-        self.config = config
-        self.log_odds = np.zeros(spec.shape, np.float32)
-        self.occupied = np.zeros(spec.shape, bool)
-        self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
-        self.distance_m = np.full(spec.shape, self.max_distance_m, np.float32)
-        self.visits = VisitCounter(spec.grid, config.visit_cell_size_m)
         self._stamp = np.zeros(spec.nz * spec.ny * spec.nx, np.int32)
         self._generation = 0
 
