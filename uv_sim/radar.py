@@ -162,8 +162,9 @@ class PlanarWorld:
     only x, y [m] count (the fan is cast as it always was).
     """
 
-    def __init__(self, geometry: Geometry) -> None:
+    def __init__(self, geometry: Geometry, solids: Solids | None = None) -> None:
         self.geometry = geometry
+        self.solids = solids if solids is not None else Solids()     # the prisms, for a sonar
 
     def point(self, pos_xyz: np.ndarray) -> np.ndarray:
         """The coordinates the clearance depends on: x, y [m]."""
@@ -187,6 +188,7 @@ class SolidWorld:
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
+        self.solids = scene.solids
 
     def point(self, pos_xyz: np.ndarray) -> np.ndarray:
         """The coordinates the clearance depends on: x, y, z [m]."""
@@ -207,4 +209,22 @@ class SolidWorld:
 
 def world_of(scene: Scene) -> PlanarWorld | SolidWorld:
     """What the simulator's hull and radar meet in ``scene``: the dimension chosen here, once."""
-    return SolidWorld(scene) if scene.is_3d else PlanarWorld(scene.geometry)
+    return SolidWorld(scene) if scene.is_3d else PlanarWorld(scene.geometry, scene.solids)
+
+
+class Worlds:
+    """The world at each instant: one world for a scene where nothing moves (built once, never
+    rebuilt), else the obstacles where their motions put them at the time asked (built once per
+    distinct time, so a tick's collision check and the sweeps due on it share one).
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.moving = scene.has_moving
+        self._at: tuple[float, PlanarWorld | SolidWorld] = (0.0, world_of(scene.at(0.0)))
+
+    def at(self, t_s: float) -> PlanarWorld | SolidWorld:
+        """The world at sim time ``t_s`` [s]."""
+        if self.moving and t_s != self._at[0]:
+            self._at = (t_s, world_of(self.scene.at(t_s)))
+        return self._at[1]

@@ -21,7 +21,7 @@ scene exactly what it always was).  No rclpy here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uv_sim.motion import Motion, parse_motion, rotate_about, to_body, uses_depth
 from uv_sim.solids import Seabed, Solids, box_corners_xy, merge_solids, signed_distance
 
 #: Largest area [m²] of the bounds: 1 km² is 1e8 cells of the mapper's 0.1 m grid (about 1 GB).
@@ -108,6 +109,82 @@ class Scene:
     source: str = '<memory>'
     solids: Solids = field(default_factory=Solids)
     obstacle_solids: list[Solids] = field(default_factory=list)
+    motions: list[Motion | None] = field(default_factory=list)    # per obstacle; None: static
+
+    @property
+    def moving_indices(self) -> list[int]:
+        """Indices of the obstacles that carry a ``motion``."""
+        return [i for i, m in enumerate(self.motions) if m is not None]
+
+    @property
+    def has_moving(self) -> bool:
+        """True when some obstacle moves."""
+        return any(m is not None for m in self.motions)
+
+    @property
+    def has_static(self) -> bool:
+        """True when some obstacle (or, in 3-D, the seabed) stands still."""
+        return len(self.moving_indices) < len(self.obstacles) or self.seabed is not None
+
+    @cached_property
+    def static_geometry(self) -> Geometry:
+        """The 2-D footprints of the obstacles that do not move."""
+        return merge([g for g, m in zip(self.obstacle_geometry, self.motions_or_none()) if m is None])
+
+    @cached_property
+    def static_solids(self) -> Solids:
+        """The solids that do not move, and the seabed."""
+        return merge_solids([s for s, m in zip(self.obstacle_solids, self.motions_or_none()) if m is None],
+                            self.seabed)
+
+    def motions_or_none(self) -> list[Motion | None]:
+        """One motion (or None) per obstacle, also for a scene built without ``motions``."""
+        return self.motions if len(self.motions) == len(self.obstacles) else [None] * len(self.obstacles)
+
+    def at(self, t_s: float) -> Scene:
+        """The scene as it stands at sim time ``t_s`` [s]: every moving obstacle's geometry and solid
+        where its motion puts it (this scene itself when nothing moves: no rebuild).  Call it on the
+        scene as loaded (a snapshot keeps the motions of the original).
+        """
+        if not self.has_moving:
+            return self
+        geo, sol = list(self.obstacle_geometry), list(self.obstacle_solids)
+        for i in self.moving_indices:
+            m = self.motions[i]
+            off = m.offsets(t_s)[0]
+            geo[i] = moved_geometry(geo[i], m.origin, off)
+            sol[i] = moved_solids(sol[i], m.origin, off)
+        moved = [geo[i] for i in self.moving_indices]
+        return replace(self, geometry=merge([self.static_geometry, *moved]), obstacle_geometry=geo,
+                       solids=merge_solids([self.static_solids, *(sol[i] for i in self.moving_indices)],
+                                           self.seabed),
+                       obstacle_solids=sol)
+
+    def clearances(self, t_s: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances [m] from each point at its own time to the static obstacles (and, in 3-D,
+        the seabed) and to the moving ones at that instant: two (N,) arrays, ``+inf`` for none.
+
+        ``points`` are (N, 2) x, y in 2-D, (N, 3) ENU x, y, z in 3-D; ``t_s`` (N,) [s].  Exact: each
+        point is carried back by the inverse of each moving obstacle's motion at its time.
+        """
+        pts = np.atleast_2d(np.asarray(points, float))
+        t = np.broadcast_to(np.asarray(t_s, float), (len(pts),))
+        if self.is_3d:
+            static = signed_distance(self.static_solids, pts)
+        else:
+            static = distance(self.static_geometry, pts[:, :2])
+        moving = np.full(len(pts), np.inf)
+        for i in self.moving_indices:
+            m = self.motions[i]
+            off = m.offsets(t)
+            local = to_body(pts[:, :2], m.origin[:2], off)
+            if self.is_3d:
+                local3 = np.column_stack([local, pts[:, 2] + off[:, 2]])      # z = -depth: a sink moves it down
+                d = signed_distance(self.obstacle_solids[i], local3, False)
+            else:
+                d = distance(self.obstacle_geometry[i], local)
+            moving = np.minimum(moving, d)
+        return static, moving
 
     @property
     def seabed(self) -> Seabed | None:
@@ -206,6 +283,35 @@ def obstacle_solids(ob: dict[str, Any], footprint: Geometry) -> Solids:
     circles = np.hstack([footprint.circles, np.tile([top, bottom], (len(footprint.circles), 1))])
     return Solids(circles=circles, polygons=list(footprint.polygons),
                   polygon_depths=np.tile([top, bottom], (len(footprint.polygons), 1)).astype(float))
+
+
+def moved_geometry(g: Geometry, pivot: np.ndarray, offset: np.ndarray) -> Geometry:
+    """``g`` turned by ``offset[3]`` [rad] about ``pivot`` (x, y [m]) and moved by ``offset[:2]`` [m]."""
+    p, shift, turn = np.asarray(pivot[:2], float), offset[:2], float(offset[3])
+    circles = g.circles.copy()
+    if len(circles):
+        circles[:, :2] = rotate_about(circles[:, :2], p, turn, shift)
+    return Geometry(circles=circles, polygons=[rotate_about(q, p, turn, shift) for q in g.polygons])
+
+
+def moved_solids(s: Solids, pivot: np.ndarray, offset: np.ndarray) -> Solids:
+    """``s`` turned by ``offset[3]`` [rad] about ``pivot`` (x, y [m]), moved by ``offset[:2]`` [m] and
+    sunk by ``offset[2]`` [m] (a prism over the whole water column stays so).
+    """
+    p, shift, turn, sink = np.asarray(pivot[:2], float), offset[:2], float(offset[3]), float(offset[2])
+    circles, boxes, spheres = s.circles.copy(), s.boxes.copy(), s.spheres.copy()
+    if len(circles):
+        circles[:, :2] = rotate_about(circles[:, :2], p, turn, shift)
+        circles[:, 3:5] += sink
+    if len(boxes):
+        boxes[:, :2] = rotate_about(boxes[:, :2], p, turn, shift)
+        boxes[:, 2] += sink
+        boxes[:, 6] += turn
+    if len(spheres):
+        spheres[:, :2] = rotate_about(spheres[:, :2], p, turn, shift)
+        spheres[:, 2] += sink
+    return Solids(circles=circles, polygons=[rotate_about(q, p, turn, shift) for q in s.polygons],
+                  polygon_depths=s.polygon_depths + sink, boxes=boxes, spheres=spheres, seabed=s.seabed)
 
 
 def merge(parts: list[Geometry]) -> Geometry:
@@ -410,11 +516,38 @@ def _check_obstacle(chk: _Checker, i: int, ob: Any) -> dict[str, Any]:
     for name, rule in _OPTIONAL[kind].items():
         if name in ob:
             out[name] = chk.value(rule, ob[name], f'{where}.{name}')
-    extra = set(ob) - set(_FIELDS[kind]) - set(_OPTIONAL[kind]) - {'type', 'name'}
+    extra = set(ob) - set(_FIELDS[kind]) - set(_OPTIONAL[kind]) - {'type', 'name', 'motion'}
     if extra:
         raise chk.fail(where, f'unknown field(s) {sorted(map(str, extra))} for type {kind}')
     if kind == 'polygon':
         _check_polygon(chk, f'{where}.points', out['points'])
+    if 'motion' in ob:
+        out['motion'] = ob['motion']
+    return out
+
+
+def reference_point(ob: dict[str, Any]) -> list[float]:
+    """The point a validated obstacle's motion moves [x, y, depth]: its ``center``, ``vertex`` or
+    first point; the depth of a box's or sphere's centre, of the top of a ``depth_range``, else 0.
+    """
+    xy = ob.get('center', ob.get('vertex', ob['points'][0] if 'points' in ob else None))
+    if ob['type'] in ('box', 'sphere'):
+        return [float(v) for v in xy]
+    return [float(xy[0]), float(xy[1]), float(ob['depth_range'][0]) if 'depth_range' in ob else 0.0]
+
+
+def _check_motions(chk: _Checker, obstacles: list[dict[str, Any]], is_3d: bool) -> list[Motion | None]:
+    """Each obstacle's validated motion (None without one)."""
+    out: list[Motion | None] = []
+    for i, ob in enumerate(obstacles):
+        if 'motion' not in ob:
+            out.append(None)
+            continue
+        where = f'obstacles[{i}].motion'
+        m = parse_motion(ob['motion'], where, reference_point(ob), chk.fail, chk.number)
+        if not is_3d and uses_depth(ob['motion']):
+            raise chk.fail(where, 'a depth (a third value) in a 2-D scene; give [x, y] values')
+        out.append(m)
     return out
 
 
@@ -487,6 +620,8 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
         raise chk.fail('obstacles', f'{len(raw)} obstacles; at most {MAX_OBSTACLES} per scene')
     obstacles = [_check_obstacle(chk, i, ob) for i, ob in enumerate(raw)]
     seabed = _check_seabed(chk, data['seabed']) if data.get('seabed') is not None else None
+    motions = _check_motions(chk, obstacles, seabed is not None or any(
+        ob['type'] in ('box', 'sphere') or 'depth_range' in ob for ob in obstacles))
     parts = [obstacle_geometry(ob) for ob in obstacles]
     solid_parts = [obstacle_solids(ob, g) for ob, g in zip(obstacles, parts)]
     for i, (ob, g, sol) in enumerate(zip(obstacles, parts, solid_parts)):
@@ -511,7 +646,8 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
         raise chk.fail('name', 'must be a non-empty string')
     scene = Scene(name=name, bounds=bounds, start=poses['start'], goal=poses['goal'],
                   obstacles=obstacles, geometry=merge(parts), obstacle_geometry=parts,
-                  source=source, solids=merge_solids(solid_parts, seabed), obstacle_solids=solid_parts)
+                  source=source, solids=merge_solids(solid_parts, seabed), obstacle_solids=solid_parts,
+                  motions=motions)
     if scene.is_3d:
         for key in ('start', 'goal'):
             if poses[key].depth <= 0.0:

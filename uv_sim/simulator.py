@@ -20,7 +20,7 @@ import numpy as np
 from uv_common.frames import Mount, PlanarMount, quaternion_from_rpy, rotation_matrix_from_rpy
 from uv_common.status import Level, SimulatorStatus
 from uv_sim.dynamics import VehicleModel
-from uv_sim.radar import Radar, world_of
+from uv_sim.radar import PlanarWorld, Radar, SolidWorld, Worlds
 from uv_sim.scene import Scene
 from uv_sim.sonar import Sonar, altitude
 
@@ -84,7 +84,7 @@ class Simulator:
     def __init__(self, scene: Scene, model: VehicleModel, radar: Radar, cfg: SimConfig,
                  radar_mount: Mount, sonar: Sonar | None = None, sonar_mount: Mount | None = None) -> None:
         self.scene, self.model, self.radar, self.sonar, self.cfg = scene, model, radar, sonar, cfg
-        self.world = world_of(scene)                   # 2-D or 3-D, chosen once: the scene does not change
+        self.worlds = Worlds(scene)                    # 2-D or 3-D, chosen once; moving obstacles at each time
         self.radar_mount = radar_mount
         self.sonar_mount = sonar_mount if sonar_mount is not None else Mount('base_link', 'sonar_link')
         self.time_s = 0.0
@@ -134,13 +134,15 @@ class Simulator:
         """The distance from the true ENU position [m] to the geometry; the collision when one begins
         here (``stop`` then holds the vehicle: its velocities go to zero).
         """
-        here = self.world.point(pos)
-        # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick.
+        world = self.world
+        here = world.point(pos)
+        # Distance is 1-Lipschitz: far from everything it need not be evaluated every tick (while
+        # obstacles move, every tick: a turning obstacle's points have no speed bound).
         p_eval, d_eval = self._last_distance
-        if len(p_eval) == len(here) and \
+        if not self.worlds.moving and len(p_eval) == len(here) and \
                 d_eval - float(np.linalg.norm(here - p_eval)) > self.cfg.vehicle_radius_m + 0.05:
             return None
-        d = self.world.clearance_m(pos)
+        d = world.clearance_m(pos)
         self._last_distance = (here.copy(), d)
         if d < self.cfg.vehicle_radius_m and not self.collided:
             self.collided = True
@@ -150,6 +152,13 @@ class Simulator:
         return None
 
     # ---- sensors -----------------------------------------------------------------------------
+
+    @property
+    def world(self) -> PlanarWorld | SolidWorld:
+        """What the hull and sensors meet now: every obstacle where it is at :attr:`time_s` (each sweep is
+        cast at one instant, the tick's time).
+        """
+        return self.worlds.at(self.time_s)
 
     def radar_ranges(self) -> np.ndarray:
         """One sweep's ranges [m] cast from the radar's mount: level fan (held against the vehicle's
@@ -169,12 +178,12 @@ class Simulator:
         pos, rpy = self.model.pose_enu()
         m = self.sonar_mount
         mount = None if m.is_identity() else (m.translation(), m.rotation_matrix())
-        return self.sonar.points(self.scene.solids, pos, rpy, mount)
+        return self.sonar.points(self.world.solids, pos, rpy, mount)
 
     def altitude_m(self) -> float:
         """Altimeter: straight down to the seabed [m], ``+inf`` without one in range."""
         pos, rpy = self.model.pose_enu()
-        return altitude(self.scene.solids, pos, rpy, self.cfg.altimeter_range_max_m)
+        return altitude(self.scene.solids, pos, rpy, self.cfg.altimeter_range_max_m)   # the seabed alone
 
     def status(self, cmd: np.ndarray, callback_errors: int = 0) -> SimulatorStatus:
         """Collision and thruster saturation (of the command ``cmd`` [rev/min])."""

@@ -55,6 +55,7 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabilit
 #: /tf_static as tf2_ros's StaticTransformBroadcaster offers it: reliable, transient local, depth 1.
 TF_STATIC_QOS = rc.LATCHED
 RADAR_FRAME, SONAR_FRAME = 'radar_link', 'sonar_link'
+MARKERS_PERIOD_S = 0.2          # /scene/markers again while obstacles move: 5 Hz of sim time
 
 # Defaults that the algorithm's config classes own (the thrusters': ThrusterConfig); angles there are
 # in rad, here in deg, and the parameters' noise defaults are the node's own.
@@ -180,6 +181,7 @@ class VehicleSimNode(rc.GuardedNode):
         else:
             self.timer = self.create_timer(self.tick_s, self.tick)
         self.marker_pub.publish(self.scene_markers())
+        self.markers_next_s = MARKERS_PERIOD_S
         self.tf_static_pub.publish(TFMessage(transforms=[
             mount_transform(m, self.stamp()) for m in (self.radar_mount, self.sonar_mount)]))
         self.get_logger().info(
@@ -239,6 +241,9 @@ class VehicleSimNode(rc.GuardedNode):
             self.altitude_pub.publish(self.altitude_range())
         if Output.DIAGNOSTICS in step.due:
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(step.command_rpm)]))
+        if self.scene.has_moving and step.time_s >= self.markers_next_s:   # where they are now (seabed once)
+            self.markers_next_s = step.time_s + MARKERS_PERIOD_S
+            self.marker_pub.publish(self.scene_markers(self.scene.at(step.time_s), with_seabed=False))
 
     def waiting_for_subscribers(self) -> bool:
         """True while owned time is held for ``wait_for_subscribers`` (logged once)."""
@@ -300,12 +305,15 @@ class VehicleSimNode(rc.GuardedNode):
         """The simulator's status (of the command ``cmd`` [rev/min]) as a ``/diagnostics`` DiagnosticStatus."""
         return rc.typed_status(self, self.sim.status(cmd, self.callback_errors))
 
-    def scene_markers(self) -> MarkerArray:
-        """Ground-truth obstacles (one marker each), start and goal, latched."""
+    def scene_markers(self, scene: Scene | None = None, with_seabed: bool = True) -> MarkerArray:
+        """Ground-truth obstacles (one marker each) of ``scene`` (default: as loaded, t = 0), start and
+        goal, latched.
+        """
         arr = MarkerArray()
         stamp = self.stamp()
-        depth = self.scene.start.depth
-        for i, geo in enumerate(self.scene.obstacle_geometry):
+        scene = self.scene if scene is None else scene
+        depth = scene.start.depth
+        for i, geo in enumerate(scene.obstacle_geometry):
             m = Marker()
             m.header.frame_id = 'map'
             m.header.stamp = stamp
@@ -328,8 +336,8 @@ class VehicleSimNode(rc.GuardedNode):
                         m.points += [Point(x=float(a[0]), y=float(a[1]), z=-depth),
                                      Point(x=float(b[0]), y=float(b[1]), z=-depth)]
             arr.markers.append(m)
-        if self.scene.is_3d:
-            arr.markers += solid_markers(self.scene, stamp)
+        if scene.is_3d:
+            arr.markers += solid_markers(scene, stamp, with_seabed)
         for j, (name, pose, color) in enumerate((('start', self.scene.start, (0.1, 0.4, 1.0)),
                                                  ('goal', self.scene.goal, (0.1, 0.8, 0.2)))):
             m = Marker()
@@ -406,7 +414,7 @@ def _column(scene: Scene, top: float, bottom: float) -> tuple[float, float]:
     return max(top, 0.0), min(bottom, max(deepest, max(top, 0.0) + 0.1))
 
 
-def solid_markers(scene: Scene, stamp) -> list[Marker]:
+def solid_markers(scene: Scene, stamp, with_seabed: bool = True) -> list[Marker]:
     """3-D markers (ns ``solids``, id = obstacle index; ns ``seabed``): prisms as triangle lists
     over their depth range, boxes as cubes, spheres, and the seabed as a triangle grid.
     """
@@ -443,7 +451,7 @@ def solid_markers(scene: Scene, stamp) -> list[Marker]:
                         m.points += [Point(x=float(p[0]), y=float(p[1]), z=float(z))
                                      for p in (ring[0], ring[k], ring[k + 1])]
         out.append(m)
-    if scene.seabed is not None:
+    if scene.seabed is not None and with_seabed:
         b = scene.bounds
         nx = int(min(max((b.x_max - b.x_min) / 1.0, 2), 60))
         ny = int(min(max((b.y_max - b.y_min) / 1.0, 2), 60))
