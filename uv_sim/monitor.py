@@ -17,7 +17,7 @@ import numpy as np
 
 from uv_common import cdr
 from uv_common.status import NavState, PlannerStatus, S, SimulatorStatus, StatusError
-from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
+from uv_sim.metrics import scene_trajectory_metrics
 from uv_sim.result import ScenarioResult
 
 
@@ -182,12 +182,11 @@ class Monitor:
         r = self.result
         traj = np.array(r.trajectory).reshape(-1, 5)
         tol = self.tol if self.tol is not None else 0.0
+        m = scene_trajectory_metrics(traj, self.scene, self.goal, tol, self.settle)
         if self.is_3d:
-            m = trajectory_metrics_3d(traj, self.scene, self.goal, tol, self.settle)
             r.is_3d, r.min_altitude_m = True, m.min_altitude_m
             r.min_depth_m, r.max_depth_m = m.min_depth_m, m.max_depth_m
-        else:
-            m = trajectory_metrics(traj[:, [0, 1, 2, 4]], self.scene.geometry, self.goal, tol, self.settle)
         r.min_clearance_m, r.path_length_m = m.min_clearance_m, m.path_length_m
+        r.min_clearance_static_m, r.min_clearance_moving_m = m.min_clearance_static_m, m.min_clearance_moving_m
         r.end_reason, r.wall_time_s, r.sim_time_s, r.final_speed_mps = reason, wall_s, self.t, self.speed
         return r

@@ -6,6 +6,14 @@ clearance marked; prints the metrics JSON (the keys of ``run_scenario``).  For a
 with ``--scene``) the picture adds a side view — distance along the path against depth, with the
 seabed and the solids' depth ranges the path crosses — and the metrics are the 3-D ones
 (clearance to solids and seabed, ``min_altitude_m``, ``min_depth_m``, ``max_depth_m``).
+
+Moving obstacles: their tracks are drawn (dashed), each one's outline where it was at its closest
+approach to the vehicle, the vehicle there, and a line between.  With ``--scene`` the clearances
+are exact (each obstacle where its motion put it at each odometry time); from ``/scene/markers``
+alone a moving obstacle is where the last republished markers (5 Hz) put it.  A 3-D bag without
+``--scene`` has no exact solids (the markers draw them, they do not define them): its clearance
+keys are null, with one warning.  The metrics are JSON (``null`` for what is not known); a run
+without ``/odom`` is not reached.
 """
 
 from __future__ import annotations
@@ -15,41 +23,145 @@ import json
 import logging
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from uv_common.status import NavState, PlannerStatus, SimulatorStatus, StatusError
 from uv_sim.bag import BagError, deserialize, read_messages
-from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
-from uv_sim.scene import Geometry, Scene, SceneError, load_scene
+from uv_sim.metrics import scene_trajectory_metrics, trajectory_metrics
+from uv_sim.run_config import BadInput, check_output_file
+from uv_sim.scene import Geometry, Scene, SceneError, distance, load_scene, merge
 from uv_sim.solids import signed_distance
 
 log = logging.getLogger(__name__)
 
 
-def geometry_from_markers(markers) -> tuple[Geometry, dict[str, np.ndarray]]:
-    """Obstacles (cylinders → circles, line lists → polygons) and start/goal from scene markers."""
-    circles, polygons, points = [], [], {}
+def marker_obstacles(markers) -> dict[int, Geometry]:
+    """Each obstacle of a ``/scene/markers`` array (ns ``obstacles``; cylinders → circles, line lists
+    → polygons) by marker id.
+    """
+    out: dict[int, Geometry] = {}
     for m in markers.markers:
-        if m.ns in ('start', 'goal'):
-            points[m.ns] = np.array([m.pose.position.x, m.pose.position.y])
-        elif m.type == 3:                                          # CYLINDER
-            circles.append([m.pose.position.x, m.pose.position.y, m.scale.x / 2.0])
+        if m.ns != 'obstacles':
+            continue
+        if m.type == 3:                                            # CYLINDER
+            out[m.id] = Geometry(circles=np.array([[m.pose.position.x, m.pose.position.y, m.scale.x / 2.0]]))
         elif m.type == 5:                                          # LINE_LIST: polygon edges in order
             pts = [(p.x, p.y) for p in m.points]
-            poly: list = []
+            polygons, poly = [], []
             for a, b in zip(pts[0::2], pts[1::2]):
                 poly.append(a)
                 if np.allclose(b, poly[0]):
                     polygons.append(np.array(poly))
                     poly = []
-    return Geometry(np.array(circles).reshape(-1, 3), polygons), points
+            out[m.id] = Geometry(polygons=polygons)
+    return out
+
+
+def geometry_from_markers(markers) -> tuple[Geometry, dict[str, np.ndarray]]:
+    """Obstacles (cylinders → circles, line lists → polygons) and start/goal from scene markers."""
+    points = {m.ns: np.array([m.pose.position.x, m.pose.position.y])
+              for m in markers.markers if m.ns in ('start', 'goal')}
+    return merge(list(marker_obstacles(markers).values())), points
+
+
+def _same(a: Geometry, b: Geometry) -> bool:
+    return a.circles.shape == b.circles.shape and np.array_equal(a.circles, b.circles) and \
+        len(a.polygons) == len(b.polygons) and all(np.array_equal(p, q) for p, q in zip(a.polygons, b.polygons))
+
+
+def _reference(g: Geometry) -> np.ndarray:
+    """A point of an obstacle to draw its track by: a circle's centre, else the first vertex."""
+    return g.circles[0, :2] if len(g.circles) else g.polygons[0][0]
+
+
+@dataclass
+class Track:
+    """A moving obstacle's track (M, 2) [m], and at its closest approach to the vehicle: the
+    trajectory index, the distance [m] and the obstacle's outline there.
+    """
+
+    index: int
+    path: np.ndarray
+    closest_index: int
+    closest_m: float
+    outline: Geometry
+
+
+def scene_tracks(run: dict, scene: Scene) -> list[Track]:
+    """Every moving obstacle's track over the recorded time, exact from the scene's motions."""
+    traj = _traj5(run)
+    if not len(traj) or not scene.has_moving:
+        return []
+    t = traj[:, 0]
+    pts = traj[:, 1:4] if scene.is_3d else traj[:, 1:3]
+    out = []
+    for i in scene.moving_indices:
+        m = scene.motions[i]
+        ts = np.linspace(t[0], t[-1], 400)
+        path = m.origin[:2] + m.offsets(ts)[:, :2]
+        d = scene.obstacle_clearance(i, t, pts)
+        k = int(np.argmin(d))
+        out.append(Track(i, path, k, float(d[k]), scene.at(float(t[k])).obstacle_geometry[i]))
+    return out
+
+
+def marker_tracks(run: dict) -> tuple[list[Track], np.ndarray, np.ndarray]:
+    """From ``/scene/markers`` alone (2-D): the moving obstacles' tracks, and each trajectory point's
+    clearance [m] to the static obstacles and to the moving ones (where the last markers before it
+    put them).
+    """
+    series = [(t, marker_obstacles(msg)) for t, msg in run['marker_series']]
+    tr = run['traj']
+    if not series:
+        return [], np.full(len(tr), np.inf), np.full(len(tr), np.inf)
+    first = series[0][1]
+    moving = sorted({i for _, obs in series[1:] for i, g in obs.items() if i in first and not _same(g, first[i])})
+    xy = tr[:, 1:3]
+    static = distance(merge([g for i, g in first.items() if i not in moving]), xy)
+    snap = np.clip(np.searchsorted([t for t, _ in series], tr[:, 0], side='right') - 1, 0, len(series) - 1)
+    per = np.full((len(moving), len(tr)), np.inf)
+    for k in np.unique(snap):
+        rows = snap == k
+        obs = series[k][1]
+        for j, i in enumerate(moving):
+            if i in obs:
+                per[j, rows] = distance(obs[i], xy[rows])
+    tracks = []
+    for j, i in enumerate(moving):
+        path = np.array([_reference(obs[i]) for _, obs in series if i in obs])
+        if len(tr):
+            k = int(np.argmin(per[j]))
+            tracks.append(Track(i, path, k, float(per[j, k]), series[snap[k]][1][i]))
+    mov = per.min(axis=0) if len(moving) else np.full(len(tr), np.inf)
+    return tracks, static, mov
+
+
+def draw_tracks(ax, tracks: list[Track], traj: np.ndarray) -> None:
+    """Each moving obstacle's track (dashed), its outline at the closest approach (hatched), the vehicle
+    there, and the line between them.
+    """
+    import matplotlib.pyplot as plt
+    for n, tk in enumerate(tracks):
+        colour = plt.get_cmap('tab10')(n % 10)
+        ax.plot(tk.path[:, 0], tk.path[:, 1], '--', color=colour, lw=1.2,
+                label=f'obstacle {tk.index}: closest {tk.closest_m:.2f} m at t={traj[tk.closest_index, 0]:.1f} s')
+        for c in tk.outline.circles:
+            ax.add_patch(plt.Circle(c[:2], c[2], fill=False, ec=colour, hatch='//', lw=1.5))
+        for p in tk.outline.polygons:
+            ax.fill(p[:, 0], p[:, 1], fill=False, ec=colour, hatch='//', lw=1.5)
+        v = traj[tk.closest_index, 1:3]
+        ax.plot(*v, 'o', mfc='none', mec=colour, ms=9, mew=2)
+        near = _reference(tk.outline)
+        ax.plot([v[0], near[0]], [v[1], near[1]], ':', color=colour, lw=1)
 
 
 def load_run(bag: str | Path) -> dict:
     """What the picture needs, read from a bag."""
     run: dict = {'traj': [], 'z': [], 'plans': [], 'costmap': None, 'markers': None,
+                 'marker_series': [],          # (stamp [s], MarkerArray) of every /scene/markers
                  'planner': None,              # the last PlannerStatus
                  'collision': False, 'reached_at': None,
                  'dropped_statuses': 0}        # /diagnostics statuses that did not parse
@@ -65,7 +177,10 @@ def load_run(bag: str | Path) -> dict:
         elif m.topic == '/costmap':
             run['costmap'] = msg
         elif m.topic == '/scene/markers':
-            run['markers'] = msg
+            if run['markers'] is None:                  # the first holds every obstacle (and the seabed)
+                run['markers'] = msg
+            stamps = [mk.header.stamp.sec + mk.header.stamp.nanosec * 1e-9 for mk in msg.markers]
+            run['marker_series'].append((stamps[0] if stamps else m.stamp_ns * 1e-9, msg))
         else:
             for st in msg.status:
                 try:
@@ -84,16 +199,34 @@ def load_run(bag: str | Path) -> dict:
     return run
 
 
+def _traj5(run: dict) -> np.ndarray:
+    """The recorded trajectory as (N, 5) = t [s], x, y, z [m], speed [m/s]."""
+    tr = run['traj']
+    return np.column_stack([tr[:, :3], run['z'], tr[:, 3]]) if len(tr) else np.zeros((0, 5))
+
+
+def _r3(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else round(float(v), 3)
+
+
+def scene_metrics(run: dict, scene: Scene, metrics: dict, goal_tolerance_m: float = 0.5) -> dict:
+    """Replace the clearance by the scene's exact one (every obstacle where it was at each odometry
+    time; in 3-D to solids and seabed) and add the static/moving split and, in 3-D, the 3-D keys.
+    """
+    g = scene.goal
+    goal = np.array([g.x, g.y, -g.depth]) if scene.is_3d else np.array([g.x, g.y])
+    m = scene_trajectory_metrics(_traj5(run), scene, goal, goal_tolerance_m, 0.1)
+    metrics.update(min_clearance_m=_r3(m.min_clearance_m), _min_clearance_index=m.min_clearance_index,
+                   min_clearance_static_m=_r3(m.min_clearance_static_m),
+                   min_clearance_moving_m=_r3(m.min_clearance_moving_m))
+    if scene.is_3d:
+        metrics.update(min_altitude_m=_r3(m.min_altitude_m), min_depth_m=m.min_depth_m, max_depth_m=m.max_depth_m)
+    return metrics
+
+
 def metrics_3d(run: dict, scene: Scene, metrics: dict, goal_tolerance_m: float = 0.5) -> dict:
     """Replace the clearance by the 3-D one and add the 3-D keys (interfaces.md, "Three dimensions")."""
-    tr = run['traj']
-    traj = np.column_stack([tr[:, :3], run['z'], tr[:, 3]]) if len(tr) else np.zeros((0, 5))
-    g = scene.goal
-    m = trajectory_metrics_3d(traj, scene, np.array([g.x, g.y, -g.depth]), goal_tolerance_m, 0.1)
-    metrics.update(min_clearance_m=round(m.min_clearance_m, 3), _min_clearance_index=m.min_clearance_index,
-                   min_altitude_m=None if m.min_altitude_m is None else round(m.min_altitude_m, 3),
-                   min_depth_m=m.min_depth_m, max_depth_m=m.max_depth_m)
-    return metrics
+    return scene_metrics(run, scene, metrics, goal_tolerance_m)
 
 
 def side_view(ax, run: dict, scene: Scene) -> None:
@@ -122,13 +255,17 @@ def side_view(ax, run: dict, scene: Scene) -> None:
 
 
 def run_metrics(run: dict, geometry: Geometry, goal: np.ndarray, name: str,
-                goal_tolerance_m: float = 0.5) -> dict:
-    """The result JSON of ``run_scenario`` from a recorded run (wall time is not in a bag)."""
-    m = trajectory_metrics(run['traj'], geometry, goal, goal_tolerance_m, 0.1)
+                goal_tolerance_m: float = 0.5, clearance: np.ndarray | None = None) -> dict:
+    """The result JSON of ``run_scenario`` from a recorded run (wall time is not in a bag); a run
+    without odometry is not reached.  ``clearance`` (N,) [m]: each point's, when already found.
+    """
+    m = trajectory_metrics(run['traj'], geometry, goal, goal_tolerance_m, 0.1, clearance)
     pl: PlannerStatus | None = run['planner']
     t_goal = run['reached_at'] if run['reached_at'] is not None else m.time_to_goal_s   # planner's word first
+    if not len(run['traj']):
+        t_goal = None                                  # nothing shows the vehicle got there
     return {'scene': name, 'reached_goal': t_goal is not None and not run['collision'],
-            'collision': run['collision'], 'min_clearance_m': round(m.min_clearance_m, 3),
+            'collision': run['collision'], 'min_clearance_m': _r3(m.min_clearance_m),
             'time_to_goal_s': t_goal, 'path_length_m': round(m.path_length_m, 3),
             'sim_time_s': float(run['traj'][-1, 0]) if len(run['traj']) else 0.0, 'wall_time_s': None,
             'replans': pl.replans if pl is not None else sum(len(p) > 0 for p in run['plans']),
@@ -138,8 +275,10 @@ def run_metrics(run: dict, geometry: Geometry, goal: np.ndarray, name: str,
 
 
 def plot(run: dict, geometry: Geometry, start: np.ndarray, goal: np.ndarray, metrics: dict,
-         out: str | Path, title: str, scene: Scene | None = None) -> None:
-    """Write the picture (PNG, Agg backend)."""
+         out: str | Path, title: str, scene: Scene | None = None, tracks: list[Track] | None = None) -> None:
+    """Write the picture (PNG, Agg backend); ``geometry`` the obstacles that stand still, ``tracks``
+    the moving ones.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -172,8 +311,10 @@ def plot(run: dict, geometry: Geometry, start: np.ndarray, goal: np.ndarray, met
         ax.add_collection(lc)
         fig.colorbar(lc, ax=ax, fraction=0.046, label='speed [m/s]')
         i = metrics['_min_clearance_index']
-        ax.plot(tr[i, 1], tr[i, 2], 'rx', ms=10, mew=2,
-                label=f'least clearance {metrics["min_clearance_m"]:.2f} m')
+        if metrics['min_clearance_m'] is not None and i >= 0:
+            ax.plot(tr[i, 1], tr[i, 2], 'rx', ms=10, mew=2,
+                    label=f'least clearance {metrics["min_clearance_m"]:.2f} m')
+        draw_tracks(ax, tracks or [], tr)
     ax.plot(*start, 'bs', ms=8, label='start')
     ax.plot(*goal, 'g*', ms=14, label='goal')
     ax.set_aspect('equal')
@@ -185,27 +326,45 @@ def plot(run: dict, geometry: Geometry, start: np.ndarray, goal: np.ndarray, met
     plt.close(fig)
 
 
+def _is_3d_markers(markers) -> bool:
+    return markers is not None and any(m.ns in ('solids', 'seabed') for m in markers.markers)
+
+
 def plot_bag(bag: str | Path, out: str | Path, scene_file: str | Path | None = None) -> dict:
-    """Read a bag, write its picture, return the metrics."""
+    """Read a bag, write its picture, return the metrics (JSON-ready: ``None`` for what is not known)."""
     run = load_run(bag)
     scene = None
+    tracks: list[Track] = []
     if scene_file is not None:
         scene = load_scene(scene_file)
-        geometry, name = scene.geometry, scene.name
+        name = scene.name
         start, goal = np.array([scene.start.x, scene.start.y]), np.array([scene.goal.x, scene.goal.y])
+        metrics = scene_metrics(run, scene, run_metrics(run, scene.static_geometry, goal, name))
+        geometry, tracks = scene.static_geometry, scene_tracks(run, scene)
     elif run['markers'] is not None:
         geometry, pts = geometry_from_markers(run['markers'])
         name = Path(bag).name
         start, goal = pts.get('start', np.zeros(2)), pts.get('goal', np.zeros(2))
+        if _is_3d_markers(run['markers']):
+            log.warning('%s: a 3-D run: its clearance needs the scene\'s solids (pass --scene); '
+                        'min_clearance_m is null', bag)
+            metrics = run_metrics(run, geometry, goal, name, clearance=np.full(len(run['traj']), np.inf))
+            metrics.update(min_clearance_m=None, min_clearance_static_m=None, min_clearance_moving_m=None,
+                           _min_clearance_index=-1)
+        else:
+            tracks, static, moving = marker_tracks(run)
+            metrics = run_metrics(run, geometry, goal, name, clearance=np.minimum(static, moving))
+            moving_ids = {t.index for t in tracks}
+            geometry = merge([g for i, g in marker_obstacles(run['markers']).items() if i not in moving_ids])
+            metrics.update(min_clearance_static_m=_r3(float(static.min())) if geometry.circles.size or
+                           geometry.polygons else None,
+                           min_clearance_moving_m=_r3(float(moving.min())) if tracks and len(moving) else None)
     else:
         raise BagError(f'{bag}: no /scene/markers in the bag; pass --scene')
-    metrics = run_metrics(run, geometry, goal, name)
-    if scene is not None and scene.is_3d:
-        metrics = metrics_3d(run, scene, metrics)
     plot(run, geometry, start, goal, metrics, out, f'{name}: {"reached" if metrics["reached_goal"] else "not reached"}',
-         scene)
+         scene, tracks)
     metrics.pop('_min_clearance_index')
-    return metrics
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -216,8 +375,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('-o', '--output', default='run.png', help='PNG file to write')
     args = ap.parse_args(argv)
     try:
+        check_output_file(args.output, '-o')                    # before the work: a directory, no folder
         metrics = plot_bag(args.bag, args.output, args.scene)
-    except (BagError, SceneError) as exc:
+    except (BagError, SceneError, BadInput) as exc:
         print(f'plot_run: {exc}', file=sys.stderr)
         sys.exit(2)
-    print(json.dumps(metrics))
+    print(json.dumps(metrics, allow_nan=False))

@@ -17,6 +17,8 @@ class ScenarioResult:
     reached_goal: bool = False
     collision: bool = False
     min_clearance_m: float = math.inf
+    min_clearance_static_m: float | None = None    # to the obstacles that stand still (None: there are none)
+    min_clearance_moving_m: float | None = None    # to the moving ones, where they were at each instant
     time_to_goal_s: float | None = None
     path_length_m: float = 0.0
     sim_time_s: float = 0.0

@@ -124,7 +124,17 @@ def check_run_inputs(timeout_s: float, bag_dir: str | Path | None, plot_file: st
             raise BadInput(f'--bag {bag}: already exists (rosbag2 writes a new folder)')
         _check_writable_parent(bag, '--bag')
     if plot_file is not None:
-        _check_writable_parent(Path(plot_file), '--plot')
+        check_output_file(Path(plot_file), '--plot')
+
+
+def check_output_file(path: str | Path, option: str) -> None:
+    """Refuse, before any work, an output file that is a directory or whose folder is missing or
+    cannot be written (:class:`BadInput` naming ``option``, the path and the reason).
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise BadInput(f'{option} {path}: is a directory; give a file name (e.g. {path / "run.png"})')
+    _check_writable_parent(path, option)
 
 
 def _check_writable_parent(path: Path, option: str) -> None:

@@ -175,16 +175,23 @@ class Scene:
             static = distance(self.static_geometry, pts[:, :2])
         moving = np.full(len(pts), np.inf)
         for i in self.moving_indices:
-            m = self.motions[i]
-            off = m.offsets(t)
-            local = to_body(pts[:, :2], m.origin[:2], off)
-            if self.is_3d:
-                local3 = np.column_stack([local, pts[:, 2] + off[:, 2]])      # z = -depth: a sink moves it down
-                d = signed_distance(self.obstacle_solids[i], local3, False)
-            else:
-                d = distance(self.obstacle_geometry[i], local)
-            moving = np.minimum(moving, d)
+            moving = np.minimum(moving, self.obstacle_clearance(i, t, pts))
         return static, moving
+
+    def obstacle_clearance(self, i: int, t_s: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Signed distances [m] from each point (as in :meth:`clearances`) to obstacle ``i`` where it
+        is at that point's time ``t_s`` (N,) [s].
+        """
+        pts = np.atleast_2d(np.asarray(points, float))
+        m = self.motions_or_none()[i]
+        off = m.offsets(np.broadcast_to(np.asarray(t_s, float), (len(pts),))) if m is not None \
+            else np.zeros((len(pts), 4))
+        pivot = m.origin[:2] if m is not None else np.zeros(2)
+        local = to_body(pts[:, :2], pivot, off)
+        if self.is_3d:
+            local3 = np.column_stack([local, pts[:, 2] + off[:, 2]])      # z = -depth: a sinking one is lower
+            return signed_distance(self.obstacle_solids[i], local3, False)
+        return distance(self.obstacle_geometry[i], local)
 
     @property
     def seabed(self) -> Seabed | None:
