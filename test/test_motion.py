@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -233,3 +234,25 @@ def test_metrics_split_static_and_moving():
     assert m.min_clearance_static_m == pytest.approx(4.0)                     # passing under (10, 5)
     m = scene_trajectory_metrics(traj, parse_scene(scene2d(CIRCLE)), np.array([50.0, 0.0]), 0.5, 0.1)
     assert m.min_clearance_moving_m is None and m.min_clearance_static_m == pytest.approx(19.0)
+
+
+# --------------------------------------------------------------------------------------------
+# The shipped moving-obstacle scenes
+# --------------------------------------------------------------------------------------------
+
+MOVING_SCENES = sorted((Path(__file__).resolve().parent.parent / 'config' / 'scenes' / 'moving').glob('*.yaml'))
+
+
+@pytest.mark.parametrize('path', MOVING_SCENES, ids=[p.stem for p in MOVING_SCENES])
+def test_shipped_moving_scenes_load_say_why_and_start_clear(path):
+    from uv_sim.scene import load_scene
+    s = load_scene(path)
+    assert s.has_moving and path.read_text().startswith('# ')            # each says why it exists
+    check_start_clearance(s, 0.3)                                         # the hull radius of config/
+    assert s.is_3d == path.stem.endswith('_3d') and s.name == f'moving_{path.stem}'
+
+
+def test_the_moving_scenes_cover_the_encounters():
+    assert {p.stem for p in MOVING_SCENES} >= {
+        'head_on', 'crossing_starboard', 'crossing_port', 'overtaking', 'overtaken', 'diver_corridor',
+        'several_crossing', 'parked_leaves', 'surface_vessel_3d', 'same_depth_vehicle_3d'}

@@ -86,3 +86,27 @@ def test_the_sonar_and_the_3d_radar_see_a_moving_box_where_it_is():
         if Output.SCAN in step.due:
             assert sim.radar_ranges()[180] == pytest.approx(face, abs=1e-6)
     assert pings >= 69                                           # 5 Hz for 14 s
+
+
+def test_a_shipped_scene_head_on_the_radar_sees_it_closing():
+    from pathlib import Path
+
+    from uv_sim.scene import load_scene
+    scene = load_scene(Path(__file__).resolve().parent.parent / 'config' / 'scenes' / 'moving' / 'head_on.yaml')
+    model = VehicleModel(VehicleParams())
+    model.set_pose_enu(0.0, 0.0, -2.0, 0.0)
+    cfg = SimConfig(tick_s=TICK_S, substeps=2, command_timeout_s=0.5, vehicle_radius_m=HULL_M,
+                    collision_behavior='stop', radar_rate_hz=10.0)
+    sim = Simulator(scene, model, Radar(RadarConfig(beams=360, range_max_m=50.0)), cfg,
+                    Mount('base_link', 'radar_link'))
+    c = scene.obstacles[0]
+    x0, r, vx = c['center'][0], c['radius'], c['motion']['velocity'][0]
+    ranges = []
+    while sim.time_s < 20.0:
+        step = sim.step(sim.time_s)
+        if Output.SCAN in step.due:
+            x = float(sim.model.pose_enu()[0][0])
+            ranges.append((sim.radar_ranges()[180], x0 + vx * step.time_s - r - x))
+    got, truth = np.array(ranges).T
+    np.testing.assert_allclose(got, truth, atol=1e-9)
+    assert truth[-1] < truth[0] - 10.0                         # it did close in
