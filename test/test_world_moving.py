@@ -110,3 +110,32 @@ def test_a_shipped_scene_head_on_the_radar_sees_it_closing():
     got, truth = np.array(ranges).T
     np.testing.assert_allclose(got, truth, atol=1e-9)
     assert truth[-1] < truth[0] - 10.0                         # it did close in
+
+
+def test_scene_markers_follow_the_moving_obstacles_at_5_hz(ros, tmp_path):
+    import yaml
+    from conftest import CONFIG
+    from rclpy.parameter import Parameter
+    from visualization_msgs.msg import MarkerArray
+
+    from uv_common.ros import LATCHED
+    from uv_sim.vehicle_sim_node import VehicleSimNode
+    scene = tmp_path / 'head_on.yaml'
+    scene.write_text(yaml.safe_dump(head_on()))
+    over = [Parameter('scene_file', value=str(scene)), Parameter('publish_clock', value=True),
+            Parameter('real_time_factor', value=1.0)]
+    ros.add(VehicleSimNode(context=ros.context, parameter_overrides=over,
+                           cli_args=['--ros-args', '--params-file', str(CONFIG / 'vehicle_sim.yaml')]))
+    got = []
+    ros.node('probe').create_subscription(MarkerArray, '/scene/markers', got.append, LATCHED)
+    assert ros.spin_until(lambda: len(got) >= 12, 20.0)
+    stamps = []
+    for arr in got[1:]:                                       # the first may be the latched one of t = 0
+        m = {(k.ns, k.id): k for k in arr.markers}
+        t = m['obstacles', 0].header.stamp.sec + m['obstacles', 0].header.stamp.nanosec * 1e-9
+        assert m['obstacles', 0].pose.position.x == pytest.approx(X0 + V * t, abs=1e-6)    # where it is then
+        assert (m['obstacles', 1].pose.position.x, m['obstacles', 1].pose.position.y) == (0.0, 6.0)
+        assert m['obstacles', 0].header.frame_id == 'map' and {'start', 'goal'} <= {k.ns for k in arr.markers}
+        stamps.append(t)
+    gaps = np.diff(stamps)
+    assert np.all(gaps > 0.0) and np.median(gaps) <= 0.2 + TICK_S + 1e-6       # at least 5 Hz of sim time
