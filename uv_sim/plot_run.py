@@ -230,7 +230,7 @@ def metrics_3d(run: dict, scene: Scene, metrics: dict, goal_tolerance_m: float =
 
 
 def side_view(ax, run: dict, scene: Scene) -> None:
-    """Distance along the path [m] against depth [m]: the solids' depth ranges crossed, the seabed."""
+    """Distance along the path [m] against depth [m]: the static solids' depth ranges crossed, the seabed."""
     tr = run['traj']
     if len(tr) < 2:
         return
@@ -242,7 +242,7 @@ def side_view(ax, run: dict, scene: Scene) -> None:
     deepest = float(max(depth.max(), floor.max() if floor is not None else 0.0)) + 2.0
     ds = np.arange(0.0, deepest, 0.1)
     pts = np.column_stack([np.repeat(xy, len(ds), axis=0), -np.tile(ds, len(xy))])
-    solid = (signed_distance(scene.solids, pts, with_seabed=False) <= 0.0).reshape(len(xy), len(ds))
+    solid = (signed_distance(scene.static_solids, pts, with_seabed=False) <= 0.0).reshape(len(xy), len(ds))
     ax.pcolormesh(along, ds, solid.T.astype(float), cmap='Greys', vmin=0, vmax=1.25, shading='nearest')
     if floor is not None:
         ax.fill_between(along, floor, deepest, color='tan', label='seabed')
