@@ -256,3 +256,11 @@ def test_the_moving_scenes_cover_the_encounters():
     assert {p.stem for p in MOVING_SCENES} >= {
         'head_on', 'crossing_starboard', 'crossing_port', 'overtaking', 'overtaken', 'diver_corridor',
         'several_crossing', 'parked_leaves', 'surface_vessel_3d', 'same_depth_vehicle_3d'}
+
+
+def test_the_result_json_carries_both_clearances_null_when_unknown():
+    import json
+
+    from uv_sim.result import ScenarioResult
+    d = json.loads(ScenarioResult(scene='x', min_clearance_m=2.5, min_clearance_static_m=2.5).to_json())
+    assert d['min_clearance_static_m'] == 2.5 and d['min_clearance_moving_m'] is None
