@@ -124,7 +124,7 @@ def test_ctrl_c_while_importing_exits_0_quietly(tmp_path, name, attempt):
     """SIGINT as soon as the interpreter runs, while the node's module imports numpy, scipy and
     numba (the console scripts' entry, ``uv_common.launch.run``): exit 0, no traceback."""
     module, extra = NODES[name]
-    code = f'from uv_common.launch import run; print("up", flush=True); run({module!r})'
+    code = f'from uv_common.launch import run; run({module!r}, ready=lambda: print("up", flush=True))'
     proc = subprocess.Popen([sys.executable, '-c', code, '--ros-args', *extra], cwd=ROOT, env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -13,13 +13,18 @@ import sys
 from collections.abc import Callable
 
 
-def run(module: str) -> None:
-    """Import ``module`` and call its ``main()``; Ctrl-C during the import exits 0."""
+def run(module: str, ready: Callable[[], None] | None = None) -> None:
+    """Import ``module`` and call its ``main()``; a Ctrl-C that lands during the import, or in
+    ``main`` outside its own handling, exits 0.  ``ready`` (tests) is called first, inside that
+    guard.
+    """
     try:
+        if ready is not None:
+            ready()
         main = importlib.import_module(module).main
+        main()
     except KeyboardInterrupt:
         sys.exit(0)
-    main()
 
 
 def entry(module: str) -> Callable[[], None]:
