@@ -7,7 +7,11 @@ names (``test_rclpy_take.py`` exercises each, so an rclpy that changes them fail
 
 - ``rclpy.impl.implementation_singleton.rclpy_implementation.Subscription(node_handle, msg_type,
   topic, c_qos_profile)``, created inside ``with node.handle:`` (as ``Node.create_subscription`` does);
-- its ``take_message(msg_type, raw)`` -> ``(message, info)`` or None, inside ``with handle:``;
+- its ``take_message(msg_type, raw)`` -> ``(message, info)`` or None, inside ``with handle:``, where
+  ``info['publication_sequence_number']`` numbers the publisher's messages (the count of what the
+  middleware's history overwrote: :class:`uv_common.stamp_sync.SequenceCount`);
+- ``rclpy.subscription.Subscription.handle``: that object of a subscription the executor serves
+  (:func:`drain`);
 - its ``destroy_when_not_in_use()``.
 
 Written against rclpy 7.1.x (ROS 2 Jazzy), :data:`SUPPORTED`.  Another rclpy, or one without those
@@ -61,11 +65,11 @@ class PrivateTake:
 
     def take_all(self, raw: bool) -> list[Any]:
         """Every message waiting, oldest first (bytes when ``raw``)."""
-        out = []
-        with self._handle:
-            while (got := self._handle.take_message(self.msg_type, raw)) is not None:
-                out.append(got[0])
-        return out
+        return [msg for msg, _ in self.take_numbered(raw)]
+
+    def take_numbered(self, raw: bool) -> list[tuple[Any, int | None]]:
+        """Every message waiting, oldest first, with its publication sequence number."""
+        return _take_numbered(self._handle, self.msg_type, raw)
 
     def destroy(self) -> None:
         """Release the subscription (idempotent)."""
@@ -88,11 +92,37 @@ class CallbackTake:
         self._kept.clear()
         return out
 
+    def take_numbered(self, raw: bool) -> list[tuple[Any, int | None]]:
+        """As :meth:`take_all`, with no sequence numbers (None)."""
+        return [(msg, None) for msg in self.take_all(raw)]
+
     def destroy(self) -> None:
         """Release the subscription (idempotent)."""
         if self._sub is not None:
             self._node.destroy_subscription(self._sub)
             self._sub = None
+
+
+def _take_numbered(handle: Any, msg_type: Any, raw: bool) -> list[tuple[Any, int | None]]:
+    out = []
+    with handle:
+        while (got := handle.take_message(msg_type, raw)) is not None:
+            info = got[1] if isinstance(got[1], dict) else {}
+            out.append((got[0], info.get('publication_sequence_number')))
+    return out
+
+
+def drain(subscription: Any) -> list[tuple[Any, int | None]]:
+    """The messages waiting in a callback subscription's history, taken now (oldest first, with
+    their publication sequence numbers), so that the executor does not deliver them; [] on an
+    rclpy without the private take (:func:`private_api_problem`).
+
+    The EventsExecutor passes no message info to a callback: a callback that drains what waited
+    behind its message learns the numbers (so the losses) and empties the history before it overflows.
+    """
+    if private_api_problem() is not None:
+        return []
+    return _take_numbered(subscription.handle, subscription.msg_type, bool(subscription.raw))
 
 
 def make_take(node: Any, msg_type: Any, topic: str, qos: Any, raw: bool) -> PrivateTake | CallbackTake:

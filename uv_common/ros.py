@@ -31,6 +31,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from uv_common import cdr, odometry, rclpy_take
 from uv_common.config import Param, _float_list, param_rows  # noqa: F401 - rc.Param, rc.param_rows for the nodes
 from uv_common.odometry import OdomSample
+from uv_common.stamp_sync import SequenceCount
 from uv_common.status import Status
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -208,6 +209,7 @@ def read_odometry(node: Node, msg: Any) -> OdomSample | None:
 
 
 MAX_HOLD_NS = 500_000_000      # a polled message stamped at most this far after the node's clock waits
+MAX_HELD_BYTES = 64 * 2**20    # raw messages held for the node's clock: at most this much memory [bytes]
 
 
 def _stamp_ns(data: bytes) -> int:
@@ -229,15 +231,30 @@ class PolledInput:
     ``depth`` messages (4 s of 50 Hz /odom by default): more than arrive between two looks.
     Taking without a callback needs rclpy's private API: :mod:`uv_common.rclpy_take` holds it
     (and falls back to a callback per message on an rclpy it was not written for).
+
+    Bounded: the middleware keeps ``depth`` messages (KEEP_LAST: the oldest overwritten first),
+    and the messages held back for the node's clock are at most ``depth`` and
+    :data:`MAX_HELD_BYTES` (the oldest dropped first).  :attr:`lost` counts both: what the history
+    overwrote (from the publisher's sequence numbers, :class:`~uv_common.stamp_sync.SequenceCount`,
+    while there is one publisher) and what the hold dropped.
     """
 
     def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, raw: bool = False,
                  depth: int = 200) -> None:
-        self.msg_type, self.raw = msg_type, raw
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
+        self.msg_type, self.raw, self.topic = msg_type, raw, topic
+        self.depth = max(depth, qos.depth)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
                          reliability=qos.reliability, durability=qos.durability)
         self.source = rclpy_take.make_take(node, msg_type, topic, qos, raw)
+        self.sequence = SequenceCount(from_first=node.count_publishers(topic) == 0)
+        self._node = node
         self._held: list[Any] = []
+        self.dropped_held = 0          # held messages dropped for the bound
+
+    @property
+    def lost(self) -> int:
+        """Messages this input never gave the node: overwritten in the history, or dropped from the hold."""
+        return self.sequence.lost + self.dropped_held
 
     def take_all(self, until_ns: int | None = None) -> list[Any]:
         """Every message received since the last call, oldest first (bytes when ``raw``).
@@ -248,7 +265,14 @@ class PolledInput:
         (raw inputs only; their header stamp is read from the bytes).  Messages farther ahead (a
         clock that went back, a bag played again) are not held: the node's own checks see them.
         """
-        self._held.extend(self.source.take_all(self.raw))
+        got = self.source.take_numbered(self.raw)
+        if got:
+            if self._node.count_publishers(self.topic) > 1:
+                self.sequence.reset()
+            for msg, seq in got:
+                self.sequence.seen(seq)
+                self._held.append(msg)
+            self._bound_held()
         if until_ns is None or not self.raw:
             out, self._held = self._held, []
             return out
@@ -257,6 +281,18 @@ class PolledInput:
             n += 1
         out, self._held = self._held[:n], self._held[n:]
         return out
+
+    def _bound_held(self) -> None:
+        """Drop the oldest held messages beyond ``depth`` messages or :data:`MAX_HELD_BYTES`."""
+        n = max(len(self._held) - self.depth, 0)
+        if self.raw:
+            size = sum(len(m) for m in self._held[n:])
+            while n < len(self._held) - 1 and size > MAX_HELD_BYTES:
+                size -= len(self._held[n])
+                n += 1
+        if n:
+            del self._held[:n]
+            self.dropped_held += n
 
     def destroy(self) -> None:
         """Release the subscription (idempotent)."""

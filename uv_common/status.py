@@ -152,6 +152,12 @@ class PlannerStatus(Status):
 class MapperStatus(Status):
     """The mapper's ``/diagnostics``: the scan keys in 2-D, the ``cloud`` and voxel keys in 3-D
     (the others 0).  The readings integrated are on ``/mapper/integrated``, stamp by stamp.
+
+    ``dropped_scans`` / ``dropped_clouds`` count every reading dropped; ``dropped_overload`` is the
+    part lost to load (the middleware's queue overflowed before the mapper took them, counted from
+    the publisher's sequence numbers), so that integrated + dropped (+ the few still waiting for
+    odometry) is what was sent.  ``dropped_odom``: odometry messages lost to load or unusable;
+    ``dropped_points``: non-finite points left out of clouds that were integrated.
     """
 
     NODE: ClassVar[str] = 'mapper'
@@ -167,6 +173,10 @@ class MapperStatus(Status):
     occupied_voxels: int = 0
     cloud_ms_median: float = 0.0
     cloud_ms_max: float = 0.0
+    dropped_overload: int = 0
+    dropped_odom: int = 0
+    dropped_points: int = 0
+    pending: int = 0
 
 
 # --------------------------------------------------------------------------------------------

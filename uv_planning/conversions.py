@@ -116,6 +116,10 @@ def read_scan(msg: Any) -> Scan | str:
 def read_cloud(msg: Any, range_max_m: float) -> Cloud | str:
     """The :class:`~uv_planning.voxel.Cloud` of a PointCloud2 (returns beyond ``range_max_m`` [m]
     clear up to it), or why it is unusable.
+
+    Points with a NaN or infinite coordinate (no return, or garbage) are left out before any
+    arithmetic and counted in the cloud's ``dropped_points``; a cloud with points but none finite
+    is unusable.
     """
     if not msg.header.frame_id:
         return 'empty frame_id'
@@ -123,8 +127,13 @@ def read_cloud(msg: Any, range_max_m: float) -> Cloud | str:
         points = cloud_xyz(msg)
     except ValueError as exc:
         return str(exc)
+    finite = np.isfinite(points).all(axis=1)
+    bad = len(points) - int(finite.sum())
+    if bad and bad == len(points):
+        return f'all {bad} points non-finite'
     st = msg.header.stamp
-    return Cloud(msg.header.frame_id, (int(st.sec), int(st.nanosec)), points, float(range_max_m))
+    return Cloud(msg.header.frame_id, (int(st.sec), int(st.nanosec)), points[finite] if bad else points,
+                 float(range_max_m), bad)
 
 
 def cloud_xyz(msg: Any) -> np.ndarray:

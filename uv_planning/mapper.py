@@ -5,8 +5,8 @@ odometry and sensor readings as arrays and stamps, and it returns typed outputs
 (:class:`MapperOutput`), as :class:`uv_planning.navigator.Navigator` does for the planner:
 
 1. **stamp queue**: a reading waits until odometry has caught up with its stamp (at most
-   ``MAX_PENDING`` wait; one stamped more than ``max_scan_lead_s`` ahead of the odometry is dropped,
-   not waited for);
+   ``MAX_PENDING`` readings and ``MAX_PENDING_BYTES`` wait, the oldest dropped first; one stamped
+   more than ``max_scan_lead_s`` ahead of the odometry is dropped, not waited for);
 2. **pose at the stamp through the mount**: the vehicle's pose interpolated at the stamp
    (:class:`uv_common.frames.PoseHistory`; none within ``pose_tolerance_s``: dropped),
    composed with the mount of the reading's frame in ``base_link`` (:class:`MountTable`);
@@ -43,6 +43,7 @@ from uv_planning.mapping import MapLayers, MapperConfig, OccupancyMapper
 from uv_planning.voxel import LogOddsVoxelMap, VoxelGridConfig
 
 MAX_PENDING = 50              # readings waiting for odometry (5 s of 10 Hz scans)
+MAX_PENDING_BYTES = 256 * 2**20   # their arrays at most this big [bytes] (50 clouds of 5 MB)
 MAX_PENDING_ODOM = 10_000     # odometry samples waiting for a reading before they are counted anyway
 BASE_FRAME = 'base_link'
 UPDATE_MS_KEPT = 100          # update times kept for the statistics
@@ -111,6 +112,7 @@ class MapperOutput:
     dropped: list[str] = field(default_factory=list)
     odometry: list[str] = field(default_factory=list)
     publications: list[Publication] = field(default_factory=list)
+    trimmed: list[str] = field(default_factory=list)     # readings kept without their unusable points
 
     def extend(self, other: MapperOutput) -> None:
         """Append another call's output."""
@@ -118,6 +120,12 @@ class MapperOutput:
         self.dropped += other.dropped
         self.odometry += other.odometry
         self.publications += other.publications
+        self.trimmed += other.trimmed
+
+
+def reading_bytes(reading: Any) -> int:
+    """The size of a reading's arrays [bytes] (what it holds while it waits)."""
+    return sum(v.nbytes for v in vars(reading).values() if isinstance(v, np.ndarray))
 
 
 def stamp_s(stamp: tuple[int, int]) -> float:
@@ -134,12 +142,15 @@ class Mapper:
         self.mounts = mounts
         self.poses = PoseHistory()
         self.odom_stamps = StampGuard(config.max_odom_jump_s)
-        self.pending: StampQueue[Reading] = StampQueue(MAX_PENDING, config.max_scan_lead_s)
+        self.pending: StampQueue[Reading] = StampQueue(MAX_PENDING, config.max_scan_lead_s,
+                                                       MAX_PENDING_BYTES, reading_bytes)
         self.pending_visits: deque[tuple[float, float, float]] = deque()   # (t, x, y) not counted yet
         self.last_publish_s = -math.inf
         self.sensor_mounts: dict[str, Any] = {}        # frame → its map's mount, or why none (cached)
         self.integrated = 0
-        self.dropped = 0
+        self.dropped = 0               # readings dropped, for any reason (the overload ones too)
+        self.dropped_overload = 0      # of those: lost to load (the middleware's history overflowed)
+        self.dropped_points = 0        # non-finite points taken out of readings that were kept
         self.update_ms: list[float] = []
         self.want_occupancy = False                    # whether publications carry the occupancy
 
@@ -197,11 +208,15 @@ class Mapper:
         until odometry reaches its stamp.
         """
         out = MapperOutput()
+        trimmed = getattr(reading, 'dropped_points', 0)
+        if trimmed:
+            self.dropped_points += trimmed
+            out.trimmed.append(f'{trimmed} non-finite points left out')
         mount = self.sensor_mount(reading.frame_id)
         if isinstance(mount, str):
             self._drop(mount, out)
             return out
-        if self.pending.push(stamp_s(reading.stamp), reading) is not None:
+        for _ in self.pending.push_all(stamp_s(reading.stamp), reading):
             self._drop('no odometry up to its stamp', out)
         self._release(self.poses.latest_s, out)
         return out
@@ -210,6 +225,17 @@ class Mapper:
         """Count a reading the caller could not read (it gives the reason)."""
         out = MapperOutput()
         self._drop(reason, out)
+        return out
+
+    def lost(self, count: int, reason: str) -> MapperOutput:
+        """Count ``count`` readings the node never got (``reason``: where they were lost); one
+        reason line for them all.
+        """
+        out = MapperOutput()
+        if count > 0:
+            self.dropped += count
+            self.dropped_overload += count
+            out.dropped.append(f'{count} lost: {reason}')
         return out
 
     # ---- the pipeline --------------------------------------------------------------------------

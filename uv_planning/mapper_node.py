@@ -22,6 +22,14 @@ the mount of the reading's frame in ``base_link``.  Mounts come from ``/tf_stati
 transforms are followed); where it gives none, ``radar_frame`` has the mount of the parameters
 ``radar_mount_xyz`` / ``radar_mount_rpy``; ``base_link`` is the identity.  A reading in a frame with no
 mount, or (2-D) whose mount tilts the fan out of the horizontal, is dropped with a warning naming the frame.
+
+Under load every queue is bounded and what is lost is counted (``MapperStatus.dropped_overload``,
+``dropped_odom``) with a throttled warning: the sensor's middleware history is the sensor-data QoS
+depth (5 messages); each reading's callback first takes what waited behind it (so the history
+empties before it overflows) and reads the publisher's sequence numbers, which count what the
+history overwrote (:class:`uv_common.stamp_sync.SequenceCount`); readings waiting for odometry are
+bounded in number and bytes (:mod:`uv_planning.mapper`); ``/odom`` is a bounded polled input
+(:class:`uv_common.ros.PolledInput`).  So integrated + dropped + pending is what was sent.
 """
 
 from __future__ import annotations
@@ -36,9 +44,11 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
+from uv_common import rclpy_take
 from uv_common import ros as rc
 from uv_common.config import from_values
 from uv_common.frames import Mount, MountTable
+from uv_common.stamp_sync import SequenceCount
 from uv_common.status import Level, MapperStatus
 from uv_planning.conversions import grid_bytes, grid_to_msg, read_cloud, read_scan, scan_problem, xyz_cloud
 from uv_planning.kernels import warm_kernels
@@ -105,11 +115,17 @@ class MapperNode(rc.GuardedNode):
             self.create_publisher(PointCloud2, self.sensor.points_topic, rc.LATCHED)
         self.integrated_pub = self.create_publisher(Header, INTEGRATED_TOPIC, INTEGRATED_QOS)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
-        self.create_subscription(self.sensor.msg_type, self.sensor.topic, self.on_reading, rc.SENSOR)
+        self.sensor_seq = SequenceCount(from_first=self.count_publishers(self.sensor.topic) == 0)
+        self.sensor_sub = self.create_subscription(self.sensor.msg_type, self.sensor.topic, self.on_reading,
+                                                   rc.SENSOR)
         if self.sensor.topic != '/scan':         # counted by a simulator waiting for subscribers, never read
             self.create_polled_input(LaserScan, '/scan', rc.SENSOR, raw=True, depth=1)
         # /odom is read when a reading comes and at each diagnostic, not on each message.
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
+        self.odom_taken = 0                      # /odom messages taken from odom_in
+        self.odom_unusable = 0                   # of those: refused by read_odometry
+        self.odom_lost_told = 0                  # odom_in.lost when it was last warned of
+        self.overload_told = 0                   # dropped_overload at the last diagnostic
         self.create_subscription(TFMessage, '/tf_static', self.on_tf_static, TF_STATIC_QOS)
         self.timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(self.on_parameters)
@@ -160,11 +176,20 @@ class MapperNode(rc.GuardedNode):
         """The /odom messages that arrived since the last look, in order."""
         for msg in self.odom_in.take_all(self.polled_until_ns()):
             self.on_odom(msg)
+        if self.odom_in.lost > self.odom_lost_told:
+            self.get_logger().warning(
+                f'dropping /odom: {self.odom_in.lost - self.odom_lost_told} messages lost to load (the '
+                f'history of {self.odom_in.depth} messages overflowed before the mapper took them; '
+                f'{self.odom_in.lost} so far)', throttle_duration_sec=5.0)
+            self.odom_lost_told = self.odom_in.lost
 
     def on_odom(self, msg: Odometry | bytes) -> None:
         """Keep the pose history; integrate the readings it has caught up with."""
+        self.odom_taken += 1
         o = rc.read_odometry(self, msg)
-        if o is not None:
+        if o is None:
+            self.odom_unusable += 1
+        else:
             self.emit(self.mapping.take_odometry(o.t_s, odometry_pose(o)))
 
     def on_reading(self, msg: Any) -> None:
@@ -172,8 +197,21 @@ class MapperNode(rc.GuardedNode):
         # /map is for people: built only when watched
         self.mapping.want_occupancy = self.map_pub.get_subscription_count() > 0
         self.take_odom()
-        got = self.sensor.read(msg, self.p)
-        self.emit(self.mapping.drop(got) if isinstance(got, str) else self.mapping.take_reading(got))
+        self.sensor_seq.delivered()
+        batch = [msg]
+        waiting = rclpy_take.drain(self.sensor_sub)     # what the history holds behind it, numbered
+        if waiting:
+            if self.count_publishers(self.sensor.topic) > 1:
+                self.sensor_seq.reset()                 # several publishers: their numbers interleave
+            lost = 0
+            for m, seq in waiting:
+                lost += self.sensor_seq.seen(seq)
+                batch.append(m)
+            self.emit(self.mapping.lost(lost, f'the middleware\'s queue of {rc.SENSOR.depth} messages '
+                                              'overflowed before the mapper took them (overload)'))
+        for m in batch:
+            got = self.sensor.read(m, self.p)
+            self.emit(self.mapping.drop(got) if isinstance(got, str) else self.mapping.take_reading(got))
 
     on_scan = on_reading
 
@@ -184,6 +222,8 @@ class MapperNode(rc.GuardedNode):
         log = self.get_logger()
         for reason in out.dropped:
             log.warning(f'dropping {self.sensor.topic}: {reason}', throttle_duration_sec=5.0)
+        for text in out.trimmed:
+            log.warning(f'{self.sensor.topic}: {text}', throttle_duration_sec=5.0)
         for text in out.odometry:
             log.warning(('/odom ' if text.startswith('time moved') else 'dropping /odom: ') + text,
                         throttle_duration_sec=5.0)
@@ -207,8 +247,13 @@ class MapperNode(rc.GuardedNode):
         m = self.mapping
         median, top = m.update_ms_stats()
         keys = self.sensor.status_keys
-        st = MapperStatus(level=Level.WARN if m.dropped and not m.integrated else Level.OK, message='mapping',
-                          callback_errors=self.callback_errors,
+        overloaded = m.dropped_overload > self.overload_told
+        self.overload_told = m.dropped_overload
+        st = MapperStatus(level=Level.WARN if (m.dropped and not m.integrated) or overloaded else Level.OK,
+                          message='mapping; overloaded: readings lost' if overloaded else 'mapping',
+                          callback_errors=self.callback_errors, dropped_overload=m.dropped_overload,
+                          dropped_odom=self.odom_in.lost + self.odom_unusable, dropped_points=m.dropped_points,
+                          pending=len(m.pending),
                           **dict(zip(keys, (m.integrated, m.dropped, median, top, int(m.map.occupied.sum())))))
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 

@@ -82,13 +82,14 @@ class VoxelGridConfig:
 class Cloud:
     """A validated sonar ping (``sensor_msgs/PointCloud2`` as an array): the returns (N, 3) [m] in
     its frame; returns farther than ``range_max_m`` [m] clear up to it and mark nothing; stamp
-    (sec, nanosec).
+    (sec, nanosec); ``dropped_points`` non-finite points of the message were left out.
     """
 
     frame_id: str
     stamp: tuple[int, int]
     points: np.ndarray
     range_max_m: float
+    dropped_points: int = 0
 
 
 @dataclass(frozen=True)
