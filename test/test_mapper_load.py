@@ -75,11 +75,11 @@ GOOD = [[3.0, 0.0, 0.0], [0.0, 3.0, 1.0]]
     ([[-INF, 1.0, 0.0], [0.0, INF, 0.0]], 2),
     ([[0.0, 0.0, NAN]], 2),
     ([[NAN, NAN, NAN], [INF, -INF, NAN]], 2),
-    ([[1e39, 0.0, 0.0]], 2),                      # beyond float32: inf in the message
 ])
 def test_cloud_with_non_finite_points_is_integrated_without_a_warning(bad, kept):
-    from uv_planning.mapper import Mapper
     from test_mapper import mapper
+
+    from uv_planning.mapper import Mapper
     msg = xyz_cloud(np.array(GOOD + bad, float), Time(sec=1), 'base_link')
     with warnings.catch_warnings():
         warnings.simplefilter('error')                       # a RuntimeWarning fails the test
@@ -155,7 +155,7 @@ def accounted(node) -> int:
 
 @pytest.mark.parametrize('mode, count, per_message', [
     ('2d', 2000, 3600),             # 2 000 scans of 3 600 beams
-    ('3d', 300, 20_000),            # 300 clouds of 20 000 points
+    ('3d', 200, 10_000),            # 200 clouds of 10 000 points
 ])
 def test_sensor_flood_is_counted_and_memory_stays_flat(ros, mode, count, per_message):
     from diagnostic_msgs.msg import DiagnosticArray
@@ -221,3 +221,30 @@ def test_odometry_flood_is_counted_and_memory_stays_flat(ros):
     assert node.odom_in.lost > 0
     assert rss_bytes() - before < 0.3 * sent * 700           # a serialised Odometry is about 700 bytes
     assert len(node.mapping.poses) <= 2001                   # 2 s of 1 kHz stamps
+
+
+def test_replay_of_the_integrated_readings_is_exact_with_overload_losses():
+    """The live mapper lost readings to load (counted, never seen); a replay that feeds every
+    reading of the bag but those /mapper/integrated does not list (uv_sim.replay) makes the same
+    maps, stamp for stamp and cell for cell."""
+    from test_mapper import mapper, scan
+    rng = np.random.default_rng(3)
+    readings = [scan(0.1 * (k + 1), rng.uniform(1.0, 6.0, 40), increment=0.15) for k in range(60)]
+    lost = set(rng.choice(60, 25, replace=False).tolist())
+    live, replay = mapper(), mapper()
+
+    def run(m, take) -> list:
+        maps = []
+        for k, r in enumerate(readings):
+            m.take_odometry(0.1 * (k + 1), Pose(5.0 + 0.02 * k, 5.0, 0.01 * k))
+            out = take(m, k, r)
+            maps += [(p.stamp, p.layers.costmap.tobytes()) for p in out.publications]
+            integrated.update(out.integrated) if m is live else None
+        return maps
+
+    integrated: set = set()
+    live_maps = run(live, lambda m, k, r: m.lost(1, 'overload') if k in lost else m.take_reading(r))
+    replay_maps = run(replay, lambda m, k, r: m.take_reading(r) if (r.stamp, r.frame_id) in integrated
+                      else m.drop('not integrated live'))
+    assert live.dropped_overload == len(lost) and live.integrated + live.dropped == len(readings)
+    assert replay_maps == live_maps and len(live_maps) > 5

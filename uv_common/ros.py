@@ -209,7 +209,8 @@ def read_odometry(node: Node, msg: Any) -> OdomSample | None:
 
 
 MAX_HOLD_NS = 500_000_000      # a polled message stamped at most this far after the node's clock waits
-MAX_HELD_BYTES = 64 * 2**20    # raw messages held for the node's clock: at most this much memory [bytes]
+MAX_HELD = 1000                # raw messages held for the node's clock: at most this many (or the depth)
+MAX_HELD_BYTES = 64 * 2**20    # and at most this much memory [bytes]
 
 
 def _stamp_ns(data: bytes) -> int:
@@ -233,7 +234,7 @@ class PolledInput:
     (and falls back to a callback per message on an rclpy it was not written for).
 
     Bounded: the middleware keeps ``depth`` messages (KEEP_LAST: the oldest overwritten first),
-    and the messages held back for the node's clock are at most ``depth`` and
+    and the messages held back for the node's clock are at most :data:`MAX_HELD` (or ``depth``) and
     :data:`MAX_HELD_BYTES` (the oldest dropped first).  :attr:`lost` counts both: what the history
     overwrote (from the publisher's sequence numbers, :class:`~uv_common.stamp_sync.SequenceCount`,
     while there is one publisher) and what the hold dropped.
@@ -283,8 +284,8 @@ class PolledInput:
         return out
 
     def _bound_held(self) -> None:
-        """Drop the oldest held messages beyond ``depth`` messages or :data:`MAX_HELD_BYTES`."""
-        n = max(len(self._held) - self.depth, 0)
+        """Drop the oldest held messages beyond :data:`MAX_HELD` (or ``depth``) or :data:`MAX_HELD_BYTES`."""
+        n = max(len(self._held) - max(self.depth, MAX_HELD), 0)
         if self.raw:
             size = sum(len(m) for m in self._held[n:])
             while n < len(self._held) - 1 and size > MAX_HELD_BYTES:

@@ -157,7 +157,8 @@ class MapperStatus(Status):
     part lost to load (the middleware's queue overflowed before the mapper took them, counted from
     the publisher's sequence numbers), so that integrated + dropped (+ the few still waiting for
     odometry) is what was sent.  ``dropped_odom``: odometry messages lost to load or unusable;
-    ``dropped_points``: non-finite points left out of clouds that were integrated.
+    ``dropped_points``: non-finite points left out of clouds that were kept; ``pending``: readings
+    waiting for odometry.
     """
 
     NODE: ClassVar[str] = 'mapper'
