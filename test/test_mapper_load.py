@@ -29,20 +29,22 @@ from uv_planning.conversions import read_cloud, xyz_cloud
 D = 'delivered'      # a message the executor passed on without its number
 
 
-@pytest.mark.parametrize('from_first, events, lost', [
-    (True, [1, 2, 3], 0),                       # every message seen
-    (True, [1, 5], 3),                          # 2, 3, 4 overwritten
-    (True, [D, 2, 3], 0),                       # 1 came through the executor
-    (True, [D, D, 7], 4),                       # 2 of 1..6 came, 4 lost
-    (True, [5], 4),                             # the first four never arrived
-    (False, [5], 0),                            # a publisher older than the subscription: count from 5
-    (True, [3, D, D, 6], 2 + 0),                # 1, 2 lost; 4, 5 came without numbers
-    (True, [10, 3, 4], 9),                      # a restarted publisher: no loss at the restart
-    (True, [1, None, 3], 0),                    # a middleware without numbers: as delivered
-    (True, [D, D, D, 2], 0),                    # more delivered than numbered (a second publisher): never negative
+@pytest.mark.parametrize('max_first_gap, events, lost', [
+    (100, [1, 2, 3], 0),                        # every message seen
+    (100, [1, 5], 3),                           # 2, 3, 4 overwritten
+    (100, [D, 2, 3], 0),                        # 1 came through the executor
+    (100, [D, D, 7], 4),                        # 2 of 1..6 came, 4 lost
+    (100, [5], 4),                              # the first four never arrived
+    (0, [5], 0),                                # counted from the first number seen
+    (3, [5], 0),                                # 4 before it: a publisher that ran before the subscription
+    (100, [D, 5000, 5002], 1),                  # joined late: only the later gap
+    (100, [3, D, D, 6], 2),                     # 1, 2 lost; 4, 5 came without numbers
+    (100, [10, 3, 4], 9),                       # a restarted publisher: no loss at the restart
+    (100, [1, None, 3], 0),                     # a middleware without numbers: as delivered
+    (100, [D, D, D, 2], 0),                     # more delivered than numbered (a second publisher): never negative
 ])
-def test_sequence_count(from_first, events, lost):
-    seq = SequenceCount(from_first=from_first)
+def test_sequence_count(max_first_gap, events, lost):
+    seq = SequenceCount(max_first_gap=max_first_gap)
     for e in events:
         seq.delivered() if e == D else seq.seen(e)
     assert seq.lost == lost
@@ -127,7 +129,7 @@ def set_stamp(msg, t_s: float) -> None:
 
 def flood(ros, node, msg, topic: str, qos, count: int, rate_hz: float):
     """Publish ``msg`` ``count`` times as fast as possible (stamps at ``rate_hz`` from 1 s), with
-    /odom 1 s ahead every 100 of them; then odometry past the last stamp.  The RSS growth [bytes].
+    /odom 1 s ahead every 100 of them; then odometry past the last stamp.  The RSS before [bytes].
     """
     from nav_msgs.msg import Odometry
 
@@ -143,6 +145,7 @@ def flood(ros, node, msg, topic: str, qos, count: int, rate_hz: float):
         pub.publish(msg)
         if k % 100 == 0:
             odom.publish(odom_msg(2.0 + k / rate_hz))
+        if k % 10 == 0:                                  # the node gets a look every 10 messages
             ros.executor.spin_once(timeout_sec=0)
     odom.publish(odom_msg(2.0 + count / rate_hz))
     return before
@@ -209,6 +212,8 @@ def test_odometry_flood_is_counted_and_memory_stays_flat(ros):
     node = ros.add(MapperNode(context=ros.context))
     pub = ros.node('flooder').create_publisher(Odometry, '/odom', RELIABLE_10)
     assert ros.spin_until(lambda: pub.get_subscription_count(), 10)
+    pub.publish(odom_msg(0.5))                               # the first number the mapper sees
+    assert ros.spin_until(lambda: node.take_odom() or node.odom_taken == 1, 10)
     msg, sent = odom_msg(1.0), 20_000
     before = rss_bytes()
     for k in range(sent):                                    # 20 s of 1 kHz odometry, as fast as possible
@@ -216,7 +221,7 @@ def test_odometry_flood_is_counted_and_memory_stays_flat(ros):
         pub.publish(msg)
         if k % 1000 == 0:
             ros.executor.spin_once(timeout_sec=0)
-    assert ros.spin_until(lambda: node.take_odom() or node.odom_taken + node.odom_in.lost == sent, 10), \
+    assert ros.spin_until(lambda: node.take_odom() or node.odom_taken + node.odom_in.lost == sent + 1, 10), \
         (node.odom_taken, node.odom_in.lost)
     assert node.odom_in.lost > 0
     assert rss_bytes() - before < 0.3 * sent * 700           # a serialised Odometry is about 700 bytes

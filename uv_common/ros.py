@@ -247,7 +247,7 @@ class PolledInput:
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
                          reliability=qos.reliability, durability=qos.durability)
         self.source = rclpy_take.make_take(node, msg_type, topic, qos, raw)
-        self.sequence = SequenceCount(from_first=node.count_publishers(topic) == 0)
+        self.sequence = SequenceCount()          # taken soon after it is made: counted from the first
         self._node = node
         self._held: list[Any] = []
         self.dropped_held = 0          # held messages dropped for the bound

@@ -127,15 +127,16 @@ class SequenceCount:
     seen with their numbers ``a`` and ``b``, ``b - a - 1`` were sent, of which ``unseen`` arrived
     without their number (an executor that passes no message info); the rest were lost.
 
-    Counting starts at the first number seen.  With ``from_first`` (no publisher existed when the
-    subscription was made, so every publisher's first message could have reached it) the first
-    number ``b`` also counts the ``b - 1`` before it, less those that arrived.  A number that goes
-    back (a new or restarted publisher) starts counting again without loss.  Only meaningful with
-    one publisher: :meth:`reset` when there are more.
+    Counting starts at the first number seen ``b``.  The ``b - 1`` before it, less those that
+    arrived, count too when they are at most ``max_first_gap``: a publisher that started with the
+    subscription numbers its first messages from 1, while one that ran long before it (a node
+    restarted under a running system) has numbers far beyond what could have been lost since.  A
+    number that goes back (a new or restarted publisher) starts counting again without loss.  Only
+    meaningful with one publisher: :meth:`reset` when there are more.
     """
 
-    def __init__(self, from_first: bool = True) -> None:
-        self.from_first = from_first
+    def __init__(self, max_first_gap: int = 0) -> None:
+        self.max_first_gap = max_first_gap
         self.last: int | None = None
         self.unseen = 0            # messages that arrived without a number since ``last``
         self.lost = 0
@@ -152,7 +153,8 @@ class SequenceCount:
             self.delivered()
             return 0
         if self.last is None:
-            gap = seq - 1 - self.unseen if self.from_first else 0
+            gap = seq - 1 - self.unseen
+            gap = gap if gap <= self.max_first_gap else 0
         elif seq <= self.last:            # another or a restarted publisher
             gap = 0
         else:
@@ -164,4 +166,4 @@ class SequenceCount:
 
     def reset(self) -> None:
         """Forget the last number (several publishers: their numbers interleave)."""
-        self.last, self.unseen, self.from_first = None, 0, False
+        self.last, self.unseen, self.max_first_gap = None, 0, 0

@@ -72,6 +72,9 @@ TF_STATIC_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 INTEGRATED_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 INTEGRATED_TOPIC = '/mapper/integrated'
+#: A sensor publisher's first number seen counts the messages before it as lost (a publisher that
+#: started with the mapper) when they are at most this many; more: it ran before the mapper joined.
+FIRST_GAP = 100
 
 @dataclass(frozen=True)
 class SensorInput:
@@ -115,7 +118,7 @@ class MapperNode(rc.GuardedNode):
             self.create_publisher(PointCloud2, self.sensor.points_topic, rc.LATCHED)
         self.integrated_pub = self.create_publisher(Header, INTEGRATED_TOPIC, INTEGRATED_QOS)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
-        self.sensor_seq = SequenceCount(from_first=self.count_publishers(self.sensor.topic) == 0)
+        self.sensor_seq = SequenceCount(max_first_gap=FIRST_GAP)
         self.sensor_sub = self.create_subscription(self.sensor.msg_type, self.sensor.topic, self.on_reading,
                                                    rc.SENSOR)
         if self.sensor.topic != '/scan':         # counted by a simulator waiting for subscribers, never read
