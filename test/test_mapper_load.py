@@ -253,3 +253,31 @@ def test_replay_of_the_integrated_readings_is_exact_with_overload_losses():
                       else m.drop('not integrated live'))
     assert live.dropped_overload == len(lost) and live.integrated + live.dropped == len(readings)
     assert replay_maps == live_maps and len(live_maps) > 5
+
+
+@pytest.mark.parametrize('raw', [False, True])
+def test_drain_takes_what_waits_behind_a_callback_with_its_numbers(ros, raw):
+    """rclpy_take.drain empties a callback subscription's history (oldest first, numbered 1, 2...
+    as published); the executor then has nothing left to deliver."""
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from uv_common import rclpy_take
+    from uv_common.ros import RELIABLE_10
+    delivered: list = []
+    sub = ros.node('reader').create_subscription(Float64MultiArray, '/drain_test', delivered.append,
+                                                 RELIABLE_10, raw=raw)
+    pub = ros.node('writer').create_publisher(Float64MultiArray, '/drain_test', RELIABLE_10)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 10)
+    for v in range(14):                                  # the history keeps the last 10
+        pub.publish(Float64MultiArray(data=[float(v)]))
+    got: list = []
+
+    def value(m) -> float:
+        return (deserialize_message(m, Float64MultiArray) if raw else m).data[0]
+    assert ros.spin_until(lambda: got.extend(rclpy_take.drain(sub)) or (got and value(got[-1][0]) == 13.0), 10)
+    drained = [(value(m), s) for m, s in got]
+    assert all(s == v + 1 for v, s in drained)                  # numbered as published
+    assert [v for v, _ in drained] == sorted(v for v, _ in drained) and len(drained) <= 10
+    ros.spin_until(lambda: False, 0.2)                           # what the executor still had to deliver
+    assert not {value(m) for m in delivered} & {v for v, _ in drained}
