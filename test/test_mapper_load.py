@@ -281,3 +281,26 @@ def test_drain_takes_what_waits_behind_a_callback_with_its_numbers(ros, raw):
     assert [v for v, _ in drained] == sorted(v for v, _ in drained) and len(drained) <= 10
     ros.spin_until(lambda: False, 0.2)                           # what the executor still had to deliver
     assert not {value(m) for m in delivered} & {v for v, _ in drained}
+
+
+def test_mapper_node_takes_a_cloud_with_inf_points_without_a_warning(ros):
+    """Through DDS: the cloud is integrated, its inf points counted in MapperStatus.dropped_points,
+    and no Python warning is raised (as an error here, the node's guard would count it)."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import PointCloud2
+
+    from uv_common.ros import RELIABLE_10, SENSOR
+    from uv_planning.mapper_node import MapperNode
+    node = ros.add(MapperNode(context=ros.context, parameter_overrides=[
+        Parameter('mode', value='3d'), Parameter('resolution_m', value=0.5), Parameter('depth_max_m', value=10.0)]))
+    h = ros.node('cloud_writer')
+    pub = h.create_publisher(PointCloud2, '/sonar/points', SENSOR)
+    odom = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    assert ros.spin_until(lambda: pub.get_subscription_count() and odom.get_subscription_count(), 10)
+    odom.publish(odom_msg(0.9))
+    odom.publish(odom_msg(1.1))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        pub.publish(xyz_cloud(np.array(GOOD + [[INF, 0.0, 0.0], [0.0, -INF, NAN]]), Time(sec=1), 'base_link'))
+        assert ros.spin_until(lambda: node.mapping.integrated == 1, 10)
+    assert node.mapping.dropped_points == 2 and node.callback_errors == 0 and node.mapping.dropped == 0
