@@ -140,8 +140,12 @@ class PlannerStatus(Status):
     plans: int = 0
     stale_input: str = 'none'
     dropped_costmaps: int = 0
-    dropped_goals: int = 0
+    dropped_goals: int = 0              # /goal_pose not in map (the node's check)
     callback_errors: int = 0
+    refused_goals: int = 0              # goals the system cannot honour (not finite, off the map, depth)
+    goal_refused: str = 'none'          # why the last goal was refused ('none' since a goal was taken)
+    dropped_altitudes: int = 0          # /altitude readings that break REP-117 or come from another frame
+    odom_queue_full: int = 0            # looks at /odom that found its queue full (older messages lost)
 
 
 # --------------------------------------------------------------------------------------------

@@ -58,6 +58,10 @@ class GoalOccupied(PlanningError):
     """The goal and every cell within the goal tolerance are impassable (or off the grid)."""
 
 
+class GoalRefused(PlanningError):
+    """A goal the system cannot honour: not finite, outside the map, or beyond the depth limits."""
+
+
 class NoPath(PlanningError):
     """The open list emptied before the goal was reached."""
 

@@ -32,6 +32,16 @@ class GridMap:
     spec: GridSpec
 
 
+def outside_map(bounds: tuple[float, float, float, float], goal: Place) -> str | None:
+    """"outside the map" with the goal and the map's extent in metres, or None when (x, y) is on it."""
+    x_min, y_min, x_max, y_max = bounds
+    x, y = goal[0], goal[1]
+    if x_min <= x < x_max and y_min <= y < y_max:
+        return None
+    return (f'({x:.6g}, {y:.6g}) m is outside the map (x {x_min:g} .. {x_max:g} m, '
+            f'y {y_min:g} .. {y_max:g} m)')
+
+
 class GridPlanner:
     """A* on the costmap, the planning margin, the path's cells (see the module docstring)."""
 
@@ -61,6 +71,10 @@ class GridPlanner:
 
     def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
         """Nothing to do: the grid has no depth."""
+
+    def goal_problem(self, goal: Place) -> str | None:
+        """A goal off the costmap's grid: "outside the map" (None before the first costmap)."""
+        return None if self.spec is None else outside_map(self.spec.bounds, goal)
 
     @property
     def has_map(self) -> bool:

@@ -31,7 +31,13 @@ name), ``reached`` (within the goal tolerance and slower than the settle speed, 
 ``following``.
 
 Goals: a goal's z exactly 0 keeps the depth the vehicle had when it was sent (interfaces.md); the
-same goal again (not yet reached) changes nothing.
+same goal again (not yet reached) changes nothing.  A goal the system cannot honour is refused,
+never clamped: x, y or z not finite, outside the map (:meth:`GlobalPlanner.goal_problem`: in
+metres, "outside the map"; 3-D also shallower than ``min_depth_m``, below the voxel grid or the
+confirmed seabed bound).  Refused when it comes: the previous goal (if any) stays, a warning is
+logged, ``goal_refused`` and ``refused_goals`` of the diagnostics say why and how often.  A goal
+taken before the map could judge it (2-D: no costmap yet; 3-D: a seabed bound confirmed later) is
+refused at its first plan: the ``GoalRefused`` failure (stop, empty ``/plan``), until a new goal.
 
 Stale inputs (checked in :meth:`Navigator.step`; the vehicle is told to stop while they last):
 
@@ -55,7 +61,7 @@ import numpy as np
 
 from uv_common.config import setting
 from uv_common.status import Level, NavState, PlannerStatus
-from uv_planning.astar import GOAL_TOLERANCE_M, PlanningError
+from uv_planning.astar import GOAL_TOLERANCE_M, GoalRefused, PlanningError
 from uv_planning.dwa import (
     Admissibility,
     ClearanceField,
@@ -185,6 +191,12 @@ class GlobalPlanner(Protocol):
         """An altimeter reading [m] at the vehicle's depth [m]."""
         ...
 
+    def goal_problem(self, goal: Place) -> str | None:
+        """Why a goal (x, y, depth) [m] (depth NaN: not known yet) cannot be planned to on this part's
+        map, or None (also when there is no map yet to judge it by).
+        """
+        ...
+
     def take_map(self, world_map: Any) -> bool:
         """Use this map; True when the path held means nothing on it (another grid) and was dropped."""
         ...
@@ -291,6 +303,8 @@ class Navigator:
         # Statistics.
         self.replans = 0
         self.planning_ms: list[float] = []
+        self.refused_goals = 0
+        self.goal_refused = 'none'             # why the last goal was refused
         self.planner.configure(cfg)
         self.clearance.configure(cfg)
 
@@ -361,7 +375,8 @@ class Navigator:
             level=level, message=text, state=state, goal_tolerance_m=self.cfg.goal_tolerance_m,
             result=self.failure or ('reached' if self.reached else 'ok'), replans=self.replans,
             planning_ms_median=float(np.median(ms)) if ms else 0.0, planning_ms_max=max(ms) if ms else 0.0,
-            plans=len(ms), stale_input=self.stale or 'none')
+            plans=len(ms), stale_input=self.stale or 'none', refused_goals=self.refused_goals,
+            goal_refused=self.goal_refused)
 
     # ---- inputs ------------------------------------------------------------------------------
 
@@ -393,6 +408,14 @@ class Navigator:
         if at is not None:
             self.depth_now_m = float(at[2]) if len(at) > 2 else 0.0
         depth = -z if not keeps else (self.depth_now_m if self.depth_now_m is not None else math.nan)
+        problem = self._goal_problem(x, y, z, depth)
+        if problem is not None:
+            self.refused_goals += 1
+            self.goal_refused = problem
+            out.log('warning', f'goal refused: {problem}' + (' (the previous goal stays)' if self.goal is not None
+                                                             else ''))
+            out.diagnostics = True
+            return out
         if (self.goal is not None and not self.reached and (x, y) == tuple(self.goal)
                 and keeps == self.goal_keeps_depth and (keeps or depth == self.goal_depth_m)):
             return out
@@ -404,10 +427,19 @@ class Navigator:
         self.goal_changed = True
         self.reached = False
         self.failure = None
+        self.goal_refused = 'none'
         out.log('info', f'goal ({x:.2f}, {y:.2f})')
         if self.planner.has_map and stamp_s <= self.costmap_s and at is not None:
             self._replan(self.costmap_s, self._place(at), out)
         return out
+
+    def _goal_problem(self, x: float, y: float, z: float, depth_m: float) -> str | None:
+        """Why the goal (x, y, z) [m] (``depth_m`` [m] the depth it asks, NaN: not known yet) cannot be
+        honoured, or None.
+        """
+        if not all(math.isfinite(v) for v in (x, y, z)):
+            return f'position ({x:g}, {y:g}, {z:g}) is not finite'
+        return self.planner.goal_problem((x, y, depth_m))
 
     def take_map(self, stamp_s: float, world_map: Any, received_s: float) -> None:
         """Use this map (the planner part's kind: a costmap or the occupied voxels), stamped
@@ -440,6 +472,13 @@ class Navigator:
         if self.planner.goal_distance_m(at, goal) <= self.cfg.goal_tolerance_m:
             return
         if self.goal_changed and self.goal_s > now_s:
+            return
+        problem = self.planner.goal_problem(goal)
+        if problem is not None:                             # judged only now (a map, a seabed bound)
+            if self.failure != GoalRefused.__name__:
+                self.refused_goals += 1
+                self.goal_refused = problem
+            self._fail(GoalRefused.__name__, f'goal refused: {problem}', out)
             return
         i, deviation = self.planner.progress(at, self.route)
         blocked = self.planner.blocked(i)

@@ -9,10 +9,16 @@ both run the same code.
 A map is planned on at the pose interpolated at its stamp (a map waits up to ``pose_wait_s`` for
 odometry to reach its stamp; with no pose yet only the newest is kept), with the replanning clock
 read from those stamps: the plans are a function of the messages, not of when they arrive.
+
+An ``/altitude`` reading is checked as REP-117 has it for ``sensor_msgs/Range``
+(:func:`altitude_problem`): one that is not a distance to a seabed in range is dropped and counted
+(``dropped_altitudes``); the node warns with the reason.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +34,24 @@ MAX_PENDING_MAPS = 50     # maps waiting for odometry
 _IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion: the history keeps positions only
 
 
+def altitude_problem(range_m: float, min_range_m: float, max_range_m: float, frame: str | None,
+                     want_frame: str) -> str | None:
+    """Why an altimeter reading (``sensor_msgs/Range``: range, limits [m], frame) is no distance to the
+    seabed, or None.  REP-117: the limits must be finite with 0 ≤ min ≤ max; the range finite, above
+    0 and within [min, max] (``+inf``: nothing in range, ``-inf``: too close, NaN: no reading — none
+    of them a distance); the frame the altimeter's (``frame`` None: not checked).
+    """
+    if not (math.isfinite(min_range_m) and math.isfinite(max_range_m) and 0.0 <= min_range_m <= max_range_m):
+        return f'limits min_range {min_range_m:g} m, max_range {max_range_m:g} m are not 0 <= min <= max, finite'
+    if not math.isfinite(range_m):
+        return f'range {range_m:g} (REP-117: no distance measured)'
+    if not (range_m > 0.0 and min_range_m <= range_m <= max_range_m):
+        return f'range {range_m:g} m outside (0, max] and [{min_range_m:g}, {max_range_m:g}] m'
+    if frame is not None and frame != want_frame:
+        return f'frame "{frame}" (want "{want_frame}")'
+    return None
+
+
 class Planner:
     """Odometry, goals, altimeter readings and maps (as the mode's parts take them: a
     :class:`~uv_planning.grid_parts.GridMap` or the ``/voxel_map`` centres (N, 3) [m]) in; the
@@ -41,6 +65,7 @@ class Planner:
         self.poses = PlanarPoseHistory()
         self.positions = SpatialPoseHistory()        # the depth at a map's stamp
         self.pending: StampQueue[Any] = StampQueue(MAX_PENDING_MAPS, p['pose_wait_s'])
+        self.dropped_altitudes = 0
 
     def configure(self, p: dict[str, Any]) -> None:
         """New parameter values (already validated)."""
@@ -60,10 +85,19 @@ class Planner:
         at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
         return self.nav.set_goal(x, y, stamp_s, at, z=z)
 
-    def altitude(self, range_m: float) -> None:
-        """The altimeter's distance [m] to the seabed below the vehicle."""
+    def altitude(self, range_m: float, min_range_m: float = 0.0, max_range_m: float = math.inf,
+                 frame: str | None = None) -> str | None:
+        """The altimeter's distance [m] to the seabed below the vehicle, with its message's limits [m]
+        and frame: used if valid (:func:`altitude_problem`), else counted and the reason returned.
+        """
+        problem = altitude_problem(float(range_m), float(min_range_m), float(max_range_m), frame,
+                                   self.p.get('altimeter_frame', 'base_link'))
+        if problem is not None:
+            self.dropped_altitudes += 1
+            return problem
         if self.pose is not None:
             self.nav.observe_altitude(self.pose.depth_m, float(range_m))
+        return None
 
     def map(self, stamp_s: float, world_map: Any, now_s: float) -> list[NavOutput]:
         """A map stamped ``stamp_s``: queued until odometry reaches its stamp, then planned on."""
@@ -77,8 +111,8 @@ class Planner:
         return self.nav.step(now_s, self.pose)
 
     def status(self) -> PlannerStatus:
-        """The navigator's status (the node adds its own counters)."""
-        return self.nav.status()
+        """The navigator's status and the altitude readings dropped (the node adds its own counters)."""
+        return replace(self.nav.status(), dropped_altitudes=self.dropped_altitudes)
 
     def _take_maps(self, now_s: float) -> list[NavOutput]:
         """Plan on each queued map whose pose is known: interpolated at its stamp, or the latest one

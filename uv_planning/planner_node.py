@@ -18,8 +18,13 @@ Without a costmap for ``costmap_timeout_s``: a static map (published once) is re
 control timer; a mapper that was publishing and stopped makes the vehicle stop (``navigator``).
 
 Malformed input is dropped with a throttled warning and counted in ``/diagnostics``: a costmap of
-zero, negative or NaN resolution, NaN origin, rotated, or not in ``map``; a goal not in ``map`` or not
-finite.  A costmap of another size, resolution or origin is planned on anew.  Parameter changes are
+zero, negative or NaN resolution, NaN origin, rotated, or not in ``map``; a ``/voxel_map`` not in
+``map`` or with a point not finite; a goal not in ``map``; an ``/altitude`` that breaks REP-117 or
+is not in ``altimeter_frame`` (``dropped_altitudes``).  A goal the system cannot honour (not finite,
+off the map, beyond the depth limits) is refused (``navigator``: ``goal_refused``, ``refused_goals``).
+``/odom`` is read from a bounded queue (:data:`ODOM_QUEUE`, oldest lost first): a look that finds it
+full is counted (``odom_queue_full``) with a throttled warning.  A costmap of another size,
+resolution or origin is planned on anew.  Parameter changes are
 validated before they are accepted (an unknown heuristic is refused with the reason); ``goal_x``,
 ``goal_y`` are read-only (start-up only).
 
@@ -51,6 +56,8 @@ from uv_planning.navigator import NavOutput
 from uv_planning.planner import Planner
 from uv_planning.planner_setup import PARAMS, check_parameters
 
+ODOM_QUEUE = 200          # /odom messages kept between two looks (4 s of 50 Hz odometry)
+
 
 class PlannerNode(rc.GuardedNode):
     """Messages and parameters in, :class:`Navigator` calls, messages out."""
@@ -61,7 +68,7 @@ class PlannerNode(rc.GuardedNode):
         self.p = rc.parameter_values(self, PARAMS)
         warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
         self.planner = Planner(self.p)
-        self.dropped = {'costmap': 0, 'goal': 0}
+        self.dropped = {'costmap': 0, 'goal': 0, 'odom_full': 0}
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
@@ -71,14 +78,14 @@ class PlannerNode(rc.GuardedNode):
         else:
             self.create_subscription(OccupancyGrid, '/costmap', self.on_costmap, rc.LATCHED, raw=True)
         # /odom is read when the planner computes (control tick, new map, goal), not on each message.
-        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
+        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True, depth=ODOM_QUEUE)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.RELIABLE_1)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.LATCHED,   # volatile publishers expected
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
-        if math.isfinite(self.p['goal_x']) and math.isfinite(self.p['goal_y']):
+        if not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y'])):   # NaN, NaN: no goal yet
             self.publish(self.planner.nav.set_goal(self.p['goal_x'], self.p['goal_y']))
         self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
                                f'{self.p["passing_distance_m"]:g} m, replanning at '
@@ -100,25 +107,32 @@ class PlannerNode(rc.GuardedNode):
     # ---- inputs -----------------------------------------------------------------------------
 
     def take_odom(self) -> None:
-        """The /odom messages that arrived since the last look, in order."""
-        for msg in self.odom_in.take_all(self.polled_until_ns()):
+        """The /odom messages that arrived since the last look, in order (a full queue: counted)."""
+        msgs = self.odom_in.take_all(self.polled_until_ns())
+        if len(msgs) >= ODOM_QUEUE:
+            self.dropped['odom_full'] += 1
+            self.get_logger().warning(f'/odom faster than the planner reads it: its queue of {ODOM_QUEUE} '
+                                      'was full, older messages lost', throttle_duration_sec=5.0)
+        for msg in msgs:
             self.on_odom(msg)
 
     def on_goal(self, msg: PoseStamped) -> None:
-        """``/goal_pose`` in frame map."""
+        """``/goal_pose`` in frame map (the navigator refuses one it cannot honour)."""
         self.take_odom()
         p = msg.pose.position
-        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y):
+        if msg.header.frame_id != 'map':
             self.dropped['goal'] += 1
-            self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
-                                      f'"map") or non-finite position', throttle_duration_sec=5.0)
+            self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want "map")',
+                                      throttle_duration_sec=5.0)
             return
         self.publish(self.planner.goal(p.x, p.y, p.z, stamp_to_sec(msg.header.stamp)))
 
     def on_altitude(self, msg: Range) -> None:
-        """The altimeter's distance to the seabed below, which bounds how deep paths go."""
+        """The altimeter's distance to the seabed below, which bounds how deep paths go (checked)."""
         self.take_odom()
-        self.planner.altitude(float(msg.range))
+        problem = self.planner.altitude(msg.range, msg.min_range, msg.max_range, msg.header.frame_id)
+        if problem is not None:
+            self.get_logger().warning(f'dropping /altitude: {problem}', throttle_duration_sec=5.0)
 
     def on_odom(self, msg: Odometry | bytes) -> None:
         """Vehicle pose and body velocity; maps waiting for this pose are planned on."""
@@ -150,6 +164,9 @@ class PlannerNode(rc.GuardedNode):
             if msg.header.frame_id != 'map':
                 raise ValueError(f'frame "{msg.header.frame_id}" (want "map")')
             centres = cloud_xyz(msg)
+            bad = int(np.count_nonzero(~np.isfinite(centres).all(axis=1)))
+            if bad:
+                raise ValueError(f'{bad} of {len(centres)} points not finite')
         except ValueError as exc:
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /voxel_map: {exc}', throttle_duration_sec=5.0)
@@ -198,7 +215,8 @@ class PlannerNode(rc.GuardedNode):
     def publish_diagnostics(self) -> None:
         """The navigator's state and statistics, and the inputs dropped."""
         st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
-                     dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors)
+                     dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors,
+                     odom_queue_full=self.dropped['odom_full'])
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 
 

@@ -7,7 +7,8 @@ window samples at the depths its rollouts are expected to have.
   ``soft_cost_distance_m``, 0 elsewhere; the seabed is occupied voxels like any other; unknown
   voxels are free, as in 2-D) and the capped 3-D distance field; it plans with
   :func:`uv_planning.astar3d.plan_on_costmap3d` from the vehicle's voxel to the goal's (depth limits
-  ``min_depth_m``/``max_depth_m`` and the deepest seabed the altimeter saw, vertical steps weighted
+  ``min_depth_m``/``max_depth_m`` and the deepest seabed the altimeter confirmed
+  (:meth:`VoxelPlanner.observe_altitude`), vertical steps weighted
   by ``vertical_weight``); the voxel path is shortened by :func:`uv_planning.astar3d.shortcut3d`
   (every shortcut segment crosses only voxels passable in the costmap *with* the planning margin,
   so it keeps the clearance the voxel path kept) and resampled every ``path_spacing_m`` for the
@@ -30,6 +31,7 @@ The voxel costmap's distance-to-cost step is the package's one (:func:`uv_planni
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -39,6 +41,7 @@ from uv_common.config import setting
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import layer_costmap
+from uv_planning.grid_parts import outside_map
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.voxel import VoxelSpec, squared_distance_voxels
@@ -54,6 +57,10 @@ class Nav3DConfig:
                                           'distance [m]; 0 = off', 0.0, 100.0)
     max_depth_rate_mps: float = setting(0.4, '3-D: rollouts change depth at most this fast (the regulator\'s '
                                         'setpoint rate) [m/s]', 0.01, 10.0)
+    seabed_confirm_readings: int = setting(5, '3-D: the seabed bound moves to the median of this many '
+                                           'consecutive valid /altitude readings [readings]', 1, 100)
+    altimeter_frame: str = setting('base_link', '3-D: frame of /altitude (the altimeter looks straight down '
+                                   'from the vehicle); a reading in another frame is dropped')
     path_spacing_m: float = 0.25
     shortcut: bool = True
     depth_follow_m: float = 0.75
@@ -204,7 +211,8 @@ class VoxelPlanner:
         self.vspec = cfg3d.spec
         self.astar = cfg3d.astar
         self.workspace = A3.AStar3DWorkspace()
-        self.deepest_seabed_m = -math.inf          # from the altimeter: paths stay above it
+        self.deepest_seabed_m = -math.inf          # from the altimeter, confirmed: paths stay above it
+        self.seabed_readings: deque[float] = deque(maxlen=cfg3d.seabed_confirm_readings)
         self.occupied3d: np.ndarray | None = None
         self.costmap3d: np.ndarray | None = None
         self.distance3d: np.ndarray | None = None
@@ -221,6 +229,8 @@ class VoxelPlanner:
         """
         if cfg3d is not None:
             self.cfg3d = cfg3d
+            if cfg3d.seabed_confirm_readings != self.seabed_readings.maxlen:
+                self.seabed_readings = deque(maxlen=cfg3d.seabed_confirm_readings)
         self.astar = replace(self.cfg3d.astar, goal_tolerance_m=cfg.goal_tolerance_m)
         dwa = cfg.dwa
         self.passing_m = dwa.passing_distance_m
@@ -259,11 +269,43 @@ class VoxelPlanner:
         return False
 
     def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
-        """An altimeter reading [m] at the vehicle's depth [m]: the deepest seabed seen bounds how
-        deep a path may go (less the passing distance).
+        """A valid altimeter reading [m] (REP-117 checked by the caller) at the vehicle's depth [m].
+
+        The deepest seabed *confirmed* bounds how deep a path may go (less the passing distance):
+        the bound moves only to the median of the last ``seabed_confirm_readings`` consecutive
+        readings' seabed depths, so one reading (or fewer than half of them) far off — a 1000 m
+        glitch — never widens it; a real deeper seabed is followed once most of the readings agree.
+        The bound only deepens (the seabed seen somewhere stays a fact).
         """
-        if math.isfinite(altitude_m) and altitude_m > 0.0 and math.isfinite(depth_m):
-            self.deepest_seabed_m = max(self.deepest_seabed_m, depth_m + altitude_m)
+        if not (math.isfinite(altitude_m) and altitude_m > 0.0 and math.isfinite(depth_m)):
+            return
+        self.seabed_readings.append(depth_m + altitude_m)
+        if len(self.seabed_readings) == self.seabed_readings.maxlen:
+            self.deepest_seabed_m = max(self.deepest_seabed_m, float(np.median(self.seabed_readings)))
+
+    @property
+    def max_depth_m(self) -> float:
+        """The deepest a path may go [m]: A*'s limit, the confirmed seabed less the passing distance."""
+        if not math.isfinite(self.deepest_seabed_m):
+            return self.astar.max_depth_m
+        return min(self.astar.max_depth_m, self.deepest_seabed_m - self.passing_m)
+
+    def goal_problem(self, goal: Place) -> str | None:
+        """Off the voxel grid horizontally ("outside the map"), or its depth (when known) shallower than
+        ``min_depth_m``, below the grid, or below the seabed bound, by more than the goal tolerance.
+        """
+        problem = outside_map(self.vspec.grid.bounds, goal)
+        depth, tol = goal[2], self.astar.goal_tolerance_m
+        if problem is not None or math.isnan(depth):
+            return problem
+        if depth < self.astar.min_depth_m - tol:
+            return f'depth {depth:.6g} m is shallower than min_depth_m {self.astar.min_depth_m:g} m'
+        if depth > self.vspec.depth_max + tol:
+            return f'depth {depth:.6g} m is below the voxel map (deepest {self.vspec.depth_max:g} m)'
+        if depth > self.max_depth_m + tol:
+            return (f'depth {depth:.6g} m is below the seabed bound (seabed at {self.deepest_seabed_m:.2f} m '
+                    f'less the passing distance {self.passing_m:g} m)')
+        return None
 
     def goal_distance_m(self, at: Place, goal: Place) -> float:
         """3-D distance [m] (horizontal while the goal's depth is not known)."""
@@ -300,7 +342,7 @@ class VoxelPlanner:
         if math.isfinite(self.deepest_seabed_m):
             # Not under the seabed: voxels below what the sonar saw of it are unknown, and unknown
             # counts as free, so without this A* may route beneath it (seen at 3× real time).
-            cfg = replace(cfg, max_depth_m=min(cfg.max_depth_m, self.deepest_seabed_m - self.passing_m))
+            cfg = replace(cfg, max_depth_m=self.max_depth_m)
         result = A3.plan_on_costmap3d(self.costmap3d, start, goal_v, spec, cfg, self.margin3d, self.workspace)
         mult = A3.step_multipliers3d(self.costmap3d, spec, cfg)
         if not result.ignored_extra_blocked:

@@ -285,9 +285,9 @@ class PlannerReplay:
             return
         self._publish(self.planner.goal(p.x, p.y, p.z, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
-    def altitude(self, range_m: float) -> None:
-        """An ``/altitude`` reading [m] (3-D)."""
-        self.planner.altitude(float(range_m))
+    def altitude(self, msg: Any) -> None:
+        """An ``/altitude`` ``Range`` (3-D; the node's checks)."""
+        self.planner.altitude(msg.range, msg.min_range, msg.max_range, msg.header.frame_id)
 
     def map(self, pub: Any, grid: Any, now_s: float) -> None:
         """A :class:`~uv_planning.mapper.Publication` of the mapper on ``grid``, read as the node
@@ -403,7 +403,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         elif m.topic == '/goal_pose':
             planner.goal(deserialize(m))
         elif m.topic == '/altitude':
-            planner.altitude(deserialize(m).range)
+            planner.altitude(deserialize(m))
 
     def seconds(key: tuple[tuple[int, int], str]) -> float:
         return key[0][0] + key[0][1] * 1e-9

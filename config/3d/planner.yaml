@@ -52,3 +52,5 @@ planner:
     vertical_weight: 2.0                # 3-D: a vertical metre costs this many horizontal ones [0.1 .. 100]
     max_depth_rate_mps: 0.4             # 3-D: rollouts change depth at most this fast (the regulator's setpoint rate) [m/s] [0.01 .. 10]
     soft_cost_distance_m: 1.0           # 3-D: soft cost decays over this distance beyond the passing distance [m]; 0 = off [0 .. 100]
+    seabed_confirm_readings: 5          # 3-D: the seabed bound moves to the median of this many consecutive valid /altitude readings [readings] [1 .. 100]
+    altimeter_frame: base_link          # 3-D: frame of /altitude (the altimeter looks straight down from the vehicle); a reading in another frame is dropped
