@@ -114,7 +114,8 @@ def test_the_contract_is_read_as_written():
     assert not c['/scan'].reliable and not c['/scan'].transient_local
     assert c['/tf_static'].msg_type == 'tf2_msgs/TFMessage' and c['/tf_static'].transient_local
     assert {t for t, s in c.items() if s.transient_local} == {
-        '/map', '/costmap', '/plan', '/scene/markers', '/tf_static', '/voxel_map', '/mapper/integrated'}
+        '/map', '/costmap', '/plan', '/scene/markers', '/tf_static', '/voxel_map', '/mapper/integrated',
+        '/speed_limit'}
     assert {t for t, s in c.items() if not s.reliable} == {'/scan', '/sonar/points', '/altitude'}
     assert NODE_TOPICS['/odom'] == {'vehicle_sim', 'mapper', 'planner', 'regulator'}
 

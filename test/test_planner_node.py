@@ -95,11 +95,11 @@ class Rig:
         msg.info.resolution = spec_kw.get('resolution', msg.info.resolution)   # also NaN, 0, < 0
         return msg
 
-    def goal(self, x, y, frame='map'):
+    def goal(self, x, y, frame='map', z=0.0):
         from geometry_msgs.msg import PoseStamped
         g = PoseStamped()
         g.header.frame_id = frame
-        g.pose.position.x, g.pose.position.y = x, y
+        g.pose.position.x, g.pose.position.y, g.pose.position.z = x, y, z
         self.goal_pub.publish(g)
 
     def spin_with_odom(self, condition, timeout_s=5.0, costmaps=False):
@@ -173,7 +173,7 @@ def test_costmap_of_another_size_resolution_or_origin_is_planned_on(ros):
             cells = np.array([spec.world_to_cell(p.pose.position.x, p.pose.position.y) for p in rig.plans[-1].poses])
             assert spec.in_bounds(cells[:, 0], cells[:, 1]).all()
         else:
-            assert len(rig.plans[-1].poses) == 0 and rig.planner.planner.nav.failure == 'StartOccupied'
+            assert len(rig.plans[-1].poses) == 0 and rig.planner.planner.nav.failure == 'GoalRefused'  # off a 0×0 map
             assert rig.spin_with_odom(rig.stopped)
     assert rig.spin_with_odom(rig.moving)                                   # alive, and on its way again
 
@@ -234,18 +234,41 @@ def test_stale_odometry_stops_the_vehicle(ros):
     assert rig.spin_with_odom(rig.moving)                                   # odometry back: moving again
 
 
-def test_goal_in_another_frame_is_dropped_with_a_warning(ros):
+# One row a class of goal the planner cannot take (the 2-D map is 10 m × 10 m at the origin): how it
+# is counted, what the warning says; after each, a good goal is taken and planned to.
+GOAL_ROWS = [
+    # (x, y, z, frame), counter, words of the warning
+    ((8.0, 8.0, 0.0, 'odom'), 'dropped_goals', 'dropping /goal_pose: frame "odom"'),
+    ((math.nan, 8.0, 0.0, 'map'), 'refused_goals', 'not finite'),
+    ((8.0, math.inf, 0.0, 'map'), 'refused_goals', 'not finite'),
+    ((8.0, 8.0, math.nan, 'map'), 'refused_goals', 'not finite'),
+    ((1e9, 8.0, 0.0, 'map'), 'refused_goals', '(1e+09, 8) m is outside the map'),
+    ((-3.0, 5.0, 0.0, 'map'), 'refused_goals', '(-3, 5) m is outside the map (x 0 .. 10 m, y 0 .. 10 m)'),
+    ((5.0, 10.5, 0.0, 'map'), 'refused_goals', 'outside the map'),
+]
+
+
+@pytest.mark.parametrize('goal, counter, words', GOAL_ROWS, ids=[str(r[0]) for r in GOAL_ROWS])
+def test_a_goal_it_cannot_take_is_refused_with_a_reason_and_the_node_goes_on(ros, goal, counter, words):
     rig = Rig(ros, costmap_timeout_s=3600.0)
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
     assert rig.spin_with_odom(lambda: rig.planner.planner.nav.has_map)
-    rig.goal(8.0, 8.0, frame='odom')
-    assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 1)
-    rig.goal(math.nan, 8.0)
-    assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 2)
-    assert rig.logs.said('warning', 'dropping /goal_pose: frame "odom"') and rig.planner.planner.nav.goal is None
-    rig.goal(8.0, 2.0)
+    rig.goal(8.0, 2.0)                                                      # a goal being followed ...
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 2.0)))
+    n_plans = len(rig.plans)
+    rig.goal(*goal[:2], frame=goal[3], z=goal[2])                           # ... then the bad one
+    assert rig.spin_with_odom(lambda: getattr(rig.status(), counter, 0) == 1 if rig.status() else False)
+    st = rig.status()
+    assert rig.logs.said('warning', words), rig.logs.lines
+    if counter == 'refused_goals':
+        assert words.split(' (x')[0] in st.goal_refused and st.level == Level.OK    # still following
+        assert not any('GoalOccupied' in t or 'cell' in t for lv, t in rig.logs.lines if lv != 'debug')
+    nav = rig.planner.planner.nav
+    assert tuple(nav.goal) == (8.0, 2.0) and nav.failure is None and len(rig.plans) == n_plans   # the old goal stays
+    rig.goal(2.0, 8.0)                                                      # a later good goal is taken
+    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((2.0, 8.0)))
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().goal_refused == 'none')
 
 
 def test_parameter_changes_are_validated_before_they_are_accepted(ros):

@@ -4,6 +4,10 @@ Safety: no ``/odom`` for ``odom_timeout_s`` or no ``/local_plan`` for ``plan_tim
 horizontal thrusters off (the vertical one keeps the hover feed-forward, or stops too with
 ``stale_stop_all``), with a diagnostic and a throttled warning.  An empty ``/local_plan`` means stop
 and hold depth.
+
+Speed: the planner's ``max_speed_mps`` arrives on ``/speed_limit`` (transient local); the regulator
+runs at the lesser of it and its own ``v_max_mps`` (the vehicle's top speed, V_max of eq. 8).  A
+limit that is not a finite positive speed is dropped with a warning.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ import time
 import numpy as np
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 
 from uv_common import cdr, config
 from uv_common import ros as rc
@@ -51,6 +55,7 @@ class RegulatorNode(rc.GuardedNode):
         super().__init__('regulator', **kwargs)
         rc.declare_parameters(self, PARAMS)
         self.supervisor: Supervisor[VehicleFeedback, np.ndarray] | None = None
+        self.speed_limit_mps = float('inf')    # the planner's, from /speed_limit
         self.load_parameters()
         warm_kernels()                         # compiled (or loaded) now, not at the first tick
         self.depth_target_m = self.p['depth_m']
@@ -61,6 +66,7 @@ class RegulatorNode(rc.GuardedNode):
         # /odom and /local_plan are read at each control tick (and watchdog check), not on each message.
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
         self.path_in = self.create_polled_input(Path, '/local_plan', rc.RELIABLE_1, raw=True, depth=1)
+        self.create_subscription(Float64, '/speed_limit', self.on_speed_limit, rc.LATCHED)
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
         self.watchdog = None
         self.start_watchdog()
@@ -79,12 +85,29 @@ class RegulatorNode(rc.GuardedNode):
         give the supervisor its timeouts (it keeps its inputs and state).
         """
         self.p = rc.parameter_values(self, PARAMS)
-        self.regulator = PositionPathRegulator(config.from_values(RegulatorConfig, self.p))
+        self.regulator = PositionPathRegulator(self.regulator_config())
         cfg = config.from_values(SupervisionConfig, self.p)
         if self.supervisor is None:
             self.supervisor = Supervisor(cfg)
         else:
             self.supervisor.cfg = cfg
+
+    def regulator_config(self) -> RegulatorConfig:
+        """The regulator's configuration: V_max the lesser of ``v_max_mps`` and the planner's limit."""
+        return config.from_values(RegulatorConfig, self.p,
+                                  v_max_mps=min(self.p['v_max_mps'], self.speed_limit_mps))
+
+    def on_speed_limit(self, msg: Float64) -> None:
+        """The planner's speed limit [m/s]: V_max from now on, if below ``v_max_mps``."""
+        if not (np.isfinite(msg.data) and msg.data > 0.0):
+            self.get_logger().warning(f'dropping /speed_limit: {msg.data!r} is not a positive speed [m/s]',
+                                      throttle_duration_sec=5.0)
+            return
+        self.speed_limit_mps = float(msg.data)
+        self.regulator.cfg = self.regulator_config()
+        if self.speed_limit_mps < self.p['v_max_mps']:
+            self.get_logger().info(f'speed limit {self.speed_limit_mps:g} m/s (the planner\'s; v_max_mps '
+                                   f'{self.p["v_max_mps"]:g} m/s)')
 
     def start_watchdog(self) -> None:
         """(Re)start the steady-clock watchdog under sim time: four looks per ``watchdog_timeout_s``, at

@@ -39,7 +39,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from uv_common.config import setting
-from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, search, trace
+from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, run_search, trace
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 IMPASSABLE = np.inf
@@ -175,7 +175,7 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     generation = ws.prepare(step_mult)
     pw = w + 2
     s, g = (start[0] + 1) * pw + start[1] + 1, (goal[0] + 1) * pw + goal[1] + 1
-    status, cost, expansions, ws.heap = search(
+    status, cost, expansions, ws.heap = run_search(
         ws.padded.ravel(), h + 2, pw, *ws.moves, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
         HEURISTICS[heuristic], 1.0, 1.0, allow_corner_cutting, max_expansions)
     if status == 1:

@@ -57,7 +57,7 @@ from uv_planning.astar import (
     plan_with_fallbacks,
     same_setting,
 )
-from uv_planning.astar_kernel import HEURISTICS, VOXEL_KINDS, search, trace, voxel_heuristic, voxel_moves
+from uv_planning.astar_kernel import HEURISTICS, VOXEL_KINDS, run_search, trace, voxel_heuristic, voxel_moves
 from uv_planning.grid import SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
 from uv_planning.voxel import VoxelSpec, _dda
 
@@ -187,7 +187,7 @@ def _search(ws: AStar3DWorkspace, start: tuple[int, int, int], goal: tuple[int, 
     def flat(v: tuple[int, int, int]) -> int:
         return ((v[0] + 1) * py + v[1] + 1) * px + v[2] + 1
     s, g = flat(start), flat(goal)
-    status, cost, expansions, ws.heap = search(
+    status, cost, expansions, ws.heap = run_search(
         ws.padded.ravel(), py, px, *ws.moves(vertical_weight), ws.g, ws.parent, ws.stamp, ws.next_generation(),
         ws.heap, s, g, kind + VOXEL_KINDS, float(vertical_weight), float(heuristic_scale), allow_corner_cutting,
         int(max_expansions))

@@ -269,3 +269,19 @@ def trace(parent: np.ndarray, goal: int) -> np.ndarray:
         out[i] = cur
         cur = parent[cur]
     return out
+
+
+def run_search(*args: object) -> tuple:
+    """:func:`search` (same arguments and result), where a Ctrl-C is a ``KeyboardInterrupt``.
+
+    A SIGINT that arrives while the compiled search runs is raised as numba returns, and CPython
+    wraps it: ``SystemError: CPUDispatcher(...) returned a result with an exception set``, caused
+    by the ``KeyboardInterrupt``.  That is a shutdown, not a planning fault: it is raised as the
+    ``KeyboardInterrupt`` it is, so the node exits as on any Ctrl-C (no error logged).
+    """
+    try:
+        return search(*args)
+    except SystemError as exc:
+        if isinstance(exc.__cause__, KeyboardInterrupt) or isinstance(exc.__context__, KeyboardInterrupt):
+            raise KeyboardInterrupt from None
+        raise

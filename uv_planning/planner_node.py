@@ -2,7 +2,9 @@
 
 Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/altitude`` (3d) —,
 ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient local, on change),
-``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and ``/diagnostics``
+``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop), ``/speed_limit`` (its
+``max_speed_mps``, transient local, at start and on change: the regulator moves no faster, so the
+speed the user sets here is the vehicle's) and ``/diagnostics``
 (:class:`uv_common.status.PlannerStatus`).  The behaviour is
 :class:`uv_planning.navigator.Navigator`'s, built from the parts of the mode, chosen once
 (``planner_setup.build_navigator``); this node turns messages and parameters into its calls and
@@ -45,6 +47,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
+from std_msgs.msg import Float64
 
 from uv_common import ros as rc
 from uv_common.messages import path_bytes
@@ -72,6 +75,8 @@ class PlannerNode(rc.GuardedNode):
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        self.speed_pub = self.create_publisher(Float64, '/speed_limit', rc.LATCHED)
+        self.speed_pub.publish(Float64(data=float(self.p['max_speed_mps'])))
         if self.p['mode'] == '3d':              # the map input of the parts chosen above
             self.create_subscription(PointCloud2, '/voxel_map', self.on_voxel_map, rc.LATCHED)
             self.create_subscription(Range, '/altitude', self.on_altitude, rc.SENSOR)
@@ -96,6 +101,7 @@ class PlannerNode(rc.GuardedNode):
         rate = self.p['control_rate_hz']
         self.p = rc.parameter_values(self, PARAMS)
         self.planner.configure(self.p)
+        self.speed_pub.publish(Float64(data=float(self.p['max_speed_mps'])))
         if self.p['control_rate_hz'] != rate:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
