@@ -61,8 +61,8 @@ class Rig:
         h.create_subscription(Path, '/plan', self.plans.append, 10)
         h.create_subscription(Path, '/local_plan', self.local.append, 10)
         h.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, RELIABLE_10)
-        assert ros.spin_until(lambda: all(p.get_subscription_count() for p in (self.cost_pub, self.odom_pub,
-                                                                               self.goal_pub))
+        inputs = (self.odom_pub, self.goal_pub) + ((self.cost_pub,) if params.get('mode') != '3d' else ())
+        assert ros.spin_until(lambda: all(p.get_subscription_count() for p in inputs)
                               and h.count_publishers('/local_plan') and h.count_publishers('/plan'), 5)
 
     def start_planner(self, **params):
@@ -310,3 +310,65 @@ def test_restarted_planner_gets_a_latched_goal_again(ros):
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)) and rig.moving())
+
+
+# The 3-D node's inputs it cannot take, one row a class: the topic, the message's fields, the counter
+# (the Planner's or the node's), the words of the warning.
+BAD_3D_ROWS = [
+    ('/altitude', dict(range=1000.0), 'dropped_altitudes', 'dropping /altitude: range 1000 m outside'),
+    ('/altitude', dict(range=math.nan), 'dropped_altitudes', 'no distance measured'),
+    ('/altitude', dict(range=-math.inf), 'dropped_altitudes', 'no distance measured'),
+    ('/altitude', dict(range=-1.0), 'dropped_altitudes', 'outside'),
+    ('/altitude', dict(range=0.0), 'dropped_altitudes', 'outside'),
+    ('/altitude', dict(range=0.05), 'dropped_altitudes', 'outside'),                 # below min_range
+    ('/altitude', dict(frame='somewhere'), 'dropped_altitudes', 'frame "somewhere"'),
+    ('/altitude', dict(max_range=math.nan), 'dropped_altitudes', 'limits'),
+    ('/voxel_map', dict(point=(math.nan, 1.0, -2.0)), 'dropped_costmaps', 'not finite'),
+    ('/voxel_map', dict(point=(math.inf, 1.0, -2.0)), 'dropped_costmaps', 'not finite'),
+]
+
+
+@pytest.mark.filterwarnings('error::RuntimeWarning')
+def test_3d_inputs_it_cannot_take_are_dropped_counted_and_warned_and_the_node_goes_on(ros):
+    from sensor_msgs.msg import PointCloud2, Range
+
+    from uv_common.ros import LATCHED, SENSOR
+    from uv_planning.conversions import xyz_cloud
+    rig = Rig(ros, mode='3d', min_depth_m=0.0, costmap_timeout_s=3600.0)
+    alt_pub = rig.h.create_publisher(Range, '/altitude', SENSOR)
+    vox_pub = rig.h.create_publisher(PointCloud2, '/voxel_map', LATCHED)
+    assert ros.spin_until(lambda: alt_pub.get_subscription_count() and vox_pub.get_subscription_count(), 5)
+    node = rig.planner
+
+    def count(name):
+        return node.planner.dropped_altitudes if name == 'dropped_altitudes' else node.dropped['costmap']
+
+    for topic, fields, counter, words in BAD_3D_ROWS:
+        before = count(counter)
+        if topic == '/altitude':
+            msg = Range()
+            msg.header.frame_id = fields.get('frame', 'base_link')
+            msg.min_range, msg.max_range = 0.1, fields.get('max_range', 50.0)
+            msg.range = fields.get('range', 5.0)
+            pub = alt_pub
+        else:
+            msg = xyz_cloud(np.array([fields['point'], (5.0, 5.0, -3.0)]), rig.now().to_msg(), 'map')
+            pub = vox_pub
+        last = [0.0]
+
+        def sent_and_counted(pub=pub, msg=msg, before=before, counter=counter, last=last):
+            if time.monotonic() - last[0] > 0.2:                           # best effort: send until taken
+                pub.publish(msg)
+                last[0] = time.monotonic()
+            return count(counter) > before
+        assert rig.spin_with_odom(sent_and_counted), (topic, fields)
+        assert rig.logs.said('warning', words), (topic, fields, rig.logs.lines[-3:])
+    assert node.planner.nav.planner.deepest_seabed_m == -math.inf and not node.planner.nav.has_map
+    assert node.callback_errors == 0
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().dropped_altitudes >= 8
+                              and rig.status().dropped_costmaps >= 2)
+    vox_pub.publish(xyz_cloud(np.array([(5.0, 5.0, -3.0)]), rig.now().to_msg(), 'map'))   # alive: a good map
+    rig.goal(8.0, 8.0, z=-2.0)
+    assert rig.spin_with_odom(lambda: rig.plans and len(rig.plans[-1].poses)
+                              and (rig.plans[-1].poses[-1].pose.position.x, rig.plans[-1].poses[-1].pose.position.y,
+                                   rig.plans[-1].poses[-1].pose.position.z) == pytest.approx((8.0, 8.0, -2.0)))
