@@ -372,3 +372,24 @@ def test_3d_inputs_it_cannot_take_are_dropped_counted_and_warned_and_the_node_go
     assert rig.spin_with_odom(lambda: rig.plans and len(rig.plans[-1].poses)
                               and (rig.plans[-1].poses[-1].pose.position.x, rig.plans[-1].poses[-1].pose.position.y,
                                    rig.plans[-1].poses[-1].pose.position.z) == pytest.approx((8.0, 8.0, -2.0)))
+
+
+def test_an_odom_flood_is_bounded_counted_and_warned_and_the_node_goes_on(ros):
+    from uv_planning.planner_node import ODOM_QUEUE
+    rig = Rig(ros, costmap_timeout_s=3600.0)
+    rig.following_a_goal()
+    msgs = [make_odom(1.0, 1.0, stamp=rig.stamp()) for _ in range(5 * ODOM_QUEUE)]
+    sent = [False]
+
+    def flooded():
+        if not sent[0]:                                     # between two control ticks (10 Hz)
+            for m in msgs:
+                rig.odom_pub.publish(m)
+            sent[0] = True
+        return rig.planner.dropped['odom_full'] >= 1
+    assert ros.spin_until(flooded, 5)
+    assert rig.logs.said('warning', f'its queue of {ODOM_QUEUE} was full')
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().odom_queue_full >= 1)
+    assert rig.planner.planner.poses.latest_s is not None and rig.planner.callback_errors == 0
+    rig.goal(2.0, 8.0)                                                      # alive: a new goal is planned to
+    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((2.0, 8.0)))
