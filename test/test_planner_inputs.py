@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from uv_common.odometry import OdomSample
+from uv_common.status import Level
 from uv_planning import astar_kernel
 from uv_planning.astar3d import AStar3DConfig, plan_on_costmap3d
 from uv_planning.planner import Planner, altitude_problem
@@ -139,6 +140,7 @@ def test_a_3d_goal_it_cannot_honour_is_refused_and_a_later_good_goal_is_taken(go
     out = planner.goal(*goal, 0.0)
     st = planner.status()
     assert planner.nav.goal is None and st.refused_goals == 1 and words in st.goal_refused
+    assert st.level == Level.WARN and words in st.message                 # waiting, with the reason
     assert out.plan is None and out.diagnostics
     assert any(e.level == 'warning' and words in e.text for e in out.events)
     out = planner.goal(15.0, 15.0, -6.0, 0.0)

@@ -121,10 +121,13 @@ class Pose:
 
 @dataclass(frozen=True)
 class LogEvent:
-    """A line for the node's log: ``level`` is ``debug``, ``info``, ``warning`` or ``error``."""
+    """A line for the node's log: ``level`` is ``debug``, ``info``, ``warning`` or ``error``;
+    ``throttled``: a warning about an input that may come in a flood (the node logs it at most every 5 s).
+    """
 
     level: str
     text: str
+    throttled: bool = False
 
 
 @dataclass
@@ -141,9 +144,9 @@ class NavOutput:
     events: list[LogEvent] = field(default_factory=list)
     diagnostics: bool = False
 
-    def log(self, level: str, text: str) -> None:
+    def log(self, level: str, text: str, throttled: bool = False) -> None:
         """Add a log event."""
-        self.events.append(LogEvent(level, text))
+        self.events.append(LogEvent(level, text, throttled))
 
 
 STOP = np.zeros((0, 2))
@@ -364,6 +367,8 @@ class Navigator:
             level, text = Level.OK, 'goal reached'
         elif state is NavState.RECOVERING:
             level, text = Level.WARN, 'no admissible rollout'
+        elif state is NavState.WAITING and self.goal_refused != 'none':
+            level, text = Level.WARN, f'goal refused: {self.goal_refused}'
         elif state is NavState.WAITING:
             level, text = Level.OK, 'waiting for a goal'
         else:
@@ -413,7 +418,7 @@ class Navigator:
             self.refused_goals += 1
             self.goal_refused = problem
             out.log('warning', f'goal refused: {problem}' + (' (the previous goal stays)' if self.goal is not None
-                                                             else ''))
+                                                             else ''), throttled=True)
             out.diagnostics = True
             return out
         if (self.goal is not None and not self.reached and (x, y) == tuple(self.goal)

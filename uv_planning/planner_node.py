@@ -195,7 +195,9 @@ class PlannerNode(rc.GuardedNode):
         """Log the navigator's events; publish its /plan, /local_plan and diagnostics if due."""
         log = self.get_logger()
         for e in out.events:                               # one call site per severity (rclpy)
-            if e.level == 'debug':
+            if e.throttled:                                # an input's line: at most one per 5 s
+                log.warning(e.text, throttle_duration_sec=5.0)
+            elif e.level == 'debug':
                 log.debug(e.text)
             elif e.level == 'info':
                 log.info(e.text)
