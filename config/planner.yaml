@@ -22,7 +22,7 @@ planner:
     costmap_timeout_s: 2.0              # without a /costmap this long: stop if the mapper was publishing, else (a static map) replan on the control timer [s] [0.1 .. 3600]
     odom_timeout_s: 1.0                 # without /odom this long: stop [s] [0.01 .. 3600]
     control_rate_hz: 10.0               # /local_plan rate [Hz] [0.1 .. 100]
-    max_speed_mps: 1.0                  # DWA speed limit [m/s] [0.01 .. 10]
+    max_speed_mps: 1.0                  # the vehicle's speed limit [m/s]: the dynamic window's, and sent to the regulator on /speed_limit [0.01 .. 10]
     max_yaw_rate_radps: 0.8             # DWA yaw-rate limit [rad/s] [0.01 .. 10]
     accel_mps2: 0.5                     # DWA surge acceleration [m/s²] [0.01 .. 10]
     yaw_accel_radps2: 2.0               # DWA yaw acceleration [rad/s²] [0.01 .. 100]

@@ -49,7 +49,8 @@ class DwaConfig:
     rate's).
     """
 
-    max_speed_mps: float = setting(1.0, 'DWA speed limit [m/s]', 0.01, 10.0)
+    max_speed_mps: float = setting(1.0, 'the vehicle\'s speed limit [m/s]: the dynamic window\'s, and sent to '
+                                   'the regulator on /speed_limit', 0.01, 10.0)
     min_speed_mps: float = 0.0
     max_yaw_rate_radps: float = setting(0.8, 'DWA yaw-rate limit [rad/s]', 0.01, 10.0)
     accel_mps2: float = setting(0.5, 'DWA surge acceleration [m/s²]', 0.01, 10.0)
