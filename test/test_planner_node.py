@@ -393,3 +393,15 @@ def test_an_odom_flood_is_bounded_counted_and_warned_and_the_node_goes_on(ros):
     assert rig.planner.planner.poses.latest_s is not None and rig.planner.callback_errors == 0
     rig.goal(2.0, 8.0)                                                      # alive: a new goal is planned to
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((2.0, 8.0)))
+
+
+@pytest.mark.parametrize('goal_x, goal_y', [(math.inf, 5.0), (5.0, -math.inf), (5.0, math.nan), (1e9, 5.0)])
+def test_a_start_up_goal_it_cannot_take_is_refused_with_a_warning(ros, goal_x, goal_y):
+    rig = Rig(ros, goal_x=goal_x, goal_y=goal_y, costmap_timeout_s=3600.0)
+    rig.odom()
+    rig.cost_pub.publish(rig.costmap())
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().refused_goals == 1)
+    # (its warning went to the node's own logger: the Rig's takes over after start-up)
+    assert 'not finite' in rig.status().goal_refused or 'outside the map' in rig.status().goal_refused
+    rig.goal(8.0, 8.0)                                                      # a good goal after it
+    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)))
