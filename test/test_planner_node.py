@@ -404,4 +404,5 @@ def test_a_start_up_goal_it_cannot_take_is_refused_with_a_warning(ros, goal_x, g
     # (its warning went to the node's own logger: the Rig's takes over after start-up)
     assert 'not finite' in rig.status().goal_refused or 'outside the map' in rig.status().goal_refused
     rig.goal(8.0, 8.0)                                                      # a good goal after it
-    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)))
+    assert rig.spin_with_odom(lambda: rig.plans and rig.plans[-1].poses
+                              and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)))
