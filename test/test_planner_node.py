@@ -61,8 +61,8 @@ class Rig:
         h.create_subscription(Path, '/plan', self.plans.append, 10)
         h.create_subscription(Path, '/local_plan', self.local.append, 10)
         h.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, RELIABLE_10)
-        assert ros.spin_until(lambda: all(p.get_subscription_count() for p in (self.cost_pub, self.odom_pub,
-                                                                               self.goal_pub))
+        inputs = (self.odom_pub, self.goal_pub) + ((self.cost_pub,) if params.get('mode') != '3d' else ())
+        assert ros.spin_until(lambda: all(p.get_subscription_count() for p in inputs)
                               and h.count_publishers('/local_plan') and h.count_publishers('/plan'), 5)
 
     def start_planner(self, **params):
@@ -95,11 +95,11 @@ class Rig:
         msg.info.resolution = spec_kw.get('resolution', msg.info.resolution)   # also NaN, 0, < 0
         return msg
 
-    def goal(self, x, y, frame='map'):
+    def goal(self, x, y, frame='map', z=0.0):
         from geometry_msgs.msg import PoseStamped
         g = PoseStamped()
         g.header.frame_id = frame
-        g.pose.position.x, g.pose.position.y = x, y
+        g.pose.position.x, g.pose.position.y, g.pose.position.z = x, y, z
         self.goal_pub.publish(g)
 
     def spin_with_odom(self, condition, timeout_s=5.0, costmaps=False):
@@ -173,7 +173,7 @@ def test_costmap_of_another_size_resolution_or_origin_is_planned_on(ros):
             cells = np.array([spec.world_to_cell(p.pose.position.x, p.pose.position.y) for p in rig.plans[-1].poses])
             assert spec.in_bounds(cells[:, 0], cells[:, 1]).all()
         else:
-            assert len(rig.plans[-1].poses) == 0 and rig.planner.planner.nav.failure == 'StartOccupied'
+            assert len(rig.plans[-1].poses) == 0 and rig.planner.planner.nav.failure == 'GoalRefused'  # off a 0×0 map
             assert rig.spin_with_odom(rig.stopped)
     assert rig.spin_with_odom(rig.moving)                                   # alive, and on its way again
 
@@ -234,18 +234,41 @@ def test_stale_odometry_stops_the_vehicle(ros):
     assert rig.spin_with_odom(rig.moving)                                   # odometry back: moving again
 
 
-def test_goal_in_another_frame_is_dropped_with_a_warning(ros):
+# One row a class of goal the planner cannot take (the 2-D map is 10 m × 10 m at the origin): how it
+# is counted, what the warning says; after each, a good goal is taken and planned to.
+GOAL_ROWS = [
+    # (x, y, z, frame), counter, words of the warning
+    ((8.0, 8.0, 0.0, 'odom'), 'dropped_goals', 'dropping /goal_pose: frame "odom"'),
+    ((math.nan, 8.0, 0.0, 'map'), 'refused_goals', 'not finite'),
+    ((8.0, math.inf, 0.0, 'map'), 'refused_goals', 'not finite'),
+    ((8.0, 8.0, math.nan, 'map'), 'refused_goals', 'not finite'),
+    ((1e9, 8.0, 0.0, 'map'), 'refused_goals', '(1e+09, 8) m is outside the map'),
+    ((-3.0, 5.0, 0.0, 'map'), 'refused_goals', '(-3, 5) m is outside the map (x 0 .. 10 m, y 0 .. 10 m)'),
+    ((5.0, 10.5, 0.0, 'map'), 'refused_goals', 'outside the map'),
+]
+
+
+@pytest.mark.parametrize('goal, counter, words', GOAL_ROWS, ids=[str(r[0]) for r in GOAL_ROWS])
+def test_a_goal_it_cannot_take_is_refused_with_a_reason_and_the_node_goes_on(ros, goal, counter, words):
     rig = Rig(ros, costmap_timeout_s=3600.0)
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
     assert rig.spin_with_odom(lambda: rig.planner.planner.nav.has_map)
-    rig.goal(8.0, 8.0, frame='odom')
-    assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 1)
-    rig.goal(math.nan, 8.0)
-    assert rig.spin_with_odom(lambda: rig.planner.dropped['goal'] == 2)
-    assert rig.logs.said('warning', 'dropping /goal_pose: frame "odom"') and rig.planner.planner.nav.goal is None
-    rig.goal(8.0, 2.0)
+    rig.goal(8.0, 2.0)                                                      # a goal being followed ...
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 2.0)))
+    n_plans = len(rig.plans)
+    rig.goal(*goal[:2], frame=goal[3], z=goal[2])                           # ... then the bad one
+    assert rig.spin_with_odom(lambda: getattr(rig.status(), counter, 0) == 1 if rig.status() else False)
+    st = rig.status()
+    assert rig.logs.said('warning', words), rig.logs.lines
+    if counter == 'refused_goals':
+        assert words.split(' (x')[0] in st.goal_refused and st.level == Level.OK    # still following
+        assert not any('GoalOccupied' in t or 'cell' in t for lv, t in rig.logs.lines if lv != 'debug')
+    nav = rig.planner.planner.nav
+    assert tuple(nav.goal) == (8.0, 2.0) and nav.failure is None and len(rig.plans) == n_plans   # the old goal stays
+    rig.goal(2.0, 8.0)                                                      # a later good goal is taken
+    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((2.0, 8.0)))
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().goal_refused == 'none')
 
 
 def test_parameter_changes_are_validated_before_they_are_accepted(ros):
@@ -287,3 +310,99 @@ def test_restarted_planner_gets_a_latched_goal_again(ros):
     rig.odom()
     rig.cost_pub.publish(rig.costmap())
     assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)) and rig.moving())
+
+
+# The 3-D node's inputs it cannot take, one row a class: the topic, the message's fields, the counter
+# (the Planner's or the node's), the words of the warning.
+BAD_3D_ROWS = [
+    ('/altitude', dict(range=1000.0), 'dropped_altitudes', 'dropping /altitude: range 1000 m outside'),
+    ('/altitude', dict(range=math.nan), 'dropped_altitudes', 'no distance measured'),
+    ('/altitude', dict(range=-math.inf), 'dropped_altitudes', 'no distance measured'),
+    ('/altitude', dict(range=-1.0), 'dropped_altitudes', 'outside'),
+    ('/altitude', dict(range=0.0), 'dropped_altitudes', 'outside'),
+    ('/altitude', dict(range=0.05), 'dropped_altitudes', 'outside'),                 # below min_range
+    ('/altitude', dict(frame='somewhere'), 'dropped_altitudes', 'frame "somewhere"'),
+    ('/altitude', dict(max_range=math.nan), 'dropped_altitudes', 'limits'),
+    ('/voxel_map', dict(point=(math.nan, 1.0, -2.0)), 'dropped_costmaps', 'not finite'),
+    ('/voxel_map', dict(point=(math.inf, 1.0, -2.0)), 'dropped_costmaps', 'not finite'),
+]
+
+
+@pytest.mark.filterwarnings('error::RuntimeWarning')
+def test_3d_inputs_it_cannot_take_are_dropped_counted_and_warned_and_the_node_goes_on(ros):
+    from sensor_msgs.msg import PointCloud2, Range
+
+    from uv_common.ros import LATCHED, SENSOR
+    from uv_planning.conversions import xyz_cloud
+    rig = Rig(ros, mode='3d', min_depth_m=0.0, costmap_timeout_s=3600.0)
+    alt_pub = rig.h.create_publisher(Range, '/altitude', SENSOR)
+    vox_pub = rig.h.create_publisher(PointCloud2, '/voxel_map', LATCHED)
+    assert ros.spin_until(lambda: alt_pub.get_subscription_count() and vox_pub.get_subscription_count(), 5)
+    node = rig.planner
+
+    def count(name):
+        return node.planner.dropped_altitudes if name == 'dropped_altitudes' else node.dropped['costmap']
+
+    for topic, fields, counter, words in BAD_3D_ROWS:
+        before = count(counter)
+        if topic == '/altitude':
+            msg = Range()
+            msg.header.frame_id = fields.get('frame', 'base_link')
+            msg.min_range, msg.max_range = 0.1, fields.get('max_range', 50.0)
+            msg.range = fields.get('range', 5.0)
+            pub = alt_pub
+        else:
+            msg = xyz_cloud(np.array([fields['point'], (5.0, 5.0, -3.0)]), rig.now().to_msg(), 'map')
+            pub = vox_pub
+        last = [0.0]
+
+        def sent_and_counted(pub=pub, msg=msg, before=before, counter=counter, last=last):
+            if time.monotonic() - last[0] > 0.2:                           # best effort: send until taken
+                pub.publish(msg)
+                last[0] = time.monotonic()
+            return count(counter) > before
+        assert rig.spin_with_odom(sent_and_counted), (topic, fields)
+        assert rig.logs.said('warning', words), (topic, fields, rig.logs.lines[-3:])
+    assert node.planner.nav.planner.deepest_seabed_m == -math.inf and not node.planner.nav.has_map
+    assert node.callback_errors == 0
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().dropped_altitudes >= 8
+                              and rig.status().dropped_costmaps >= 2)
+    vox_pub.publish(xyz_cloud(np.array([(5.0, 5.0, -3.0)]), rig.now().to_msg(), 'map'))   # alive: a good map
+    rig.goal(8.0, 8.0, z=-2.0)
+    assert rig.spin_with_odom(lambda: rig.plans and len(rig.plans[-1].poses)
+                              and (rig.plans[-1].poses[-1].pose.position.x, rig.plans[-1].poses[-1].pose.position.y,
+                                   rig.plans[-1].poses[-1].pose.position.z) == pytest.approx((8.0, 8.0, -2.0)))
+
+
+def test_an_odom_flood_is_bounded_counted_and_warned_and_the_node_goes_on(ros):
+    from uv_planning.planner_node import ODOM_QUEUE
+    rig = Rig(ros, costmap_timeout_s=3600.0)
+    rig.following_a_goal()
+    msgs = [make_odom(1.0, 1.0, stamp=rig.stamp()) for _ in range(5 * ODOM_QUEUE)]
+    sent = [False]
+
+    def flooded():
+        if not sent[0]:                                     # between two control ticks (10 Hz)
+            for m in msgs:
+                rig.odom_pub.publish(m)
+            sent[0] = True
+        return rig.planner.dropped['odom_full'] >= 1
+    assert ros.spin_until(flooded, 5)
+    assert rig.logs.said('warning', f'its queue of {ODOM_QUEUE} was full')
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().odom_queue_full >= 1)
+    assert rig.planner.planner.poses.latest_s is not None and rig.planner.callback_errors == 0
+    rig.goal(2.0, 8.0)                                                      # alive: a new goal is planned to
+    assert rig.spin_with_odom(lambda: rig.plans and end_of(rig.plans[-1]) == pytest.approx((2.0, 8.0)))
+
+
+@pytest.mark.parametrize('goal_x, goal_y', [(math.inf, 5.0), (5.0, -math.inf), (5.0, math.nan), (1e9, 5.0)])
+def test_a_start_up_goal_it_cannot_take_is_refused_with_a_warning(ros, goal_x, goal_y):
+    rig = Rig(ros, goal_x=goal_x, goal_y=goal_y, costmap_timeout_s=3600.0)
+    rig.odom()
+    rig.cost_pub.publish(rig.costmap())
+    assert rig.spin_with_odom(lambda: rig.status() is not None and rig.status().refused_goals == 1)
+    # (its warning went to the node's own logger: the Rig's takes over after start-up)
+    assert 'not finite' in rig.status().goal_refused or 'outside the map' in rig.status().goal_refused
+    rig.goal(8.0, 8.0)                                                      # a good goal after it
+    assert rig.spin_with_odom(lambda: rig.plans and rig.plans[-1].poses
+                              and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)))

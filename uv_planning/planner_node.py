@@ -2,7 +2,9 @@
 
 Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/altitude`` (3d) —,
 ``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient local, on change),
-``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop) and ``/diagnostics``
+``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop), ``/speed_limit`` (its
+``max_speed_mps``, transient local, at start and on change: the regulator moves no faster, so the
+speed the user sets here is the vehicle's) and ``/diagnostics``
 (:class:`uv_common.status.PlannerStatus`).  The behaviour is
 :class:`uv_planning.navigator.Navigator`'s, built from the parts of the mode, chosen once
 (``planner_setup.build_navigator``); this node turns messages and parameters into its calls and
@@ -18,8 +20,13 @@ Without a costmap for ``costmap_timeout_s``: a static map (published once) is re
 control timer; a mapper that was publishing and stopped makes the vehicle stop (``navigator``).
 
 Malformed input is dropped with a throttled warning and counted in ``/diagnostics``: a costmap of
-zero, negative or NaN resolution, NaN origin, rotated, or not in ``map``; a goal not in ``map`` or not
-finite.  A costmap of another size, resolution or origin is planned on anew.  Parameter changes are
+zero, negative or NaN resolution, NaN origin, rotated, or not in ``map``; a ``/voxel_map`` not in
+``map`` or with a point not finite; a goal not in ``map``; an ``/altitude`` that breaks REP-117 or
+is not in ``altimeter_frame`` (``dropped_altitudes``).  A goal the system cannot honour (not finite,
+off the map, beyond the depth limits) is refused (``navigator``: ``goal_refused``, ``refused_goals``).
+``/odom`` is read from a bounded queue (:data:`ODOM_QUEUE`, oldest lost first): a look that finds it
+full is counted (``odom_queue_full``) with a throttled warning.  A costmap of another size,
+resolution or origin is planned on anew.  Parameter changes are
 validated before they are accepted (an unknown heuristic is refused with the reason); ``goal_x``,
 ``goal_y`` are read-only (start-up only).
 
@@ -40,6 +47,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
+from std_msgs.msg import Float64
 
 from uv_common import ros as rc
 from uv_common.messages import path_bytes
@@ -51,6 +59,8 @@ from uv_planning.navigator import NavOutput
 from uv_planning.planner import Planner
 from uv_planning.planner_setup import PARAMS, check_parameters
 
+ODOM_QUEUE = 200          # /odom messages kept between two looks (4 s of 50 Hz odometry)
+
 
 class PlannerNode(rc.GuardedNode):
     """Messages and parameters in, :class:`Navigator` calls, messages out."""
@@ -61,24 +71,26 @@ class PlannerNode(rc.GuardedNode):
         self.p = rc.parameter_values(self, PARAMS)
         warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
         self.planner = Planner(self.p)
-        self.dropped = {'costmap': 0, 'goal': 0}
+        self.dropped = {'costmap': 0, 'goal': 0, 'odom_full': 0}
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        self.speed_pub = self.create_publisher(Float64, '/speed_limit', rc.LATCHED)
+        self.speed_pub.publish(Float64(data=float(self.p['max_speed_mps'])))
         if self.p['mode'] == '3d':              # the map input of the parts chosen above
             self.create_subscription(PointCloud2, '/voxel_map', self.on_voxel_map, rc.LATCHED)
             self.create_subscription(Range, '/altitude', self.on_altitude, rc.SENSOR)
         else:
             self.create_subscription(OccupancyGrid, '/costmap', self.on_costmap, rc.LATCHED, raw=True)
         # /odom is read when the planner computes (control tick, new map, goal), not on each message.
-        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True)
+        self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True, depth=ODOM_QUEUE)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.RELIABLE_1)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.LATCHED,   # volatile publishers expected
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
-        if math.isfinite(self.p['goal_x']) and math.isfinite(self.p['goal_y']):
+        if not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y'])):   # NaN, NaN: no goal yet
             self.publish(self.planner.nav.set_goal(self.p['goal_x'], self.p['goal_y']))
         self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
                                f'{self.p["passing_distance_m"]:g} m, replanning at '
@@ -89,6 +101,7 @@ class PlannerNode(rc.GuardedNode):
         rate = self.p['control_rate_hz']
         self.p = rc.parameter_values(self, PARAMS)
         self.planner.configure(self.p)
+        self.speed_pub.publish(Float64(data=float(self.p['max_speed_mps'])))
         if self.p['control_rate_hz'] != rate:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
@@ -100,25 +113,32 @@ class PlannerNode(rc.GuardedNode):
     # ---- inputs -----------------------------------------------------------------------------
 
     def take_odom(self) -> None:
-        """The /odom messages that arrived since the last look, in order."""
-        for msg in self.odom_in.take_all(self.polled_until_ns()):
+        """The /odom messages that arrived since the last look, in order (a full queue: counted)."""
+        msgs = self.odom_in.take_all(self.polled_until_ns())
+        if len(msgs) >= ODOM_QUEUE:
+            self.dropped['odom_full'] += 1
+            self.get_logger().warning(f'/odom faster than the planner reads it: its queue of {ODOM_QUEUE} '
+                                      'was full, older messages lost', throttle_duration_sec=5.0)
+        for msg in msgs:
             self.on_odom(msg)
 
     def on_goal(self, msg: PoseStamped) -> None:
-        """``/goal_pose`` in frame map."""
+        """``/goal_pose`` in frame map (the navigator refuses one it cannot honour)."""
         self.take_odom()
         p = msg.pose.position
-        if msg.header.frame_id != 'map' or not rc.all_finite(p.x, p.y):
+        if msg.header.frame_id != 'map':
             self.dropped['goal'] += 1
-            self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want '
-                                      f'"map") or non-finite position', throttle_duration_sec=5.0)
+            self.get_logger().warning(f'dropping /goal_pose: frame "{msg.header.frame_id}" (want "map")',
+                                      throttle_duration_sec=5.0)
             return
         self.publish(self.planner.goal(p.x, p.y, p.z, stamp_to_sec(msg.header.stamp)))
 
     def on_altitude(self, msg: Range) -> None:
-        """The altimeter's distance to the seabed below, which bounds how deep paths go."""
+        """The altimeter's distance to the seabed below, which bounds how deep paths go (checked)."""
         self.take_odom()
-        self.planner.altitude(float(msg.range))
+        problem = self.planner.altitude(msg.range, msg.min_range, msg.max_range, msg.header.frame_id)
+        if problem is not None:
+            self.get_logger().warning(f'dropping /altitude: {problem}', throttle_duration_sec=5.0)
 
     def on_odom(self, msg: Odometry | bytes) -> None:
         """Vehicle pose and body velocity; maps waiting for this pose are planned on."""
@@ -150,6 +170,9 @@ class PlannerNode(rc.GuardedNode):
             if msg.header.frame_id != 'map':
                 raise ValueError(f'frame "{msg.header.frame_id}" (want "map")')
             centres = cloud_xyz(msg)
+            bad = int(np.count_nonzero(~np.isfinite(centres).all(axis=1)))
+            if bad:
+                raise ValueError(f'{bad} of {len(centres)} points not finite')
         except ValueError as exc:
             self.dropped['costmap'] += 1
             self.get_logger().warning(f'dropping /voxel_map: {exc}', throttle_duration_sec=5.0)
@@ -172,7 +195,9 @@ class PlannerNode(rc.GuardedNode):
         """Log the navigator's events; publish its /plan, /local_plan and diagnostics if due."""
         log = self.get_logger()
         for e in out.events:                               # one call site per severity (rclpy)
-            if e.level == 'debug':
+            if e.throttled:                                # an input's line: at most one per 5 s
+                log.warning(e.text, throttle_duration_sec=5.0)
+            elif e.level == 'debug':
                 log.debug(e.text)
             elif e.level == 'info':
                 log.info(e.text)
@@ -198,7 +223,8 @@ class PlannerNode(rc.GuardedNode):
     def publish_diagnostics(self) -> None:
         """The navigator's state and statistics, and the inputs dropped."""
         st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
-                     dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors)
+                     dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors,
+                     odom_queue_full=self.dropped['odom_full'])
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 
 
