@@ -365,13 +365,22 @@ class GuardedNode(Node):
         def guarded(*args: Any) -> Any:
             try:
                 return callback(*args)
+            except SystemError as exc:
+                # a Ctrl-C inside a compiled (numba) call comes back wrapped: a shutdown, not a fault
+                if isinstance(exc.__cause__, KeyboardInterrupt) or isinstance(exc.__context__, KeyboardInterrupt):
+                    raise KeyboardInterrupt from None
+                self._count_error(name)
+                return None
             except Exception:  # noqa: BLE001 - the point: log, count, go on
-                self.callback_errors += 1
-                self.get_logger().error(
-                    f'{name} raised (error {self.callback_errors}); the node keeps running:\n'
-                    f'{traceback.format_exc()}', throttle_duration_sec=5.0)
+                self._count_error(name)
                 return None
         return guarded
+
+    def _count_error(self, name: str) -> None:
+        """Count and log (throttled, with the traceback) a callback that raised."""
+        self.callback_errors += 1
+        self.get_logger().error(f'{name} raised (error {self.callback_errors}); the node keeps running:\n'
+                                f'{traceback.format_exc()}', throttle_duration_sec=5.0)
 
     def create_subscription(self, msg_type: Any, topic: str, callback: Callable[..., Any],
                             qos_profile: Any, **kwargs: Any) -> Any:
