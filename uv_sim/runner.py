@@ -9,8 +9,11 @@ reported the goal unreachable for ``unreachable_s`` of simulated time.
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +110,7 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
 
 
 def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float,
-           quiet: bool) -> ScenarioResult:
+           quiet: bool, faults: FaultPlan | None = None) -> ScenarioResult:
     """Spin until the monitor says the run is over (or the wall-clock limit).
 
     While the goal is not acknowledged, the monitor is asked after every callback (whether the
@@ -122,18 +125,20 @@ def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: fl
     thresholds = gc.get_threshold()
     gc.set_threshold(50_000, 20, 100)     # the loop makes many short-lived objects, few cycles
     try:
-        return _spin(executor, monitor, timeout_s, wall_timeout_s, quiet, Future)
+        return _spin(executor, monitor, timeout_s, wall_timeout_s, quiet, Future, faults)
     finally:
         gc.set_threshold(*thresholds)
         gc.unfreeze()
 
 
 def _spin(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float, quiet: bool,
-          future_type: Any) -> ScenarioResult:
-    """The loop of :func:`_watch`."""
+          future_type: Any, faults: FaultPlan | None = None) -> ScenarioResult:
+    """The loop of :func:`_watch` (with faults to do, it looks every 50 ms of wall time)."""
     wall0 = last = time.monotonic()
     while True:
-        if monitor.polling():
+        if faults is not None:
+            faults.tick(monitor.t, monitor.speed)
+        if monitor.polling() or faults is not None:
             executor.spin_once(timeout_sec=0.05)
             reason = monitor.end_reason(timeout_s)
         else:
@@ -174,12 +179,60 @@ def warm_compiled_kernels(scene_file: str | Path) -> None:
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+FAULT_ACTIONS = ('kill', 'stop', 'cont', 'restart')
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A fault done to a node's process at sim time ``at_s`` [s]: ``kill`` (SIGKILL), ``stop``
+    (SIGSTOP), ``cont`` (SIGCONT) or ``restart`` (start it again with its command).
+    """
+
+    at_s: float
+    node: str
+    action: str
+
+    def __post_init__(self) -> None:
+        if self.action not in FAULT_ACTIONS or self.node not in NODE_NAMES:
+            raise ValueError(f'fault {self.action!r} on {self.node!r}: want one of {FAULT_ACTIONS} on one of '
+                             f'{NODE_NAMES}')
+
+
+class FaultPlan:
+    """Does the faults to the node processes as sim time passes them, and keeps the vehicle's
+    (sim time [s], speed [m/s]) at every look, so a test can see what the vehicle did meanwhile.
+    """
+
+    def __init__(self, faults: Sequence[Fault], start: Callable[[str], Any], procs: dict[str, Any]) -> None:
+        self.todo = sorted(faults, key=lambda f: f.at_s)
+        self.start, self.procs = start, procs
+        self.trace: list[tuple[float, float]] = []
+        self.done: list[tuple[float, Fault]] = []
+
+    def tick(self, t_s: float, speed_mps: float) -> None:
+        """At each look of the watch loop: the faults now due."""
+        self.trace.append((t_s, speed_mps))
+        while self.todo and self.todo[0].at_s <= t_s:
+            f = self.todo.pop(0)
+            proc = self.procs[f.node]
+            if f.action == 'restart':
+                if proc.poll() is None:
+                    proc.kill()
+                proc.wait()
+                self.procs[f.node] = self.start(f.node)
+            elif proc.poll() is None:
+                proc.send_signal({'kill': signal.SIGKILL, 'stop': signal.SIGSTOP, 'cont': signal.SIGCONT}[f.action])
+            self.done.append((t_s, f))
+
+
 def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
                      params_dir: str | Path | None = None, timeout_s: float = 240.0,
                      wall_timeout_s: float = 600.0, quiet: bool = True,
-                     log_dir: str | Path | None = None, bag_dir: str | Path | None = None) -> ScenarioResult:
+                     log_dir: str | Path | None = None, bag_dir: str | Path | None = None,
+                     faults: Sequence[Fault] = (), fault_plan: list[FaultPlan] | None = None) -> ScenarioResult:
     """The deployment shape: each node its own OS process, as ``ros2 run uv_navigation <node>
-    --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.
+    --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.  ``faults``
+    are done to the processes on the way (the :class:`FaultPlan` is appended to ``fault_plan``).
     """
     import shutil
     import subprocess
@@ -221,13 +274,25 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
             # Time starts once the mapper and the recorder listen, so the bag holds every input.
             commands = [(name, cmd + ['-p', 'wait_for_subscribers:=2'] if name == 'vehicle_sim' else cmd)
                         for name, cmd in commands]
-        for name, cmd in commands:
-            out = open(logs / f'{name}.log', 'w') if logs else subprocess.DEVNULL  # noqa: SIM115
-            procs.append(subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT))
+        by_name = dict(commands)
+
+        def start(name: str) -> subprocess.Popen:
+            out = open(logs / f'{name}.log', 'a') if logs else subprocess.DEVNULL  # noqa: SIM115
+            proc = subprocess.Popen(by_name[name], stdout=out, stderr=subprocess.STDOUT)
+            procs.append(proc)
+            return proc
+
+        running = {name: start(name) for name, _ in commands}
+        plan = FaultPlan(faults, start, running) if faults else None
+        if plan is not None and fault_plan is not None:
+            fault_plan.append(plan)
         listeners = ('planner', 'bag_record') if bag_dir is not None else ('planner',)
         monitor = Monitor(node, scene, goal_listeners=listeners)
-        return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
+        return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet, plan)
     finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGCONT)     # a stopped process cannot take the Ctrl-C
         stop_processes(procs)
         executor.shutdown()
         node.destroy_node()
@@ -236,7 +301,6 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
 
 def stop_processes(procs: list[Any]) -> None:
     """Ctrl-C to every process still running, then up to 10 s each to exit before it is killed."""
-    import signal
     import subprocess
     for p in procs:
         if p.poll() is None:
