@@ -8,11 +8,16 @@ latched.
 A recording survives being killed (SIGKILL, power loss): :meth:`BagWriter.flush`, called about once
 a second, closes the pending MCAP chunk and hands it to the disk, or commits the sqlite3
 transaction; ``bag_reindex`` (:mod:`uv_sim.bag_reindex`) then rebuilds the bag from what is on disk.
+A storage that fails while recording (a full disk, a file-size limit, a folder made read-only)
+ends the recording with one :class:`BagWriteError` naming the path, the reason and what was kept.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import shutil
+import sqlite3
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -36,6 +41,34 @@ def typestore():
 
 class BagError(Exception):
     """A bag cannot be written or read."""
+
+
+class BagWriteError(BagError):
+    """The storage failed while recording; the message says what was kept and how to read it."""
+
+
+def _reason(exc: BaseException) -> str:
+    """Why a write failed, in words: the OS's text and errno name, or sqlite's message."""
+    if isinstance(exc, OSError) and exc.errno is not None:
+        return f'{exc.strerror or exc} ({errno.errorcode.get(exc.errno, exc.errno)})'
+    name = getattr(exc, 'sqlite_errorname', '')      # sqlite3.Error, Python 3.11 on
+    return f'{exc or type(exc).__name__}' + (f' ({name})' if name else '')
+
+
+def _folder_state(path: Path) -> str:
+    """What is wrong with the bag folder as the OS sees it now ('' when nothing shows)."""
+    try:
+        if not os.access(path, os.W_OK):
+            return 'the folder is not writable'
+        if os.statvfs(path).f_bavail == 0:
+            return 'its disk is full'
+    except OSError as exc:
+        return f'the folder is gone ({exc.strerror})'
+    return ''
+
+
+#: What a failing storage raises: the OS (ENOSPC, EFBIG, EROFS, EACCES, EIO), sqlite (full, read-only).
+STORAGE_ERRORS = (OSError, sqlite3.Error)
 
 
 @dataclass(frozen=True)
@@ -81,33 +114,54 @@ class BagWriter:
                 raise BagError(f'{path} exists already (set overwrite to replace it)')
             if not (path / 'metadata.yaml').is_file() and not _storage_files(path):
                 raise BagError(f'{path} exists and is not a bag: not replacing it')
-            shutil.rmtree(path)
         self.path = path
         self.storage = storage
         self.flush_period_s = flush_period_s
         try:
-            self._writer = Writer(path, version=9, storage_plugin=STORAGES[storage])
+            if path.exists():
+                shutil.rmtree(path)
+            self._writer: Writer | None = Writer(path, version=9, storage_plugin=STORAGES[storage])
             self._writer.open()
-        except OSError as exc:
-            raise BagError(f'{path}: cannot create the bag: {exc.strerror or exc}') from exc
+        except STORAGE_ERRORS as exc:
+            raise BagError(f'{path}: cannot create the bag: {_reason(exc)}') from exc
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         self._last_flush = time.monotonic()
         self._unflushed = 0
+        #: Messages known to be on disk (at the last flush) [count].
+        self.on_disk = 0
+        #: Why writing stopped ('' while it works): the one line of :class:`BagWriteError`.
+        self.failed = ''
         #: Why :meth:`flush` cannot put data on disk with this rosbags ('' when it can).
         self.flush_problem = bag_flush.problem(self._writer, storage) or ''
 
     def add_topic(self, topic: str, msgtype: str, qos: TopicQos) -> None:
-        """Register a topic (``pkg/msg/Type``) with the QoS it is offered with."""
+        """Register a topic (``pkg/msg/Type``) with the QoS it is offered with.
+
+        Raises:
+            BagWriteError: the storage failed, or had failed before.
+        """
         if topic in self._connections:
             return
-        self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=typestore(), offered_qos_profiles=[qos.to_rosbags()])
+        writer = self._live()
+        try:
+            self._connections[topic] = writer.add_connection(
+                topic, msgtype, typestore=typestore(), offered_qos_profiles=[qos.to_rosbags()])
+        except STORAGE_ERRORS as exc:
+            raise self._failure(exc) from None
         self.counts[topic] = 0
 
     def write(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        """Append one serialized (CDR) message received at ``stamp_ns``."""
-        self._writer.write(self._connections[topic], stamp_ns, data)
+        """Append one serialized (CDR) message received at ``stamp_ns``.
+
+        Raises:
+            BagWriteError: the storage failed (the writer is then closed as far as it can be).
+        """
+        writer = self._live()
+        try:
+            writer.write(self._connections[topic], stamp_ns, data)
+        except STORAGE_ERRORS as exc:
+            raise self._failure(exc) from None
         self.counts[topic] += 1
         self._unflushed += 1
         if self.flush_period_s > 0 and time.monotonic() - self._last_flush >= self.flush_period_s:
@@ -118,18 +172,62 @@ class BagWriter:
         index) and sync the file, or commit the sqlite3 transaction (:mod:`uv_sim.bag_flush`, the
         one user of rosbags' private storage objects).  Does nothing where :attr:`flush_problem`
         says why it cannot.
+
+        Raises:
+            BagWriteError: the storage failed.
         """
         self._last_flush = time.monotonic()
         if self._writer is None or not self._unflushed or self.flush_problem:
             return
-        bag_flush.flush(self._writer, self.storage)
+        try:
+            bag_flush.flush(self._writer, self.storage)
+        except STORAGE_ERRORS as exc:
+            raise self._failure(exc) from None
         self._unflushed = 0
+        self.on_disk = sum(self.counts.values())
 
     def close(self) -> None:
-        """Finish the bag (metadata.yaml included); safe to call twice."""
+        """Finish the bag (metadata.yaml included); safe to call twice.
+
+        Raises:
+            BagWriteError: the storage or metadata.yaml could not be written.
+        """
         if self._writer is not None:
-            self._writer.close()
+            try:
+                self._writer.close()
+            except STORAGE_ERRORS as exc:
+                raise self._failure(exc) from None
             self._writer = None
+            self.on_disk = sum(self.counts.values())
+
+    def _live(self) -> Writer:
+        """The open rosbags writer; raises BagWriteError once it failed or was closed."""
+        if self._writer is None:
+            raise BagWriteError(self.failed or f'{self.path}: the bag is closed')
+        return self._writer
+
+    def _failure(self, exc: BaseException) -> BagWriteError:
+        """Close what can be closed after ``exc`` and say, in :attr:`failed`, what was kept."""
+        writer, self._writer = self._writer, None
+        storage_complete = writer is not None and writer.storage is None   # only metadata.yaml failed
+        if writer is not None and writer.storage is not None:
+            try:
+                writer.abort()                       # the file descriptor or connection, no more
+            except STORAGE_ERRORS:
+                pass                                 # the same failure again: nothing more to keep
+        where = getattr(exc, 'filename', None) or self.path
+        if storage_complete:
+            kept = (f'all {sum(self.counts.values())} messages are in the storage file, but '
+                    f'metadata.yaml is missing')
+        elif self.flush_problem or not self.on_disk:
+            kept = 'what rosbags had put on disk is kept (perhaps nothing)'
+        else:
+            kept = (f'the first {self.on_disk} of {sum(self.counts.values())} messages (up to the '
+                    f'last flush) are kept on disk')
+        why = '; '.join(x for x in (_reason(exc), _folder_state(self.path)) if x)
+        self.failed = (f'{where}: recording stopped: {why}; {kept}: run bag_reindex {self.path} '
+                       f'(once it is writable again) to read them')
+        return BagWriteError(self.failed)
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,9 @@
 With ``clock`` it publishes ``/clock`` from bag time, as ``ros2 bag play --clock`` does; each topic
 is published with the QoS recorded in the bag (latched topics replay latched).  A topic whose
 message type this machine lacks is skipped with one warning naming the type, as ``ros2 bag play``
-does.  The executable exits when the bag has been played (0), and with one line and exit code 2
-when the bag is missing, is not a bag, or turns out damaged while playing.
+does; when no topic to play has a type installed here, there is nothing to play: one line, exit 2.
+The executable exits when the bag has been played (0), and with one line and exit code 2 when the
+bag is missing, is not a bag, or turns out damaged while playing.
 """
 
 from __future__ import annotations
@@ -48,24 +49,30 @@ class BagPlayNode(Node):
         in_bag = read_topics(p['bag'])
         self.topics = {t: v for t, v in in_bag.items() if not wanted or t in wanted}
         self.skipped: dict[str, str] = {}            # topic -> message type this machine lacks
-        self.pubs = {}
-        for topic, (msgtype, q) in list(self.topics.items()):
+        classes = {}
+        for topic, (msgtype, _) in self.topics.items():
             try:
-                cls = message_class(msgtype)
+                classes[topic] = message_class(msgtype)
             except (ImportError, AttributeError, ValueError):
                 self.skipped[topic] = msgtype
-                del self.topics[topic]
-                self.get_logger().warning(f'skipping {topic}: message type {msgtype} is not '
-                                          'installed on this machine')
-                continue
+        if self.skipped and len(self.skipped) == len(self.topics):
+            raise BagError(f'{p["bag"]}: nothing to play: no message type of '
+                           f'{"the chosen topics" if wanted else "its topics"} is installed on this '
+                           f'machine ({", ".join(f"{t} [{m}]" for t, m in sorted(self.skipped.items()))})')
+        if wanted and not self.topics:
+            raise BagError(f'{p["bag"]}: none of the topics {wanted} is in the bag '
+                           f'(it has {sorted(in_bag)})')
+        self.pubs = {}
+        for topic, msgtype in self.skipped.items():
+            del self.topics[topic]
+            self.get_logger().warning(f'skipping {topic}: message type {msgtype} is not '
+                                      'installed on this machine')
+        for topic, (_, q) in self.topics.items():
             qos = QoSProfile(depth=q.depth,
                              reliability=ReliabilityPolicy.RELIABLE if q.reliable else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if q.transient_local
                              else DurabilityPolicy.VOLATILE)
-            self.pubs[topic] = self.create_publisher(cls, topic, qos)
-        if wanted and not self.topics and not self.skipped:
-            raise BagError(f'{p["bag"]}: none of the topics {wanted} is in the bag '
-                           f'(it has {sorted(in_bag)})')
+            self.pubs[topic] = self.create_publisher(classes[topic], topic, qos)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10) if p['clock'] else None
         self.done = False
         self.error: str | None = None               # why playing stopped early (damaged bag)

@@ -5,6 +5,9 @@ topics are discovered as they appear; each topic's offered QoS goes into the bag
 SIGINT or SIGTERM closes the bag cleanly, after writing what had already been delivered.
 Every ``flush_period_s`` (steady clock) what was recorded is put on disk, so a recorder killed
 outright (SIGKILL, power loss) loses at most that much: ``bag_reindex <output>`` rebuilds the bag.
+A storage that fails while recording (full disk, file-size limit, folder made read-only) stops the
+recording with one ERROR line naming the path, the reason and what was kept (``bag_reindex``
+reads it); the executable then exits 2.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from uv_common import ros as rc
-from uv_sim.bag import BagError, BagWriter, TopicQos
+from uv_sim.bag import BagError, BagWriteError, BagWriter, TopicQos
 
 PARAMS = [
     rc.Param('output', '', 'bag folder to create; required', read_only=True),
@@ -53,7 +56,9 @@ class BagRecordNode(Node):
         # clock would stop them.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(p['discovery_period_s'], self.discover, clock=steady)
-        self.flush_timer = self.create_timer(p['flush_period_s'], self.writer.flush, clock=steady)
+        self.flush_timer = self.create_timer(p['flush_period_s'], self.flush, clock=steady)
+        #: Why recording stopped early ('' while it records): the storage failed.
+        self.failed = ''
         self.get_logger().info(f'recording {sorted(self.wanted) or "all topics"} to {p["output"]} '
                                f'({p["storage"]})')
         if self.writer.flush_problem and p['flush_period_s'] > 0:
@@ -63,6 +68,8 @@ class BagRecordNode(Node):
 
     def discover(self) -> None:
         """Subscribe to topics that appeared since the last look."""
+        if self.failed:
+            return
         for topic, types in self.get_topic_names_and_types():
             if topic in self.subs or (self.wanted and topic not in self.wanted):
                 continue
@@ -82,7 +89,11 @@ class BagRecordNode(Node):
                 self.get_logger().warning(f'not recording {topic}: unknown type {msgtype}')
                 self.subs[topic] = None
                 continue
-            self.writer.add_topic(topic, msgtype, qos)
+            try:
+                self.writer.add_topic(topic, msgtype, qos)
+            except BagWriteError as exc:
+                self.stop(exc)
+                return
             sub_qos = QoSProfile(depth=100, reliability=offered.reliability,
                                  durability=offered.durability)
             self.subs[topic] = self.create_subscription(
@@ -91,18 +102,48 @@ class BagRecordNode(Node):
 
     def on_message(self, topic: str, data: bytes) -> None:
         """Write one serialized message with its receive time."""
-        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        if self.failed:
+            return                                  # queued before the failure: not recordable
+        try:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        except BagWriteError as exc:
+            self.stop(exc)
+
+    def flush(self) -> None:
+        """Put what was recorded on disk (the flush timer)."""
+        if self.failed:
+            return
+        try:
+            self.writer.flush()
+        except BagWriteError as exc:
+            self.stop(exc)
+
+    def stop(self, exc: BagWriteError) -> None:
+        """The storage failed: one ERROR line, no more subscriptions or timers."""
+        self.failed = str(exc)
+        self.get_logger().error(self.failed)
+        for sub in self.subs.values():
+            if sub is not None:
+                self.destroy_subscription(sub)
+        self.subs = dict.fromkeys(self.subs)
+        self.timer.cancel()
+        self.flush_timer.cancel()
 
     def destroy_node(self) -> None:
-        """Close the bag, then the node."""
-        self.writer.close()
-        self.get_logger().info(f'bag closed: {sum(self.writer.counts.values())} messages')
+        """Close the bag (unless the storage failed already), then the node."""
+        if not self.failed:
+            try:
+                self.writer.close()
+                self.get_logger().info(f'bag closed: {sum(self.writer.counts.values())} messages')
+            except BagWriteError as exc:
+                self.stop(exc)
         super().destroy_node()
 
 
 def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
     """Record until SIGINT/SIGTERM, then take for up to ``drain_s`` [s] what DDS had already
-    delivered (acknowledged messages still queued) and close the bag; bad input exits 2 at once.
+    delivered (acknowledged messages still queued) and close the bag: 0.  Bad input exits 2 at
+    once; a storage that fails while recording (or closing) ends it with one ERROR line: 2.
     """
     import signal
     import time
@@ -124,11 +165,11 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while not stop and rclpy.ok():
+        while not stop and rclpy.ok() and not node.failed:
             executor.spin_once(timeout_sec=0.1)
         deadline = time.monotonic() + drain_s
         last = -1
-        while time.monotonic() < deadline and rclpy.ok():
+        while time.monotonic() < deadline and rclpy.ok() and not node.failed:
             count = sum(node.writer.counts.values())
             if count == last:
                 break                               # a quiet 50 ms: nothing more queued
@@ -142,7 +183,7 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 2 if node.failed else 0
 
 
 def main(args: list[str] | None = None) -> None:

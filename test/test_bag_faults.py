@@ -1,0 +1,149 @@
+"""``bag_record`` when its storage fails while recording: a full disk (a 2 MB tmpfs), a file-size
+limit (``RLIMIT_FSIZE``: EFBIG), the bag folder made read-only (a read-only bind mount over it).
+Each row: exit 2, one ERROR line naming the path and the reason, no traceback, and what the line
+says was kept is there: ``bag_reindex`` (once the storage is writable again) reads the first
+messages sent, in order, at least as many as the line says.  The recorder runs as a real process.
+
+Mounting needs root (CAP_SYS_ADMIN): those rows are skipped, with the reason, where it is refused.
+"""
+
+from __future__ import annotations
+
+import re
+import resource
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from test_bag_recovery import run_tool, tool, tool_env, values
+
+#: Doubles per message: 16 kB messages fill a 2 MB disk within seconds.
+PAYLOAD = 2000
+FSIZE_LIMIT_B = 512 * 1024
+
+
+def _mount(*args: str) -> None:
+    done = subprocess.run(['mount', *args], capture_output=True, text=True, timeout=30)
+    if done.returncode != 0:
+        pytest.skip(f'mount {" ".join(args)} refused here: {done.stderr.strip() or done.returncode}')
+
+
+def _umount(path: Path) -> None:
+    subprocess.run(['umount', '-l', str(path)], capture_output=True, timeout=30)
+
+
+@dataclass
+class Fault:
+    """How the storage is made to fail; ``start`` before the recorder, ``strike`` while it records
+    (None: the fault is there from the start), ``release`` before ``bag_reindex``."""
+
+    name: str
+    start: Callable[[Path], Path]                  # a fresh folder -> the bag path to record to
+    strike: Callable[[Path], None] | None = None
+    release: Callable[[Path], None] = lambda _bag: None
+    preexec: Callable[[], None] | None = None
+    cleanup: Callable[[Path], None] = lambda _tmp: None
+
+
+def _tmpfs_start(tmp: Path) -> Path:
+    (tmp / 'disk').mkdir()
+    _mount('-t', 'tmpfs', '-o', 'size=2m', 'tmpfs', str(tmp / 'disk'))
+    return tmp / 'disk' / 'bag'
+
+
+def _tmpfs_release(bag: Path) -> None:
+    _mount('-o', 'remount,size=32m', str(bag.parent))   # room for bag_reindex's rebuilt copy
+
+
+def _fsize_limit() -> None:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (FSIZE_LIMIT_B, FSIZE_LIMIT_B))
+
+
+def _read_only_strike(bag: Path) -> None:
+    _mount('--bind', str(bag), str(bag))
+    _mount('-o', 'remount,bind,ro', str(bag))
+
+
+FAULTS = {
+    'disk-full': Fault('disk-full', _tmpfs_start, release=_tmpfs_release,
+                       cleanup=lambda tmp: _umount(tmp / 'disk')),
+    'file-size-limit': Fault('file-size-limit', lambda tmp: tmp / 'bag', preexec=_fsize_limit),
+    'folder-read-only': Fault('folder-read-only', lambda tmp: tmp / 'bag', strike=_read_only_strike,
+                              release=_umount, cleanup=lambda tmp: _umount(tmp / 'bag')),
+}
+
+CASES = [  # (fault, storage, words the ERROR line holds besides the path and bag_reindex)
+    ('disk-full', 'mcap', ['No space left on device', 'ENOSPC', 'kept on disk']),
+    ('disk-full', 'sqlite3', ['database or disk is full', 'SQLITE_FULL', 'disk is full', 'kept on disk']),
+    ('file-size-limit', 'mcap', ['File too large', 'EFBIG', 'kept on disk']),
+    ('file-size-limit', 'sqlite3', ['disk I/O error', 'SQLITE_IOERR', 'kept on disk']),
+    ('folder-read-only', 'mcap', ['Read-only file system', 'EROFS', 'not writable', 'metadata.yaml is missing']),
+    ('folder-read-only', 'sqlite3', ['SQLITE_IOERR', 'the folder is not writable', 'kept on disk']),
+]
+
+
+def _kept(line: str) -> int:
+    """How many messages the ERROR line says are kept."""
+    m = re.search(r'the first (\d+) of \d+ messages|all (\d+) messages', line)
+    assert m, line
+    return int(m.group(1) or m.group(2))
+
+
+@pytest.mark.parametrize('fault,storage,words', CASES, ids=[f'{f}-{s}' for f, s, _ in CASES])
+def test_a_failing_storage_stops_the_recording_with_one_line_and_keeps_what_was_on_disk(
+        ros, tmp_path, fault, storage, words):
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+    f = FAULTS[fault]
+    err_file = tmp_path / 'stderr.txt'
+    proc = None
+    sent: list[float] = []
+    try:
+        bag = f.start(tmp_path)
+        with err_file.open('w') as err:
+            proc = subprocess.Popen(tool('bag_record_node') + [
+                '--ros-args', '-p', f'output:={bag}', '-p', f'storage:={storage}', '-p', 'topics:=[/probe]',
+                '-p', 'discovery_period_s:=0.05', '-p', 'flush_period_s:=0.2'],
+                env=tool_env(), stdout=subprocess.DEVNULL, stderr=err, preexec_fn=f.preexec)
+        node = ros.node('talker')
+        pub = node.create_publisher(Float64MultiArray, '/probe', QoSProfile(
+            depth=1000, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0 or proc.poll() is not None, 30)
+        struck = f.strike is None
+        t0 = time.monotonic()
+        while proc.poll() is None and time.monotonic() - t0 < 40:    # ~50 Hz until it gives up
+            if not struck and time.monotonic() - t0 > 1.0:
+                f.strike(bag)
+                struck = True
+            if struck and f.strike is not None and time.monotonic() - t0 > 1.6:
+                proc.send_signal(signal.SIGINT)                      # closing is what fails
+                break
+            pub.publish(Float64MultiArray(data=[float(len(sent))] * PAYLOAD))
+            sent.append(float(len(sent)))
+            ros.executor.spin_once(timeout_sec=0.02)
+        rc = proc.wait(timeout=30)
+        stderr = err_file.read_text()
+        lines = [ln for ln in stderr.splitlines() if ln.strip()]
+        assert rc == 2, stderr
+        assert 'Traceback' not in stderr, stderr
+        assert [ln for ln in lines if not ln.startswith('[INFO]')] == [ln for ln in lines if 'ERROR' in ln]
+        errors = [ln for ln in lines if 'ERROR' in ln]
+        assert len(errors) == 1, stderr
+        for w in [str(bag), f'run bag_reindex {bag}', *words]:
+            assert w in errors[0], errors[0]
+        kept = _kept(errors[0])
+        assert kept > 0
+        f.release(bag)
+        done = run_tool('bag_reindex', str(bag))
+        assert done.returncode == 0, done.stderr
+        got = values(bag)
+        assert len(got) >= kept and got == sent[:len(got)]             # the first ones, in order
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        f.cleanup(tmp_path)
