@@ -300,6 +300,31 @@ def _garbage_mcap(tmp: Path) -> Path:
     return tmp / 'garbage'
 
 
+def _cdr_test(tmp: Path, storage: str, version: int = 9) -> Path:
+    """A bag like rosbag2's own ``cdr_test`` test bags: /test_topic of ``test_msgs/msg/BasicTypes``
+    (a package this machine lacks), in ``storage``, written with a definition of its own."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('bool bool_value\nint32 int32_value\nfloat64 float64_value\n'
+                                      'string string_value', 'test_msgs/msg/BasicTypes'))
+    cls = store.types['test_msgs/msg/BasicTypes']
+    path = tmp / f'cdr_test_{storage}_v{version}'
+    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
+    with Writer(path, version=version, storage_plugin=plugin) as w:
+        conn = w.add_connection('/test_topic', 'test_msgs/msg/BasicTypes', typestore=store)
+        for i in range(3):
+            w.write(conn, 1_000_000_000 + i, store.serialize_cdr(
+                cls(bool_value=True, int32_value=i, float64_value=0.5 * i, string_value='x'),
+                'test_msgs/msg/BasicTypes'))
+    return path
+
+
+def _only_foreign_chosen(tmp: Path) -> Path:
+    write_bag_with_foreign_type(tmp / 'foreign')
+    return tmp / 'foreign'
+
+
+NOTHING_TO_PLAY = ['nothing to play', 'test_msgs/msg/BasicTypes', '/test_topic']
+
 BAD_INPUT = [  # (tool, arguments from a prepared path, words the one line must hold)
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={t / "missing"}'], ['no such bag folder']),
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_not_a_bag(t)}'], ['not a bag']),
@@ -308,6 +333,15 @@ BAD_INPUT = [  # (tool, arguments from a prepared path, words the one line must 
     ('bag_play_node', lambda t: ['--ros-args'], ['parameter bag: required']),
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_complete(t)}', '-p', 'topics:=[/nothing]'],
      ['none of the topics']),
+    # every topic of a type this machine lacks (rosbag2's cdr_test bags): one line, not a KeyError
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap")}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "sqlite3")}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap", 8)}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "sqlite3", 8)}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap")}', '-p', 'loop:=true',
+                                 '-p', 'wait_for_subscribers:=1'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_only_foreign_chosen(t)}', '-p', 'topics:=[/foo]'],
+     ['nothing to play', 'test_msgs/msg/Foo', '/foo']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', 'output:=/proc/uv_no_bag_here'], ['cannot create']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', f'output:={t}', '-p', 'storage:=zip'], ['storage']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', f'output:={_not_a_bag(t)}', '-p', 'overwrite:=true'],
