@@ -199,6 +199,71 @@ def test_reindex_of_a_complete_bag_changes_nothing(tmp_path):
         assert list(read_messages(bag)) == before and report.problem == ''
 
 
+# ------------------------------------------------------------------ bag_reindex beside stray storage files
+
+
+def _snapshot(bag: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(bag.iterdir())}
+
+
+def _stray_copy(bag: Path, tmp: Path) -> None:
+    src = next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+    (bag / f'stray{src.suffix}').write_bytes(src.read_bytes())
+
+
+def _stray_other_recording(bag: Path, tmp: Path, storage: str = 'mcap') -> None:
+    write_probe_bag(tmp / 'other', 7, storage)
+    src = next(p for p in (tmp / 'other').iterdir() if p.suffix in ('.mcap', '.db3'))
+    src.replace(bag / f'stray{src.suffix}')
+
+
+STRAYS = [  # (storage, keep metadata.yaml, how the stray comes, exit code, words of the one line)
+    ('mcap', True, _stray_copy, 2, ['a complete bag (20 messages', 'not merging stray.mcap', 'nothing changed']),
+    ('mcap', True, _stray_other_recording, 2, ['not merging stray.mcap', 'nothing changed']),
+    ('mcap', True, lambda b, t: _stray_other_recording(b, t, 'sqlite3'), 2, ['not merging stray.db3']),
+    ('sqlite3', True, _stray_copy, 2, ['not merging stray.db3', 'nothing changed']),
+    ('sqlite3', True, lambda b, t: _stray_other_recording(b, t, 'sqlite3'), 2, ['not merging stray.db3']),
+    ('sqlite3', True, _stray_other_recording, 2, ['not merging stray.mcap']),
+    ('mcap', False, _stray_copy, 2, ['is a copy of', 'twice', 'nothing changed']),
+    ('sqlite3', False, _stray_copy, 2, ['is a copy of', 'nothing changed']),
+    ('mcap', True, lambda b, t: None, 0, ['complete already: 20 messages on 1 topics', 'nothing changed']),
+    ('sqlite3', True, lambda b, t: None, 0, ['complete already: 20 messages', 'nothing changed']),
+]
+
+
+@pytest.mark.parametrize('storage,keep_meta,stray,code,words', STRAYS,
+                         ids=[f'{i}-{r[0]}-{"meta" if r[1] else "killed"}' for i, r in enumerate(STRAYS)])
+def test_reindex_never_merges_a_stray_into_a_bag_and_leaves_it_as_it_was(tmp_path, storage, keep_meta,
+                                                                         stray, code, words):
+    bag = tmp_path / 'bag'
+    write_probe_bag(bag, 20, storage, flush_every=5)
+    if not keep_meta:
+        (bag / 'metadata.yaml').unlink()
+    stray(bag, tmp_path)
+    before = _snapshot(bag)
+    proc = run_tool('bag_reindex', str(bag))
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == code and len(lines) == 1 and 'Traceback' not in proc.stderr, proc.stderr
+    for w in [str(bag), *words]:
+        assert w in lines[0], lines[0]
+    assert _snapshot(bag) == before                          # not a byte changed, stray still there
+    if keep_meta:
+        assert values(bag) == [float(i) for i in range(20)]  # and the bag reads as it did
+
+
+def test_reindex_of_a_damaged_bag_rebuilds_its_own_files_and_leaves_a_stray_alone(tmp_path):
+    bag = tmp_path / 'bag'
+    write_probe_bag(bag, 60, flush_every=20)
+    corrupt_second_chunk(bag)                                # metadata.yaml there, the bag unreadable
+    _stray_other_recording(bag, tmp_path)
+    stray = (bag / 'stray.mcap').read_bytes()
+    proc = run_tool('bag_reindex', str(bag))
+    assert proc.returncode == 0, proc.stderr
+    assert 'left alone, not in its metadata.yaml: stray.mcap' in proc.stderr
+    assert values(bag) == [float(i) for i in range(20)]      # its first chunk, none of the stray's 7
+    assert (bag / 'stray.mcap').read_bytes() == stray
+
+
 # ------------------------------------------------------------------ bag_play on foreign or damaged bags
 
 

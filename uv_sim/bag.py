@@ -112,7 +112,7 @@ class BagWriter:
         if path.exists():
             if not overwrite:
                 raise BagError(f'{path} exists already (set overwrite to replace it)')
-            if not (path / 'metadata.yaml').is_file() and not _storage_files(path):
+            if not (path / 'metadata.yaml').is_file() and not storage_files(path):
                 raise BagError(f'{path} exists and is not a bag: not replacing it')
         self.path = path
         self.storage = storage
@@ -240,7 +240,7 @@ class BagMessage:
     data: bytes
 
 
-def _storage_files(path: Path) -> list[Path]:
+def storage_files(path: Path) -> list[Path]:
     """The storage files (``*.mcap``, ``*.db3``) of a bag folder, by name."""
     return sorted(p for p in path.iterdir() if p.suffix in ('.mcap', '.db3') and p.is_file())
 
@@ -258,7 +258,7 @@ def check_bag_dir(path: str | Path) -> Path:
     if not path.is_dir():
         raise BagError(f'{path}: not a bag (a rosbag2 bag is a folder with metadata.yaml)')
     if not (path / 'metadata.yaml').is_file():
-        if _storage_files(path):
+        if storage_files(path):
             raise BagError(f'{path}: no metadata.yaml (was the recording killed?); '
                            f'run: bag_reindex {path}')
         raise BagError(f'{path}: not a bag (no metadata.yaml, no .mcap or .db3 file)')

@@ -9,6 +9,13 @@ rows, after sqlite rolls the hot journal back) and writes a complete bag of the 
 its place: storage file, summary, ``metadata.yaml``.  Exit code 0 when done, 2 with one line when
 the folder holds nothing it can read.
 
+The files rebuilt are the bag's own: a bag whose ``metadata.yaml`` reads as a complete bag is left
+as it is (exit 0, "complete already"), and refused (exit 2, nothing changed) when the folder also
+holds a storage file its metadata does not list (a stray copy, another recording): merging it
+would add its messages to the bag.  A bag with a ``metadata.yaml`` that does not read is rebuilt
+from the files it lists, strays left alone and named; one without is rebuilt from every storage
+file, except that two files with the same bytes (a copy) are refused.
+
 MCAP is read with the ``mcap`` library's :class:`~mcap.stream_reader.StreamReader`: records in file
 order, chunks decompressed and their CRCs checked, a record longer than the file refused, and a
 record cut by the end of the file never handed out (the read runs into the end: ``EndOfFile``, or
@@ -22,6 +29,7 @@ keeps no byte positions, so where the readable part ends (and how many bytes of 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import sqlite3
 import struct
@@ -39,7 +47,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
-from uv_sim.bag import STORAGES, BagError, typestore
+from uv_sim.bag import STORAGES, BagError, read_messages, storage_files, typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 SECTION = '=' * 80 + '\n'
@@ -54,12 +62,18 @@ class ReindexReport:
     topics: dict[str, int] = field(default_factory=dict)   # topic -> messages
     lost_bytes: int = 0              # MCAP: bytes after the last complete record (the torn tail)
     problem: str = ''                # why reading stopped before the end of the file, if it did
+    complete: bool = False           # the bag read complete already: nothing was rewritten
+    strays: list[str] = field(default_factory=list)   # storage files not in metadata.yaml, left alone
 
     def summary(self) -> str:
         """One line."""
+        if self.complete:
+            return (f'complete already: {self.messages} messages on {len(self.topics)} topics '
+                    f'({self.storage}); nothing changed')
         tail = f'; stopped early: {self.problem}' if self.problem else ''
+        strays = f'; left alone, not in its metadata.yaml: {", ".join(self.strays)}' if self.strays else ''
         return (f'{self.messages} messages on {len(self.topics)} topics recovered ({self.storage})'
-                f'{tail}')
+                f'{tail}{strays}')
 
 
 @dataclass(frozen=True)
@@ -188,26 +202,104 @@ def _sqlite_messages(path: Path, on_channel: Callable[[int, _Conn], None],
         con.close()
 
 
+# ---------------------------------------------------------------- what belongs to the bag
+
+
+def _listed_names(bag_dir: Path) -> set[str] | None:
+    """The storage file names ``metadata.yaml`` lists, or None (no metadata.yaml, or unreadable)."""
+    import yaml
+    try:
+        info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        return {Path(str(x)).name for x in info['relative_file_paths']}
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
+
+
+def _complete_bag(bag_dir: Path, files: list[Path]) -> ReindexReport | None:
+    """The report of a bag that reads complete as it is (nothing to rebuild), or None.
+
+    Raises:
+        BagError: it is complete, and the folder holds storage files its metadata does not list.
+    """
+    listed = _listed_names(bag_dir)
+    if listed is None:
+        return None
+    report = ReindexReport('mcap' if all(f.suffix == '.mcap' for f in files if f.name in listed)
+                           else 'sqlite3', complete=True)
+    try:
+        for m in read_messages(bag_dir):
+            report.messages += 1
+            report.topics[m.topic] = report.topics.get(m.topic, 0) + 1
+    except BagError:
+        return None                          # damaged: rebuilt from the files it lists
+    strays = [f.name for f in files if f.name not in listed]
+    if strays:
+        raise BagError(f'{bag_dir}: a complete bag ({report.messages} messages in '
+                       f'{", ".join(sorted(listed))}); not merging {", ".join(strays)}, which its '
+                       f'metadata.yaml does not list (move it to a folder of its own to reindex it); '
+                       f'nothing changed')
+    return report
+
+
+def _refuse_copies(bag_dir: Path, files: list[Path]) -> None:
+    """Refuse storage files with the same bytes: merging a copy would write every message twice."""
+    seen: dict[tuple[int, str], Path] = {}
+    by_size: dict[int, list[Path]] = {}
+    for f in files:
+        by_size.setdefault(f.stat().st_size, []).append(f)
+    for size, same in by_size.items():
+        if len(same) < 2:
+            continue
+        for f in same:
+            digest = hashlib.sha256()
+            with f.open('rb') as fh:
+                while chunk := fh.read(1 << 20):
+                    digest.update(chunk)
+            key = (size, digest.hexdigest())
+            if key in seen:
+                raise BagError(f'{bag_dir}: {f.name} is a copy of {seen[key].name} (the same bytes); '
+                               f'merging them would write every message twice: remove one; nothing changed')
+            seen[key] = f
+
+
 # ---------------------------------------------------------------- the rebuild
 
 
 def reindex(bag_dir: str | Path) -> ReindexReport:
     """Rebuild ``bag_dir`` (storage file(s) and ``metadata.yaml``) from its storage files.
 
+    A bag that reads complete is left as it is (:attr:`ReindexReport.complete`); files its
+    ``metadata.yaml`` does not list are never merged (:attr:`ReindexReport.strays`).
+
     Raises:
-        BagError: no such folder, no storage file, or nothing readable in it.
+        BagError: no such folder, no storage file, nothing readable in it; a complete bag beside a
+            stray storage file, or two files with the same bytes (then nothing is changed).
     """
     bag_dir = Path(bag_dir)
     if not bag_dir.is_dir():
         raise BagError(f'{bag_dir}: no such bag folder')
-    files = sorted(p for p in bag_dir.iterdir() if p.is_file() and p.suffix in ('.mcap', '.db3'))
-    kinds = {p.suffix for p in files}
+    files = storage_files(bag_dir)
     if not files:
         raise BagError(f'{bag_dir}: no .mcap or .db3 file to reindex')
+    if (complete := _complete_bag(bag_dir, files)) is not None:
+        return complete
+    listed = _listed_names(bag_dir)
+    strays = [f.name for f in files if listed is not None and f.name not in listed]
+    files = [f for f in files if f.name not in strays]
+    if not files:
+        raise BagError(f'{bag_dir}: none of the files its metadata.yaml lists is there '
+                       f'({", ".join(sorted(listed or []))}); not merging {", ".join(strays)} into it (remove '
+                       f'metadata.yaml to rebuild the bag from them)')
+    _refuse_copies(bag_dir, files)
+    kinds = {p.suffix for p in files}
     if len(kinds) > 1:
         raise BagError(f'{bag_dir}: both .mcap and .db3 files; keep one storage')
     storage = 'mcap' if kinds == {'.mcap'} else 'sqlite3'
-    report = ReindexReport(storage)
+    out_name = f'{bag_dir.name}{".mcap" if storage == "mcap" else ".db3"}'
+    if out_name in strays:
+        raise BagError(f'{bag_dir}: {out_name} is not in its metadata.yaml, and the rebuilt bag would '
+                       f'replace it; move it away first')
+    report = ReindexReport(storage, strays=strays)
     tmp_root = Path(tempfile.mkdtemp(prefix=f'.{bag_dir.name}.reindex-', dir=bag_dir.parent))
     out = tmp_root / bag_dir.name
     try:
