@@ -1,10 +1,11 @@
 """``bag_record`` when its storage fails while recording: a full disk (a 2 MB tmpfs), a file-size
-limit (``RLIMIT_FSIZE``: EFBIG), the bag folder made read-only (a read-only bind mount over it).
+limit (``RLIMIT_FSIZE``: EFBIG), a disk full before the first flush, the bag folder made read-only
+(a read-only bind mount over it), the storage file made immutable (``chattr +i``: EPERM).
 Each row: exit 2, one ERROR line naming the path and the reason, no traceback, and what the line
 says was kept is there: ``bag_reindex`` (once the storage is writable again) reads the first
 messages sent, in order, at least as many as the line says.  The recorder runs as a real process.
 
-Mounting needs root (CAP_SYS_ADMIN): those rows are skipped, with the reason, where it is refused.
+Mounting and ``chattr`` need root: those rows are skipped, with the reason, where they are refused.
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from test_bag_recovery import run_tool, tool, tool_env, values
+from test_bag_recovery import tool, tool_env, values
 
-#: Doubles per message: 16 kB messages fill a 2 MB disk within seconds.
-PAYLOAD = 2000
+from uv_sim.bag_reindex import reindex
+
+#: Doubles per message: 64 kB messages fill a 2 MB disk within a second.
+PAYLOAD = 8000
 FSIZE_LIMIT_B = 512 * 1024
 
 
@@ -30,6 +33,16 @@ def _mount(*args: str) -> None:
     done = subprocess.run(['mount', *args], capture_output=True, text=True, timeout=30)
     if done.returncode != 0:
         pytest.skip(f'mount {" ".join(args)} refused here: {done.stderr.strip() or done.returncode}')
+
+
+def _chattr(flag: str, path: Path) -> None:
+    done = subprocess.run(['chattr', flag, str(path)], capture_output=True, text=True, timeout=30)
+    if done.returncode != 0:
+        pytest.skip(f'chattr {flag} refused here: {done.stderr.strip() or done.returncode}')
+
+
+def _storage_file(bag: Path) -> Path:
+    return next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
 
 
 def _umount(path: Path) -> None:
@@ -44,6 +57,7 @@ class Fault:
     name: str
     start: Callable[[Path], Path]                  # a fresh folder -> the bag path to record to
     strike: Callable[[Path], None] | None = None
+    interrupt: bool = False                        # SIGINT after the strike: closing is what fails
     release: Callable[[Path], None] = lambda _bag: None
     preexec: Callable[[], None] | None = None
     cleanup: Callable[[Path], None] = lambda _tmp: None
@@ -53,6 +67,18 @@ def _tmpfs_start(tmp: Path) -> Path:
     (tmp / 'disk').mkdir()
     _mount('-t', 'tmpfs', '-o', 'size=2m', 'tmpfs', str(tmp / 'disk'))
     return tmp / 'disk' / 'bag'
+
+
+def _full_tmpfs_start(tmp: Path) -> Path:
+    bag = _tmpfs_start(tmp)
+    with (tmp / 'disk' / 'filler').open('wb') as f:
+        try:
+            while True:
+                f.write(b'\0' * 65536)
+                f.flush()
+        except OSError:
+            pass
+    return bag
 
 
 def _tmpfs_release(bag: Path) -> None:
@@ -72,8 +98,13 @@ FAULTS = {
     'disk-full': Fault('disk-full', _tmpfs_start, release=_tmpfs_release,
                        cleanup=lambda tmp: _umount(tmp / 'disk')),
     'file-size-limit': Fault('file-size-limit', lambda tmp: tmp / 'bag', preexec=_fsize_limit),
+    'disk-full-at-start': Fault('disk-full-at-start', _full_tmpfs_start, cleanup=lambda tmp: _umount(tmp / 'disk')),
     'folder-read-only': Fault('folder-read-only', lambda tmp: tmp / 'bag', strike=_read_only_strike,
-                              release=_umount, cleanup=lambda tmp: _umount(tmp / 'bag')),
+                              interrupt=True, release=_umount, cleanup=lambda tmp: _umount(tmp / 'bag')),
+    'file-immutable': Fault('file-immutable', lambda tmp: tmp / 'bag',
+                            strike=lambda bag: _chattr('+i', _storage_file(bag)),
+                            release=lambda bag: _chattr('-i', _storage_file(bag)),
+                            cleanup=lambda tmp: [_chattr('-i', f) for f in (tmp / 'bag').glob('*.*')]),
 }
 
 CASES = [  # (fault, storage, words the ERROR line holds besides the path and bag_reindex)
@@ -81,13 +112,19 @@ CASES = [  # (fault, storage, words the ERROR line holds besides the path and ba
     ('disk-full', 'sqlite3', ['database or disk is full', 'SQLITE_FULL', 'disk is full', 'kept on disk']),
     ('file-size-limit', 'mcap', ['File too large', 'EFBIG', 'kept on disk']),
     ('file-size-limit', 'sqlite3', ['disk I/O error', 'SQLITE_IOERR', 'kept on disk']),
+    ('disk-full-at-start', 'mcap', ['No space left on device', 'disk is full', 'none of the']),
+    ('disk-full-at-start', 'sqlite3', ['cannot create the bag', 'database or disk is full', 'SQLITE_FULL']),
+    ('file-immutable', 'mcap', ['Operation not permitted', 'EPERM', 'kept on disk']),
+    ('file-immutable', 'sqlite3', ['kept on disk']),
     ('folder-read-only', 'mcap', ['Read-only file system', 'EROFS', 'not writable', 'metadata.yaml is missing']),
     ('folder-read-only', 'sqlite3', ['SQLITE_IOERR', 'the folder is not writable', 'kept on disk']),
 ]
 
 
 def _kept(line: str) -> int:
-    """How many messages the ERROR line says are kept."""
+    """How many messages the ERROR line says are kept (0: none had reached the disk)."""
+    if 'none of the' in line:
+        return 0
     m = re.search(r'the first (\d+) of \d+ messages|all (\d+) messages', line)
     assert m, line
     return int(m.group(1) or m.group(2))
@@ -116,10 +153,10 @@ def test_a_failing_storage_stops_the_recording_with_one_line_and_keeps_what_was_
         struck = f.strike is None
         t0 = time.monotonic()
         while proc.poll() is None and time.monotonic() - t0 < 40:    # ~50 Hz until it gives up
-            if not struck and time.monotonic() - t0 > 1.0:
+            if not struck and time.monotonic() - t0 > 0.6:
                 f.strike(bag)
                 struck = True
-            if struck and f.strike is not None and time.monotonic() - t0 > 1.6:
+            if struck and f.interrupt and time.monotonic() - t0 > 1.0:
                 proc.send_signal(signal.SIGINT)                      # closing is what fails
                 break
             pub.publish(Float64MultiArray(data=[float(len(sent))] * PAYLOAD))
@@ -130,16 +167,18 @@ def test_a_failing_storage_stops_the_recording_with_one_line_and_keeps_what_was_
         lines = [ln for ln in stderr.splitlines() if ln.strip()]
         assert rc == 2, stderr
         assert 'Traceback' not in stderr, stderr
-        assert [ln for ln in lines if not ln.startswith('[INFO]')] == [ln for ln in lines if 'ERROR' in ln]
-        errors = [ln for ln in lines if 'ERROR' in ln]
-        assert len(errors) == 1, stderr
-        for w in [str(bag), f'run bag_reindex {bag}', *words]:
-            assert w in errors[0], errors[0]
+        errors = [ln for ln in lines if not ln.startswith('[INFO]')]
+        assert len(errors) == 1 and errors[0].startswith(('[ERROR]', '[FATAL]')), stderr
+        if 'cannot create the bag' in errors[0]:             # refused at start: nothing left behind
+            assert not bag.exists()
+            return
         kept = _kept(errors[0])
-        assert kept > 0
+        for w in [str(bag), *words] + ([f'run bag_reindex {bag}'] if kept else []):
+            assert w in errors[0], errors[0]
+        if not kept:
+            return
         f.release(bag)
-        done = run_tool('bag_reindex', str(bag))
-        assert done.returncode == 0, done.stderr
+        reindex(bag)                                   # the tool's own exit codes: test_bag_recovery
         got = values(bag)
         assert len(got) >= kept and got == sent[:len(got)]             # the first ones, in order
     finally:

@@ -123,6 +123,7 @@ class BagWriter:
             self._writer: Writer | None = Writer(path, version=9, storage_plugin=STORAGES[storage])
             self._writer.open()
         except STORAGE_ERRORS as exc:
+            shutil.rmtree(path, ignore_errors=True)    # what Writer.open made of it: no half bag left
             raise BagError(f'{path}: cannot create the bag: {_reason(exc)}') from exc
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
@@ -216,17 +217,19 @@ class BagWriter:
             except STORAGE_ERRORS:
                 pass                                 # the same failure again: nothing more to keep
         where = getattr(exc, 'filename', None) or self.path
-        if storage_complete:
-            kept = (f'all {sum(self.counts.values())} messages are in the storage file, but '
-                    f'metadata.yaml is missing')
-        elif self.flush_problem or not self.on_disk:
-            kept = 'what rosbags had put on disk is kept (perhaps nothing)'
-        else:
-            kept = (f'the first {self.on_disk} of {sum(self.counts.values())} messages (up to the '
-                    f'last flush) are kept on disk')
         why = '; '.join(x for x in (_reason(exc), _folder_state(self.path)) if x)
-        self.failed = (f'{where}: recording stopped: {why}; {kept}: run bag_reindex {self.path} '
-                       f'(once it is writable again) to read them')
+        total = sum(self.counts.values())
+        if storage_complete:
+            kept = f'all {total} messages are in the storage file, but metadata.yaml is missing'
+        elif self.flush_problem:
+            kept = 'what rosbags had put on disk is kept (perhaps nothing)'
+        elif self.on_disk:
+            kept = f'the first {self.on_disk} of {total} messages (up to the last flush) are kept on disk'
+        else:
+            kept = ''
+        advice = (f'{kept}: run bag_reindex {self.path} (once it is writable again) to read them' if kept
+                  else f'none of the {total} messages recorded had reached the disk')
+        self.failed = f'{where}: recording stopped: {why}; {advice}'
         return BagWriteError(self.failed)
 
 

@@ -178,11 +178,11 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.01)
     finally:
+        executor.shutdown()
+        node.destroy_node()                         # closing the bag: a second Ctrl-C waits for it
+        rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 2 if node.failed else 0
 
 
