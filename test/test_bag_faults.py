@@ -26,7 +26,7 @@ from uv_sim.bag_reindex import reindex
 
 #: Doubles per message: 64 kB messages fill a 2 MB disk within a second.
 PAYLOAD = 8000
-FSIZE_LIMIT_B = 512 * 1024
+FSIZE_LIMIT_B = 2 * 1024 * 1024
 
 
 def _mount(*args: str) -> None:

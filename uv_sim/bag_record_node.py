@@ -89,10 +89,7 @@ class BagRecordNode(Node):
                 self.get_logger().warning(f'not recording {topic}: unknown type {msgtype}')
                 self.subs[topic] = None
                 continue
-            try:
-                self.writer.add_topic(topic, msgtype, qos)
-            except BagWriteError as exc:
-                self.stop(exc)
+            if not self._storing(self.writer.add_topic, topic, msgtype, qos):
                 return
             sub_qos = QoSProfile(depth=100, reliability=offered.reliability,
                                  durability=offered.durability)
@@ -102,21 +99,22 @@ class BagRecordNode(Node):
 
     def on_message(self, topic: str, data: bytes) -> None:
         """Write one serialized message with its receive time."""
-        if self.failed:
-            return                                  # queued before the failure: not recordable
-        try:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
-        except BagWriteError as exc:
-            self.stop(exc)
+        self._storing(self.writer.write, topic, self.get_clock().now().nanoseconds, data)
 
     def flush(self) -> None:
         """Put what was recorded on disk (the flush timer)."""
+        self._storing(self.writer.flush)
+
+    def _storing(self, call, *args) -> bool:
+        """``call(*args)`` on the writer unless the storage failed (then, or if it fails now: False)."""
         if self.failed:
-            return
+            return False                            # e.g. a message queued before the failure
         try:
-            self.writer.flush()
+            call(*args)
         except BagWriteError as exc:
             self.stop(exc)
+            return False
+        return True
 
     def stop(self, exc: BagWriteError) -> None:
         """The storage failed: one ERROR line, no more subscriptions or timers."""
@@ -131,12 +129,8 @@ class BagRecordNode(Node):
 
     def destroy_node(self) -> None:
         """Close the bag (unless the storage failed already), then the node."""
-        if not self.failed:
-            try:
-                self.writer.close()
-                self.get_logger().info(f'bag closed: {sum(self.writer.counts.values())} messages')
-            except BagWriteError as exc:
-                self.stop(exc)
+        if self._storing(self.writer.close):
+            self.get_logger().info(f'bag closed: {sum(self.writer.counts.values())} messages')
         super().destroy_node()
 
 
@@ -144,6 +138,7 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
     """Record until SIGINT/SIGTERM, then take for up to ``drain_s`` [s] what DDS had already
     delivered (acknowledged messages still queued) and close the bag: 0.  Bad input exits 2 at
     once; a storage that fails while recording (or closing) ends it with one ERROR line: 2.
+    The process's main: it returns with SIGINT and SIGTERM ignored (the bag is closed by then).
     """
     import signal
     import time
@@ -161,7 +156,8 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
         rclpy.logging.get_logger('bag_record').fatal(str(exc))
         rclpy.try_shutdown()
         return 2
-    previous = {sig: signal.signal(sig, lambda s, _f: stop.append(s)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, _f: stop.append(s))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -181,8 +177,8 @@ def record_main(args: list[str] | None = None, drain_s: float = 0.5) -> int:
         executor.shutdown()
         node.destroy_node()                         # closing the bag: a second Ctrl-C waits for it
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)      # leaving: a late Ctrl-C must not kill the exit code
     return 2 if node.failed else 0
 
 
