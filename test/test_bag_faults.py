@@ -186,3 +186,42 @@ def test_a_failing_storage_stops_the_recording_with_one_line_and_keeps_what_was_
             proc.kill()
             proc.wait(timeout=10)
         f.cleanup(tmp_path)
+
+
+def test_in_process_the_recorder_stops_alone_and_the_rest_spins_on(ros, tmp_path):
+    """``run_scenario --bag`` records in its own process: a full disk stops the recorder (one ERROR,
+    no more subscriptions), raises nothing into the executor, and the other nodes keep running."""
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    from uv_sim.bag_record_node import BagRecordNode
+    bag = _tmpfs_start(tmp_path)
+    try:
+        rec = BagRecordNode(context=ros.context, parameter_overrides=[
+            Parameter('output', value=str(bag)), Parameter('topics', value=['/probe']),
+            Parameter('discovery_period_s', value=0.05), Parameter('flush_period_s', value=0.2)])
+        ros.nodes.append(rec)
+        ros.executor.add_node(rec)
+        node = ros.node('talker')
+        pub = node.create_publisher(Float64MultiArray, '/probe',
+                                    QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        ticks: list[int] = []
+        node.create_timer(0.01, lambda: ticks.append(1))
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 30)
+        sent = 0
+        t0 = time.monotonic()
+        while not rec.failed and time.monotonic() - t0 < 30:
+            pub.publish(Float64MultiArray(data=[float(sent)] * PAYLOAD))
+            sent += 1
+            ros.executor.spin_once(timeout_sec=0.02)
+        assert 'No space left on device' in rec.failed and str(bag) in rec.failed
+        assert all(s is None for s in rec.subs.values())      # recording stopped
+        assert ros.spin_until(lambda: pub.get_subscription_count() == 0, 10)
+        before = len(ticks)
+        assert ros.spin_until(lambda: len(ticks) > before + 10, 10)   # the others still run
+        ros.executor.remove_node(rec)
+        rec.destroy_node()                                    # no second line, nothing raised
+        ros.nodes.remove(rec)
+    finally:
+        _umount(tmp_path / 'disk')
