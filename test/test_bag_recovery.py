@@ -199,6 +199,71 @@ def test_reindex_of_a_complete_bag_changes_nothing(tmp_path):
         assert list(read_messages(bag)) == before and report.problem == ''
 
 
+# ------------------------------------------------------------------ bag_reindex beside stray storage files
+
+
+def _snapshot(bag: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(bag.iterdir())}
+
+
+def _stray_copy(bag: Path, tmp: Path) -> None:
+    src = next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+    (bag / f'stray{src.suffix}').write_bytes(src.read_bytes())
+
+
+def _stray_other_recording(bag: Path, tmp: Path, storage: str = 'mcap') -> None:
+    write_probe_bag(tmp / 'other', 7, storage)
+    src = next(p for p in (tmp / 'other').iterdir() if p.suffix in ('.mcap', '.db3'))
+    src.replace(bag / f'stray{src.suffix}')
+
+
+STRAYS = [  # (storage, keep metadata.yaml, how the stray comes, exit code, words of the one line)
+    ('mcap', True, _stray_copy, 2, ['a complete bag (20 messages', 'not merging stray.mcap', 'nothing changed']),
+    ('mcap', True, _stray_other_recording, 2, ['not merging stray.mcap', 'nothing changed']),
+    ('mcap', True, lambda b, t: _stray_other_recording(b, t, 'sqlite3'), 2, ['not merging stray.db3']),
+    ('sqlite3', True, _stray_copy, 2, ['not merging stray.db3', 'nothing changed']),
+    ('sqlite3', True, lambda b, t: _stray_other_recording(b, t, 'sqlite3'), 2, ['not merging stray.db3']),
+    ('sqlite3', True, _stray_other_recording, 2, ['not merging stray.mcap']),
+    ('mcap', False, _stray_copy, 2, ['is a copy of', 'twice', 'nothing changed']),
+    ('sqlite3', False, _stray_copy, 2, ['is a copy of', 'nothing changed']),
+    ('mcap', True, lambda b, t: None, 0, ['complete already: 20 messages on 1 topics', 'nothing changed']),
+    ('sqlite3', True, lambda b, t: None, 0, ['complete already: 20 messages', 'nothing changed']),
+]
+
+
+@pytest.mark.parametrize('storage,keep_meta,stray,code,words', STRAYS,
+                         ids=[f'{i}-{r[0]}-{"meta" if r[1] else "killed"}' for i, r in enumerate(STRAYS)])
+def test_reindex_never_merges_a_stray_into_a_bag_and_leaves_it_as_it_was(tmp_path, storage, keep_meta,
+                                                                         stray, code, words):
+    bag = tmp_path / 'bag'
+    write_probe_bag(bag, 20, storage, flush_every=5)
+    if not keep_meta:
+        (bag / 'metadata.yaml').unlink()
+    stray(bag, tmp_path)
+    before = _snapshot(bag)
+    proc = run_tool('bag_reindex', str(bag))
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == code and len(lines) == 1 and 'Traceback' not in proc.stderr, proc.stderr
+    for w in [str(bag), *words]:
+        assert w in lines[0], lines[0]
+    assert _snapshot(bag) == before                          # not a byte changed, stray still there
+    if keep_meta:
+        assert values(bag) == [float(i) for i in range(20)]  # and the bag reads as it did
+
+
+def test_reindex_of_a_damaged_bag_rebuilds_its_own_files_and_leaves_a_stray_alone(tmp_path):
+    bag = tmp_path / 'bag'
+    write_probe_bag(bag, 60, flush_every=20)
+    corrupt_second_chunk(bag)                                # metadata.yaml there, the bag unreadable
+    _stray_other_recording(bag, tmp_path)
+    stray = (bag / 'stray.mcap').read_bytes()
+    proc = run_tool('bag_reindex', str(bag))
+    assert proc.returncode == 0, proc.stderr
+    assert 'left alone, not in its metadata.yaml: stray.mcap' in proc.stderr
+    assert values(bag) == [float(i) for i in range(20)]      # its first chunk, none of the stray's 7
+    assert (bag / 'stray.mcap').read_bytes() == stray
+
+
 # ------------------------------------------------------------------ bag_play on foreign or damaged bags
 
 
@@ -300,6 +365,31 @@ def _garbage_mcap(tmp: Path) -> Path:
     return tmp / 'garbage'
 
 
+def _cdr_test(tmp: Path, storage: str, version: int = 9) -> Path:
+    """A bag like rosbag2's own ``cdr_test`` test bags: /test_topic of ``test_msgs/msg/BasicTypes``
+    (a package this machine lacks), in ``storage``, written with a definition of its own."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('bool bool_value\nint32 int32_value\nfloat64 float64_value\n'
+                                      'string string_value', 'test_msgs/msg/BasicTypes'))
+    cls = store.types['test_msgs/msg/BasicTypes']
+    path = tmp / f'cdr_test_{storage}_v{version}'
+    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
+    with Writer(path, version=version, storage_plugin=plugin) as w:
+        conn = w.add_connection('/test_topic', 'test_msgs/msg/BasicTypes', typestore=store)
+        for i in range(3):
+            w.write(conn, 1_000_000_000 + i, store.serialize_cdr(
+                cls(bool_value=True, int32_value=i, float64_value=0.5 * i, string_value='x'),
+                'test_msgs/msg/BasicTypes'))
+    return path
+
+
+def _only_foreign_chosen(tmp: Path) -> Path:
+    write_bag_with_foreign_type(tmp / 'foreign')
+    return tmp / 'foreign'
+
+
+NOTHING_TO_PLAY = ['nothing to play', 'test_msgs/msg/BasicTypes', '/test_topic']
+
 BAD_INPUT = [  # (tool, arguments from a prepared path, words the one line must hold)
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={t / "missing"}'], ['no such bag folder']),
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_not_a_bag(t)}'], ['not a bag']),
@@ -308,6 +398,15 @@ BAD_INPUT = [  # (tool, arguments from a prepared path, words the one line must 
     ('bag_play_node', lambda t: ['--ros-args'], ['parameter bag: required']),
     ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_complete(t)}', '-p', 'topics:=[/nothing]'],
      ['none of the topics']),
+    # every topic of a type this machine lacks (rosbag2's cdr_test bags): one line, not a KeyError
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap")}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "sqlite3")}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap", 8)}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "sqlite3", 8)}'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_cdr_test(t, "mcap")}', '-p', 'loop:=true',
+                                 '-p', 'wait_for_subscribers:=1'], NOTHING_TO_PLAY),
+    ('bag_play_node', lambda t: ['--ros-args', '-p', f'bag:={_only_foreign_chosen(t)}', '-p', 'topics:=[/foo]'],
+     ['nothing to play', 'test_msgs/msg/Foo', '/foo']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', 'output:=/proc/uv_no_bag_here'], ['cannot create']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', f'output:={t}', '-p', 'storage:=zip'], ['storage']),
     ('bag_record_node', lambda t: ['--ros-args', '-p', f'output:={_not_a_bag(t)}', '-p', 'overwrite:=true'],
