@@ -9,7 +9,7 @@ PACKAGE = 'uv_navigation'
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=['uv_common', 'uv_sim', 'uv_planning', 'uv_control'],
+    packages=['uv_common', 'uv_sim', 'uv_sim.tools', 'uv_planning', 'uv_control'],
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),

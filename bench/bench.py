@@ -226,7 +226,7 @@ def sim_alone_row(wall_s: float = 5.0) -> dict:
 
 
 def closed_loop_rows() -> list[dict]:
-    from uv_sim.runner import run_scenario
+    from uv_sim.tools.runner import run_scenario
     rows = []
     for scene in ('fig3a', 'fig3b', 'fig3c', 'fig3d'):
         r = run_scenario(ROOT / 'config' / 'scenes' / f'{scene}.yaml', timeout_s=300)

@@ -6,14 +6,14 @@
 
 The four nodes run as separate processes from this source tree (``python -c 'from <module> import
 main; main()' --ros-args --params-file config/<node>.yaml -p ...``, the parameters of
-``uv_sim.run_config.scenario_parameters``), at real time on one of two clocks (``--clock``):
+``uv_sim.tools.run_config.scenario_parameters``), at real time on one of two clocks (``--clock``):
 
 - ``wall``: no ``/clock``; vehicle_sim steps on the node (system) clock and every node runs on it —
   the shape on a vehicle, where the sensors and the thrusters are real and nothing owns time;
 - ``sim``: vehicle_sim owns ``/clock`` at real-time factor 1 and the others follow it
   (``use_sim_time``), as ``run_scenario`` runs them: every node also takes ``/clock`` (50 Hz).
 
-This process sends the goal (``uv_sim.monitor.Monitor``) and, once the vehicle has driven
+This process sends the goal (``uv_sim.tools.monitor.Monitor``) and, once the vehicle has driven
 ``--settle-s`` (by the odometry's stamps), reads each process's CPU time (utime + stime of
 ``/proc/<pid>/stat``) at the start and end of a ``--window-s`` window.
 
@@ -29,7 +29,7 @@ on the nodes' executor (``spin_main``: rclpy's EventsExecutor, or the SingleThre
 EventsExecutor floors spin with ``spin_once(timeout_sec=1.0)`` in a loop (``EventsExecutor.spin()``
 busy-waits a core in this rclpy: ``BENCH_EVENTS_SPIN=1`` shows it).
 
-Last row: the closed loop in one process (``python -m uv_sim.scenario --scene ... --json``), real-time
+Last row: the closed loop in one process (``python -m uv_sim.tools.scenario --scene ... --json``), real-time
 factor = sim_time_s / wall_time_s, with its outcome.
 
 Targets: mapper + planner + regulator <= 12 % of one core, regulator <= 2 %, in-process >= 25x.
@@ -71,7 +71,7 @@ FLOORS: dict[str, tuple[list[tuple[str, str, str]], list[float]]] = {
                  ('/local_plan', 'nav_msgs.msg.Path', 'RELIABLE_1')], [0.1]),
 }
 
-_WARM_UP = ('from uv_sim.scene import load_scene; from uv_sim.warmup import warm_kernels; '
+_WARM_UP = ('from uv_sim.scene import load_scene; from uv_sim.tools.warmup import warm_kernels; '
             'import sys; scene = load_scene(sys.argv[1]); warm_kernels(scene.is_3d, scene)')   # as run_as_processes
 
 
@@ -146,7 +146,7 @@ def start_processes(scene_file: Path, floors: list[tuple[str, bool, bool]], env:
     vehicle_sim owns ``/clock`` at real-time factor 1 and the others follow it; else every node is on
     the wall clock and there is no ``/clock`` (the shape on a vehicle).
     """
-    from uv_sim.run_config import load_scene_input, scenario_parameters
+    from uv_sim.tools.run_config import load_scene_input, scenario_parameters
     params = scenario_parameters(load_scene_input(scene_file), scene_file, 1.0, None)
     if not sim_time:
         params['vehicle_sim']['publish_clock'] = False
@@ -186,9 +186,9 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from uv_sim.monitor import Monitor
-    from uv_sim.run_config import load_scene_input
-    from uv_sim.runner import stop_processes
+    from uv_sim.tools.monitor import Monitor
+    from uv_sim.tools.run_config import load_scene_input
+    from uv_sim.tools.runner import stop_processes
     scene = load_scene_input(scene_file)
     ctx = Context()
     rclpy.init(context=ctx, args=[])
@@ -253,7 +253,7 @@ def in_process(scene_file: Path, env: dict[str, str]) -> dict:
     """``run_scenario --json`` in a fresh process; its result with the real-time factor."""
     import resource
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    out = subprocess.run([sys.executable, '-m', 'uv_sim.scenario', '--scene', str(scene_file), '--json'],
+    out = subprocess.run([sys.executable, '-m', 'uv_sim.tools.scenario', '--scene', str(scene_file), '--json'],
                          cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu_s = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime

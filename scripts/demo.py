@@ -17,9 +17,9 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from uv_sim.plot_run import plot_bag  # noqa: E402
-from uv_sim.replay import replay_planning  # noqa: E402
-from uv_sim.runner import run_as_processes  # noqa: E402
+from uv_sim.tools.plot_run import plot_bag  # noqa: E402
+from uv_sim.tools.replay import replay_planning  # noqa: E402
+from uv_sim.tools.runner import run_as_processes  # noqa: E402
 
 
 def main() -> int:

@@ -23,9 +23,9 @@ sys.path.insert(0, str(ROOT))
 # The node processes import this tree's sources, as this script does.
 os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT), *filter(None, [os.environ.get('PYTHONPATH')])])
 
-from uv_sim.plot_run import plot_bag  # noqa: E402
-from uv_sim.replay import replay_planning  # noqa: E402
-from uv_sim.runner import run_as_processes  # noqa: E402
+from uv_sim.tools.plot_run import plot_bag  # noqa: E402
+from uv_sim.tools.replay import replay_planning  # noqa: E402
+from uv_sim.tools.runner import run_as_processes  # noqa: E402
 
 SCENE = ROOT / 'config' / 'scenes' / '3d' / 'box_trap.yaml'
 REAL_TIME_FACTOR = 1.0      # see the module docstring

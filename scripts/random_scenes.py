@@ -26,8 +26,8 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from uv_sim.runner import run_scenario  # noqa: E402
 from uv_sim.scene import distance, load_scene  # noqa: E402
+from uv_sim.tools.runner import run_scenario  # noqa: E402
 
 SIZE_M = 30.0
 PASSING_M = 2.0

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from scenario_table import CONFIGS  # noqa: E402
 
-from uv_sim.runner import run_scenario  # noqa: E402
+from uv_sim.tools.runner import run_scenario  # noqa: E402
 
 FIELDS = ('reached_goal', 'collision', 'min_clearance_m', 'time_to_goal_s', 'path_length_m', 'sim_time_s',
           'replans', 'end_reason')

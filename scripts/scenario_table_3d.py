@@ -12,7 +12,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from uv_sim.runner import run_scenario  # noqa: E402
+from uv_sim.tools.runner import run_scenario  # noqa: E402
 
 
 def fmt(v: float | None, digits: int = 2) -> str:

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 from test_bag_recovery import tool, tool_env, values
 
-from uv_sim.bag_reindex import reindex
+from uv_sim.tools.bag_reindex import reindex
 
 #: Doubles per message: 64 kB messages fill a 2 MB disk within a second.
 PAYLOAD = 8000
@@ -195,7 +195,7 @@ def test_in_process_the_recorder_stops_alone_and_the_rest_spins_on(ros, tmp_path
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from uv_sim.bag_record_node import BagRecordNode
+    from uv_sim.tools.bag_record_node import BagRecordNode
     bag = _tmpfs_start(tmp_path)
     try:
         rec = BagRecordNode(context=ros.context, parameter_overrides=[

@@ -1,4 +1,4 @@
-"""The adapter around rosbags' private storage objects (:mod:`uv_sim.bag_flush`): a rosbags that
+"""The adapter around rosbags' private storage objects (:mod:`uv_sim.tools.bag_flush`): a rosbags that
 changes what it uses fails here by name, and a flush really puts the data on disk."""
 
 from __future__ import annotations
@@ -6,14 +6,14 @@ from __future__ import annotations
 import pytest
 from test_bag_recovery import PROBE, probe_cdr, top_level_records
 
-from uv_sim import bag_flush
-from uv_sim.bag import BagWriter, TopicQos
+from uv_sim.tools import bag_flush
+from uv_sim.tools.bag import BagWriter, TopicQos
 
 
 def test_the_installed_rosbags_is_the_one_the_adapter_was_written_for():
     version = bag_flush.rosbags_version()
     assert version is not None and version[:2] in bag_flush.SUPPORTED, (
-        f'rosbags {version}: check uv_sim/bag_flush.py against it, then add it to SUPPORTED')
+        f'rosbags {version}: check uv_sim/tools/bag_flush.py against it, then add it to SUPPORTED')
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

@@ -17,8 +17,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
-from uv_sim.bag import BagError, BagWriter, TopicQos, check_bag_dir, deserialize, read_messages, typestore
-from uv_sim.bag_reindex import reindex
+from uv_sim.tools.bag import BagError, BagWriter, TopicQos, check_bag_dir, deserialize, read_messages, typestore
+from uv_sim.tools.bag_reindex import reindex
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = 'std_msgs/msg/Float64MultiArray'
@@ -26,7 +26,7 @@ PROBE = 'std_msgs/msg/Float64MultiArray'
 
 def tool(module: str) -> list[str]:
     """The command running ``uv_sim.<module>:main`` from this source tree."""
-    return [sys.executable, '-c', f'import sys; from uv_sim.{module} import main; sys.exit(main())']
+    return [sys.executable, '-c', f'import sys; from uv_sim.tools.{module} import main; sys.exit(main())']
 
 
 def tool_env() -> dict[str, str]:
@@ -432,7 +432,7 @@ def _play_in_process(ros, bag: Path, **params) -> tuple[list[float], object]:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from uv_sim.bag_play_node import BagPlayNode
+    from uv_sim.tools.bag_play_node import BagPlayNode
     got: list[float] = []
     node = ros.node('listener')
     node.create_subscription(Float64MultiArray, '/probe', lambda m: got.append(m.data[0]),

@@ -9,8 +9,8 @@ import pytest
 import yaml
 from conftest import SCENES
 
-from uv_sim.bag import BagWriter, deserialize, read_messages, read_topics
-from uv_sim.runner import run_scenario
+from uv_sim.tools.bag import BagWriter, deserialize, read_messages, read_topics
+from uv_sim.tools.runner import run_scenario
 
 
 @pytest.fixture(scope='module')
@@ -88,7 +88,7 @@ def test_sigint_mid_record_keeps_every_message(ros, tmp_path):
 
 
 def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded):
-    from uv_sim.replay import replay_planning
+    from uv_sim.tools.replay import replay_planning
     bag, _ = recorded
     report = replay_planning(bag, timeout_s=300.0)
     print(report.summary())
@@ -114,7 +114,7 @@ def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded):
 def test_replay_skips_the_scans_the_live_mapper_did_not_integrate(recorded, tmp_path):
     """A scan in the bag that the live mapper never integrated (as when it falls behind) is left out
     of the replay too, which stays exact; the report counts it."""
-    from uv_sim.replay import replay_planning
+    from uv_sim.tools.replay import replay_planning
     bag, _ = recorded
     topics = read_topics(bag)
     out = tmp_path / 'extra'
@@ -125,7 +125,7 @@ def test_replay_skips_the_scans_the_live_mapper_did_not_integrate(recorded, tmp_
     for m in read_messages(bag):
         w.write(m.topic, m.stamp_ns, m.data)
         if m.topic == '/scan' and not extra_done and m.stamp_ns > 5_000_000_000:
-            from uv_sim.bag import typestore
+            from uv_sim.tools.bag import typestore
             scan = deserialize(m)
             scan.header.stamp.nanosec += 1_000_000          # 1 ms later, a wall all round 1 m away
             scan.ranges = np.full_like(scan.ranges, 1.0)
@@ -141,7 +141,7 @@ def test_replay_skips_the_scans_the_live_mapper_did_not_integrate(recorded, tmp_
 
 
 def test_live_scan_gaps_name_the_window_of_the_missed_scans():
-    from uv_sim.replay import live_scan_gaps
+    from uv_sim.tools.replay import live_scan_gaps
     stamps = [0.1 * i for i in range(1, 51)]               # 10 Hz for 5 s
     ok = [(1.0, 10, 0), (2.0, 20, 0), (3.0, 30, 0)]
     assert live_scan_gaps(stamps, ok) == []
@@ -158,7 +158,7 @@ def test_live_scan_gaps_name_the_window_of_the_missed_scans():
 def test_picture_of_a_recorded_run(recorded, tmp_path):
     from PIL import Image
 
-    from uv_sim.plot_run import plot_bag
+    from uv_sim.tools.plot_run import plot_bag
     bag, result = recorded
     out = tmp_path / 'run.png'
     metrics = plot_bag(bag, out)                                 # geometry from /scene/markers
@@ -177,7 +177,7 @@ def test_replay_of_a_3d_bag_rebuilds_the_voxel_maps_and_plans(tmp_path):
     behind: those come from the control timer, as in 2-D, and are not a function of the stamps)."""
     from conftest import CONFIG
 
-    from uv_sim.replay import replay_planning
+    from uv_sim.tools.replay import replay_planning
     scene, bag = SCENES / '3d' / 'wall_over.yaml', tmp_path / 'bag3d'
     result = run_scenario(scene, params_dir=CONFIG / '3d', timeout_s=120.0, bag_dir=bag)
     assert result.reached_goal and not result.collision, result.to_json()

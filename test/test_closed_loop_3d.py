@@ -6,7 +6,7 @@ true geometry: 3-D clearance ≥ the passing distance − 0.1 m, never shallower
 import pytest
 from conftest import CONFIG
 
-from uv_sim.runner import run_scenario
+from uv_sim.tools.runner import run_scenario
 
 PASSING_M, MIN_DEPTH_M = 2.0, 1.0
 

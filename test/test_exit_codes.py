@@ -93,7 +93,7 @@ def test_start_up_error_is_logged_under_the_node_name(tmp_path, name):
 
 def run_scenario(*args: str, timeout_s: float = 120.0) -> tuple[int, str, str]:
     t0 = time.monotonic()
-    p = subprocess.run([sys.executable, '-c', 'from uv_sim.scenario import main; main()', *args],
+    p = subprocess.run([sys.executable, '-c', 'from uv_sim.tools.scenario import main; main()', *args],
                        cwd=ROOT, env=dict(os.environ), capture_output=True, text=True, timeout=timeout_s)
     assert time.monotonic() - t0 < timeout_s
     return p.returncode, p.stdout, p.stderr

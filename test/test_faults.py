@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 from conftest import SCENES
 
-from uv_sim.runner import Fault, run_as_processes
+from uv_sim.tools.runner import Fault, run_as_processes
 
 DOWN_AT_S, BACK_AT_S = 8.0, 16.0
 CASES = {   # node, the fault and its undoing

@@ -231,6 +231,14 @@ def test_every_package_imports_only_the_layers_below():
     assert not wrong, f'imports from a layer above or beside: {wrong}'
 
 
+def test_the_simulator_never_reaches_the_tools_that_run_whole_systems():
+    """``uv_sim`` is the simulator; ``uv_sim.tools`` (runner, monitor, replay, bags, plots) sits on it."""
+    wrong = {n: sorted(t for t in reach(n) if t.startswith('uv_sim.tools'))
+             for n in modules() if n.startswith('uv_sim') and not n.startswith('uv_sim.tools')}
+    wrong = {n: ts for n, ts in wrong.items() if ts}
+    assert not wrong, f'simulator modules that import the tools: {wrong}'
+
+
 def test_rclpy_stays_out_of_every_module_that_is_not_a_node():
     algorithms = sorted(set(modules()) - node_modules())
     wrong = {n: ' -> '.join(chain) for n in algorithms if (chain := rclpy_path(n))}
@@ -253,7 +261,7 @@ def test_the_walk_finds_the_modules_and_nodes_of_every_package():
         if name in mods:
             assert name not in nodes, name
     assert ROS_CLIENT in libraries_reaching_rclpy()
-    assert not {'uv_sim.bag_reindex', 'uv_sim.plot_run'} & nodes      # console scripts that run no node
+    assert not {'uv_sim.tools.bag_reindex', 'uv_sim.tools.plot_run'} & nodes      # console scripts that run no node
 
 
 def test_the_rule_sees_an_import_inside_a_function_two_modules_away(tmp_path, monkeypatch):

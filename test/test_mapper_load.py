@@ -230,7 +230,7 @@ def test_odometry_flood_is_counted_and_memory_stays_flat(ros):
 
 def test_replay_of_the_integrated_readings_is_exact_with_overload_losses():
     """The live mapper lost readings to load (counted, never seen); a replay that feeds every
-    reading of the bag but those /mapper/integrated does not list (uv_sim.replay) makes the same
+    reading of the bag but those /mapper/integrated does not list (uv_sim.tools.replay) makes the same
     maps, stamp for stamp and cell for cell."""
     from test_mapper import mapper, scan
     rng = np.random.default_rng(3)

@@ -38,8 +38,8 @@ def diagnostics(*statuses):
 
 @pytest.fixture
 def monitor():
-    from uv_sim.monitor import Monitor
     from uv_sim.scene import load_scene
+    from uv_sim.tools.monitor import Monitor
     return Monitor(FakeNode(), load_scene(SCENES / 'fig3a.yaml'))
 
 

@@ -223,7 +223,7 @@ def test_clearance_to_a_turning_polygon_matches_the_moved_geometry():
 
 
 def test_metrics_split_static_and_moving():
-    from uv_sim.metrics import scene_trajectory_metrics
+    from uv_sim.tools.metrics import scene_trajectory_metrics
     s = parse_scene(scene2d(with_motion({'velocity': [-1.0, 0.0]}),
                             {'type': 'circle', 'center': [10.0, 5.0], 'radius': 1.0}))
     t = np.linspace(0.0, 20.0, 201)
@@ -261,6 +261,6 @@ def test_the_moving_scenes_cover_the_encounters():
 def test_the_result_json_carries_both_clearances_null_when_unknown():
     import json
 
-    from uv_sim.result import ScenarioResult
+    from uv_sim.tools.result import ScenarioResult
     d = json.loads(ScenarioResult(scene='x', min_clearance_m=2.5, min_clearance_static_m=2.5).to_json())
     assert d['min_clearance_static_m'] == 2.5 and d['min_clearance_moving_m'] is None

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from uv_common.status import Level, NavState, PlannerStatus
-from uv_sim.bag import BagWriter, TopicQos
-from uv_sim.plot_run import main, plot_bag
-from uv_sim.run_config import BadInput, check_run_inputs
 from uv_sim.scene import parse_scene
+from uv_sim.tools.bag import BagWriter, TopicQos
+from uv_sim.tools.plot_run import main, plot_bag
+from uv_sim.tools.run_config import BadInput, check_run_inputs
 
 pytest.importorskip('matplotlib')
 

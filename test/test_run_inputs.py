@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from conftest import CONFIG
 
-from uv_sim.run_config import BadInput, check_overrides, check_params_dir, parse_overrides
-from uv_sim.runner import declared_parameters
+from uv_sim.tools.run_config import BadInput, check_overrides, check_params_dir, parse_overrides
+from uv_sim.tools.runner import declared_parameters
 
 TABLES = declared_parameters()
 

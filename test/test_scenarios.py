@@ -5,8 +5,8 @@ import math
 import pytest
 from conftest import SCENES, TEST_SCENES
 
-from uv_sim.run_config import BadInput, parse_overrides
-from uv_sim.runner import run_as_processes, run_scenario
+from uv_sim.tools.run_config import BadInput, parse_overrides
+from uv_sim.tools.runner import run_as_processes, run_scenario
 
 
 @pytest.mark.parametrize('scene', ['fig3a', 'fig3b', 'fig3c', 'fig3d'])
@@ -73,7 +73,7 @@ def test_separate_processes_with_the_real_config_files(tmp_path):
     (['--bag', 'BAG', '--plot', '/no/such/dir/x.png'], 'does not exist'),
 ])
 def test_run_scenario_refuses_bad_input_before_running(args, says, capsys, tmp_path):
-    from uv_sim.scenario import main
+    from uv_sim.tools.scenario import main
     args = [str(tmp_path / 'bag') if a == 'BAG' else a for a in args]
     with pytest.raises(SystemExit) as exit_:
         main(['--scene', str(SCENES / 'fig3a.yaml'), '--json', *args])
@@ -82,7 +82,7 @@ def test_run_scenario_refuses_bad_input_before_running(args, says, capsys, tmp_p
 
 
 def test_run_scenario_refuses_a_params_file_that_does_not_parse(capsys, tmp_path):
-    from uv_sim.scenario import main
+    from uv_sim.tools.scenario import main
     (tmp_path / 'planner.yaml').write_text('planner: [unclosed\n')
     with pytest.raises(SystemExit) as exit_:
         main(['--scene', str(SCENES / 'fig3a.yaml'), '--params-dir', str(tmp_path)])

@@ -7,9 +7,9 @@ import pytest
 import yaml
 from conftest import SCENES
 
-from uv_sim.metrics import trajectory_metrics, trajectory_metrics_3d
 from uv_sim.scene import SceneError, check_start_clearance, distance, load_scene, parse_scene
 from uv_sim.solids import Seabed, Solids, seabed_distance, signed_distance
+from uv_sim.tools.metrics import trajectory_metrics, trajectory_metrics_3d
 
 BASE = {'name': 't', 'bounds': {'x_min': 0, 'y_min': 0, 'x_max': 20, 'y_max': 20},
         'start': {'x': 1, 'y': 1, 'depth': 5}, 'goal': {'x': 19, 'y': 19}, 'obstacles': []}
@@ -230,7 +230,7 @@ def test_shipped_3d_scene_names():
 
 def test_plot_run_side_view_and_3d_metrics(tmp_path):
     pytest.importorskip('matplotlib')
-    from uv_sim.plot_run import metrics_3d, plot
+    from uv_sim.tools.plot_run import metrics_3d, plot
     s = load_scene(SCENES_3D / 'wall_over.yaml')
     y = np.linspace(0, 20, 201)
     z = -np.where(np.abs(y - 10) < 4, 1.5, 9.0)                               # over the 4 m top at 1.5 m

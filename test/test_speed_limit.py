@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import SCENES
 
-from uv_sim.runner import run_scenario
+from uv_sim.tools.runner import run_scenario
 
 OVERSHOOT = 1.05          # the PD speed loop's overshoot of its setpoint
 

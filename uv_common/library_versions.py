@@ -1,5 +1,5 @@
 """The installed version of a library, and whether an adapter written for some versions of it may
-use its private API (:mod:`uv_common.rclpy_take`, :mod:`uv_sim.bag_flush`).
+use its private API (:mod:`uv_common.rclpy_take`, :mod:`uv_sim.tools.bag_flush`).
 """
 
 from __future__ import annotations

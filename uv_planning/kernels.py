@@ -2,7 +2,7 @@
 
 The mapper and planner call :func:`warm_kernels` when they start, so that a cold cache costs
 seconds at start-up rather than a stall at the first scan or plan while the vehicle moves;
-``uv_sim.warmup`` calls it before simulated time starts.
+``uv_sim.tools.warmup`` calls it before simulated time starts.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The mapping pipeline, one for 2-D and 3-D, as a plain object (no rclpy): :class:`Mapper`.
 
-The mapper node (:mod:`uv_planning.mapper_node`) and the replay (:mod:`uv_sim.replay`) feed it
+The mapper node (:mod:`uv_planning.mapper_node`) and the replay (:mod:`uv_sim.tools.replay`) feed it
 odometry and sensor readings as arrays and stamps, and it returns typed outputs
 (:class:`MapperOutput`), as :class:`uv_planning.navigator.Navigator` does for the planner:
 

@@ -3,7 +3,7 @@
 :class:`Planner` keeps what the node keeps around the :class:`~uv_planning.navigator.Navigator`
 (the vehicle's pose, the pose history by stamp, the maps waiting for odometry to reach their
 stamp) and turns each input into the navigator's calls.  The planner node feeds it from messages
-and publishes what it returns; the replay (``uv_sim/replay.py``) feeds it straight from a bag, so
+and publishes what it returns; the replay (``uv_sim/tools/replay.py``) feeds it straight from a bag, so
 both run the same code.
 
 A map is planned on at the pose interpolated at its stamp (a map waits up to ``pose_wait_s`` for

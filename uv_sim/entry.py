@@ -3,8 +3,8 @@
 from uv_common.launch import entry
 
 vehicle_sim = entry('uv_sim.vehicle_sim_node')
-run_scenario = entry('uv_sim.scenario')
-bag_record = entry('uv_sim.bag_record_node')
-bag_play = entry('uv_sim.bag_play_node')
-bag_reindex = entry('uv_sim.bag_reindex')
-plot_run = entry('uv_sim.plot_run')
+run_scenario = entry('uv_sim.tools.scenario')
+bag_record = entry('uv_sim.tools.bag_record_node')
+bag_play = entry('uv_sim.tools.bag_play_node')
+bag_reindex = entry('uv_sim.tools.bag_reindex')
+plot_run = entry('uv_sim.tools.plot_run')

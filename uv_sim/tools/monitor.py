@@ -17,8 +17,8 @@ import numpy as np
 
 from uv_common import cdr
 from uv_common.status import NavState, PlannerStatus, S, SimulatorStatus, StatusError
-from uv_sim.metrics import scene_trajectory_metrics
-from uv_sim.result import ScenarioResult
+from uv_sim.tools.metrics import scene_trajectory_metrics
+from uv_sim.tools.result import ScenarioResult
 
 
 class Monitor:

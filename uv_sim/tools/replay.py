@@ -193,7 +193,7 @@ def read_live_mapper_diagnostics(bag_dir: str | Path, keys: tuple[str, str] = ('
     (``keys``: the :class:`MapperStatus` fields that count them — scans in 2-D, clouds in 3-D).
     """
     from uv_common.status import StatusError
-    from uv_sim.bag import deserialize, read_messages
+    from uv_sim.tools.bag import deserialize, read_messages
     out = []
     for m in read_messages(bag_dir, ['/diagnostics']):
         arr = deserialize(m)
@@ -334,7 +334,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     from uv_planning.kernels import warm_kernels
     from uv_planning.mapper import BASE_FRAME, make_mapper, odometry_pose
     from uv_planning.mapper import PARAMS as MAPPER_PARAMS
-    from uv_sim.bag import deserialize, read_messages, read_topics
+    from uv_sim.tools.bag import deserialize, read_messages, read_topics
 
     three_d = '/voxel_map' in read_topics(bag_dir)
     kind = REPLAY_3D if three_d else REPLAY_2D
@@ -342,7 +342,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     if three_d:
         if scene_file is None or params_dir is None:
             raise ValueError('a 3-D replay needs the scene file and the 3-D parameter folder')
-        from uv_sim.run_config import load_scene_input, scenario_parameters
+        from uv_sim.tools.run_config import load_scene_input, scenario_parameters
         implied = scenario_parameters(load_scene_input(scene_file), scene_file, 0.0, None)
     folder = Path(params_dir) if params_dir is not None else None
     values = {name: _node_values(rows, folder / f'{name}.yaml' if folder else None, name,

@@ -1,5 +1,5 @@
 """Running a whole system: all four nodes in one process under simulated time, or each as its
-own OS process (the deployment shape), watched by a :class:`~uv_sim.monitor.Monitor`.
+own OS process (the deployment shape), watched by a :class:`~uv_sim.tools.monitor.Monitor`.
 
 sim → radar → mapper → planner → regulator → sim; the simulator owns ``/clock`` (as fast as it can
 in one process); the scene's goal goes out on ``/goal_pose``.  The run ends when the vehicle is
@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from uv_common.ros import make_executor
-from uv_sim.monitor import Monitor
-from uv_sim.result import ScenarioResult
-from uv_sim.run_config import (
+from uv_sim.tools.monitor import Monitor
+from uv_sim.tools.result import ScenarioResult
+from uv_sim.tools.run_config import (
     NODE_NAMES,
     BadInput,
     check_overrides,
@@ -67,7 +67,7 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
     params_dir = check_params_dir(params_dir, tables)
     check_overrides(overrides or {}, tables)
     params = scenario_parameters(scene, scene_file, 0.0, overrides)
-    from uv_sim.warmup import warm_kernels
+    from uv_sim.tools.warmup import warm_kernels
     warm_kernels(scene.is_3d, scene)          # no node stalls on compilation once time runs
     ctx = Context()
     rclpy.init(context=ctx, args=[])
@@ -86,8 +86,8 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
             nodes.append(node)
             executor.add_node(node)
         if bag_dir is not None:
-            from uv_sim.bag import BagError
-            from uv_sim.bag_record_node import BagRecordNode
+            from uv_sim.tools.bag import BagError
+            from uv_sim.tools.bag_record_node import BagRecordNode
             try:
                 rec = BagRecordNode(context=ctx, parameter_overrides=[
                     Parameter('output', value=str(bag_dir)), Parameter('storage', value=storage),
@@ -163,7 +163,7 @@ def _ros_arg(value: Any) -> str:
     return str(value)
 
 
-_WARM_UP = ('import sys; from uv_sim.scene import load_scene; from uv_sim.warmup import warm_kernels; '
+_WARM_UP = ('import sys; from uv_sim.scene import load_scene; from uv_sim.tools.warmup import warm_kernels; '
             'scene = load_scene(sys.argv[1]); warm_kernels(scene.is_3d, scene)')
 
 

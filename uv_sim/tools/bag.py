@@ -7,7 +7,7 @@ latched.
 
 A recording survives being killed (SIGKILL, power loss): :meth:`BagWriter.flush`, called about once
 a second, closes the pending MCAP chunk and hands it to the disk, or commits the sqlite3
-transaction; ``bag_reindex`` (:mod:`uv_sim.bag_reindex`) then rebuilds the bag from what is on disk.
+transaction; ``bag_reindex`` (:mod:`uv_sim.tools.bag_reindex`) then rebuilds the bag from what is on disk.
 A storage that fails while recording (a full disk, a file-size limit, a folder made read-only)
 ends the recording with one :class:`BagWriteError` naming the path, the reason and what was kept.
 """
@@ -28,7 +28,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from uv_sim import bag_flush
+from uv_sim.tools import bag_flush
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -170,7 +170,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Put everything written so far on disk: close the pending MCAP chunk (with its message
-        index) and sync the file, or commit the sqlite3 transaction (:mod:`uv_sim.bag_flush`, the
+        index) and sync the file, or commit the sqlite3 transaction (:mod:`uv_sim.tools.bag_flush`, the
         one user of rosbags' private storage objects).  Does nothing where :attr:`flush_problem`
         says why it cannot.
 

@@ -2,7 +2,7 @@
 
 A recorder killed with SIGKILL (or a power loss) leaves no ``metadata.yaml`` and, in MCAP, a file
 without summary and footer, possibly ending in a torn record; in sqlite3, a database with a hot
-journal.  ``bag_record`` puts its data on disk about once a second (:meth:`uv_sim.bag.BagWriter.flush`),
+journal.  ``bag_record`` puts its data on disk about once a second (:meth:`uv_sim.tools.bag.BagWriter.flush`),
 so what it wrote up to then is there.  This tool reads it the way it is (MCAP: record by record from
 the start, chunks included, up to the first incomplete or damaged record; sqlite3: the committed
 rows, after sqlite rolls the hot journal back) and writes a complete bag of the same storage in
@@ -47,7 +47,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
-from uv_sim.bag import STORAGES, BagError, read_messages, storage_files, typestore
+from uv_sim.tools.bag import STORAGES, BagError, read_messages, storage_files, typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 SECTION = '=' * 80 + '\n'

@@ -1,6 +1,6 @@
 """``run_scenario``: run a scene end to end and print its result.
 
-All four nodes in one process under simulated time (``uv_sim.runner``); exit codes: 0 reached
+All four nodes in one process under simulated time (``uv_sim.tools.runner``); exit codes: 0 reached
 without collision, 1 not reached, 2 bad input.
 """
 
@@ -10,8 +10,8 @@ import argparse
 import os
 import sys
 
-from uv_sim.run_config import BadInput, check_run_inputs, parse_overrides
-from uv_sim.runner import run_scenario
+from uv_sim.tools.run_config import BadInput, check_run_inputs, parse_overrides
+from uv_sim.tools.runner import run_scenario
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> None:
         result = run_scenario(args.scene, args.params_dir, parse_overrides(args.set),
                               args.timeout_s, quiet=args.quiet or args.json, bag_dir=args.bag)
         if args.plot:
-            from uv_sim.plot_run import plot_bag
+            from uv_sim.tools.plot_run import plot_bag
             plot_bag(args.bag, args.plot, args.scene)
             if not args.json:
                 print(f'run_scenario: bag in {args.bag}, picture in {args.plot}', file=sys.stderr)

@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from uv_common.status import NavState, PlannerStatus, SimulatorStatus, StatusError
-from uv_sim.bag import BagError, deserialize, read_messages
-from uv_sim.metrics import scene_trajectory_metrics, trajectory_metrics
-from uv_sim.run_config import BadInput, check_output_file
 from uv_sim.scene import Geometry, Scene, SceneError, distance, load_scene, merge
 from uv_sim.solids import signed_distance
+from uv_sim.tools.bag import BagError, deserialize, read_messages
+from uv_sim.tools.metrics import scene_trajectory_metrics, trajectory_metrics
+from uv_sim.tools.run_config import BadInput, check_output_file
 
 log = logging.getLogger(__name__)
 

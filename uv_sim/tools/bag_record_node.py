@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from uv_common import ros as rc
-from uv_sim.bag import BagError, BagWriteError, BagWriter, TopicQos
+from uv_sim.tools.bag import BagError, BagWriteError, BagWriter, TopicQos
 
 PARAMS = [
     rc.Param('output', '', 'bag folder to create; required', read_only=True),

@@ -1,5 +1,5 @@
 """The one place that uses rosbags' private storage objects: putting what a ``rosbags.rosbag2.Writer``
-wrote so far on disk, so that a killed recording keeps it (:meth:`uv_sim.bag.BagWriter.flush`).
+wrote so far on disk, so that a killed recording keeps it (:meth:`uv_sim.tools.bag.BagWriter.flush`).
 
 rosbags' Writer has no public flush.  :func:`flush` uses exactly these private names, written
 against rosbags 0.11.x (:data:`SUPPORTED`; ``test_bag_flush.py`` exercises each, so a rosbags that

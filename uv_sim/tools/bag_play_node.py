@@ -21,8 +21,8 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from uv_common import ros as rc
-from uv_sim.bag import BagError, read_messages, read_topics
-from uv_sim.bag_record_node import message_class
+from uv_sim.tools.bag import BagError, read_messages, read_topics
+from uv_sim.tools.bag_record_node import message_class
 
 PARAMS = [
     rc.Param('bag', '', 'bag folder to play; required', read_only=True),
