@@ -203,12 +203,13 @@ def test_stop_brakes_and_holds_the_yaw_it_began_with():
     fx, mz, _ = thrusts(reg.stop(VehicleFeedback(0.0, 0.0, -2.0, 0.3, 0.8), 2.0, T))
     assert fx == pytest.approx(40.0 * -0.8, rel=1e-9) and mz == pytest.approx(0.0, abs=1e-9)
     # Turned to 0.5 rad: steered back to 0.3, P plus the filtered trapezoid D.
-    d = 2 * 3.0 * (-0.2) / (2 * tau + T)
+    kp, kd = cfg.hold_yaw_kp, cfg.hold_yaw_kd                        # the stop's gains
+    d = 2 * kd * (-0.2) / (2 * tau + T)
     _, mz, _ = thrusts(reg.stop(VehicleFeedback(0.0, 0.0, -2.0, 0.5, 0.0), 2.0, T))
-    assert mz == pytest.approx(8.0 * -0.2 + d, rel=1e-9)
-    d = ((2 * tau - T) * d + 2 * 3.0 * 0.2) / (2 * tau + T)
-    _, mz, _ = thrusts(reg.stop(VehicleFeedback(0.0, 0.0, -2.0, 0.3, 0.0), 2.0, T))
-    assert mz == pytest.approx(d, rel=1e-9)                          # back at 0.3: no P term
+    assert mz == pytest.approx(kp * -0.2 + d, rel=1e-9)
+    d = ((2 * tau - T) * d + 2 * kd * 0.2) / (2 * tau + T)
+    _, mz, _ = thrusts(reg.stop(VehicleFeedback(0.0, 0.0, -2.0, 0.3, 0.0, -4.0), 2.0, T))
+    assert mz == pytest.approx(d, rel=1e-9)                          # back at 0.3 (turning): no P term
     # Following a path forgets the held yaw; the next stop holds the yaw it begins with.
     reg.follow(VehicleFeedback(0.0, 0.0, -2.0, 0.3, 0.0), np.array([[0.0, 0.0], [30.0, 0.0]]), 2.0, T)
     reg2 = PositionPathRegulator(cfg)

@@ -79,6 +79,14 @@ class RegulatorConfig:
     surge_drag_quadratic: float = setting(18.18, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5)
     max_depth_rate_mps: float = setting(0.4, 'the depth setpoint follows the path at most this fast [m/s]',
                                         0.01, 10.0)
+    hold_yaw_kp: float = setting(2.0, 'holding (stop): yaw P gain [N·m/rad]', 0.0, 1e5)
+    hold_yaw_kd: float = setting(2.0, 'holding (stop): yaw D gain [N·m/(rad/s)]', 0.0, 1e5)
+    hold_speed_mps: float = setting(0.03, 'holding: horizontal thrusters off once the surge speed is below '
+                                    'this (and the yaw settled; on again above twice it) [m/s]', 0.0, 10.0)
+    hold_yaw_rad: float = setting(0.02, 'holding: the yaw error counted as settled (on again above twice it) [rad]',
+                                  0.0, 3.2)
+    hold_yaw_rate_radps: float = setting(0.02, 'holding: the yaw rate counted as settled (on again above twice '
+                                         'it) [rad/s]', 0.0, 10.0)
     # The thrusters: the vehicle's, shared with the simulator (their parameter rows: ThrusterConfig).
     max_rpm: float = THRUSTERS.max_rpm
     thrust_coeff_n_per_rpm2: float = THRUSTERS.thrust_coeff_n_per_rpm2
@@ -261,13 +269,16 @@ class DepthSetpoint:
 
 @dataclass
 class VehicleFeedback:
-    """What the regulator measures: ENU position [m], yaw [rad], body surge speed [m/s]."""
+    """What the regulator measures: ENU position [m], yaw [rad], body surge speed [m/s], yaw rate
+    [rad/s] (ENU, counter-clockwise positive).
+    """
 
     x: float
     y: float
     z: float
     yaw: float
     surge_mps: float
+    yaw_rate_radps: float = 0.0
 
 
 class PositionPathRegulator:
@@ -281,6 +292,7 @@ class PositionPathRegulator:
         self.yaw = DiscretePD(cfg.yaw_kp, cfg.yaw_kd, tau, angular=True)
         self.depth_setpoint = DepthSetpoint(cfg.max_depth_rate_mps)
         self.hold_yaw: float | None = None
+        self.settled = False          # holding with the horizontal thrusters off (see stop)
 
     def follow(self, fb: VehicleFeedback, path_xy: np.ndarray, depth_m: float,
                period_s: float) -> ThrusterCommand:
@@ -292,7 +304,8 @@ class PositionPathRegulator:
         d_final = math.hypot(final[0] - fb.x, final[1] - fb.y)
         if d_final <= cfg.arrival_radius_m:
             return self.stop(fb, depth_m, period_s)
-        self.hold_yaw = None
+        self.hold_yaw, self.settled = None, False
+        self.yaw.k_p, self.yaw.k_d = cfg.yaw_kp, cfg.yaw_kd
         if d_final <= cfg.lookahead_m:
             # The final point is the target: slow down on it, eq. (9).
             phi_final = wrap_angle(math.atan2(final[1] - fb.y, final[0] - fb.x) - fb.yaw)
@@ -302,10 +315,34 @@ class PositionPathRegulator:
         return self._channels(fb, v_des, phi, depth_m, period_s)
 
     def stop(self, fb: VehicleFeedback, depth_m: float, period_s: float) -> ThrusterCommand:
-        """Brake to zero surge, hold the yaw the stop began with, and hold depth."""
+        """Brake to zero surge, hold the yaw the stop began with, and hold depth; once settled
+        (surge speed, yaw error and yaw rate inside ``hold_speed_mps``, ``hold_yaw_rad``,
+        ``hold_yaw_rate_radps``) the horizontal thrusters go off until one of them leaves twice
+        its band.
+
+        Why: at rest both horizontal thrusters run about zero rpm, where a yaw moment is
+        ``b n|n|`` of two propellers turning opposite ways behind their lag, and each sign change
+        of the moment reverses both.  With the following gains (``yaw_kp``, ``yaw_kd``) that loop
+        is unstable on the 6-DOF model: the differential grows from 1e-5 to ±1 000 rpm within 40 s
+        of holding, as seen at sea.  So the stop steers the yaw with the softer ``hold_yaw_kp``,
+        ``hold_yaw_kd`` (stable there, thruster lag 0.1–0.2 s) and, settled, turns the horizontal
+        thrusters off; the channels still run, so braking again starts without a derivative kick.
+        """
         if self.hold_yaw is None:
             self.hold_yaw = fb.yaw
-        return self._channels(fb, 0.0, wrap_angle(self.hold_yaw - fb.yaw), depth_m, period_s)
+            self.yaw.k_p, self.yaw.k_d = self.cfg.hold_yaw_kp, self.cfg.hold_yaw_kd
+        yaw_error = wrap_angle(self.hold_yaw - fb.yaw)
+        cmd = self._channels(fb, 0.0, yaw_error, depth_m, period_s)
+        self.settled = self._settled(fb, yaw_error, 2.0 if self.settled else 1.0)
+        if self.settled:
+            return ThrusterCommand(0.0, cmd.vertical_rpm, 0.0, abs(cmd.vertical_rpm) >= self.cfg.max_rpm)
+        return cmd
+
+    def _settled(self, fb: VehicleFeedback, yaw_error_rad: float, widen: float) -> bool:
+        """Surge speed, yaw error and yaw rate all within ``widen`` times their hold bands."""
+        cfg = self.cfg
+        return (abs(fb.surge_mps) <= widen * cfg.hold_speed_mps and abs(yaw_error_rad) <= widen * cfg.hold_yaw_rad
+                and abs(fb.yaw_rate_radps) <= widen * cfg.hold_yaw_rate_radps)
 
     def _channels(self, fb: VehicleFeedback, v_des: float, yaw_error: float, depth_m: float,
                   period_s: float) -> ThrusterCommand:
@@ -324,6 +361,7 @@ class PositionPathRegulator:
         self.surge.reset()
         self.depth.reset()
         self.yaw.reset()
+        self.settled = False
         return ThrusterCommand(0.0, 0.0 if all_zero else self.cfg.hover_rpm(), 0.0, False)
 
 

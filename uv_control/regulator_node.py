@@ -123,7 +123,7 @@ class RegulatorNode(rc.GuardedNode):
         o = rc.read_odometry(self, msg)
         if o is None:
             return
-        self.supervisor.odometry(VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps), self.now_s(),
+        self.supervisor.odometry(VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps, o.yaw_rate_radps), self.now_s(),
                                  time.monotonic())
 
     def on_path(self, msg: Path | bytes) -> None:
