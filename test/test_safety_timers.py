@@ -93,6 +93,8 @@ def test_vehicle_sim_thrust_decays_to_zero_after_the_command_timeout(ros):
 
 # ---- regulator: the steady-clock watchdog -------------------------------------------------------
 
+DELIVERY_S = 0.06         # a message's way between two nodes of this process, and one executor turn [s]
+
 def test_regulator_watchdog_stops_the_thrusters_when_the_clock_owner_dies(ros):
     """Sim time: the clock owner publishes /clock and /odom, then dies, so the regulator's
     sim-time timers stop with its last full-thrust command standing.  After
@@ -136,7 +138,11 @@ def test_regulator_watchdog_stops_the_thrusters_when_the_clock_owner_dies(ros):
     n = len(cmds)
     assert ros.spin_until(lambda: any(c[0] == 0.0 and c[2] == 0.0 for _, c in cmds[n:]), 5)
     t_zero, zero = next((tc, c) for tc, c in cmds[n:] if c[0] == 0.0 and c[2] == 0.0)
-    assert watchdog_s - 0.05 <= t_zero - died <= watchdog_s + 0.5    # by wall time, not sim time
+    # By wall time, not sim time, and within one look of the timeout (issue 24: 1.28 s for 1.0 s);
+    # DELIVERY_S covers the last /odom's way in and the zero command's way out.
+    look_s = reg.supervisor.cfg.watchdog_look_s()
+    assert look_s <= watchdog_s / 10
+    assert watchdog_s - 0.05 <= t_zero - died <= watchdog_s + look_s + DELIVERY_S, t_zero - died
     assert zero[1] == pytest.approx(reg.regulator.cfg.hover_rpm())   # depth still held against buoyancy
     assert all(c[0] > 1000 for tc, c in cmds[n:] if tc < t_zero)    # the full-thrust command stood until then
     assert ros.spin_until(lambda: any(s.level is Level.ERROR and s.state is RegulatorState.WATCHDOG

@@ -79,8 +79,10 @@ class RegulatorConfig:
     surge_drag_quadratic: float = setting(18.18, 'surge drag −X_u|u| [N/(m/s)²]', 0.0, 1e5)
     max_depth_rate_mps: float = setting(0.4, 'the depth setpoint follows the path at most this fast [m/s]',
                                         0.01, 10.0)
-    hold_yaw_kp: float = setting(2.0, 'holding (stop): yaw P gain [N·m/rad]', 0.0, 1e5)
-    hold_yaw_kd: float = setting(2.0, 'holding (stop): yaw D gain [N·m/(rad/s)]', 0.0, 1e5)
+    hold_yaw_kp: float = setting(2.0, 'holding (stopped): yaw P gain [N·m/rad]', 0.0, 1e5)
+    hold_yaw_kd: float = setting(2.0, 'holding (stopped): yaw D gain [N·m/(rad/s)]', 0.0, 1e5)
+    hold_gain_speed_mps: float = setting(0.05, 'a stop steers the yaw with the hold gains once the surge speed is '
+                                         'below this (until the next path) [m/s]', 0.0, 10.0)
     hold_speed_mps: float = setting(0.03, 'holding: horizontal thrusters off once the surge speed is below '
                                     'this (and the yaw settled; on again above twice it) [m/s]', 0.0, 10.0)
     hold_yaw_rad: float = setting(0.02, 'holding: the yaw error counted as settled (on again above twice it) [rad]',
@@ -324,18 +326,21 @@ class PositionPathRegulator:
         ``b n|n|`` of two propellers turning opposite ways behind their lag, and each sign change
         of the moment reverses both.  With the following gains (``yaw_kp``, ``yaw_kd``) that loop
         is unstable on the 6-DOF model: the differential grows from 1e-5 to ±1 000 rpm within 40 s
-        of holding, as seen at sea.  So the stop steers the yaw with the softer ``hold_yaw_kp``,
-        ``hold_yaw_kd`` (stable there, thruster lag 0.1–0.2 s) and, settled, turns the horizontal
-        thrusters off; the channels still run, so braking again starts without a derivative kick.
+        of holding, as seen at sea.  So once slow (``hold_gain_speed_mps``: braking from speed is
+        as before) the stop steers the yaw with the softer ``hold_yaw_kp``, ``hold_yaw_kd`` (stable
+        there, thruster lag 0.1–0.2 s) and, settled, turns the horizontal thrusters off; the
+        channels still run, so braking again starts without a derivative kick.
         """
+        cfg = self.cfg
         if self.hold_yaw is None:
             self.hold_yaw = fb.yaw
-            self.yaw.k_p, self.yaw.k_d = self.cfg.hold_yaw_kp, self.cfg.hold_yaw_kd
+        if abs(fb.surge_mps) <= cfg.hold_gain_speed_mps:
+            self.yaw.k_p, self.yaw.k_d = cfg.hold_yaw_kp, cfg.hold_yaw_kd
         yaw_error = wrap_angle(self.hold_yaw - fb.yaw)
         cmd = self._channels(fb, 0.0, yaw_error, depth_m, period_s)
         self.settled = self._settled(fb, yaw_error, 2.0 if self.settled else 1.0)
         if self.settled:
-            return ThrusterCommand(0.0, cmd.vertical_rpm, 0.0, abs(cmd.vertical_rpm) >= self.cfg.max_rpm)
+            return ThrusterCommand(0.0, cmd.vertical_rpm, 0.0, abs(cmd.vertical_rpm) >= cfg.max_rpm)
         return cmd
 
     def _settled(self, fb: VehicleFeedback, yaw_error_rad: float, widen: float) -> bool:

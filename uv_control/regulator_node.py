@@ -87,11 +87,12 @@ class RegulatorNode(rc.GuardedNode):
             self.supervisor.cfg = cfg
 
     def start_watchdog(self) -> None:
-        """(Re)start the steady-clock watchdog under sim time: four looks per ``watchdog_timeout_s``, at
-        most every 0.25 s.  On the system clock the control tick itself never stops, and its
+        """(Re)start the steady-clock watchdog under sim time, looking every
+        :meth:`SupervisionConfig.watchdog_look_s` (the bound is ``watchdog_timeout_s`` plus one
+        look).  On the system clock the control tick itself never stops, and its
         ``odom_timeout_s`` check stops the thrusters: no watchdog timer then.
         """
-        period_s = min(0.25, self.p['watchdog_timeout_s'] / 4.0)
+        period_s = self.supervisor.cfg.watchdog_look_s()
         wanted = bool(self.get_parameter('use_sim_time').value)
         if self.watchdog is not None:
             if wanted and abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:

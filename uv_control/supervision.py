@@ -12,7 +12,8 @@ at each control tick and each watchdog look what to do; it answers with a :class
 
 Under sim time a dead clock owner stops the node's timers with the last command standing, so a
 steady-clock watchdog looks too: no ``/odom`` for ``watchdog_timeout_s`` of wall time trips it
-(``WATCHDOG``, hover only, an error once, diagnostics at most once a wall second since the
+(``WATCHDOG``, hover only, an error once; the node looks every
+:meth:`SupervisionConfig.watchdog_look_s`, so the thrusters go off within one look of the timeout, diagnostics at most once a wall second since the
 diagnostics timer is stopped too); ``/odom`` again clears it, and control ticks give no command
 while it is tripped.
 """
@@ -31,6 +32,8 @@ F = TypeVar('F')          # the feedback the node keeps (VehicleFeedback)
 P = TypeVar('P')          # a path (an array of points)
 
 WATCHDOG_DIAGNOSTICS_S = 1.0      # while tripped, diagnostics at most this often [s of wall time]
+WATCHDOG_LOOKS = 20               # watchdog looks per watchdog_timeout_s ...
+WATCHDOG_LOOK_MAX_S = 0.05        # ... at most this far apart [s of wall time]
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,12 @@ class SupervisionConfig:
         '(a dead clock owner stops sim-time timers; on the system clock odom_timeout_s does it) [s]',
         0.05, 60.0)
     stale_stop_all: bool = setting(False, 'on stale inputs stop the vertical thruster too')
+
+    def watchdog_look_s(self) -> float:
+        """How often the watchdog looks [s of wall time]: the thrusters go off at most one look
+        after ``watchdog_timeout_s`` (a twentieth of it, at most 0.05 s).
+        """
+        return min(WATCHDOG_LOOK_MAX_S, self.watchdog_timeout_s / WATCHDOG_LOOKS)
 
 
 class Command(enum.Enum):

@@ -30,6 +30,7 @@ regulator:
     max_depth_rate_mps: 0.4             # the depth setpoint follows the path at most this fast [m/s] [0.01 .. 10]
     hold_yaw_kp: 2.0                    # holding (stop): yaw P gain [N·m/rad] [0 .. 100000]
     hold_yaw_kd: 2.0                    # holding (stop): yaw D gain [N·m/(rad/s)] [0 .. 100000]
+    hold_gain_speed_mps: 0.05           # a stop steers the yaw with the hold gains once the surge speed is below this (until the next path) [m/s] [0 .. 10]
     hold_speed_mps: 0.03                # holding: horizontal thrusters off below this surge speed, yaw settled (on again above twice it) [m/s] [0 .. 10]
     hold_yaw_rad: 0.02                  # holding: the yaw error counted as settled (on again above twice it) [rad] [0 .. 3.2]
     hold_yaw_rate_radps: 0.02           # holding: the yaw rate counted as settled (on again above twice it) [rad/s] [0 .. 10]
