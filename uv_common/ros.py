@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import signal
 import struct
 import sys
 import threading
@@ -278,6 +279,7 @@ class GuardedNode(Node):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         self.callback_errors = 0
+        self.interrupted = False           # a callback saw Ctrl-C (or the context go down): stop spinning
         self.polled_inputs: list[PolledInput] = []
         self.source_fault: str | None = None
         super().__init__(node_name, **kwargs)
@@ -321,14 +323,27 @@ class GuardedNode(Node):
         super().destroy_node()
 
     def guard(self, callback: Callable[..., Any]) -> Callable[..., Any]:
-        """``callback`` wrapped so that an exception is logged and counted, not raised."""
+        """``callback`` wrapped so that an exception is logged and counted, not raised.
+
+        Ctrl-C: rclpy's handler shuts the context down, then Python raises KeyboardInterrupt in
+        whatever callback runs.  Escaping, it would make the EventsExecutor log a FATAL line; a
+        publish after the shutdown raises "context is invalid" (and logging it, too, fails on
+        ``/rosout``).  So an interrupt, or any exception once the context is down, ends the
+        callback quietly and sets :attr:`interrupted`; :func:`spin_main` then stops spinning.
+        """
         name = getattr(callback, '__name__', 'callback')
 
         @functools.wraps(callback)
         def guarded(*args: Any) -> Any:
             try:
                 return callback(*args)
+            except KeyboardInterrupt:
+                self.interrupted = True
+                return None
             except Exception:  # noqa: BLE001 - the point: log, count, go on
+                if not self.context.ok():              # shutting down: nothing to tell, nowhere to publish
+                    self.interrupted = True
+                    return None
                 self.callback_errors += 1
                 self.get_logger().error(
                     f'{name} raised (error {self.callback_errors}); the node keeps running:\n'
@@ -389,7 +404,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         rclpy.init(args=args)
         node = factory()
     except (KeyboardInterrupt, ExternalShutdownException):
-        _try_shutdown()
+        _tear_down(None, None)
         return 0
     except (ParameterError, *fatal) as exc:
         logger.fatal(str(exc))
@@ -401,13 +416,13 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         return 2
     finally:
         slow.cancel()
-    executor = make_executor()
-    executor.add_node(node)
-    code = 0
+    executor, code = None, 0
     try:
+        executor = make_executor()
+        executor.add_node(node)
         # EventsExecutor.spin() busy-waits (a whole core) in this rclpy; spin_once with a timeout
         # idles at 0 % and runs timers and subscriptions on time (bench/bench_cpu.py).
-        while rclpy.ok():
+        while rclpy.ok() and not getattr(node, 'interrupted', False):
             executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -416,12 +431,24 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
             logger.fatal(f'executor stopped: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
             code = 1
     finally:
-        for step in (executor.shutdown, node.destroy_node, _try_shutdown):
-            try:
-                step()
-            except Exception:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
-                pass
+        _tear_down(executor, node)
     return code
+
+
+def _tear_down(executor: Any, node: Node | None) -> None:
+    """Shut the executor down, destroy the node, shut rclpy down: quietly, and deaf to a second
+    Ctrl-C (which would otherwise raise KeyboardInterrupt in the middle of it: a traceback).
+    """
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except (ValueError, OSError):      # not the main thread: nothing to silence
+        pass
+    steps = [getattr(executor, 'shutdown', None), getattr(node, 'destroy_node', None), _try_shutdown]
+    for step in filter(None, steps):
+        try:
+            step()
+        except BaseException:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
+            pass
 
 
 def exit_with(code: int) -> None:

@@ -13,7 +13,8 @@ at each control tick and each watchdog look what to do; it answers with a :class
 Under sim time a dead clock owner stops the node's timers with the last command standing, so a
 steady-clock watchdog looks too: no ``/odom`` for ``watchdog_timeout_s`` of wall time trips it
 (``WATCHDOG``, hover only, an error once; the node looks every
-:meth:`SupervisionConfig.watchdog_look_s`, so the thrusters go off within one look of the timeout, diagnostics at most once a wall second since the
+:meth:`SupervisionConfig.watchdog_look_s`, so the thrusters go off within one look of the timeout;
+diagnostics at most once a wall second since the
 diagnostics timer is stopped too); ``/odom`` again clears it, and control ticks give no command
 while it is tripped.
 """
