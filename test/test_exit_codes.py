@@ -1,5 +1,6 @@
 """Exit codes of the executables, run as processes from this tree's sources: every node exits 0 on
-SIGINT and 2, with one line and no traceback, on a bad parameter file; ``run_scenario`` 0/1/2.
+SIGINT (while importing, starting and running, once or twice) and 2, with one line and no
+traceback, on a bad parameter file; ``run_scenario`` 0/1/2.
 
 Each node is started as ``python -c "from <module> import main; main()" --ros-args ...`` in the
 repository root (so the local sources are imported), in the test's ROS domain; "up" is its name
@@ -12,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -40,23 +42,6 @@ def finish(proc: subprocess.Popen, timeout_s: float = 20.0) -> tuple[int, str]:
         _, err = proc.communicate()
         pytest.fail(f'did not exit within {timeout_s} s:\n{err}')
     return proc.returncode, err
-
-
-@pytest.mark.parametrize('name', list(NODES))
-def test_node_exits_0_on_sigint(ros, name):
-    proc = start(name, '--params-file', str(CONFIG / f'{name}.yaml'))
-    try:
-        probe = ros.node('probe')
-        up = ros.spin_until(lambda: name in probe.get_node_names() or proc.poll() is not None, 30)
-        assert up and proc.poll() is None, finish(proc)
-        proc.send_signal(signal.SIGINT)
-        code, err = finish(proc)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert code == 0, err
-    assert 'Traceback' not in err, err
 
 
 BAD_FILES = {  # what is wrong, the file's text ({name} is the node), what the one line must name
@@ -124,7 +109,18 @@ def test_ctrl_c_while_importing_exits_0_quietly(tmp_path, name, attempt):
     """SIGINT as soon as the interpreter runs, while the node's module imports numpy, scipy and
     numba (the console scripts' entry, ``uv_common.launch.run``): exit 0, no traceback."""
     module, extra = NODES[name]
-    code = f'from uv_common.launch import run; print("up", flush=True); run({module!r})'
+    # "up" is printed when the node's module first imports numpy: inside run(), so the SIGINT lands
+    # in the imports (printed before run(), it could land before run's own try: a test race).
+    code = '\n'.join([
+        'import sys',
+        'class Up:',
+        '    def find_spec(self, name, path=None, target=None):',
+        '        if name == "numpy":',
+        '            sys.meta_path.remove(self)',
+        '            print("up", flush=True)',
+        'sys.meta_path.insert(0, Up())',
+        'from uv_common.launch import run',
+        f'run({module!r})', ''])
     proc = subprocess.Popen([sys.executable, '-c', code, '--ros-args', *extra], cwd=ROOT, env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -137,3 +133,100 @@ def test_ctrl_c_while_importing_exits_0_quietly(tmp_path, name, attempt):
             proc.wait()
     assert code_ == 0, err
     assert 'Traceback' not in err and 'FATAL' not in err, err
+
+
+# ---- Ctrl-C while starting and while running ------------------------------------------------------
+# Each round starts the four nodes at once (the simulator owning time at 3x, the others on its
+# clock, so while running every node computes and publishes), reads each one's stderr as it comes,
+# and sends SIGINT to each at its moment.  Before, about 1 in 12 SIGINTs to the simulator or the
+# regulator landed in a timer callback: "[FATAL] Exception in 'timers' callback" from the executor,
+# or a publish after the context was shut down; a second Ctrl-C during teardown gave a traceback.
+
+SYSTEM_ARGS = {
+    'vehicle_sim': ['-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0', '-p', 'wait_for_subscribers:=0'],
+    'mapper': ['-p', 'use_sim_time:=true'],
+    'planner': ['-p', 'use_sim_time:=true'],
+    'regulator': ['-p', 'use_sim_time:=true'],
+}
+RUNNING_LINE = {'vehicle_sim': 'scene "', 'mapper': 'passing distance', 'planner': 'A* heuristic',
+                'regulator': 'V_max'}   # the INFO line each node logs at the end of its start-up
+
+
+class Proc:
+    """A node process whose stderr is read by a thread as it comes."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.proc = start(name, '--params-file', str(CONFIG / f'{name}.yaml'), *SYSTEM_ARGS[name])
+        self.lines: list[str] = []
+        self.reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stderr), daemon=True)
+        self.reader.start()
+
+    def said(self, text: str) -> bool:
+        return any(text in ln for ln in list(self.lines))
+
+    def interrupt(self, twice: bool = False) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        if twice:
+            time.sleep(0.02)
+            if self.proc.poll() is None:
+                self.proc.send_signal(signal.SIGINT)
+
+    def finish(self, timeout_s: float = 20.0) -> tuple[int, str]:
+        try:
+            code = self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            code = None
+        self.reader.join(5.0)
+        return code, ''.join(self.lines)
+
+
+def ctrl_c_round(ros, when: str, twice: frozenset[str], after_s: float = 0.5) -> dict[str, tuple[int, str]]:
+    """One round: the four nodes, each sent SIGINT (those in ``twice``: two, 20 ms apart) ``when``
+    ('starting': as soon as it is in the
+    ROS graph, its constructor still running; 'running': ``after_s`` after all four logged their
+    start-up line, the regulator, planner and mapper first and the simulator last, 0.2 s apart, so
+    no node outlives its clock to say so)."""
+    procs = {name: Proc(name) for name in NODES}
+    probe = ros.node(f'probe_{when}_{time.monotonic_ns() % 10**6}')
+    deadline = time.monotonic() + 60.0
+    try:
+        if when == 'starting':
+            pending = set(procs)
+            while pending and time.monotonic() < deadline:
+                names = probe.get_node_names()
+                for name in [n for n in pending if n in names or procs[n].proc.poll() is not None]:
+                    procs[name].interrupt(name in twice)
+                    pending.discard(name)
+                ros.executor.spin_once(timeout_sec=0.01)
+        else:
+            pending = {n for n in procs if not procs[n].said(RUNNING_LINE[n])}
+            while pending and time.monotonic() < deadline:
+                pending = {n for n in pending if not procs[n].said(RUNNING_LINE[n]) and procs[n].proc.poll() is None}
+                ros.executor.spin_once(timeout_sec=0.02)
+            ros.spin_until(lambda: False, after_s)
+            for name in reversed(list(NODES)):
+                procs[name].interrupt(name in twice)
+                ros.spin_until(lambda: False, 0.2)
+        assert not pending, f'not up within 60 s: {sorted(pending)}'
+        return {name: p.finish() for name, p in procs.items()}
+    finally:
+        for p in procs.values():
+            if p.proc.poll() is None:
+                p.proc.kill()
+                p.proc.wait()
+
+
+A, B = frozenset({'mapper', 'regulator'}), frozenset({'vehicle_sim', 'planner'})    # who gets a second Ctrl-C
+
+
+@pytest.mark.parametrize('when, twice, after_s', [
+    ('starting', A, 0.0), ('starting', B, 0.0), ('running', B, 0.3), ('running', A, 1.1)],
+    ids=['starting-1', 'starting-2', 'running-early', 'running-later'])
+def test_ctrl_c_exits_0_quietly_while_starting_and_running(ros, when, twice, after_s):
+    for name, (code, err) in ctrl_c_round(ros, when, twice, after_s).items():
+        assert code == 0, (name, err)
+        assert 'Traceback' not in err and 'FATAL' not in err and 'ERROR' not in err, (name, err)

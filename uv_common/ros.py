@@ -394,6 +394,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     """
     logger = rclpy.logging.get_logger(name)
     route_warnings(logger)
+    _Interrupt.install()
     # a first start on a fresh install compiles the numba kernels (up to a minute): say so
     slow = threading.Timer(1.0, lambda: logger.info(
         'still starting: compiling the numba kernels (first start on this install only; later starts '
@@ -407,10 +408,16 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         _tear_down(None, None)
         return 0
     except (ParameterError, *fatal) as exc:
+        if _Interrupt.seen:                # Ctrl-C shut the context down under the constructor
+            _tear_down(None, None)
+            return 0
         logger.fatal(str(exc))
         _try_shutdown()
         return 2
     except Exception as exc:  # noqa: BLE001 - rclpy's own (a params file that does not parse...)
+        if _Interrupt.seen:
+            _tear_down(None, None)
+            return 0
         logger.fatal(f'cannot start: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
         _try_shutdown()
         return 2
@@ -420,19 +427,50 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     try:
         executor = make_executor()
         executor.add_node(node)
+        _Interrupt.spinning = True
         # EventsExecutor.spin() busy-waits (a whole core) in this rclpy; spin_once with a timeout
         # idles at 0 % and runs timers and subscriptions on time (bench/bench_cpu.py).
-        while rclpy.ok() and not getattr(node, 'interrupted', False):
+        while rclpy.ok() and not _Interrupt.seen and not getattr(node, 'interrupted', False):
             executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - the executor torn down under it by Ctrl-C, or a real fault
-        if rclpy.ok():
+        if rclpy.ok() and not _Interrupt.seen:
             logger.fatal(f'executor stopped: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
             code = 1
     finally:
         _tear_down(executor, node)
     return code
+
+
+class _Interrupt:
+    """Ctrl-C as :func:`spin_main` takes it: while the node is being built, KeyboardInterrupt (a
+    first start may compile for a minute); while it spins, only a flag — rclpy's own handler
+    (installed by ``rclpy.init``, calling this one after it) has shut the context down and woken
+    the executor, so the loop ends by itself, and no KeyboardInterrupt lands in a callback (where
+    the EventsExecutor would log it as a FATAL "Exception in 'timers' callback").  After the first,
+    Ctrl-C is ignored: a second one while the first unwinds cannot raise again.
+    """
+
+    spinning = False
+    seen = False
+
+    @classmethod
+    def install(cls) -> None:
+        """Take SIGINT (main thread only)."""
+        cls.spinning = cls.seen = False
+        try:
+            signal.signal(signal.SIGINT, cls.handle)
+        except (ValueError, OSError):      # not the main thread: leave the handlers alone
+            pass
+
+    @classmethod
+    def handle(cls, signum: int, frame: Any) -> None:
+        """The SIGINT handler."""
+        cls.seen = True
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if not cls.spinning:
+            raise KeyboardInterrupt
 
 
 def _tear_down(executor: Any, node: Node | None) -> None:
