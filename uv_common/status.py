@@ -217,3 +217,4 @@ class RegulatorStatus(Status):
     callback_errors: int = 0
     rpm: list[float] = field(default_factory=list)
     depth_target_m: float = 0.0
+    settled: bool = False             # holding, at rest: horizontal thrusters off

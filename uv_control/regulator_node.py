@@ -3,7 +3,9 @@
 Safety: no ``/odom`` for ``odom_timeout_s`` or no ``/local_plan`` for ``plan_timeout_s`` turns the
 horizontal thrusters off (the vertical one keeps the hover feed-forward, or stops too with
 ``stale_stop_all``), with a diagnostic and a throttled warning.  An empty ``/local_plan`` means stop
-and hold depth.
+and hold depth; at rest the horizontal thrusters go off (``settled`` in the diagnostics: see
+:meth:`PositionPathRegulator.stop`).  Under sim time the steady-clock watchdog stops them within
+one look (``watchdog_timeout_s`` / 20, at most 0.05 s) of ``watchdog_timeout_s`` without ``/odom``.
 """
 
 from __future__ import annotations
@@ -194,7 +196,8 @@ class RegulatorNode(rc.GuardedNode):
         c = self.last_cmd
         return RegulatorStatus(level=self.supervisor.level(c.saturated), message=str(self.state),
                                state=self.state, saturated=c.saturated, callback_errors=self.callback_errors,
-                               rpm=[round(v, 1) for v in c.as_list()], depth_target_m=self.depth_target_m)
+                               rpm=[round(v, 1) for v in c.as_list()], depth_target_m=self.depth_target_m,
+                               settled=self.state is RegulatorState.HOLDING and self.regulator.settled)
 
     def publish_diagnostics(self) -> None:
         """The :class:`RegulatorStatus` on ``/diagnostics``."""
