@@ -466,11 +466,32 @@ class _Interrupt:
 
     @classmethod
     def handle(cls, signum: int, frame: Any) -> None:
-        """The SIGINT handler."""
+        """The SIGINT handler.  While building, an interrupt that would land in a destructor (numba's
+        compiler frees objects all the time; Python would print "Exception ignored in ... __del__"
+        with a traceback and carry on) is sent again a moment later instead.
+        """
         cls.seen = True
+        if not cls.spinning and _in_destructor(frame):
+            threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
+            return
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         if not cls.spinning:
             raise KeyboardInterrupt
+
+
+def _in_destructor(frame: Any, depth: int = 4) -> bool:
+    """Whether ``frame`` or its next callers (``depth`` frames) run where an exception cannot
+    propagate: a ``__del__``, a weakref callback, or llvmlite (its destructors and the ctypes
+    callbacks numba's compiler is called back through).
+    """
+    for _ in range(depth):
+        if frame is None:
+            return False
+        code = frame.f_code
+        if code.co_name in ('__del__', 'cb', '_remove') or f'{os.sep}llvmlite{os.sep}' in code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _tear_down(executor: Any, node: Node | None) -> None:
