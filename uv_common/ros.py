@@ -9,6 +9,7 @@ out-of-range value makes the node refuse to start, naming the parameter) and at 
 
 from __future__ import annotations
 
+import faulthandler
 import functools
 import math
 import os
@@ -494,6 +495,9 @@ def _in_destructor(frame: Any, depth: int = 4) -> bool:
     return False
 
 
+TEARDOWN_LIMIT_S = 10.0       # the teardown of a node process ends by then [s of wall time]
+
+
 def _tear_down(executor: Any, node: Node | None) -> None:
     """Shut the executor down, destroy the node, shut rclpy down: quietly, and deaf to a second
     Ctrl-C (which would otherwise raise KeyboardInterrupt in the middle of it: a traceback).
@@ -502,12 +506,18 @@ def _tear_down(executor: Any, node: Node | None) -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except (ValueError, OSError):      # not the main thread: nothing to silence
         pass
-    steps = [getattr(executor, 'shutdown', None), getattr(node, 'destroy_node', None), _try_shutdown]
-    for step in filter(None, steps):
-        try:
-            step()
-        except BaseException:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
-            pass
+    # Fast DDS can spin for ever destroying a participant while one of its listener threads waits
+    # for the GIL this thread holds (seen once in 16 double Ctrl-Cs): past TEARDOWN_LIMIT_S the
+    # process ends (exit 1) from faulthandler's own thread, which needs no GIL.
+    with open(os.devnull, 'w') as devnull:
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True, file=devnull)
+        steps = [getattr(executor, 'shutdown', None), getattr(node, 'destroy_node', None), _try_shutdown]
+        for step in filter(None, steps):
+            try:
+                step()
+            except BaseException:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
+                pass
+        faulthandler.cancel_dump_traceback_later()
 
 
 def exit_with(code: int) -> None:
