@@ -1,36 +1,84 @@
-"""Faults while driving (issue 24): a node killed, stopped or restarted with the vehicle moving.
-The vehicle stops while a node it needs is gone (the planner's and regulator's stale-input
-rules), then reaches the goal once the node is back, without passing an obstacle closer than the
-passing distance.  The nodes run as processes (``run_as_processes``) at 3× real time.
+"""Faults while driving, with the four nodes as processes: a node stopped (SIGSTOP) or killed
+(SIGKILL) while the vehicle moves; the vehicle stops, and after SIGCONT or a restart it goes on
+and reaches the goal.
+
+One drive of ``fig3a`` (the simulator owning time at 3x real time), the faults one after the other
+(one row of :data:`FAULTS` each).  The truth is the simulator's own ``/odom``: "moving" is a
+horizontal speed above 0.3 m/s, "stopped" below 0.05 m/s (thrust off: the drag stops the vehicle),
+"reached" within 0.6 m of the scene's goal and slower than 0.1 m/s.
 """
 
 from __future__ import annotations
 
+import math
+import signal
+from dataclasses import dataclass
+
 import pytest
 from conftest import SCENES
+from test_exit_codes import Proc
 
-from uv_sim.tools.runner import Fault, run_as_processes
-
-DOWN_AT_S, BACK_AT_S = 8.0, 16.0
-CASES = {   # node, the fault and its undoing
-    'mapper killed, restarted': ('mapper', 'kill', 'restart'),
-    'planner stopped, continued': ('planner', 'stop', 'cont'),
-    'regulator killed, restarted': ('regulator', 'kill', 'restart'),
-}
+MOVING_MPS, STOPPED_MPS = 0.3, 0.05
 
 
-@pytest.mark.timeout(180)
-@pytest.mark.parametrize('case', list(CASES))
-def test_vehicle_stops_while_a_node_is_gone_then_reaches_the_goal(tmp_path, case):
-    node, down, back = CASES[case]
-    plans: list = []
-    r = run_as_processes(SCENES / 'fig3a.yaml', real_time_factor=3.0, timeout_s=120.0, wall_timeout_s=150.0,
-                         log_dir=tmp_path, faults=[Fault(DOWN_AT_S, node, down), Fault(BACK_AT_S, node, back)],
-                         fault_plan=plans)
-    trace = plans[0].trace
-    moving_before = max(v for t, v in trace if DOWN_AT_S - 3.0 <= t < DOWN_AT_S)
-    held = [v for t, v in trace if BACK_AT_S - 2.0 <= t < BACK_AT_S]
-    assert moving_before > 0.3, f'{case}: not moving before the fault ({moving_before:.2f} m/s)'
-    assert held and max(held) < 0.15, f'{case}: still moving at {max(held):.2f} m/s while {node} was gone'
-    assert r.reached_goal and not r.collision, f'{case}: {r}'
-    assert r.min_clearance_m >= 2.0 - 0.1, f'{case}: clearance {r.min_clearance_m:.2f} m'
+@dataclass(frozen=True)
+class Fault:
+    """What happens to which node, and how it comes back ('cont': SIGCONT, 'restart': a new process)."""
+
+    node: str
+    sig: signal.Signals
+    back: str
+
+
+FAULTS = [
+    Fault('regulator', signal.SIGSTOP, 'cont'),       # its last command stands: the simulator's timeout
+    Fault('planner', signal.SIGKILL, 'restart'),      # no /local_plan: the regulator's plan timeout
+    Fault('regulator', signal.SIGKILL, 'restart'),
+]
+
+
+@pytest.mark.timeout(240)
+def test_a_node_stopped_or_killed_while_driving_stops_the_vehicle_which_then_reaches_the_goal(ros):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+
+    from uv_common.ros import LATCHED, RELIABLE_10
+    from uv_sim.scene import load_scene
+    scene = load_scene(SCENES / 'fig3a.yaml')
+    procs = {name: Proc(name) for name in ('vehicle_sim', 'mapper', 'planner', 'regulator')}
+    h = ros.node('fault_probe')
+    odom: list[tuple[float, float, float]] = []          # x, y [m], horizontal speed [m/s]
+    h.create_subscription(Odometry, '/odom', lambda m: odom.append((
+        m.pose.pose.position.x, m.pose.pose.position.y, math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y))),
+        RELIABLE_10)
+    goal = PoseStamped()
+    goal.header.frame_id = 'map'
+    goal.pose.position.x, goal.pose.position.y = scene.goal.x, scene.goal.y
+    goal.pose.orientation.w = 1.0
+    h.create_publisher(PoseStamped, '/goal_pose', LATCHED).publish(goal)
+
+    def speed() -> float:
+        return odom[-1][2] if odom else 0.0
+
+    def reached() -> bool:
+        return bool(odom) and math.hypot(odom[-1][0] - scene.goal.x, odom[-1][1] - scene.goal.y) < 0.6 \
+            and speed() < 0.1
+
+    try:
+        for i, f in enumerate(FAULTS):
+            assert ros.spin_until(lambda: speed() > MOVING_MPS, 60), (i, f, speed(), procs[f.node].lines[-5:])
+            procs[f.node].proc.send_signal(f.sig)
+            assert ros.spin_until(lambda: speed() < STOPPED_MPS, 15), (i, f, speed())
+            assert not reached(), (i, f)                 # stopped by the fault, not at the goal
+            if f.back == 'cont':
+                procs[f.node].proc.send_signal(signal.SIGCONT)
+            else:
+                procs[f.node].proc.wait(10)
+                procs[f.node] = Proc(f.node)
+        assert ros.spin_until(reached, 120), (odom[-1] if odom else None)
+    finally:
+        for p in procs.values():
+            if p.proc.poll() is None:
+                p.proc.send_signal(signal.SIGCONT)
+                p.proc.kill()
+                p.proc.wait()

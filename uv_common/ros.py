@@ -9,9 +9,11 @@ out-of-range value makes the node refuse to start, naming the parameter) and at 
 
 from __future__ import annotations
 
+import faulthandler
 import functools
 import math
 import os
+import signal
 import struct
 import sys
 import threading
@@ -315,6 +317,7 @@ class GuardedNode(Node):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         self.callback_errors = 0
+        self.interrupted = False           # a callback saw Ctrl-C (or the context go down): stop spinning
         self.polled_inputs: list[PolledInput] = []
         self.source_fault: str | None = None
         super().__init__(node_name, **kwargs)
@@ -358,20 +361,30 @@ class GuardedNode(Node):
         super().destroy_node()
 
     def guard(self, callback: Callable[..., Any]) -> Callable[..., Any]:
-        """``callback`` wrapped so that an exception is logged and counted, not raised."""
+        """``callback`` wrapped so that an exception is logged and counted, not raised.
+
+        Ctrl-C: rclpy's handler shuts the context down, then Python raises KeyboardInterrupt in
+        whatever callback runs.  Escaping, it would make the EventsExecutor log a FATAL line; a
+        publish after the shutdown raises "context is invalid" (and logging it, too, fails on
+        ``/rosout``).  So an interrupt, or any exception once the context is down, ends the
+        callback quietly and sets :attr:`interrupted`; :func:`spin_main` then stops spinning.
+        """
         name = getattr(callback, '__name__', 'callback')
 
         @functools.wraps(callback)
         def guarded(*args: Any) -> Any:
             try:
                 return callback(*args)
-            except SystemError as exc:
-                # a Ctrl-C inside a compiled (numba) call comes back wrapped: a shutdown, not a fault
-                if isinstance(exc.__cause__, KeyboardInterrupt) or isinstance(exc.__context__, KeyboardInterrupt):
-                    raise KeyboardInterrupt from None
-                self._count_error(name)
+            except KeyboardInterrupt:
+                self.interrupted = True
                 return None
-            except Exception:  # noqa: BLE001 - the point: log, count, go on
+            except Exception as exc:  # noqa: BLE001 - the point: log, count, go on
+                # shutting down (nothing to tell, nowhere to publish), or a Ctrl-C inside a compiled
+                # (numba) call, which comes back as a SystemError caused by the KeyboardInterrupt
+                if not self.context.ok() or isinstance(exc, SystemError) and (
+                        isinstance(exc.__cause__, KeyboardInterrupt) or isinstance(exc.__context__, KeyboardInterrupt)):
+                    self.interrupted = True
+                    return None
                 self._count_error(name)
                 return None
         return guarded
@@ -425,6 +438,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     """
     logger = rclpy.logging.get_logger(name)
     route_warnings(logger)
+    _Interrupt.install()
     # a first start on a fresh install compiles the numba kernels (up to a minute): say so
     slow = threading.Timer(1.0, lambda: logger.info(
         'still starting: compiling the numba kernels (first start on this install only; later starts '
@@ -435,39 +449,118 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         rclpy.init(args=args)
         node = factory()
     except (KeyboardInterrupt, ExternalShutdownException):
-        _try_shutdown()
+        _tear_down(None, None)
         return 0
     except (ParameterError, *fatal) as exc:
+        if _Interrupt.seen:                # Ctrl-C shut the context down under the constructor
+            _tear_down(None, None)
+            return 0
         logger.fatal(str(exc))
         _try_shutdown()
         return 2
     except Exception as exc:  # noqa: BLE001 - rclpy's own (a params file that does not parse...)
+        if _Interrupt.seen:
+            _tear_down(None, None)
+            return 0
         logger.fatal(f'cannot start: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
         _try_shutdown()
         return 2
     finally:
         slow.cancel()
-    executor = make_executor()
-    executor.add_node(node)
-    code = 0
+    executor, code = None, 0
     try:
+        executor = make_executor()
+        executor.add_node(node)
+        _Interrupt.spinning = True
         # EventsExecutor.spin() busy-waits (a whole core) in this rclpy; spin_once with a timeout
         # idles at 0 % and runs timers and subscriptions on time (bench/bench_cpu.py).
-        while rclpy.ok():
+        while rclpy.ok() and not _Interrupt.seen and not getattr(node, 'interrupted', False):
             executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - the executor torn down under it by Ctrl-C, or a real fault
-        if rclpy.ok():
+        if rclpy.ok() and not _Interrupt.seen:
             logger.fatal(f'executor stopped: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}')
             code = 1
     finally:
-        for step in (executor.shutdown, node.destroy_node, _try_shutdown):
+        _tear_down(executor, node)
+    return code
+
+
+class _Interrupt:
+    """Ctrl-C as :func:`spin_main` takes it: while the node is being built, KeyboardInterrupt (a
+    first start may compile for a minute); while it spins, only a flag — rclpy's own handler
+    (installed by ``rclpy.init``, calling this one after it) has shut the context down and woken
+    the executor, so the loop ends by itself, and no KeyboardInterrupt lands in a callback (where
+    the EventsExecutor would log it as a FATAL "Exception in 'timers' callback").  After the first,
+    Ctrl-C is ignored: a second one while the first unwinds cannot raise again.
+    """
+
+    spinning = False
+    seen = False
+
+    @classmethod
+    def install(cls) -> None:
+        """Take SIGINT (main thread only)."""
+        cls.spinning = cls.seen = False
+        try:
+            signal.signal(signal.SIGINT, cls.handle)
+        except (ValueError, OSError):      # not the main thread: leave the handlers alone
+            pass
+
+    @classmethod
+    def handle(cls, signum: int, frame: Any) -> None:
+        """The SIGINT handler.  While building, an interrupt that would land in a destructor (numba's
+        compiler frees objects all the time; Python would print "Exception ignored in ... __del__"
+        with a traceback and carry on) is sent again a moment later instead.
+        """
+        cls.seen = True
+        if not cls.spinning and _in_destructor(frame):
+            threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
+            return
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if not cls.spinning:
+            raise KeyboardInterrupt
+
+
+def _in_destructor(frame: Any, depth: int = 4) -> bool:
+    """Whether ``frame`` or its next callers (``depth`` frames) run where an exception cannot
+    propagate: a ``__del__``, a weakref callback, or llvmlite (its destructors and the ctypes
+    callbacks numba's compiler is called back through).
+    """
+    for _ in range(depth):
+        if frame is None:
+            return False
+        code = frame.f_code
+        if code.co_name in ('__del__', 'cb', '_remove') or f'{os.sep}llvmlite{os.sep}' in code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
+
+
+TEARDOWN_LIMIT_S = 10.0       # the teardown of a node process ends by then [s of wall time]
+
+
+def _tear_down(executor: Any, node: Node | None) -> None:
+    """Shut the executor down, destroy the node, shut rclpy down: quietly, and deaf to a second
+    Ctrl-C (which would otherwise raise KeyboardInterrupt in the middle of it: a traceback).
+    """
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except (ValueError, OSError):      # not the main thread: nothing to silence
+        pass
+    # Fast DDS can spin for ever destroying a participant while one of its listener threads waits
+    # for the GIL this thread holds (seen once in 16 double Ctrl-Cs): past TEARDOWN_LIMIT_S the
+    # process ends (exit 1) from faulthandler's own thread, which needs no GIL.
+    with open(os.devnull, 'w') as devnull:
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True, file=devnull)
+        steps = [getattr(executor, 'shutdown', None), getattr(node, 'destroy_node', None), _try_shutdown]
+        for step in filter(None, steps):
             try:
                 step()
-            except Exception:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
+            except BaseException:  # noqa: BLE001, S110 - tearing down after Ctrl-C: nothing left to tell
                 pass
-    return code
+        faulthandler.cancel_dump_traceback_later()
 
 
 def exit_with(code: int) -> None:

@@ -3,7 +3,9 @@
 Safety: no ``/odom`` for ``odom_timeout_s`` or no ``/local_plan`` for ``plan_timeout_s`` turns the
 horizontal thrusters off (the vertical one keeps the hover feed-forward, or stops too with
 ``stale_stop_all``), with a diagnostic and a throttled warning.  An empty ``/local_plan`` means stop
-and hold depth.
+and hold depth; at rest the horizontal thrusters go off (``settled`` in the diagnostics: see
+:meth:`PositionPathRegulator.stop`).  Under sim time the steady-clock watchdog stops them within
+one look (``watchdog_timeout_s`` / 20, at most 0.05 s) of ``watchdog_timeout_s`` without ``/odom``.
 
 Speed: the planner's ``max_speed_mps`` arrives on ``/speed_limit`` (transient local); the regulator
 runs at the lesser of it and its own ``v_max_mps`` (the vehicle's top speed, V_max of eq. 8).  A
@@ -110,11 +112,12 @@ class RegulatorNode(rc.GuardedNode):
                                    f'{self.p["v_max_mps"]:g} m/s)')
 
     def start_watchdog(self) -> None:
-        """(Re)start the steady-clock watchdog under sim time: four looks per ``watchdog_timeout_s``, at
-        most every 0.25 s.  On the system clock the control tick itself never stops, and its
+        """(Re)start the steady-clock watchdog under sim time, looking every
+        :meth:`SupervisionConfig.watchdog_look_s` (the bound is ``watchdog_timeout_s`` plus one
+        look).  On the system clock the control tick itself never stops, and its
         ``odom_timeout_s`` check stops the thrusters: no watchdog timer then.
         """
-        period_s = min(0.25, self.p['watchdog_timeout_s'] / 4.0)
+        period_s = self.supervisor.cfg.watchdog_look_s()
         wanted = bool(self.get_parameter('use_sim_time').value)
         if self.watchdog is not None:
             if wanted and abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:
@@ -146,7 +149,7 @@ class RegulatorNode(rc.GuardedNode):
         o = rc.read_odometry(self, msg)
         if o is None:
             return
-        self.supervisor.odometry(VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps), self.now_s(),
+        self.supervisor.odometry(VehicleFeedback(o.x, o.y, o.z, o.yaw, o.surge_mps, o.yaw_rate_radps), self.now_s(),
                                  time.monotonic())
 
     def on_path(self, msg: Path | bytes) -> None:
@@ -216,7 +219,8 @@ class RegulatorNode(rc.GuardedNode):
         c = self.last_cmd
         return RegulatorStatus(level=self.supervisor.level(c.saturated), message=str(self.state),
                                state=self.state, saturated=c.saturated, callback_errors=self.callback_errors,
-                               rpm=[round(v, 1) for v in c.as_list()], depth_target_m=self.depth_target_m)
+                               rpm=[round(v, 1) for v in c.as_list()], depth_target_m=self.depth_target_m,
+                               settled=self.state is RegulatorState.HOLDING and self.regulator.settled)
 
     def publish_diagnostics(self) -> None:
         """The :class:`RegulatorStatus` on ``/diagnostics``."""
