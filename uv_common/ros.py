@@ -441,8 +441,8 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     _Interrupt.install()
     # a first start on a fresh install compiles the numba kernels (up to a minute): say so
     slow = threading.Timer(1.0, lambda: logger.info(
-        'still starting: compiling the numba kernels (first start on this install only; later starts '
-        'load them from the cache)'))
+        'still starting: compiling or loading the numba kernels (a first start on a fresh install '
+        'compiles them, up to a minute; later starts load them from the cache in seconds)'))
     slow.daemon = True
     slow.start()
     try:
