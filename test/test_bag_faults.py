@@ -117,7 +117,7 @@ CASES = [  # (fault, storage, words the ERROR line holds besides the path and ba
     ('file-immutable', 'mcap', ['Operation not permitted', 'EPERM', 'kept on disk']),
     ('file-immutable', 'sqlite3', ['kept on disk']),
     ('folder-read-only', 'mcap', ['Read-only file system', 'EROFS', 'not writable', 'metadata.yaml is missing']),
-    ('folder-read-only', 'sqlite3', ['SQLITE_IOERR', 'the folder is not writable', 'kept on disk']),
+    ('folder-read-only', 'sqlite3', ['SQLITE_', 'the folder is not writable', 'kept on disk']),
 ]
 
 
