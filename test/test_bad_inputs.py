@@ -96,7 +96,7 @@ class MapperRig:
         """Publish a good /odom at ``t_s`` and wait until the mapper holds it (it reads /odom when
         it computes: here it is asked to look, as a scan would)."""
         self.odom(t_s, q=yaw_q(yaw), **kw)
-        holds = lambda: self.mapper.take_odom() or self.mapper.poses.latest_s == pytest.approx(t_s)  # noqa: E731
+        holds = lambda: self.mapper.take_odom() or self.mapper.mapping.poses.latest_s == pytest.approx(t_s)  # noqa: E731
         assert self.ros.spin_until(holds, 5)
 
     def scan_msg(self, t_s: float | None = None, ranges=WALL, **fields):
@@ -116,12 +116,12 @@ class MapperRig:
     def send(self, msg) -> str:
         """Publish a scan and wait until the mapper counted it: 'integrated' or 'dropped'."""
         m = self.mapper
-        scans, dropped = m.scans, m.dropped
+        scans, dropped = m.mapping.integrated, m.mapping.dropped
         self.maps_before = len(self.maps)
         self.scan_pub.publish(msg)
-        assert self.ros.spin_until(lambda: m.scans + m.dropped > scans + dropped, 5)
-        assert m.scans + m.dropped == scans + dropped + 1
-        return 'integrated' if m.scans > scans else 'dropped'
+        assert self.ros.spin_until(lambda: m.mapping.integrated + m.mapping.dropped > scans + dropped, 5)
+        assert m.mapping.integrated + m.mapping.dropped == scans + dropped + 1
+        return 'integrated' if m.mapping.integrated > scans else 'dropped'
 
     def step(self, ranges=WALL, yaw: float = 0.0, **fields) -> str:
         """Odometry 0.1 s on, then a scan at that stamp."""
@@ -158,7 +158,7 @@ def range_max_huge(rig: MapperRig) -> None:
     t0 = time.monotonic()
     assert rig.step(np.full(360, INF), range_max=1e7) == 'integrated'
     assert time.monotonic() - t0 < 1.0
-    assert rig.mapper.update_ms[-1] < 500.0
+    assert rig.mapper.mapping.update_ms[-1] < 500.0
     assert np.all(rig.grid()[50, :] == 0)                   # +inf beams cleared to the grid's edges
 
 
@@ -177,7 +177,7 @@ def far_future_scan(rig: MapperRig) -> None:
     """Dropped at once (it once stalled the mapper), and later scans are integrated."""
     t0 = time.monotonic()
     dropped(rig, rig.scan_msg(rig.t + 1e5))
-    assert time.monotonic() - t0 < 1.0 and len(rig.mapper.pending_scans) == 0
+    assert time.monotonic() - t0 < 1.0 and len(rig.mapper.mapping.pending) == 0
 
 
 def laser_geometry_360(rig: MapperRig) -> None:
@@ -195,14 +195,14 @@ def odom_future_jump(rig: MapperRig) -> None:
     """One /odom at +1e5 s is dropped; the mapper does not latch off (the alive check)."""
     rig.odom(rig.t + 1e5)
     assert rig.ros.spin_until(lambda: rig.mapper.take_odom() or rig.log.has('dropping /odom', 'jumps ahead'), 5)
-    assert rig.mapper.poses.latest_s == pytest.approx(rig.t)
+    assert rig.mapper.mapping.poses.latest_s == pytest.approx(rig.t)
 
 
 def odom_time_back(rig: MapperRig) -> None:
     """Time going back (a bag played again) resets the history; scans on the new timeline count."""
     rig.t = 1.0
     rig.pose(rig.t)
-    assert rig.mapper.poses._t == [pytest.approx(1.0)]
+    assert rig.mapper.mapping.poses._t == [pytest.approx(1.0)]
 
 
 def odom_dropped(**bad):
@@ -225,7 +225,7 @@ def odom_unnormalised(rig: MapperRig) -> None:
         rig.t = round(rig.t + 0.1, 6)
         rig.odom(rig.t, q=yaw_q(math.pi / 2, scale=2.0))
         assert rig.ros.spin_until(
-            lambda: rig.mapper.take_odom() or rig.mapper.poses.latest_s == pytest.approx(rig.t), 5)
+            lambda: rig.mapper.take_odom() or rig.mapper.mapping.poses.latest_s == pytest.approx(rig.t), 5)
         integrated(rig, rig.scan_msg())
     g = rig.grid()
     assert cells(g, 5.0, 8.0).max() == 100 and cells(g, 8.0, 5.0).max() < 100
@@ -476,7 +476,7 @@ def test_integer_literal_for_a_float_parameter_is_taken_as_that_float(ros, node,
 def test_mapper_applies_an_integer_passing_distance_at_runtime(ros):
     n = make(ros, *MAPPER)
     assert n.set_parameters([Parameter('passing_distance_m', value=4)])[0].successful
-    assert n.mapper.config.passing_distance_m == 4.0 and n.mapper.max_distance_m == 5.0
+    assert n.mapping.map.config.passing_distance_m == 4.0 and n.mapping.map.max_distance_m == 5.0
 
 
 @pytest.mark.parametrize('node, values, reason', [

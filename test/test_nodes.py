@@ -199,16 +199,16 @@ def test_mapper_node_publishes_latched_maps_and_survives_bad_scans(ros):
     ranges[170:190] = 3.0                                        # a wall 3 m behind (angle ±π)
     for k in range(4):
         odom_pub.publish(make_odom(5.0, 5.0, stamp=(1 + k // 2, 500_000_000 * (k % 2))))
-    assert ros.spin_until(lambda: len(mapper.poses._t) >= 4, 5)
+    assert ros.spin_until(lambda: len(mapper.mapping.poses._t) >= 4, 5)
     short = make_scan(ranges[:100])
     short.angle_max = 3.0           # angle_max disagrees: beam i is still at angle_min + i·increment
     sent = [short, make_scan(np.full(360, np.nan), stamp=(1, 0)), make_scan(ranges, frame='laser')]
     sent += [make_scan(ranges, stamp=(1 + k // 2, 500_000_000 * (k % 2))) for k in range(4)]
     for k, msg in enumerate(sent):                               # one at a time: best effort
         scan_pub.publish(msg)
-        assert ros.spin_until(lambda k=k: mapper.scans + mapper.dropped > k, 5)
-    assert mapper.scans == 6 and mapper.mapper.occupied.any()
-    assert mapper.dropped == 1                                   # the wrong frame
+        assert ros.spin_until(lambda k=k: mapper.mapping.integrated + mapper.mapping.dropped > k, 5)
+    assert mapper.mapping.integrated == 6 and mapper.mapping.map.occupied.any()
+    assert mapper.mapping.dropped == 1                                   # the wrong frame
     late = ros.node('late')
     maps = []
     late.create_subscription(OccupancyGrid, '/costmap', maps.append, LATCHED)

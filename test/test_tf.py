@@ -213,8 +213,9 @@ def test_mount_parameters_are_checked(ros, tmp_path):
 
 def pillar_cells(mapper):
     """(N, 2) world centres [m] of the occupied cells."""
-    rows, cols = np.nonzero(mapper.mapper.occupied)
-    res, x0, y0 = mapper.spec.resolution, mapper.spec.bounds[0], mapper.spec.bounds[1]
+    rows, cols = np.nonzero(mapper.mapping.map.occupied)
+    grid = mapper.mapping.map.grid
+    res, x0, y0 = grid.resolution, grid.bounds[0], grid.bounds[1]
     return np.stack([x0 + (cols + 0.5) * res, y0 + (rows + 0.5) * res], axis=1)
 
 
@@ -260,27 +261,27 @@ def test_mapper_places_the_pillar_through_the_tf_static_mount(ros):
     reference = mapper_node(ros)
     feed(reference, 'base_link')                                   # identity mount, scans from the centre
     ref = pillar_cells(reference)
-    assert reference.scans == 10 and len(ref) > 20 and on_pillar(ref) == 1.0
+    assert reference.mapping.integrated == 10 and len(ref) > 20 and on_pillar(ref) == 1.0
 
     publish_tf_static(ros, [('radar_link', RADAR_XYZ, quaternion_from_rpy(*RADAR_RPY)),
                             ('flipped_link', RADAR_XYZ, quaternion_from_rpy(math.pi, 0.0, RADAR_RPY[2]))])
     mounted = mapper_node(ros)                                     # joins after /tf_static went out
-    assert ros.spin_until(lambda: mounted.mounts.from_tf('flipped_link') is not None, 10.0)
+    assert ros.spin_until(lambda: mounted.mapping.mounts.from_tf('flipped_link') is not None, 10.0)
     feed(mounted, 'radar_link', RADAR_XYZ, RADAR_RPY[2])
     got = pillar_cells(mounted)
-    assert mounted.scans == 10 and mounted.dropped == 0
+    assert mounted.mapping.integrated == 10 and mounted.mapping.dropped == 0
     assert on_pillar(got) == 1.0                                   # every occupied cell is on the pillar
     # The same obstacle in the same cells as the identity mapper's, up to the part of the pillar each
     # position sees: the near sides agree.
     assert np.linalg.norm(got.mean(axis=0) - ref.mean(axis=0)) < 0.15
-    near = [np.abs(np.argwhere(reference.mapper.occupied) - c).max(axis=1).min() <= 1
-            for c in np.argwhere(mounted.mapper.occupied)]
+    near = [np.abs(np.argwhere(reference.mapping.map.occupied) - c).max(axis=1).min() <= 1
+            for c in np.argwhere(mounted.mapping.map.occupied)]
     assert np.mean(near) >= 0.9                                    # within a cell of the identity mapper's
 
     flipped = mapper_node(ros)                                     # an upside-down radar: beams run clockwise
-    assert ros.spin_until(lambda: flipped.mounts.from_tf('flipped_link') is not None, 10.0)
+    assert ros.spin_until(lambda: flipped.mapping.mounts.from_tf('flipped_link') is not None, 10.0)
     feed(flipped, 'flipped_link', RADAR_XYZ, RADAR_RPY[2], mirrored=True)
-    assert flipped.scans == 10 and on_pillar(pillar_cells(flipped)) == 1.0
+    assert flipped.mapping.integrated == 10 and on_pillar(pillar_cells(flipped)) == 1.0
 
     # Control: the same scans read as if the radar sat at the centre put the pillar elsewhere.
     wrong = mapper_node(ros)
@@ -292,10 +293,10 @@ def test_mapper_takes_the_mount_from_parameters_without_tf(ros):
     mounted = mapper_node(ros, radar_mount_xyz=RADAR_XYZ, radar_mount_rpy=RADAR_RPY)
     feed(mounted, 'radar_link', RADAR_XYZ, RADAR_RPY[2])
     got = pillar_cells(mounted)
-    assert mounted.scans == 10 and len(got) > 20 and on_pillar(got) == 1.0
+    assert mounted.mapping.integrated == 10 and len(got) > 20 and on_pillar(got) == 1.0
     other = mapper_node(ros, radar_frame='laser', radar_mount_xyz=RADAR_XYZ, radar_mount_rpy=RADAR_RPY)
     feed(other, 'laser', RADAR_XYZ, RADAR_RPY[2])
-    assert other.scans == 10 and on_pillar(pillar_cells(other)) == 1.0
+    assert other.mapping.integrated == 10 and on_pillar(pillar_cells(other)) == 1.0
 
 
 def rosout_probe(ros):
@@ -312,10 +313,10 @@ def test_scan_in_an_unknown_frame_is_dropped_with_a_warning_naming_it(ros):
     logs = rosout_probe(ros)
     mapper = mapper_node(ros)
     feed(mapper, 'mystery_link', n=3)
-    assert mapper.scans == 0 and mapper.dropped == 3 and not mapper.mapper.occupied.any()
+    assert mapper.mapping.integrated == 0 and mapper.mapping.dropped == 3 and not mapper.mapping.map.occupied.any()
     assert ros.spin_until(lambda: any('mystery_link' in m and 'dropping /scan' in m for m in logs), 10.0)
     feed(mapper, 'base_link', n=3)                                 # base_link: always the identity
-    assert mapper.scans == 3
+    assert mapper.mapping.integrated == 3
 
 
 def test_tilted_radar_mount_is_refused_with_a_warning(ros):
@@ -323,9 +324,9 @@ def test_tilted_radar_mount_is_refused_with_a_warning(ros):
     logs = rosout_probe(ros)
     publish_tf_static(ros, [('radar_link', RADAR_XYZ, quaternion_from_rpy(0.3, 0.0, 0.0))])
     mapper = mapper_node(ros)
-    assert ros.spin_until(lambda: mapper.mounts.from_tf('radar_link') is not None, 10.0)
+    assert ros.spin_until(lambda: mapper.mapping.mounts.from_tf('radar_link') is not None, 10.0)
     feed(mapper, 'radar_link', n=2)
-    assert mapper.scans == 0 and mapper.dropped == 2
+    assert mapper.mapping.integrated == 0 and mapper.mapping.dropped == 2
     assert ros.spin_until(lambda: any('radar_link' in m and 'not a horizontal scan' in m for m in logs), 10.0)
 
 

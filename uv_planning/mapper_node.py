@@ -138,17 +138,6 @@ class MapperNode(rc.GuardedNode):
             f'{grid.resolution:g} m over x [{p["x_min"]:g}, {p["x_max"]:g}], y [{p["y_min"]:g}, '
             f'{p["y_max"]:g}]; passing distance {p["passing_distance_m"]:g} m')
 
-    # ---- what tests and tools read of the pipeline, by the names the node had ----------------------
-
-    mapper = property(lambda self: self.mapping.map, doc='The map behind the pipeline (its arrays).')
-    spec = property(lambda self: self.mapping.map.grid, doc='The grid of /map and /costmap.')
-    mounts = property(lambda self: self.mapping.mounts, doc='The sensor mounts in base_link.')
-    poses = property(lambda self: self.mapping.poses, doc='The pose history.')
-    pending_scans = property(lambda self: self.mapping.pending, doc='Readings waiting for odometry.')
-    update_ms = property(lambda self: self.mapping.update_ms, doc='Recent map update times [ms].')
-    scans = property(lambda self: self.mapping.integrated, doc='Readings integrated.')
-    dropped = property(lambda self: self.mapping.dropped, doc='Readings dropped.')
-
     # ---- inputs ----------------------------------------------------------------------------------
 
     def on_parameters(self, params) -> None:
