@@ -146,6 +146,11 @@ class PlannerStatus(Status):
     goal_refused: str = 'none'          # why the last goal was refused ('none' since a goal was taken)
     dropped_altitudes: int = 0          # /altitude readings that break REP-117 or come from another frame
     odom_queue_full: int = 0            # looks at /odom that found its queue full (older messages lost)
+    tracks: int = 0                     # fresh tracks of moving obstacles the planner predicts
+    stale_tracks: int = 0               # /obstacles messages ignored as older than track_timeout_s
+    dropped_obstacles: int = 0          # /obstacles messages malformed (the node's check)
+    avoiding: int = -1                  # the track id of the safe action now (no rollout keeps the passing distance), -1 none
+    predicted_clearance_m: float = -1.0  # the safe action's least predicted clearance to it [m], -1 none
 
 
 # --------------------------------------------------------------------------------------------

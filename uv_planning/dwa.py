@@ -16,8 +16,9 @@ Each control period:
    and :class:`HeadingCritic` keep to the A* path and its lookahead point, :class:`SpeedCritic`
    prefers ``max_speed_mps``, :class:`ProgressCritic` rewards arc length gained along the path.
    A new critic (e.g. 3-D clearance) is one more object in ``Critics.parts``.
-4. the admissible rollout of least weighted cost is the local plan; none admissible →
-   :class:`NoAdmissibleRollout`.
+4. the admissible rollout of least weighted cost is the local plan; none admissible → the
+   critics' :class:`Fallback` when they have one (e.g. the safest rollout against moving
+   obstacles, ``moving``), else :class:`NoAdmissibleRollout`.
 
 When the vehicle is already inside the passing distance (it drifted there), rollouts that do not
 bring it closer are admissible, so it can back out.
@@ -88,6 +89,7 @@ class DwaResult:
     scores: dict[str, np.ndarray]
     admissible: np.ndarray
     best: int
+    fallback: bool = False          # chosen by the critics' fallback: no rollout was admissible
 
 
 def dynamic_window(v0: float, w0: float, cfg: DwaConfig, max_speed_mps: float | None = None
@@ -377,6 +379,15 @@ def make_critics(cfg: DwaConfig) -> list[Critic]:
     return [CRITIC_FACTORIES[name](cfg, float(w)) for name, w in cfg.weights.items()]
 
 
+class Fallback(Protocol):
+    """What the dynamic window does when no rollout passes every check (None: :class:`NoAdmissibleRollout`)."""
+
+    def choose(self, ctx: RolloutContext, checks: Sequence[Admissibility], verdicts: Sequence[Verdict]
+               ) -> int | None:
+        """The rollout to execute, or None (then :class:`NoAdmissibleRollout`)."""
+        ...
+
+
 class Critics:
     """The parts that judge rollouts on one map: weighted critics and admissibility checks, and the
     clearance ``field`` they sample.
@@ -387,9 +398,10 @@ class Critics:
     """
 
     def __init__(self, cfg: DwaConfig, field: ClearanceField, parts: Sequence[Critic] | None = None,
-                 checks: Sequence[Admissibility] | None = None) -> None:
+                 checks: Sequence[Admissibility] | None = None, fallback: Fallback | None = None) -> None:
         self.cfg = cfg
         self.field = field
+        self.fallback = fallback
         self.parts: tuple[Critic, ...] = tuple(make_critics(cfg) if parts is None else parts)
         self.checks: tuple[Admissibility, ...] = tuple(
             (BrakingClearance(cfg.accel_mps2, cfg.control_period_s),) if checks is None else checks)
@@ -431,25 +443,30 @@ def dwa_step(x: float, y: float, yaw: float, v0: float, w0: float, path: PathRef
     admissible = verdicts[0].admissible
     for verdict in verdicts[1:]:
         admissible = admissible & verdict.admissible
-    if not admissible.any():
-        raise NoAdmissibleRollout('; '.join(
-            check.reason(ctx) for check, verdict in zip(critics.checks, verdicts)
-            if not verdict.admissible.any()) or 'no rollout passes every admissibility check')
     scores: dict[str, np.ndarray] = {}
-    total = np.zeros(len(vv))
-    for critic in critics.parts:
-        if critic.weight == 0.0:
-            continue
-        scores[critic.name] = critic.score(ctx)
-        total += critic.weight * scores[critic.name]
-    best = int(np.argmin(np.where(admissible, total, np.inf)))
+    fallback = False
+    if not admissible.any():
+        chosen = critics.fallback.choose(ctx, critics.checks, verdicts) if critics.fallback is not None else None
+        if chosen is None:
+            raise NoAdmissibleRollout('; '.join(
+                check.reason(ctx) for check, verdict in zip(critics.checks, verdicts)
+                if not verdict.admissible.any()) or 'no rollout passes every admissibility check')
+        best, fallback = int(chosen), True
+    else:
+        total = np.zeros(len(vv))
+        for critic in critics.parts:
+            if critic.weight == 0.0:
+                continue
+            scores[critic.name] = critic.score(ctx)
+            total += critic.weight * scores[critic.name]
+        best = int(np.argmin(np.where(admissible, total, np.inf)))
     keep = max(min(int(verdict.kept_points[best]) for verdict in verdicts), 1)   # the part that keeps clear
     traj = np.stack([ro.x[best, :keep], ro.y[best, :keep], ro.yaw[best, :keep]], axis=1)
     traj = np.vstack([[x, y, yaw], traj])
     if goal_xy is not None:
         traj = end_on_goal(traj, np.asarray(goal_xy, float))
     return DwaResult(v_mps=float(vv[best]), w_radps=float(ww[best]), trajectory=traj,
-                     scores=scores, admissible=admissible, best=best)
+                     scores=scores, admissible=admissible, best=best, fallback=fallback)
 
 
 def end_on_goal(traj: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:

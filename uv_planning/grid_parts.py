@@ -4,7 +4,8 @@ dynamic window samples.
 * :class:`GridPlanner` (a :class:`uv_planning.navigator.GlobalPlanner`): takes a :class:`GridMap`
   (``/costmap`` values and their grid), keeps the distance to the sensed obstacles (for the planning
   margin and the clearance part), plans with :func:`uv_planning.astar.plan_on_costmap` from the
-  vehicle's cell to the goal's, one ``/plan`` point per cell, the last one on the goal itself;
+  vehicle's cell to the goal's, one ``/plan`` point per cell, the last one on the goal itself; the
+  moving obstacles' bands (:meth:`GridPlanner.take_tracks`) are a soft cost there;
 * :class:`FlatClearance` (a :class:`uv_planning.navigator.Clearance`): the distance field on the
   grid, the dynamic window's own checks and top speed, the rollout stitched to the path; the plans
   carry no depth (the node publishes them at its planning depth).
@@ -20,8 +21,10 @@ import numpy as np
 from uv_planning import astar as A
 from uv_planning.dwa import DistanceField, PathReference, stitch_to_path
 from uv_planning.grid import LETHAL, GridSpec, ObstacleDistance
+from uv_planning.moving import band_cells, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
+from uv_planning.tracks import TrackSet
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,9 @@ class GridPlanner:
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.margin_m = 0.0                                    # passing distance + planning margin [m]
+        self.band_s, self.band_cost = 0.0, 0
+        self.tracks = TrackSet(0.0)                            # their bands are A*'s soft cost
+        self.band = (np.zeros(0, np.int64), np.zeros(0, np.int64))
 
     def configure(self, cfg: NavigatorConfig, astar: A.AStarConfig | None = None) -> None:
         """New parameters (A*'s too, when given; its goal tolerance is the navigator's): the path and
@@ -66,6 +72,7 @@ class GridPlanner:
         self.astar = replace(astar if astar is not None else self.astar, goal_tolerance_m=cfg.goal_tolerance_m)
         self.workspace = A.AStarWorkspace()
         self.margin_m = cfg.dwa.passing_distance_m + cfg.planning_margin_m
+        self.band_s, self.band_cost = cfg.moving.band_s, cfg.moving.band_cost
         if self.distance_m is not None:
             self.margin_mask = self.distance_m < self.margin_m
 
@@ -101,6 +108,27 @@ class GridPlanner:
         self.margin_mask = self.distance_m < self.margin_m
         return other
 
+    def take_tracks(self, tracks: TrackSet) -> None:
+        """The moving obstacles now (``tracks`` at the time of the call): their bands' cells
+        (:func:`uv_planning.moving.band_cells`) are a soft cost for the next plans.
+        """
+        self.tracks = tracks
+        self.band = (band_cells(self.spec, tracks, self.band_s, self.margin_m) if self.spec is not None
+                     and len(tracks) else (np.zeros(0, np.int64), np.zeros(0, np.int64)))
+
+    def band_crosses(self, from_index: int) -> bool:
+        """A band crosses the held path at or after its cell ``from_index``."""
+        if not len(self.band[0]) or len(self.cells) <= from_index or self.spec is None:
+            return False
+        mask = np.zeros((self.spec.height, self.spec.width), bool)
+        mask[self.band] = True
+        ahead = self.cells[from_index:]
+        return bool(mask[ahead[:, 0], ahead[:, 1]].any())
+
+    def planning_costmap(self) -> np.ndarray:
+        """The costmap with the tracks' bands as a soft cost (:func:`uv_planning.moving.with_band`)."""
+        return with_band(self.costmap, self.band, self.band_cost)
+
     def goal_distance_m(self, at: Place, goal: Place) -> float:
         """Horizontal distance [m]."""
         return math.hypot(goal[0] - at[0], goal[1] - at[1])
@@ -125,9 +153,10 @@ class GridPlanner:
         spec = self.spec
         start = tuple(int(v) for v in spec.world_to_cell(at[0], at[1]))
         goal_cell = tuple(int(v) for v in spec.world_to_cell(goal[0], goal[1]))
-        result = A.plan_on_costmap(self.costmap, start, goal_cell, spec.resolution, self.astar,
+        costmap = self.planning_costmap()
+        result = A.plan_on_costmap(costmap, start, goal_cell, spec.resolution, self.astar,
                                    self.margin_mask, self.workspace)
-        mult = A.step_multipliers(self.costmap, self.astar)
+        mult = A.step_multipliers(costmap, self.astar)
         held = (A.path_cost(mult, self.cells[from_index:]) if len(self.cells) and not held_blocked
                 else math.inf)
         x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])

@@ -64,14 +64,26 @@ from uv_common.status import Level, NavState, PlannerStatus
 from uv_planning.astar import GOAL_TOLERANCE_M, GoalRefused, PlanningError
 from uv_planning.dwa import (
     Admissibility,
+    BrakingClearance,
     ClearanceField,
     Critics,
     DwaConfig,
     NoAdmissibleRollout,
     PathReference,
     dwa_step,
+    make_critics,
+)
+from uv_planning.moving import (
+    ColregsCritic,
+    MovingConfig,
+    MovingObstacles,
+    PredictedClearance,
+    PredictedClearanceCritic,
+    SafestRollout,
+    tracks_now,
 )
 from uv_planning.replanning import ReplanPolicy
+from uv_planning.tracks import TrackSet
 
 RECOVERY_TURN_RAD = 2.0 * math.pi / 3.0   # the recovery target's bearing left of the heading [rad]
 WINDOW_MEMORY_S = 1.0                     # the window centres on the last command this long [s]
@@ -87,6 +99,7 @@ class NavigatorConfig:
     """
 
     dwa: DwaConfig = field(default_factory=DwaConfig)
+    moving: MovingConfig = field(default_factory=MovingConfig)
     replan_rate_hz: float = setting(1.0, 'periodic replanning at most this often [Hz]; 0 = off', 0.0, 100.0)
     replan_deviation_m: float = setting(1.0, 'replan when farther than this from the path [m]', 0.01, 100.0)
     switch_margin: float = setting(0.1, 'a periodic plan must be this fraction cheaper to replace the path',
@@ -238,6 +251,14 @@ class GlobalPlanner(Protocol):
         """Hold this plan's path."""
         ...
 
+    def take_tracks(self, tracks: TrackSet) -> None:
+        """The moving obstacles now: their bands are a soft cost for the next plans."""
+        ...
+
+    def band_crosses(self, from_index: int) -> bool:
+        """A track's band crosses the held path at or after ``from_index``."""
+        ...
+
     def drop(self) -> None:
         """Hold no path."""
         ...
@@ -276,10 +297,15 @@ class Clearance(Protocol):
 class Navigator:
     """Goal, map, the path and the DWA state of one planner (see the module docstring)."""
 
-    def __init__(self, cfg: NavigatorConfig, planner: GlobalPlanner, clearance: Clearance) -> None:
+    def __init__(self, cfg: NavigatorConfig, planner: GlobalPlanner, clearance: Clearance,
+                 vertical: bool = False) -> None:
         self.cfg = cfg
         self.planner = planner
         self.clearance = clearance
+        # Moving obstacles: their predictions (in 3-D with the rollouts' depths).
+        self.moving = MovingObstacles(cfg.moving, cfg.dwa.passing_distance_m, vertical)
+        self.band_crossing = False             # a track's band crossed the held path at the last look
+        self.avoiding_since: float | None = None
         self.policy = ReplanPolicy(cfg.replan_rate_hz, cfg.replan_deviation_m, cfg.switch_margin)
         # The goal and the map planned on.
         self.goal: np.ndarray | None = None    # (x, y) [m]
@@ -323,12 +349,22 @@ class Navigator:
         self.policy.last_plan_s = last_plan_s
         self.planner.configure(cfg, planner_cfg)
         self.clearance.configure(cfg, clearance_cfg)
+        self.moving.configure(cfg.moving, cfg.dwa.passing_distance_m)
         if self.critics is not None:
             self._build_critics()
 
     def _build_critics(self) -> None:
-        self.critics = Critics(self.cfg.dwa, self.clearance.field(self.planner.obstacle_distance),
-                               checks=self.clearance.checks())
+        dwa, mc = self.cfg.dwa, self.cfg.moving
+        checks = self.clearance.checks()
+        checks = list(checks) if checks is not None else [BrakingClearance(dwa.accel_mps2, dwa.control_period_s)]
+        parts = [*make_critics(dwa), PredictedClearanceCritic(mc.weight_predicted, self.moving,
+                                                             mc.predicted_saturation_m)]
+        if mc.colregs:
+            parts.append(ColregsCritic(mc.weight_colregs, self.moving, dwa.max_yaw_rate_radps,
+                                       2.0 * dwa.passing_distance_m + mc.predicted_saturation_m))
+        self.critics = Critics(dwa, self.clearance.field(self.planner.obstacle_distance), parts=parts,
+                               checks=[*checks, PredictedClearance(self.moving)],
+                               fallback=SafestRollout(self.moving))
 
     @property
     def reference(self) -> PathReference | None:
@@ -373,6 +409,10 @@ class Navigator:
             level, text = Level.OK, 'waiting for a goal'
         else:
             level, text = Level.OK, 'following path'
+        avoiding = self.moving.avoiding if self.avoiding_since is not None else None
+        if avoiding is not None and state is NavState.FOLLOWING:
+            level, text = Level.WARN, (f'avoiding track {avoiding.track_id}: no rollout keeps the passing '
+                                       f'distance, predicted clearance {avoiding.predicted_clearance_m:.2f} m')
         if self.stale is not None:
             level, text = Level.ERROR, f'stale {self.stale}: vehicle stopped'
         ms = self.planning_ms
@@ -381,7 +421,10 @@ class Navigator:
             result=self.failure or ('reached' if self.reached else 'ok'), replans=self.replans,
             planning_ms_median=float(np.median(ms)) if ms else 0.0, planning_ms_max=max(ms) if ms else 0.0,
             plans=len(ms), stale_input=self.stale or 'none', refused_goals=self.refused_goals,
-            goal_refused=self.goal_refused)
+            goal_refused=self.goal_refused, tracks=len(self.moving.current(self.moving.now_s)),
+            stale_tracks=self.moving.stale_tracks,
+            avoiding=avoiding.track_id if avoiding is not None else -1,
+            predicted_clearance_m=avoiding.predicted_clearance_m if avoiding is not None else -1.0)
 
     # ---- inputs ------------------------------------------------------------------------------
 
@@ -459,6 +502,31 @@ class Navigator:
         self.costmap_s = stamp_s
         self.costmap_received_s = received_s
         self._build_critics()
+
+    def take_tracks(self, tracks: TrackSet, now_s: float, at: Sequence[float] | None) -> NavOutput:
+        """The moving obstacles' tracks (stamped ``tracks.stamp_s``) at ``now_s`` [s], the vehicle ``at``
+        (x, y[, depth]) [m] if known: ignored when stale (older than ``track_timeout_s``); else the
+        dynamic window predicts them, A* takes their bands as a soft cost, and the next map replans
+        when a band comes to cross the held path (not at every message).
+        """
+        out = NavOutput()
+        if not self.moving.take(tracks, now_s):
+            out.log('warning', f'tracks stamped {tracks.stamp_s:.2f} s are older than track_timeout_s '
+                               f'{self.cfg.moving.track_timeout_s:g} s at {now_s:.2f} s: ignored', throttled=True)
+            return out
+        self.moving.now_s = now_s
+        if not self.planner.has_map:
+            return out
+        self.planner.take_tracks(tracks_now(tracks, now_s))
+        crossing = False
+        if self.route is not None and at is not None:
+            i, _ = self.planner.progress(self._place(at), self.route)
+            crossing = self.planner.band_crosses(i)
+        if crossing and not self.band_crossing:
+            self.force = True
+            out.log('debug', 'a track\'s band crosses the path: replanning on the next map')
+        self.band_crossing = crossing
+        return out
 
     # ---- the global plan ---------------------------------------------------------------------
 
@@ -611,9 +679,11 @@ class Navigator:
         # a recovery or a second without a step, the measured velocity it is.
         if previous is not None and now_s - previous[2] <= WINDOW_MEMORY_S:
             v, w = previous[:2]
+        self.moving.begin(now_s, (x, y, pose.depth_m), self.critics.field)
         try:
             res = dwa_step(x, y, yaw, v, w, self.route.reference, self.critics, self.goal, max_speed_mps=top_mps)
         except NoAdmissibleRollout as exc:
+            self.avoiding_since = None
             out.local = STOP
             self.force = True
             if self.stuck_since is None:
@@ -627,6 +697,15 @@ class Navigator:
                                    f'for {self.cfg.recovery_duration_s:g} s to look around')
             return out
         self.stuck_since = None
+        if res.fallback and self.avoiding_since is None:
+            self.avoiding_since = now_s
+            a = self.moving.avoiding
+            out.log('warning', f'avoiding track {a.track_id}: no rollout keeps the passing distance; the safest '
+                               f'(predicted clearance {a.predicted_clearance_m:.2f} m)', throttled=True)
+            out.diagnostics = True
+        elif not res.fallback and self.avoiding_since is not None:
+            self.avoiding_since = None
+            out.diagnostics = True
         self.last_command = (res.v_mps, res.w_radps, now_s)
         out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self.route, self.goal)
         return out

@@ -29,6 +29,7 @@ from uv_common.stamp_sync import StampQueue
 from uv_common.status import PlannerStatus
 from uv_planning.navigator import NavOutput, Pose
 from uv_planning.planner_setup import build_navigator, navigator_config, part_configs
+from uv_planning.tracks import TrackSet
 
 MAX_PENDING_MAPS = 50     # maps waiting for odometry
 _IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # a quaternion: the history keeps positions only
@@ -105,6 +106,11 @@ class Planner:
         if self.poses.latest_s is None:
             self.pending.keep_newest()                # no pose yet: only the newest matters
         return self._take_maps(now_s)
+
+    def tracks(self, tracks: TrackSet, now_s: float) -> NavOutput:
+        """The moving obstacles' tracks (``/obstacles``) taken at ``now_s`` [s] (stale ones ignored)."""
+        at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
+        return self.nav.take_tracks(tracks, now_s, at)
 
     def step(self, now_s: float) -> NavOutput:
         """One control period of the navigator."""

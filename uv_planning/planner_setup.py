@@ -16,6 +16,7 @@ from uv_planning import astar as A
 from uv_planning import astar3d as A3
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid_parts import FlatClearance, GridPlanner
+from uv_planning.moving import MovingConfig
 from uv_planning.navigator import Navigator, NavigatorConfig
 from uv_planning.voxel import VoxelGridConfig, VoxelSpec
 from uv_planning.voxel_parts import DepthClearance, Nav3DConfig, VoxelPlanner
@@ -27,7 +28,7 @@ def navigator_config(p: dict[str, Any]) -> NavigatorConfig:
     """The navigator's configuration from parameter values."""
     dwa = from_values(DwaConfig, p, control_period_s=1.0 / p['control_rate_hz'],
                       weights={k: p[f'weight_{k}'] for k in WEIGHTS})
-    return from_values(NavigatorConfig, p, dwa=dwa)
+    return from_values(NavigatorConfig, p, dwa=dwa, moving=from_values(MovingConfig, p))
 
 
 def astar_config(p: dict[str, Any]) -> A.AStarConfig:
@@ -61,11 +62,12 @@ def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:
 def build_navigator(p: dict[str, Any]) -> Navigator:
     """The navigator for the ``mode`` parameter: its parts chosen here, once (2-D: A* on the
     ``/costmap`` grid and its distance field; 3-D: A* on the voxels of ``/voxel_map`` and the
-    depth-aware field).
+    depth-aware field, tracks predicted in 3-D).
     """
     planner_cfg, clearance_cfg = part_configs(p)
     if p['mode'] == '3d':
-        return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg))
+        return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg),
+                         vertical=True)
     return Navigator(navigator_config(p), GridPlanner(planner_cfg), FlatClearance())
 
 
@@ -96,6 +98,7 @@ PARAMS = [
     *param_rows(A.AStarConfig),
     *param_rows(NavigatorConfig),
     *param_rows(DwaConfig),
+    *param_rows(MovingConfig),
     *[Param(f'weight_{k}', w, 'DWA critic weight (0 = off)', 0.0, 100.0) for k, w in DwaConfig().weights.items()],
     *param_rows(A3.AStar3DConfig, skip=[n for n, _, _ in settings(A.AStarConfig)]),
     *param_rows(Nav3DConfig),

@@ -13,7 +13,8 @@ window samples at the depths its rollouts are expected to have.
   (every shortcut segment crosses only voxels passable in the costmap *with* the planning margin,
   so it keeps the clearance the voxel path kept) and resampled every ``path_spacing_m`` for the
   critics: ``/plan`` is (N, 3) with ``z = −depth``, its depth anticipated (:func:`anticipate_depth`);
-  the goal is reached within the goal tolerance in 3-D;
+  the goal is reached within the goal tolerance in 3-D; the moving obstacles' bands
+  (:meth:`VoxelPlanner.take_tracks`) are a soft cost there;
 * :class:`DepthClearance` (a :class:`uv_planning.navigator.Clearance`): the dynamic window still
   chooses (v, ω) in the horizontal plane, but its clearance check and critic read a
   :class:`DepthProfileField`: the 3-D distance at each rollout point's *expected depth* — the depth
@@ -42,8 +43,10 @@ from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import layer_costmap
 from uv_planning.grid_parts import outside_map
+from uv_planning.moving import band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
+from uv_planning.tracks import TrackSet
 from uv_planning.voxel import VoxelSpec, squared_distance_voxels
 
 
@@ -222,6 +225,9 @@ class VoxelPlanner:
         self.cells_tree: cKDTree | None = None
         self.passing_m = self.margin_m = self.cap_m = 0.0
         self.slope = 0.0                           # of the anticipated depth profile [m/m]
+        self.band_s, self.band_cost = 0.0, 0
+        self.tracks = TrackSet(0.0)                # their bands are A*'s soft cost
+        self.band = (np.zeros(0, np.int64),) * 3
 
     def configure(self, cfg: NavigatorConfig, cfg3d: Nav3DConfig | None = None) -> None:
         """New parameters (the grid itself stays: it is read-only); A*'s goal tolerance is the
@@ -238,6 +244,7 @@ class VoxelPlanner:
         self.cap_m = max(self.margin_m, dwa.passing_distance_m + dwa.clearance_margin_m + dwa.lookahead_m,
                          dwa.passing_distance_m + self.cfg3d.soft_cost_distance_m)
         self.slope = 0.8 * self.cfg3d.max_depth_rate_mps / max(dwa.max_speed_mps, 1e-6)
+        self.band_s, self.band_cost = cfg.moving.band_s, cfg.moving.band_cost
         if self.distance3d is not None:
             self.margin3d = self.distance3d < self.margin_m
 
@@ -267,6 +274,23 @@ class VoxelPlanner:
         self.occupied3d = occ
         self.margin3d = self.distance3d < self.margin_m
         return False
+
+    def take_tracks(self, tracks: TrackSet) -> None:
+        """The moving obstacles now: their bands' voxels (:func:`uv_planning.moving.band_voxels`) are a
+        soft cost for the next plans.
+        """
+        self.tracks = tracks
+        self.band = (band_voxels(self.vspec, tracks, self.band_s, self.margin_m) if len(tracks)
+                     else (np.zeros(0, np.int64),) * 3)
+
+    def band_crosses(self, from_index: int) -> bool:
+        """A band crosses the held path at or after its voxel ``from_index``."""
+        if not len(self.band[0]) or len(self.cells) <= from_index:
+            return False
+        mask = np.zeros(self.vspec.shape, bool)
+        mask[self.band] = True
+        ahead = self.cells[from_index:]
+        return bool(mask[ahead[:, 0], ahead[:, 1], ahead[:, 2]].any())
 
     def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
         """A valid altimeter reading [m] (REP-117 checked by the caller) at the vehicle's depth [m].
@@ -343,8 +367,9 @@ class VoxelPlanner:
             # Not under the seabed: voxels below what the sonar saw of it are unknown, and unknown
             # counts as free, so without this A* may route beneath it (seen at 3× real time).
             cfg = replace(cfg, max_depth_m=self.max_depth_m)
-        result = A3.plan_on_costmap3d(self.costmap3d, start, goal_v, spec, cfg, self.margin3d, self.workspace)
-        mult = A3.step_multipliers3d(self.costmap3d, spec, cfg)
+        costmap = with_band(self.costmap3d, self.band, self.band_cost)
+        result = A3.plan_on_costmap3d(costmap, start, goal_v, spec, cfg, self.margin3d, self.workspace)
+        mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
             mult[self.margin3d] = A3.IMPASSABLE
         held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight)
