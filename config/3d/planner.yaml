@@ -39,6 +39,14 @@ planner:
     weight_heading: 0.6                 # DWA critic weight (0 = off) [0 .. 100]
     weight_speed: 0.4                   # DWA critic weight (0 = off) [0 .. 100]
     weight_progress: 1.0                # DWA critic weight (0 = off) [0 .. 100]
+    track_timeout_s: 1.5                # tracks whose stamp is older than this are ignored (stale) [s] [0.05 .. 60]
+    track_margin_m: 0.3                 # added to each track's radius in the predicted clearance [m] [0 .. 10]
+    band_s: 6.0                         # A*: a track's soft-cost band reaches this far ahead along its velocity [s]; 0 = its present disc [0 .. 120]
+    band_cost: 80                       # A*: the band's soft cost (/costmap values, never a wall) [1 .. 97]
+    weight_predicted: 2.0               # DWA critic weight of the predicted clearance to tracks (0 = off) [0 .. 100]
+    predicted_saturation_m: 4.0         # the predicted-clearance critic stops rewarding beyond the passing distance plus this [m] [0.1 .. 100]
+    colregs: true                       # prefer altering to starboard in head-on and crossing-from-starboard encounters (pass port to port)
+    weight_colregs: 0.5                 # DWA critic weight of the COLREGs preference (with colregs) [0 .. 100]
     stuck_timeout_s: 3.0                # no admissible rollout this long starts a recovery [s] [0.1 .. 600]
     recovery_duration_s: 6.0            # turn in place this long, then replan [s] [0.1 .. 600]
     mode: "3d"                          # 2d: A* on /costmap; 3d: A* on the voxels of /voxel_map, /plan with z = -depth
