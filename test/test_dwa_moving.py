@@ -41,13 +41,14 @@ from uv_planning.voxel import VoxelSpec
 SPEC = GridSpec.from_bounds(-10, -20, 40, 20, 0.25)
 FREE_FIELD = DistanceField(SPEC, obstacle_distance_m(np.zeros(SPEC.shape, bool), SPEC))
 PASSING_M = 2.0
+CFG = DwaConfig()
 
 
 def straight_path():
     return PathReference(np.stack([np.linspace(0, 35, 141), np.zeros(141)], axis=1))
 
 
-def context(ro, cfg=DwaConfig()):
+def context(ro, cfg=CFG):
     path = straight_path()
     return RolloutContext(rollouts=ro, rollout_dt_s=cfg.rollout_dt_s, path=path, target_xy=path.points[8],
                           arc_now_m=0.0, field=FREE_FIELD, here_m=100.0, limit_m=PASSING_M)
@@ -60,7 +61,7 @@ def moving_with(tracks, now_s=0.0, at=(0.0, 0.0, 2.0), vertical=False, depths=No
     return m
 
 
-def straight(v_mps=1.0, cfg=DwaConfig()):
+def straight(v_mps=1.0, cfg=CFG):
     return rollout(0.0, 0.0, 0.0, np.array([v_mps]), np.array([0.0]), cfg.predict_time_s, cfg.rollout_dt_s)
 
 
@@ -155,7 +156,7 @@ def test_3d_a_vessel_passing_overhead_is_admissible_by_depth_but_not_in_2d():
     assert not PredictedClearance(m_shallow).check(ctx).admissible[0]
 
 
-def moving_critics(moving, cfg=DwaConfig()):
+def moving_critics(moving, cfg=CFG):
     return Critics(cfg, FREE_FIELD, parts=[*make_critics(cfg), PredictedClearanceCritic(2.0, moving, 4.0)],
                    checks=[BrakingClearance(cfg.accel_mps2, cfg.control_period_s), PredictedClearance(moving)],
                    fallback=SafestRollout(moving))
@@ -204,7 +205,6 @@ def test_the_safe_action_when_nothing_is_admissible_maximises_the_predicted_clea
 def test_the_safe_action_moves_away_step_after_step():
     # Closed loop of the window alone: a 2 m/s vessel head-on; the vehicle turns away each period;
     # its clearance to the vessel's true position stays above what driving on gives (collision).
-    cfg = DwaConfig()
     track0 = Track(5, 0.0, (9.0, 0.3, 0.0), (-2.0, 0.0, 0.0), 0.5)
     x, y, yaw, v, w = 0.0, 0.0, 0.0, 1.0, 0.0
     closest = np.inf

@@ -149,7 +149,7 @@ class PlannerStatus(Status):
     tracks: int = 0                     # fresh tracks of moving obstacles the planner predicts
     stale_tracks: int = 0               # /obstacles messages ignored as older than track_timeout_s
     dropped_obstacles: int = 0          # /obstacles messages malformed (the node's check)
-    avoiding: int = -1                  # the track id of the safe action now (no rollout keeps the passing distance), -1 none
+    avoiding: int = -1                  # track id of the safe action (no rollout keeps the passing distance), -1
     predicted_clearance_m: float = -1.0  # the safe action's least predicted clearance to it [m], -1 none
 
 

@@ -306,7 +306,8 @@ class ColregsCritic:
 class SafestRollout:
     """The fallback when no rollout keeps the passing distance from a predicted track: among the
     rollouts every *other* check admits, the one of the largest least predicted clearance (when they
-    admit none: of the largest least of the predicted and the sensed clearance); ties to the slowest.  :attr:`MovingObstacles.avoiding` records it.
+    admit none: of the largest least of the predicted and the sensed clearance); ties to the slowest.
+    :attr:`MovingObstacles.avoiding` records it.
     """
 
     moving: MovingObstacles
