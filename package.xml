@@ -17,8 +17,11 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <!-- /tf and /tf_static; without a ROS install, make setup builds it (scripts/build_tf2_msgs.sh). -->
+  <!-- /tf and /tf_static; without a ROS install, make setup builds it (scripts/build_msgs.sh tf2_msgs). -->
   <exec_depend>tf2_msgs</exec_depend>
+  <!-- /obstacles; not released for Jazzy: its definitions are in scripts/msgs/nav2_dynamic_msgs (a
+       package colcon builds: copy it into the workspace's src), and make setup builds it. -->
+  <exec_depend>nav2_dynamic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -1,4 +1,4 @@
-"""tf2_msgs (built by scripts/build_tf2_msgs.sh where no ROS install has it) is the real Jazzy type."""
+"""tf2_msgs (built by scripts/build_msgs.sh tf2_msgs where no ROS install has it) is the real Jazzy type."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ JAZZY_HASHES = {
     'tf2_msgs/msg/TFMessage': 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087',
     'tf2_msgs/msg/TF2Error': 'RIHS01_db2485e7d6a0ec75bf087e058ee45df682acc3a621ca7780503d10aac141809a',
 }
-MISSING = 'tf2_msgs is not importable: run `make setup` (it calls scripts/build_tf2_msgs.sh)'
+MISSING = 'tf2_msgs is not importable: run `make setup` (it calls scripts/build_msgs.sh tf2_msgs)'
 
 if importlib.util.find_spec('tf2_msgs') is None:
     if os.environ.get('CI'):

@@ -47,7 +47,9 @@ class Track:
 
 @dataclass(frozen=True)
 class TrackSet:
-    """The tracks of one estimate (all at ``stamp_s`` [s]), as arrays for vectorised prediction."""
+    """The tracks of one estimate made at ``stamp_s`` [s] (each track carries its own stamp too),
+    as arrays for vectorised prediction.
+    """
 
     stamp_s: float
     tracks: tuple[Track, ...] = field(default_factory=tuple)
@@ -75,7 +77,14 @@ class TrackSet:
         """(n,) radii [m]."""
         return np.array([t.radius_m for t in self.tracks], dtype=float)
 
+    @property
+    def stamps_s(self) -> np.ndarray:
+        """(n,) the instants [s] of each track's estimate (``stamp_s`` for a tracker's set)."""
+        return np.array([t.stamp_s for t in self.tracks], dtype=float)
+
     def predict(self, times_s: np.ndarray) -> np.ndarray:
-        """(n, len(times_s), 3) positions [m] at sim times ``times_s`` [s] (constant velocity)."""
-        dt = np.asarray(times_s, dtype=float) - self.stamp_s
-        return self.positions_m[:, None, :] + dt[None, :, None] * self.velocities_mps[:, None, :]
+        """(n, len(times_s), 3) positions [m] at sim times ``times_s`` [s] (constant velocity from
+        each track's own stamp).
+        """
+        dt = np.asarray(times_s, dtype=float)[None, :] - self.stamps_s[:, None]
+        return self.positions_m[:, None, :] + dt[:, :, None] * self.velocities_mps[:, None, :]
