@@ -1,7 +1,7 @@
 """``planner``: A* on the map, then the dynamic window, for the regulator to follow.
 
 Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/altitude`` (3d) —,
-``/odom``, ``/goal_pose``; publishes ``/plan`` (the A* path, transient local, on change),
+``/odom``, ``/goal_pose``, ``/obstacles`` (the tracks of moving obstacles, ``moving``); publishes ``/plan`` (the A* path, transient local, on change),
 ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop), ``/speed_limit`` (its
 ``max_speed_mps``, transient local, at start and on change: the regulator moves no faster, so the
 speed the user sets here is the vehicle's) and ``/diagnostics``
@@ -22,7 +22,8 @@ control timer; a mapper that was publishing and stopped makes the vehicle stop (
 Malformed input is dropped with a throttled warning and counted in ``/diagnostics``: a costmap of
 zero, negative or NaN resolution, NaN origin, rotated, or not in ``map``; a ``/voxel_map`` not in
 ``map`` or with a point not finite; a goal not in ``map``; an ``/altitude`` that breaks REP-117 or
-is not in ``altimeter_frame`` (``dropped_altitudes``).  A goal the system cannot honour (not finite,
+is not in ``altimeter_frame`` (``dropped_altitudes``); an ``/obstacles`` message that
+``track_messages.tracks_from_msg`` refuses (``dropped_obstacles``).  A goal the system cannot honour (not finite,
 off the map, beyond the depth limits) is refused (``navigator``: ``goal_refused``, ``refused_goals``).
 ``/odom`` is read from a bounded queue (:data:`ODOM_QUEUE`, oldest lost first): a look that finds it
 full is counted (``odom_queue_full``) with a throttled warning.  A costmap of another size,
@@ -44,6 +45,7 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from nav2_dynamic_msgs.msg import ObstacleArray
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import PointCloud2, Range
@@ -58,6 +60,7 @@ from uv_planning.kernels import warm_kernels
 from uv_planning.navigator import NavOutput
 from uv_planning.planner import Planner
 from uv_planning.planner_setup import PARAMS, check_parameters
+from uv_planning.track_messages import tracks_from_msg
 
 ODOM_QUEUE = 200          # /odom messages kept between two looks (4 s of 50 Hz odometry)
 
@@ -71,7 +74,7 @@ class PlannerNode(rc.GuardedNode):
         self.p = rc.parameter_values(self, PARAMS)
         warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
         self.planner = Planner(self.p)
-        self.dropped = {'costmap': 0, 'goal': 0, 'odom_full': 0}
+        self.dropped = {'costmap': 0, 'goal': 0, 'odom_full': 0, 'obstacles': 0}
         self.plan_pub = self.create_publisher(Path, '/plan', rc.LATCHED)
         self.local_pub = self.create_publisher(Path, '/local_plan', rc.RELIABLE_1)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
@@ -85,6 +88,8 @@ class PlannerNode(rc.GuardedNode):
         # /odom is read when the planner computes (control tick, new map, goal), not on each message.
         self.odom_in = self.create_polled_input(Odometry, '/odom', rc.RELIABLE_10, raw=True, depth=ODOM_QUEUE)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.RELIABLE_1)
+        # Best effort: matches the tracker's publisher whatever its reliability (the newest counts).
+        self.create_subscription(ObstacleArray, '/obstacles', self.on_obstacles, rc.SENSOR)
         self.create_subscription(PoseStamped, '/goal_pose', self.on_goal, rc.LATCHED,   # volatile publishers expected
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
@@ -132,6 +137,18 @@ class PlannerNode(rc.GuardedNode):
                                       throttle_duration_sec=5.0)
             return
         self.publish(self.planner.goal(p.x, p.y, p.z, stamp_to_sec(msg.header.stamp)))
+
+    def on_obstacles(self, msg: ObstacleArray) -> None:
+        """The tracker's tracks of moving obstacles (``/obstacles``): predicted by the dynamic window,
+        a soft band for A*; a malformed message is dropped and counted, a stale one ignored.
+        """
+        tracks = tracks_from_msg(msg)
+        if isinstance(tracks, str):
+            self.dropped['obstacles'] += 1
+            self.get_logger().warning(f'dropping /obstacles: {tracks}', throttle_duration_sec=5.0)
+            return
+        self.take_odom()
+        self.publish(self.planner.tracks(tracks, self.now_s()))
 
     def on_altitude(self, msg: Range) -> None:
         """The altimeter's distance to the seabed below, which bounds how deep paths go (checked)."""
@@ -224,7 +241,7 @@ class PlannerNode(rc.GuardedNode):
         """The navigator's state and statistics, and the inputs dropped."""
         st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
                      dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors,
-                     odom_queue_full=self.dropped['odom_full'])
+                     odom_queue_full=self.dropped['odom_full'], dropped_obstacles=self.dropped['obstacles'])
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 
 

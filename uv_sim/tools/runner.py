@@ -43,8 +43,11 @@ def declared_parameters() -> dict[str, list[Any]]:
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                  overrides: dict[str, dict[str, Any]] | None = None, timeout_s: float = 240.0,
                  quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0,
-                 bag_dir: str | Path | None = None, storage: str = 'mcap') -> ScenarioResult:
+                 bag_dir: str | Path | None = None, storage: str = 'mcap', truth_tracks: bool = False
+                 ) -> ScenarioResult:
     """Run a scene end to end in this process under simulated time; see the module docstring.
+    ``truth_tracks``: ``/obstacles`` from the scene's truth (:mod:`uv_sim.tools.truth_tracks_node`),
+    not from the mapper's tracker, to take the tracker out of the loop.
 
     Raises:
         BadInput: the scene or a parameter is malformed.
@@ -96,6 +99,12 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                 raise BadInput(f'--bag {bag_dir}: {exc}') from exc
             nodes.append(rec)
             executor.add_node(rec)
+        if truth_tracks:
+            from uv_sim.tools.truth_tracks_node import TruthTracksNode
+            feeder = TruthTracksNode(str(scene_file), context=ctx,
+                                     parameter_overrides=[Parameter('use_sim_time', value=True)])
+            nodes.append(feeder)
+            executor.add_node(feeder)
         mon_node = rclpy.create_node('scenario_monitor', context=ctx)
         nodes.append(mon_node)
         executor.add_node(mon_node)
