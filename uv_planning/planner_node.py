@@ -1,7 +1,8 @@
 """``planner``: A* on the map, then the dynamic window, for the regulator to follow.
 
 Subscribes the map — ``/costmap`` (``mode`` 2d), or ``/voxel_map`` and ``/altitude`` (3d) —,
-``/odom``, ``/goal_pose``, ``/obstacles`` (the tracks of moving obstacles, ``moving``); publishes ``/plan`` (the A* path, transient local, on change),
+``/odom``, ``/goal_pose``, ``/obstacles`` (the tracks of moving obstacles, ``moving``);
+publishes ``/plan`` (the A* path, transient local, on change),
 ``/local_plan`` (the DWA path at ``control_rate_hz``; empty = stop), ``/speed_limit`` (its
 ``max_speed_mps``, transient local, at start and on change: the regulator moves no faster, so the
 speed the user sets here is the vehicle's) and ``/diagnostics``

@@ -238,10 +238,12 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
                      params_dir: str | Path | None = None, timeout_s: float = 240.0,
                      wall_timeout_s: float = 600.0, quiet: bool = True,
                      log_dir: str | Path | None = None, bag_dir: str | Path | None = None,
-                     faults: Sequence[Fault] = (), fault_plan: list[FaultPlan] | None = None) -> ScenarioResult:
+                     faults: Sequence[Fault] = (), fault_plan: list[FaultPlan] | None = None,
+                     truth_tracks: bool = False) -> ScenarioResult:
     """The deployment shape: each node its own OS process, as ``ros2 run uv_navigation <node>
     --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.  ``faults``
     are done to the processes on the way (the :class:`FaultPlan` is appended to ``fault_plan``).
+    ``truth_tracks``: one more process publishes ``/obstacles`` from the scene's truth.
     """
     import shutil
     import subprocess
@@ -283,6 +285,9 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
             # Time starts once the mapper and the recorder listen, so the bag holds every input.
             commands = [(name, cmd + ['-p', 'wait_for_subscribers:=2'] if name == 'vehicle_sim' else cmd)
                         for name, cmd in commands]
+        if truth_tracks:
+            commands.append(('truth_tracks', [sys.executable, '-m', 'uv_sim.tools.truth_tracks_node',
+                                              str(scene_file)]))
         by_name = dict(commands)
 
         def start(name: str) -> subprocess.Popen:

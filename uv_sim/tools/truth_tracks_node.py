@@ -31,3 +31,25 @@ class TruthTracksNode(Node):
         if t.nanoseconds == 0 or not self.scene.has_moving:
             return
         self.pub.publish(tracks_to_msg(truth_tracks(self.scene, t.nanoseconds * 1e-9), stamp=t.to_msg()))
+
+
+def main(args: list[str] | None = None) -> None:
+    """``python -m uv_sim.tools.truth_tracks_node SCENE --ros-args ...`` (the runner's processes)."""
+    import sys
+
+    import rclpy
+    argv = list(sys.argv[1:] if args is None else args)
+    scene_file = argv.pop(0) if argv and not argv[0].startswith('--') else ''
+    rclpy.init(args=argv)
+    node = TruthTracksNode(scene_file, parameter_overrides=[rclpy.parameter.Parameter('use_sim_time', value=True)])
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
