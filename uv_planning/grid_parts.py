@@ -21,7 +21,7 @@ import numpy as np
 from uv_planning import astar as A
 from uv_planning.dwa import DistanceField, PathReference, stitch_to_path
 from uv_planning.grid import LETHAL, GridSpec, ObstacleDistance
-from uv_planning.moving import band_cells, with_band
+from uv_planning.moving import band_cells, band_mask, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.tracks import TrackSet
@@ -63,7 +63,6 @@ class GridPlanner:
         self.margin_m = 0.0                                    # passing distance + planning margin [m]
         self.band_s, self.band_cost = 0.0, 0
         self.tracks = TrackSet(0.0)                            # their bands are A*'s soft cost
-        self.band = (np.zeros(0, np.int64), np.zeros(0, np.int64))
 
     def configure(self, cfg: NavigatorConfig, astar: A.AStarConfig | None = None) -> None:
         """New parameters (A*'s too, when given; its goal tolerance is the navigator's): the path and
@@ -109,21 +108,26 @@ class GridPlanner:
         return other
 
     def take_tracks(self, tracks: TrackSet) -> None:
-        """The moving obstacles now (``tracks`` at the time of the call): their bands' cells
-        (:func:`uv_planning.moving.band_cells`) are a soft cost for the next plans.
+        """The moving obstacles now (``tracks`` at the time of the call): their bands
+        (:func:`uv_planning.moving.band_cells`) are a soft cost for the next plans (computed when one
+        is made).
         """
         self.tracks = tracks
-        self.band = (band_cells(self.spec, tracks, self.band_s, self.margin_m) if self.spec is not None
-                     and len(tracks) else (np.zeros(0, np.int64), np.zeros(0, np.int64)))
+
+    @property
+    def band(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) of the cells in the tracks' bands."""
+        if self.spec is None or not len(self.tracks):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return band_cells(self.spec, self.tracks, self.band_s, self.margin_m)
 
     def band_crosses(self, from_index: int) -> bool:
-        """A band crosses the held path at or after its cell ``from_index``."""
-        if not len(self.band[0]) or len(self.cells) <= from_index or self.spec is None:
+        """A band crosses the held path at or after its cell ``from_index`` (its cell centres tested)."""
+        if not len(self.tracks) or len(self.cells) <= from_index or self.spec is None:
             return False
-        mask = np.zeros((self.spec.height, self.spec.width), bool)
-        mask[self.band] = True
-        ahead = self.cells[from_index:]
-        return bool(mask[ahead[:, 0], ahead[:, 1]].any())
+        x, y = self.spec.cell_to_world(self.cells[from_index:, 0], self.cells[from_index:, 1])
+        centres = np.stack([x, y, np.zeros(len(x))], axis=1)
+        return bool(band_mask(centres, self.tracks, self.band_s, self.margin_m, vertical=False).any())
 
     def planning_costmap(self) -> np.ndarray:
         """The costmap with the tracks' bands as a soft cost (:func:`uv_planning.moving.with_band`)."""

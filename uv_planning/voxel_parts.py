@@ -43,7 +43,7 @@ from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import layer_costmap
 from uv_planning.grid_parts import outside_map
-from uv_planning.moving import band_voxels, with_band
+from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.tracks import TrackSet
@@ -169,11 +169,13 @@ class DepthProfileField:
         self.index_now = 0
         self.lag_s = 0.0                  # the depth starts to change this late [s]
         self.bias_m = 0.0                 # taken off every distance [m]
+        self._depths: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None   # the last rollouts' depths
 
     def set_state(self, depth_now_m: float, path: PathReference | None, path_depth_m: np.ndarray,
                   index_now: int) -> None:
         """The vehicle's depth [m], the path and its depth [m] per point, the path point nearest to the vehicle."""
         self.depth_now_m, self.path, self.path_depth_m, self.index_now = depth_now_m, path, path_depth_m, index_now
+        self._depths = None
 
     def at(self, x: np.ndarray, y: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
         """Distance [m] at ``map`` points (depth positive down); 0 off the grid."""
@@ -184,7 +186,17 @@ class DepthProfileField:
         return np.maximum(out - self.bias_m, 0.0)
 
     def rollout_depths(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(S, K) expected depth [m] of rollout points (see the class docstring)."""
+        """(S, K) expected depth [m] of rollout points (see the class docstring); the same arrays
+        again (the clearance and the moving obstacles' check both ask): the depths computed once.
+        """
+        cached = self._depths
+        if cached is not None and cached[0] is x and cached[1] is y:
+            return cached[2]
+        out = self._rollout_depths(x, y)
+        self._depths = (x, y, out)
+        return out
+
+    def _rollout_depths(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         s, kk = x.shape
         d0 = self.depth_now_m
         if self.path is None or len(self.path_depth_m) == 0:
@@ -227,7 +239,6 @@ class VoxelPlanner:
         self.slope = 0.0                           # of the anticipated depth profile [m/m]
         self.band_s, self.band_cost = 0.0, 0
         self.tracks = TrackSet(0.0)                # their bands are A*'s soft cost
-        self.band = (np.zeros(0, np.int64),) * 3
 
     def configure(self, cfg: NavigatorConfig, cfg3d: Nav3DConfig | None = None) -> None:
         """New parameters (the grid itself stays: it is read-only); A*'s goal tolerance is the
@@ -277,20 +288,16 @@ class VoxelPlanner:
 
     def take_tracks(self, tracks: TrackSet) -> None:
         """The moving obstacles now: their bands' voxels (:func:`uv_planning.moving.band_voxels`) are a
-        soft cost for the next plans.
+        soft cost for the next plans (computed when one is made).
         """
         self.tracks = tracks
-        self.band = (band_voxels(self.vspec, tracks, self.band_s, self.margin_m) if len(tracks)
-                     else (np.zeros(0, np.int64),) * 3)
 
     def band_crosses(self, from_index: int) -> bool:
-        """A band crosses the held path at or after its voxel ``from_index``."""
-        if not len(self.band[0]) or len(self.cells) <= from_index:
+        """A band crosses the held path at or after its voxel ``from_index`` (its voxel centres tested)."""
+        if not len(self.tracks) or len(self.cells) <= from_index:
             return False
-        mask = np.zeros(self.vspec.shape, bool)
-        mask[self.band] = True
-        ahead = self.cells[from_index:]
-        return bool(mask[ahead[:, 0], ahead[:, 1], ahead[:, 2]].any())
+        centres = A3.cells_to_world(self.vspec, self.cells[from_index:])
+        return bool(band_mask(centres, self.tracks, self.band_s, self.margin_m, vertical=True).any())
 
     def observe_altitude(self, depth_m: float, altitude_m: float) -> None:
         """A valid altimeter reading [m] (REP-117 checked by the caller) at the vehicle's depth [m].
@@ -367,7 +374,9 @@ class VoxelPlanner:
             # Not under the seabed: voxels below what the sonar saw of it are unknown, and unknown
             # counts as free, so without this A* may route beneath it (seen at 3× real time).
             cfg = replace(cfg, max_depth_m=self.max_depth_m)
-        costmap = with_band(self.costmap3d, self.band, self.band_cost)
+        band = (band_voxels(self.vspec, self.tracks, self.band_s, self.margin_m) if len(self.tracks)
+                else (np.zeros(0, np.int64),) * 3)
+        costmap = with_band(self.costmap3d, band, self.band_cost)
         result = A3.plan_on_costmap3d(costmap, start, goal_v, spec, cfg, self.margin3d, self.workspace)
         mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
