@@ -13,7 +13,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 200 + 20 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
-.PHONY: setup test demo demo-3d lint clean scenarios scenarios-3d random-scenes colcon-check bench
+.PHONY: setup test demo demo-3d lint clean scenarios scenarios-3d scenarios-moving random-scenes colcon-check bench
 
 setup: $(STAMP)
 
@@ -41,6 +41,9 @@ scenarios: $(STAMP)
 
 scenarios-3d: $(STAMP)
 	$(PY) scripts/scenario_table_3d.py
+
+scenarios-moving: $(STAMP)
+	$(PY) scripts/scenario_table_moving.py
 
 random-scenes: $(STAMP)
 	$(PY) scripts/random_scenes.py --seeds 0-19
