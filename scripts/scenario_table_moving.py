@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from uv_planning.dwa import DwaConfig  # noqa: E402
+from uv_sim.scene import load_scene  # noqa: E402
 from uv_sim.tools.runner import run_as_processes, run_scenario  # noqa: E402
 
 SCENES = ROOT / 'config' / 'scenes' / 'moving'
@@ -46,11 +47,12 @@ def main() -> None:
     failures = 0
     for name in names:
         scene = SCENES / f'{name}.yaml'
+        params = ROOT / 'config' / ('3d' if load_scene(scene).is_3d else '')    # 3-D scenes: config/3d
         for shape in a.shapes:
             if shape == '1':
-                r = run_scenario(scene, timeout_s=a.timeout_s, truth_tracks=a.truth_tracks)
+                r = run_scenario(scene, params_dir=params, timeout_s=a.timeout_s, truth_tracks=a.truth_tracks)
             else:
-                r = run_as_processes(scene, real_time_factor=1.0, timeout_s=a.timeout_s,
+                r = run_as_processes(scene, real_time_factor=1.0, params_dir=params, timeout_s=a.timeout_s,
                                      wall_timeout_s=a.timeout_s + 120.0, truth_tracks=a.truth_tracks)
             ok = r.reached_goal and not r.collision and r.min_clearance_m >= passing - TOLERANCE_M
             failures += not ok
