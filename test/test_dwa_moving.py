@@ -329,3 +329,23 @@ def test_the_navigator_reports_the_safe_action_in_its_status():
     st = nav.status()
     assert st.avoiding == 9 and st.predicted_clearance_m < PASSING_M
     assert 'avoiding track 9' in st.message and st.level.name == 'WARN'
+
+
+@pytest.mark.parametrize('rel_xy, rel_v, expected', [
+    ((20.0, 0.3), (-1.6, 0.0), True),          # head-on
+    ((15.0, -10.0), (-1.0, 0.6), True),        # crossing from starboard, closing
+    ((15.0, 10.0), (-1.0, -0.6), False),       # crossing from port: the other vessel gives way
+    ((-10.0, 0.0), (0.6, 0.0), False),         # overtaking the vehicle from astern
+    ((20.0, 0.0), (1.0, 0.0), False),          # opening
+])
+def test_colregs_encounters(rel_xy, rel_v, expected):
+    from uv_planning.moving import encounter_needs_starboard
+    assert encounter_needs_starboard(np.array(rel_xy), np.array(rel_v), 0.0, 8.0) is expected
+
+
+def test_colregs_critic_prefers_turning_to_starboard_head_on():
+    from uv_planning.moving import ColregsCritic
+    moving = moving_with(TrackSet.of(0.0, [Track(1, 0.0, (20.0, 0.0, 0.0), (-0.6, 0.0, 0.0), 1.0)]))
+    ro = rollout(0.0, 0.0, 0.0, np.full(3, 1.0), np.array([-0.2, 0.0, 0.2]), 3.0, 0.1)
+    cost = ColregsCritic(1.0, moving, 0.8, 8.0).score(context(ro))
+    assert cost[0] < cost[1] < cost[2]                          # right turn cheapest
