@@ -10,6 +10,11 @@ median of ``--repeats`` steps and its ratio to today's step measured here; then 
 CPU at real time: (control-rate steps + track messages at ``--tracks-hz`` taken: the A* band and
 the band-crossing check) less today's steps, per second of real time, as a share of one core.
 The 3-D rows sample the 3-D clearance at the rollouts' expected depths, as the planner does.
+
+With ``--processes``, also as ``bench/bench_cpu.py`` measures: the planner's own process (utime +
+stime of ``/proc/<pid>/stat``) over the same ``--window-s`` of a four-process run at real time of
+``config/scenes/moving/head_on.yaml``, without tracks (today's planner: nothing on ``/obstacles``)
+and with ``/obstacles`` at 10 Hz from the scene's truth (the runner's ``truth_tracks``).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / 'bench'))
 os.environ.setdefault('NUMBA_CACHE_DIR', '/tmp/numba_bench')
 
 import numpy as np  # noqa: E402
@@ -89,11 +95,66 @@ def time_take(nav, repeats: int, tracks: TrackSet) -> float:
     return 1e3 * float(np.median(out))
 
 
+def children_matching(pid: int, word: str) -> list[int]:
+    """Direct children of ``pid`` whose command line has an argument ending in ``word``."""
+    out = []
+    for task in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{task}/children') as f:
+                kids = [int(k) for k in f.read().split()]
+        except OSError:
+            continue
+        for k in kids:
+            try:
+                with open(f'/proc/{k}/cmdline', 'rb') as f:
+                    args = [a.decode(errors='replace') for a in f.read().split(b'\0') if a]
+            except OSError:
+                continue
+            if any(a.endswith(word) for a in args):
+                out.append(k)
+    return out
+
+
+def planner_cpu_percent(truth_tracks: bool, window_s: float, settle_s: float) -> float:
+    """The planner process's CPU [% of one core] over ``window_s`` [s] of wall time, ``settle_s`` [s]
+    after it appears, in a four-process real-time run of the head-on scene.
+    """
+    import threading
+
+    from bench_cpu import cpu_seconds  # the same reading as bench_cpu's
+
+    from uv_sim.tools.runner import run_as_processes
+    out: dict[str, float] = {}
+
+    def watch() -> None:
+        t_end = time.monotonic() + 120.0
+        while time.monotonic() < t_end and 'pid' not in out:
+            pids = children_matching(os.getpid(), 'planner')
+            if pids:
+                out['pid'] = pids[0]
+            time.sleep(0.2)
+        time.sleep(settle_s)
+        c0, t0 = cpu_seconds(int(out['pid'])), time.monotonic()
+        time.sleep(window_s)
+        out['percent'] = 100.0 * (cpu_seconds(int(out['pid'])) - c0) / (time.monotonic() - t0)
+
+    th = threading.Thread(target=watch, daemon=True)
+    th.start()
+    run_as_processes(ROOT / 'config' / 'scenes' / 'moving' / 'head_on.yaml', real_time_factor=1.0,
+                     timeout_s=settle_s + window_s + 10.0, wall_timeout_s=settle_s + window_s + 60.0,
+                     truth_tracks=truth_tracks)
+    th.join(timeout=5.0)
+    return out.get('percent', float('nan'))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeats', type=int, default=200)
     ap.add_argument('--control-hz', type=float, default=10.0)
     ap.add_argument('--tracks-hz', type=float, default=10.0)
+    ap.add_argument('--processes', action='store_true', help='also the planner process\'s CPU at real time')
+    ap.add_argument('--window-s', type=float, default=20.0)
+    ap.add_argument('--settle-s', type=float, default=8.0)
     a = ap.parse_args()
     print('| mode | DWA step | tracks | median [ms] | × today | extra CPU at real time [% of a core] |')
     print('| --- | --- | --- | --- | --- | --- |')
@@ -110,6 +171,12 @@ def main() -> None:
             take = time_take(nav, max(a.repeats // 4, 5), tracks) if n else 0.0
             extra = (a.control_hz * (step - today) + (a.tracks_hz * take if n else 0.0)) / 10.0   # ms/s → %
             print(f'| {mode} | time-aware | {n} | {step:.2f} | {step / today:.2f} | {extra:.1f} |', flush=True)
+    if a.processes:
+        base = planner_cpu_percent(False, a.window_s, a.settle_s)
+        with_tracks = planner_cpu_percent(True, a.window_s, a.settle_s)
+        print(f'\nplanner process at real time (head_on, {a.window_s:g} s window): today (no tracks) '
+              f'{base:.1f} %, with /obstacles {with_tracks:.1f} % of one core; extra {with_tracks - base:.1f} % '
+              f'(ratio {with_tracks / base:.2f})')
 
 
 if __name__ == '__main__':
