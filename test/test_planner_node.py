@@ -406,3 +406,25 @@ def test_a_start_up_goal_it_cannot_take_is_refused_with_a_warning(ros, goal_x, g
     rig.goal(8.0, 8.0)                                                      # a good goal after it
     assert rig.spin_with_odom(lambda: rig.plans and rig.plans[-1].poses
                               and end_of(rig.plans[-1]) == pytest.approx((8.0, 8.0)))
+
+
+def test_obstacles_are_taken_and_a_malformed_message_is_dropped_and_counted(ros):
+    from nav2_dynamic_msgs.msg import ObstacleArray
+
+    from uv_common.ros import RELIABLE_10
+    from uv_planning.track_messages import tracks_to_msg
+    from uv_planning.tracks import Track, TrackSet
+    rig = Rig(ros)
+    pub = rig.h.create_publisher(ObstacleArray, '/obstacles', RELIABLE_10)
+    now_s = rig.now().nanoseconds * 1e-9
+    good = tracks_to_msg(TrackSet.of(now_s, [Track(4, now_s, (5.0, 5.0, 0.0), (0.5, 0.0, 0.0), 1.0)]))
+    bad = tracks_to_msg(TrackSet.of(now_s, [Track(5, now_s, (5.0, 5.0, 0.0), (0.5, 0.0, 0.0), 1.0)]), frame_id='odom')
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    pub.publish(bad)
+    assert ros.spin_until(lambda: rig.planner.dropped['obstacles'] == 1)
+    assert rig.logs.said('warning', 'dropping /obstacles: frame "odom"')
+    pub.publish(good)
+    assert ros.spin_until(lambda: len(rig.planner.planner.nav.moving.tracks) == 1)
+    assert rig.planner.planner.nav.moving.tracks.tracks[0].id == 4
+    st = rig.planner.planner.status()
+    assert st.tracks == 1
