@@ -10,11 +10,14 @@ gives the dynamic window three parts reading it:
   (2-D: horizontal; 3-D: with the rollout point's expected depth, as the 3-D clearance field
   gives it).  A rollout closer than the passing distance to a predicted track is inadmissible
   (inside it already: one that does not bring it closer than now is admitted);
-* :class:`PredictedClearanceCritic`: prefers rollouts with more predicted clearance;
+* :class:`PredictedClearanceCritic`: prefers rollouts with more predicted clearance over
+  ``predict_horizon_s`` (each rollout continued straight on beyond its own horizon: a crossing that
+  comes after the rollout's few seconds is seen in time);
 * :class:`SafestRollout` (the dynamic window's fallback): when no rollout keeps the passing distance
   from a predicted track — something faster than the vehicle comes at it — the rollout of the
-  largest least predicted clearance among those the static checks admit (turn away, change depth
-  in 3-D, slow down or stop), never one that drives into it; :attr:`MovingObstacles.avoiding`
+  largest least predicted clearance (over ``predict_horizon_s``) among those the static checks
+  admit (turn away, slow down or stop; in 3-D the depth follows the path, which the band moves),
+  never one that drives into it; :attr:`MovingObstacles.avoiding`
   says which track and how close, for ``/diagnostics``.
 
 Optionally (``colregs``), :class:`ColregsCritic` prefers altering to starboard (turning right) in a
@@ -54,6 +57,9 @@ class MovingConfig:
     band_s: float = setting(6.0, 'A*: a track\'s soft-cost band reaches this far ahead along its velocity '
                             '[s]; 0 = its present disc only', 0.0, 120.0)
     band_cost: int = setting(80, 'A*: the band\'s soft cost (1-97, as /costmap values; never a wall)', 1, 97)
+    predict_horizon_s: float = setting(8.0, 'the predicted-clearance critic and the safe action look this far '
+                                       'ahead, each rollout continued straight at its speed beyond its own '
+                                       'horizon [s]', 0.0, 60.0)
     weight_predicted: float = setting(2.0, 'DWA critic weight of the predicted clearance to tracks (0 = off)',
                                       0.0, 100.0)
     predicted_saturation_m: float = setting(4.0, 'the predicted-clearance critic stops rewarding beyond the '
@@ -136,6 +142,7 @@ class MovingObstacles:
         self.avoiding: Avoiding | None = None
         self.stale_tracks = 0                  # track sets ignored as stale since the start
         self._cache: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._long: tuple[int, np.ndarray] | None = None
         self.here_clearance_m = math.inf       # the vehicle's predicted clearance now [m]
 
     def configure(self, cfg: MovingConfig, passing_distance_m: float) -> None:
@@ -164,6 +171,7 @@ class MovingObstacles:
         self.depths = depths if self.vertical else None
         self.avoiding = None
         self._cache = None
+        self._long = None
         self.here_clearance_m = self.here_m(*at)
 
     def active(self) -> bool:
@@ -192,6 +200,36 @@ class MovingObstacles:
                                               tracks.radii_m + self.cfg.track_margin_m)
         self._cache = (id(ctx), out, which)
         return out, which
+
+    def long_least(self, ctx: RolloutContext) -> np.ndarray:
+        """(S,) least predicted clearance [m] of every rollout over ``predict_horizon_s``: its points,
+        then (past its horizon) straight on at its speed from its last point and heading, at its
+        last depth, every 0.25 s; computed once per control period.
+        """
+        if self._long is not None and self._long[0] == id(ctx):
+            return self._long[1]
+        clear, _ = self.clearance(ctx)
+        least = clear.min(axis=1)
+        ro = ctx.rollouts
+        tracks = self.current(self.now_s)
+        k = ro.x.shape[1]
+        horizon = ctx.rollout_dt_s * k
+        extra = np.arange(0.25, self.cfg.predict_horizon_s - horizon + 1e-9, 0.25)
+        if len(tracks) and len(extra):
+            step = ro.v[:, None] * extra[None, :]
+            x = np.ascontiguousarray(ro.x[:, -1:] + step * np.cos(ro.yaw[:, -1:]))
+            y = np.ascontiguousarray(ro.y[:, -1:] + step * np.sin(ro.yaw[:, -1:]))
+            if self.depths is not None:
+                d_last = self.depths.rollout_depths(ro.x, ro.y)[:, -1:]
+                z, use_z = -np.ascontiguousarray(np.broadcast_to(d_last, x.shape), float), True
+            else:
+                z, use_z = np.zeros((1, 1)), False
+            t = self.now_s - tracks.stamp_s + horizon + extra
+            far, _ = _predicted_clearance(x, y, z, use_z, t, tracks.positions_m, tracks.velocities_mps,
+                                          tracks.radii_m + self.cfg.track_margin_m)
+            least = np.minimum(least, far.min(axis=1))
+        self._long = (id(ctx), least)
+        return least
 
     def here_m(self, x: float, y: float, depth_m: float) -> float:
         """The vehicle's predicted clearance [m] to the fresh tracks now."""
@@ -254,8 +292,8 @@ class PredictedClearanceCritic:
     def score(self, ctx: RolloutContext) -> np.ndarray:
         if not self.moving.active():
             return np.zeros(ctx.rollouts.x.shape[0])
-        clear, _ = self.moving.clearance(ctx)
-        return 1.0 - np.clip((clear.min(axis=1) - self.moving.passing_m) / self.saturation_m, 0.0, 1.0)
+        least = self.moving.long_least(ctx)
+        return 1.0 - np.clip((least - self.moving.passing_m) / self.saturation_m, 0.0, 1.0)
 
 
 def encounter_needs_starboard(rel_xy: np.ndarray, rel_v: np.ndarray, heading_rad: float, reach_m: float) -> bool:
@@ -322,7 +360,7 @@ class SafestRollout:
             if not isinstance(c, PredictedClearance):
                 others_admit &= v.admissible
         clear, which = self.moving.clearance(ctx)
-        least = clear.min(axis=1)
+        least = self.moving.long_least(ctx)
         if others_admit.any():
             score = np.where(others_admit, least, -np.inf)
         else:                               # the static checks admit none either: the least of both
@@ -330,7 +368,7 @@ class SafestRollout:
         score = score - 1e-6 * ctx.rollouts.v          # ties to the slowest
         best = int(np.argmax(score))
         j = int(which[best, int(np.argmin(clear[best]))])
-        self.moving.avoiding = Avoiding(self.moving.track_id(j) if j >= 0 else -1, float(least[best]))
+        self.moving.avoiding = Avoiding(self.moving.track_id(j) if j >= 0 else -1, float(clear[best].min()))
         return best
 
 

@@ -43,6 +43,7 @@ planner:
     track_margin_m: 0.3                 # added to each track's radius in the predicted clearance [m] [0 .. 10]
     band_s: 6.0                         # A*: a track's soft-cost band reaches this far ahead along its velocity [s]; 0 = its present disc [0 .. 120]
     band_cost: 80                       # A*: the band's soft cost (/costmap values, never a wall) [1 .. 97]
+    predict_horizon_s: 8.0              # the predicted-clearance critic and the safe action look this far ahead, each rollout continued straight beyond its horizon [s] [0 .. 60]
     weight_predicted: 2.0               # DWA critic weight of the predicted clearance to tracks (0 = off) [0 .. 100]
     predicted_saturation_m: 4.0         # the predicted-clearance critic stops rewarding beyond the passing distance plus this [m] [0.1 .. 100]
     colregs: true                       # prefer altering to starboard in head-on and crossing-from-starboard encounters (pass port to port)
