@@ -231,6 +231,15 @@ class MovingObstacles:
         self._long = (id(ctx), least)
         return least
 
+    def close_call(self, best: int) -> bool:
+        """The rollout ``best`` of this period passes a predicted track within the passing distance
+        plus ``predicted_saturation_m`` over ``predict_horizon_s`` (its speed matters: the local plan
+        is then the rollout alone, so the regulator slows at its end).
+        """
+        if self._long is None:
+            return False
+        return bool(self._long[1][best] < self.passing_m + self.cfg.predicted_saturation_m)
+
     def here_m(self, x: float, y: float, depth_m: float) -> float:
         """The vehicle's predicted clearance [m] to the fresh tracks now."""
         tracks = self.current(self.now_s)

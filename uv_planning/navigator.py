@@ -707,5 +707,10 @@ class Navigator:
             self.avoiding_since = None
             out.diagnostics = True
         self.last_command = (res.v_mps, res.w_radps, now_s)
-        out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self.route, self.goal)
+        if res.fallback or self.moving.close_call(res.best):
+            # Near a predicted track the rollout's speed matters (slow down, let it pass): the
+            # local plan is the rollout alone, so the regulator slows toward its end.
+            out.local = res.trajectory[:, :2]
+        else:
+            out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self.route, self.goal)
         return out
