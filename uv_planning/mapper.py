@@ -12,7 +12,11 @@ odometry and sensor readings as arrays and stamps, and it returns typed outputs
    composed with the mount of the reading's frame in ``base_link`` (:class:`MountTable`);
 3. **map update**: the map integrates the reading; the cell entries of the odometry up to the
    stamp are counted first;
-4. **costmap layer and publish schedule**: after every reading that changes the occupancy (a new
+4. **tracks** (when ``track_moving_obstacles``): before the map update, the reading's returns in
+   ``map`` and whether each is in a static occupied cell go to the :class:`uv_planning.tracker.Tracker`;
+   the returns it says are a moving thing's are integrated as free space up to them, not marked;
+   its confirmed moving tracks are published after every reading (``MapperOutput.tracks``);
+5. **costmap layer and publish schedule**: after every reading that changes the occupancy (a new
    obstacle reaches the planner within one reading) and otherwise after the reading whose stamp is
    at least ``1 / publish_rate_hz`` after the last publication, the map's layers are published,
    stamped with that reading's stamp.
@@ -40,6 +44,8 @@ from uv_common.odometry import OdomSample
 from uv_common.stamp_sync import StampGuard, StampQueue
 from uv_planning.grid import GridSpec, grid_size_problem
 from uv_planning.mapping import MapLayers, MapperConfig, OccupancyMapper
+from uv_planning.tracker import Tracker, TrackerConfig
+from uv_planning.tracks import TrackSet
 from uv_planning.voxel import LogOddsVoxelMap, VoxelGridConfig
 
 MAX_PENDING = 50              # readings waiting for odometry (5 s of 10 Hz scans)
@@ -69,6 +75,10 @@ class Reading(Protocol):
     frame_id: str
     stamp: tuple[int, int]
 
+    @property
+    def beam_count(self) -> int:
+        """Beams (scan) or points (cloud) of the reading: the length of per-beam flags."""
+
 
 class SensorMap(Protocol):
     """The map behind the pipeline (2-D grid or 3-D voxels): what :class:`Mapper` asks of it."""
@@ -83,8 +93,17 @@ class SensorMap(Protocol):
     def sensor_mount(self, mount: Mount) -> Any:
         """What :meth:`integrate` takes of a frame's mount, or a string saying why it cannot."""
 
-    def integrate(self, reading: Any, pose: Pose, mount: Any) -> bool:
-        """Integrate a reading taken at the vehicle's ``pose``; True when the occupancy changed."""
+    def integrate(self, reading: Any, pose: Pose, mount: Any, t_s: float = 0.0,
+                  moving: np.ndarray | None = None) -> bool:
+        """Integrate a reading taken at the vehicle's ``pose`` at ``t_s`` [s]; ``moving`` (per beam or
+        point): returns of moving things, not marked as occupancy.  True when the occupancy changed.
+        """
+
+    def returns_xyz(self, reading: Any, pose: Pose, mount: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The reading's returns in ``map`` (n, 3) [m] (ENU) and their indices (n,) into its beams/points."""
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """(n,) whether each point (n, 3) [m] is in a confirmed static occupied cell."""
 
     def update_pose(self, x_m: float, y_m: float) -> bool:
         """Count an entry of the vehicle at (x, y) [m]; True when a count changed."""
@@ -102,6 +121,14 @@ class Publication:
     layers: MapLayers
 
 
+@dataclass(frozen=True)
+class TrackPublication:
+    """Tracks to publish now (``/obstacles``), of the reading stamped ``stamp`` (sec, nanosec)."""
+
+    stamp: tuple[int, int]
+    tracks: TrackSet
+
+
 @dataclass
 class MapperOutput:
     """What one call gave: readings integrated (their stamps (sec, nanosec) and frames), drop
@@ -113,6 +140,7 @@ class MapperOutput:
     odometry: list[str] = field(default_factory=list)
     publications: list[Publication] = field(default_factory=list)
     trimmed: list[str] = field(default_factory=list)     # readings kept without their unusable points
+    tracks: list[TrackPublication] = field(default_factory=list)   # one per integrated reading, tracking on
 
     def extend(self, other: MapperOutput) -> None:
         """Append another call's output."""
@@ -121,6 +149,7 @@ class MapperOutput:
         self.odometry += other.odometry
         self.publications += other.publications
         self.trimmed += other.trimmed
+        self.tracks += other.tracks
 
 
 def reading_bytes(reading: Any) -> int:
@@ -136,8 +165,10 @@ def stamp_s(stamp: tuple[int, int]) -> float:
 class Mapper:
     """The mapping pipeline (module docstring) around one :class:`SensorMap`."""
 
-    def __init__(self, sensor_map: SensorMap, config: PipelineConfig, mounts: MountTable) -> None:
+    def __init__(self, sensor_map: SensorMap, config: PipelineConfig, mounts: MountTable,
+                 tracker: Tracker | None = None) -> None:
         self.map = sensor_map
+        self.tracker = tracker                         # None: tracking off (every return is static)
         self.config = config
         self.mounts = mounts
         self.poses = PoseHistory()
@@ -152,16 +183,22 @@ class Mapper:
         self.dropped_overload = 0      # of those: lost to load (the middleware's history overflowed)
         self.dropped_points = 0        # non-finite points taken out of readings that were kept
         self.update_ms: list[float] = []
+        self.track_ms: list[float] = []                # tracker steps [ms], the last UPDATE_MS_KEPT
         self.want_occupancy = False                    # whether publications carry the occupancy
 
     # ---- configuration -------------------------------------------------------------------------
 
-    def configure(self, config: PipelineConfig, map_config: MapperConfig) -> None:
-        """New parameters for the pipeline and its map (the queue and histories are kept)."""
+    def configure(self, config: PipelineConfig, map_config: MapperConfig,
+                  tracker_config: TrackerConfig | None = None) -> None:
+        """New parameters for the pipeline, its map and its tracker (the queue, histories and tracks
+        are kept).
+        """
         self.config = config
         self.pending.max_wait_s = config.max_scan_lead_s
         self.odom_stamps.max_jump_s = config.max_odom_jump_s
         self.map.configure(map_config)
+        if self.tracker is not None and tracker_config is not None:
+            self.tracker.configure(tracker_config)
 
     def add_mount(self, mount: Mount) -> bool:
         """A static transform (from ``/tf_static``); True when it changed a mount."""
@@ -268,9 +305,18 @@ class Mapper:
         if isinstance(mount, str):                         # its mount changed while it waited
             self._drop(mount, out)
             return
+        moving = None
+        if self.tracker is not None:
+            t0 = time.perf_counter()
+            points, index = self.map.returns_xyz(reading, pose, mount)
+            step = self.tracker.step(points, self.map.static_occupied(points), pose.position, t_s)
+            moving = np.zeros(reading.beam_count, bool)
+            moving[index[step.moving]] = True
+            out.tracks.append(TrackPublication(reading.stamp, step.tracks))
+            self.track_ms = (self.track_ms + [(time.perf_counter() - t0) * 1e3])[-UPDATE_MS_KEPT:]
         t0 = time.perf_counter()
         self.count_visits_until(t_s)
-        changed = self.map.integrate(reading, pose, mount)
+        changed = self.map.integrate(reading, pose, mount, t_s, moving)
         self.update_ms = (self.update_ms + [(time.perf_counter() - t0) * 1e3])[-UPDATE_MS_KEPT:]
         self.integrated += 1
         out.integrated.append((reading.stamp, reading.frame_id))
@@ -286,6 +332,11 @@ class Mapper:
         ms = self.update_ms
         return (float(np.median(ms)), max(ms)) if ms else (0.0, 0.0)
 
+    @property
+    def track_count(self) -> int:
+        """Confirmed moving tracks now (0 with tracking off)."""
+        return 0 if self.tracker is None else len(self.tracker.track_set(self.tracker.last_s))
+
 
 # ---- assembly: the one place the map is chosen ---------------------------------------------------
 
@@ -299,11 +350,14 @@ def make_mapper(values: Mapping[str, Any], mounts: MountTable) -> Mapper:
     """
     geometry = from_values(VoxelGridConfig, values)
     config = from_values(MapperConfig, values)
-    if values['mode'] == '3d':
+    dims = 3 if values['mode'] == '3d' else 2
+    if dims == 3:
         sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config)
     else:
         sensor_map = OccupancyMapper(geometry.grid(), config)
-    return Mapper(sensor_map, from_values(PipelineConfig, values), mounts)
+    tracking = from_values(TrackerConfig, values)
+    tracker = Tracker(tracking, dims) if tracking.track_moving_obstacles else None
+    return Mapper(sensor_map, from_values(PipelineConfig, values), mounts, tracker)
 
 
 # ---- the mapper node's parameters (rows made from the config classes, their one home) ----
@@ -312,6 +366,7 @@ PARAMS = [
     *param_rows(VoxelGridConfig, skip=('depth_max_m',)),
     *param_rows(MapperConfig),
     *param_rows(PipelineConfig),
+    *param_rows(TrackerConfig),
     Param('mode', '2d', '2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and '
              '/map and /costmap as the layer at the vehicle\'s depth', choices=MODES, read_only=True),
     *param_rows(VoxelGridConfig, skip=('resolution_m', 'x_min', 'y_min', 'x_max', 'y_max')),

@@ -80,6 +80,11 @@ class Scan:
     range_min_m: float
     range_max_m: float
 
+    @property
+    def beam_count(self) -> int:
+        """Beams of the scan (the length of per-beam flags)."""
+        return len(self.ranges_m)
+
 
 class VisitCounter:
     """Counts entries into coarse cells of ``cell_size_m`` (not time spent in them).
@@ -158,7 +163,8 @@ class OccupancyMapper(LogOddsCells):
     # ---- scan integration ------------------------------------------------------------------
 
     def integrate_scan(self, x_m: float, y_m: float, yaw_rad: float, body_angles_rad: np.ndarray,
-                       ranges_m: np.ndarray, range_max_m: float, range_min_m: float = 0.0) -> bool:
+                       ranges_m: np.ndarray, range_max_m: float, range_min_m: float = 0.0,
+                       no_hit: np.ndarray | None = None) -> bool:
         """Trace every beam of one scan taken at pose (x, y, yaw) [m, rad] in the map.
 
         REP-117: ``+inf`` beams clear up to ``range_max_m``; NaN, ``-inf`` and ranges below
@@ -175,6 +181,8 @@ class OccupancyMapper(LogOddsCells):
         ang = np.asarray(body_angles_rad, float)[valid] + yaw_rad
         r = ranges_m[valid]
         hit = np.isfinite(r) & (r <= range_max_m)
+        if no_hit is not None:
+            hit &= ~np.asarray(no_hit, bool)[valid]
         free_len = np.minimum(np.where(np.isfinite(r), r, range_max_m), range_max_m)
         # The window the scan can touch.
         res = spec.resolution
@@ -279,14 +287,38 @@ class OccupancyMapper(LogOddsCells):
         except MountError as exc:
             return f'frame "{mount.child_frame}" is not a horizontal scan: {exc}'
 
-    def integrate(self, scan: Scan, pose: Pose, mount: PlanarMount) -> bool:
+    def integrate(self, scan: Scan, pose: Pose, mount: PlanarMount, t_s: float = 0.0,
+                  moving: np.ndarray | None = None) -> bool:
         """Integrate ``scan`` taken with the vehicle at ``pose`` through ``mount``; True when the
-        occupancy changed (:meth:`integrate_scan`).
+        occupancy changed (:meth:`integrate_scan`).  ``moving`` (per beam): its return is a moving
+        thing's, cleared up to but not marked.
         """
         n = len(scan.ranges_m)
         angles = mount.beam_angles(scan.angle_min_rad + scan.angle_increment_rad * np.arange(n))
         return self.integrate_scan(*mount.sensor_pose(pose.x, pose.y, pose.yaw), angles,
-                                   np.asarray(scan.ranges_m, float), scan.range_max_m, scan.range_min_m)
+                                   np.asarray(scan.ranges_m, float), scan.range_max_m, scan.range_min_m,
+                                   moving)
+
+    def returns_xyz(self, scan: Scan, pose: Pose, mount: PlanarMount) -> tuple[np.ndarray, np.ndarray]:
+        """The scan's returns in ``map`` (n, 3) [m] (z of the vehicle) and their beam indices (n,)."""
+        n = len(scan.ranges_m)
+        angles = mount.beam_angles(scan.angle_min_rad + scan.angle_increment_rad * np.arange(n))
+        x, y, yaw = mount.sensor_pose(pose.x, pose.y, pose.yaw)
+        r = np.asarray(scan.ranges_m, float)
+        idx = np.flatnonzero(np.isfinite(r) & (r >= max(scan.range_min_m, 0.0)) & (r <= scan.range_max_m))
+        a = angles[idx] + yaw
+        pts = np.column_stack([x + r[idx] * np.cos(a), y + r[idx] * np.sin(a), np.full(len(idx), pose.z)])
+        return pts, idx
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """Whether each point (n, 3) [m] lies in an occupied cell."""
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        r, c = self.spec.world_to_cell(p[:, 0], p[:, 1])
+        r, c = np.asarray(r, np.int64), np.asarray(c, np.int64)
+        ok = (r >= 0) & (r < self.spec.height) & (c >= 0) & (c < self.spec.width)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.occupied[r[ok], c[ok]]
+        return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the costmap, the occupancy if asked for; no points."""

@@ -91,6 +91,11 @@ class Cloud:
     range_max_m: float
     dropped_points: int = 0
 
+    @property
+    def beam_count(self) -> int:
+        """Points of the ping (the length of per-point flags)."""
+        return len(self.points)
+
 
 @dataclass(frozen=True)
 class VoxelSpec:
@@ -408,7 +413,7 @@ class LogOddsVoxelMap(LogOddsCells):
     # ---- ping integration ------------------------------------------------------------------
 
     def insert_cloud(self, points_xyz: np.ndarray, origin_xyz: np.ndarray, max_range_m: float,
-                     free_directions: np.ndarray | None = None) -> bool:
+                     free_directions: np.ndarray | None = None, no_hit: np.ndarray | None = None) -> bool:
         """Integrate one sonar ping: returns (N, 3) [m] in ``map``, sensor origin (3,) [m] in ``map``.
 
         Non-finite points are ignored; points farther than ``max_range_m`` clear up to it and mark
@@ -419,10 +424,13 @@ class LogOddsVoxelMap(LogOddsCells):
         spec, cfg = self.spec, self.config
         origin = np.asarray(origin_xyz, float).reshape(3)
         pts = np.asarray(points_xyz, float).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        finite = np.all(np.isfinite(pts), axis=1)
+        pts = pts[finite]
         delta = pts - origin
         length = np.linalg.norm(delta, axis=1)
         hit = length <= max_range_m
+        if no_hit is not None:                      # a moving thing's returns: cleared up to, not marked
+            hit &= ~np.asarray(no_hit, bool)[finite]
         far = ~hit
         if far.any():
             delta[far] *= (max_range_m / length[far])[:, None]
@@ -542,14 +550,34 @@ class LogOddsVoxelMap(LogOddsCells):
         """A cloud is integrated through any mount."""
         return mount
 
-    def integrate(self, cloud: Cloud, pose: Pose, mount: Mount) -> bool:
+    def integrate(self, cloud: Cloud, pose: Pose, mount: Mount, t_s: float = 0.0,
+                  moving: np.ndarray | None = None) -> bool:
         """Integrate ``cloud`` taken with the vehicle at ``pose`` through ``mount``; True when the
-        occupancy changed (:meth:`insert_cloud`).
+        occupancy changed (:meth:`insert_cloud`).  ``moving`` (per point): a moving thing's return,
+        cleared up to but not marked.
         """
         rot = pose.rotation()
         origin = pose.position + rot @ mount.translation()
         world = points_to_map(cloud.points, origin, rot @ mount.rotation_matrix())
-        return self.insert_cloud(world, origin, cloud.range_max_m)
+        return self.insert_cloud(world, origin, cloud.range_max_m, no_hit=moving)
+
+    def returns_xyz(self, cloud: Cloud, pose: Pose, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
+        """The ping's returns within its range in ``map`` (n, 3) [m] and their point indices (n,)."""
+        rot = pose.rotation()
+        origin = pose.position + rot @ mount.translation()
+        world = points_to_map(cloud.points, origin, rot @ mount.rotation_matrix())
+        length = np.linalg.norm(world - origin, axis=1)
+        idx = np.flatnonzero(np.isfinite(length) & (length <= cloud.range_max_m))
+        return world[idx], idx
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """Whether each point (n, 3) [m] lies in an occupied voxel."""
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        k, r, c = self.spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
+        ok = self.spec.in_bounds(k, r, c)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.occupied[k[ok], r[ok], c[ok]]
+        return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the layer at the vehicle's depth (costmap, occupancy if asked for)

@@ -1,0 +1,305 @@
+"""Tracks of moving obstacles from the returns the static map does not hold (no rclpy).
+
+:class:`Tracker` takes, per reading, its returns in ``map`` (ENU, z up) [m], whether each lies in
+a confirmed static occupied cell, the sensor's position and the reading's stamp, and
+
+1. **clusters** the returns (static and not) by distance (connected components of the pairs closer
+   than ``cluster_distance_m``, :func:`cluster_points`); a cluster with fewer than
+   ``min_points`` returns, larger than ``max_size_m``, or mostly static returns (more than
+   ``max_static_fraction``: a wall the map already holds, with a fresh piece) is not tracked;
+2. **measures** each tracked cluster's centre: the centroid of its returns, moved away from the
+   sensor by the mean depth of the near side of a circle (2-D: π/4) or sphere (3-D: 2/3) as wide
+   as the cluster (a sensor sees only the side facing it; uncorrected, the bias turns as the
+   bearing turns and reads as velocity; ``near_side_correction``);
+3. **associates** the clusters to the tracks' predictions at the stamp (Hungarian assignment,
+   :func:`scipy.optimize.linear_sum_assignment`, on distance, gated at ``gate_m`` plus what the
+   track's speed uncertainty adds over the gap);
+4. **filters** each track with a constant-velocity Kalman filter (state x, y, z, vx, vy, vz;
+   white acceleration noise ``accel_noise_mps2``, measurement noise ``measurement_noise_m``);
+   unassociated clusters start tentative tracks; a track seen ``confirm_hits`` times is confirmed;
+   one unseen for ``max_coast_s`` (tentative: ``tentative_coast_s``) ends.
+
+Its output (:class:`TrackerOutput`): the confirmed moving tracks (speed above ``min_speed_mps``,
+with hysteresis) as a :class:`uv_planning.tracks.TrackSet`, and per return whether it belongs to a
+moving thing (a confirmed moving track, or a tentative one not yet known to stand still), so that
+the map does not mark it as static occupancy (no trail).  Everything is a function of the stamps
+and returns given, so a replay rebuilds the same tracks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from uv_common.config import setting
+from uv_planning.tracks import Track, TrackSet
+
+#: Mean depth behind the visible edge of the near side of a circle seen by beams spread evenly
+#: across it, per unit radius (mean of √(1 − u²) over u in [−1, 1]): π/4; of a sphere (over the disc): 2/3.
+NEAR_SIDE_DEPTH = {2: math.pi / 4.0, 3: 2.0 / 3.0}
+UNGATED = 1e9                     # cost of a pair outside the gate
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """The tracker's parameters (distances [m], times [s], speeds [m/s])."""
+
+    track_moving_obstacles: bool = setting(True, 'track returns the static map does not hold, publish '
+                                           '/obstacles, and keep the moving ones out of the static map', read_only=True)
+    cluster_distance_m: float = setting(0.5, 'returns closer than this are one cluster [m]', 0.01, 10.0)
+    min_points: int = setting(2, 'returns a cluster needs to be tracked', 1, 10000)
+    max_size_m: float = setting(12.0, 'a cluster wider than this (a wall) is not tracked [m]', 0.1, 1000.0)
+    max_static_fraction: float = setting(0.5, 'a cluster with more of its returns in static occupied cells '
+                                         'is part of the static map, not tracked', 0.0, 1.0)
+    gate_m: float = setting(1.5, 'a cluster farther than this from a track\'s prediction is not its '
+                            'measurement [m]', 0.01, 100.0)
+    confirm_hits: int = setting(4, 'readings that confirm a track', 1, 1000)
+    max_coast_s: float = setting(2.0, 'a confirmed track unseen this long ends [s]', 0.0, 3600.0)
+    tentative_coast_s: float = setting(0.5, 'a tentative track unseen this long ends [s]', 0.0, 3600.0)
+    accel_noise_mps2: float = setting(0.3, 'process noise: white acceleration σ of the constant-velocity '
+                                      'filter [m/s²]', 1e-4, 100.0)
+    measurement_noise_m: float = setting(0.1, 'measurement noise σ of a cluster centre [m]', 1e-4, 100.0)
+    initial_speed_sigma_mps: float = setting(1.0, 'σ of a new track\'s velocity [m/s]', 1e-3, 100.0)
+    min_speed_mps: float = setting(0.15, 'a confirmed track faster than this (and than twice its speed σ) '
+                                   'is moving; one below half of it stands still [m/s]', 0.0, 100.0)
+    near_side_correction: bool = setting(True, 'move a cluster\'s centroid away from the sensor by the '
+                                         'near side\'s mean depth of a circle (sphere) as wide as it')
+
+
+def cluster_points(points_xyz: np.ndarray, distance_m: float) -> tuple[int, np.ndarray]:
+    """Connected components of the points (n, 3) [m] whose pairs closer than ``distance_m`` [m] join:
+    (count, label (n,) in 0 .. count − 1).
+    """
+    n = len(points_xyz)
+    if n == 0:
+        return 0, np.zeros(0, np.int64)
+    pairs = cKDTree(points_xyz).query_pairs(distance_m, output_type='ndarray')
+    graph = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    return int(count), labels.astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """One measured cluster: centre [m] (near side corrected), radius [m] about it, extent along
+    x, y, z [m], the indices of its returns.
+    """
+
+    centre_m: np.ndarray
+    radius_m: float
+    size_m: np.ndarray
+    members: np.ndarray
+
+
+def measure_cluster(points_xyz: np.ndarray, sensor_xyz: np.ndarray, dims: int, correct: bool) -> tuple[
+        np.ndarray, float]:
+    """Centre [m] and radius [m] of one cluster's returns (k, 3) seen from ``sensor_xyz`` (3,) [m]:
+    the centroid moved away from the sensor by the near-side depth (module docstring) of a circle
+    (``dims`` 2) or sphere (3) whose radius is the returns' spread across the line of sight.
+    """
+    centroid = points_xyz.mean(axis=0)
+    los = centroid - sensor_xyz
+    if dims == 2:
+        los[2] = 0.0
+    dist = float(np.linalg.norm(los))
+    centre = centroid
+    if correct and dist > 1e-6 and len(points_xyz) > 1:
+        u = los / dist
+        rel = points_xyz - centroid
+        across = rel - np.outer(rel @ u, u)
+        if dims == 2:
+            across[:, 2] = 0.0
+        half_width = float(np.max(np.linalg.norm(across, axis=1)))
+        centre = centroid + NEAR_SIDE_DEPTH[dims] * half_width * u
+    d = points_xyz - centre
+    if dims == 2:
+        d = d[:, :2]
+    return centre, float(np.max(np.linalg.norm(d, axis=1)))
+
+
+@dataclass
+class _TrackState:
+    """One track's filter and bookkeeping."""
+
+    id: int
+    x: np.ndarray                   # (6,) x, y, z [m], vx, vy, vz [m/s]
+    p: np.ndarray                   # (6, 6) covariance
+    stamp_s: float
+    first_s: float
+    last_seen_s: float
+    hits: int = 1
+    radius_m: float = 0.0
+    size_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    moving: bool = False            # latched with hysteresis (TrackerConfig.min_speed_mps)
+
+
+@dataclass(frozen=True)
+class TrackerOutput:
+    """One step's result: the confirmed moving tracks at the reading's stamp, and per return
+    whether it is a moving thing's (not to be marked as static occupancy).
+    """
+
+    tracks: TrackSet
+    moving: np.ndarray
+
+
+class Tracker:
+    """Clusters, associates and filters returns into tracks (module docstring)."""
+
+    def __init__(self, config: TrackerConfig, dims: int = 2) -> None:
+        self.config = config
+        self.dims = dims
+        self.tracks: list[_TrackState] = []
+        self.next_id = 1
+        self.last_s = -math.inf
+        self.step_ms: list[float] = []
+
+    def configure(self, config: TrackerConfig) -> None:
+        """New parameters (the tracks are kept)."""
+        self.config = config
+
+    # ---- the filter ----------------------------------------------------------------------------
+
+    def _predict(self, tr: _TrackState, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The track's state and covariance predicted to ``t_s`` [s] (constant velocity)."""
+        dt = max(t_s - tr.stamp_s, 0.0)
+        f = np.eye(6)
+        f[:3, 3:] = dt * np.eye(3)
+        q = self.config.accel_noise_mps2 ** 2
+        g = np.array([[dt ** 4 / 4.0, dt ** 3 / 2.0], [dt ** 3 / 2.0, dt ** 2]]) * q
+        qm = np.zeros((6, 6))
+        for k in range(3):
+            qm[np.ix_([k, k + 3], [k, k + 3])] = g
+        if self.dims == 2:
+            qm[2, 2] = qm[5, 5] = qm[2, 5] = qm[5, 2] = 0.0
+        return f @ tr.x, f @ tr.p @ f.T + qm
+
+    def _update(self, tr: _TrackState, t_s: float, c: Cluster) -> None:
+        """Predict to ``t_s`` and correct with the cluster's centre."""
+        x, p = self._predict(tr, t_s)
+        r = self.config.measurement_noise_m ** 2
+        s = p[:3, :3] + r * np.eye(3)
+        k = p[:, :3] @ np.linalg.inv(s)
+        x = x + k @ (c.centre_m - x[:3])
+        p = (np.eye(6) - k[:, :3] @ np.eye(3, 6)) @ p
+        tr.x, tr.p = x, 0.5 * (p + p.T)
+        if self.dims == 2:
+            tr.x[2], tr.x[5] = c.centre_m[2], 0.0
+        tr.stamp_s = tr.last_seen_s = t_s
+        tr.hits += 1
+        a = 0.3                                     # radius and size: smoothed (their view changes)
+        tr.radius_m = (1 - a) * tr.radius_m + a * c.radius_m if tr.hits > 2 else max(tr.radius_m, c.radius_m)
+        tr.size_m = (1 - a) * tr.size_m + a * c.size_m
+
+    def _new_track(self, t_s: float, c: Cluster) -> _TrackState:
+        cfg = self.config
+        p = np.diag([cfg.measurement_noise_m ** 2] * 3 + [cfg.initial_speed_sigma_mps ** 2] * 3)
+        if self.dims == 2:
+            p[5, 5] = 0.0
+        tr = _TrackState(self.next_id, np.concatenate([c.centre_m, np.zeros(3)]), p, t_s, t_s, t_s,
+                         radius_m=c.radius_m, size_m=c.size_m.copy())
+        self.next_id += 1
+        return tr
+
+    def _speed_state(self, tr: _TrackState) -> bool:
+        """Whether a confirmed track is moving now (speed above the threshold and twice its σ; once
+        moving, until its speed drops below half the threshold).
+        """
+        cfg = self.config
+        speed = float(np.linalg.norm(tr.x[3:]))
+        if tr.hits < cfg.confirm_hits:
+            return False
+        if tr.moving:
+            return speed >= 0.5 * cfg.min_speed_mps
+        sigma = math.sqrt(max(float(np.trace(tr.p[3:, 3:])), 0.0))
+        return speed > cfg.min_speed_mps and speed > 2.0 * sigma
+
+    # ---- one reading ---------------------------------------------------------------------------
+
+    def clusters(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray) -> list[Cluster]:
+        """The trackable clusters of a reading's returns (module docstring, steps 1 and 2)."""
+        cfg = self.config
+        count, labels = cluster_points(points_xyz, cfg.cluster_distance_m)
+        out = []
+        if count == 0:
+            return out
+        order = np.argsort(labels, kind='stable')
+        bounds = np.searchsorted(labels[order], np.arange(count + 1))
+        for k in range(count):
+            idx = order[bounds[k]:bounds[k + 1]]
+            free = idx[~static[idx]]
+            if len(free) < cfg.min_points or len(free) < (1.0 - cfg.max_static_fraction) * len(idx):
+                continue
+            pts = points_xyz[idx]
+            size = np.ptp(pts, axis=0)
+            if float(np.max(size)) > cfg.max_size_m:
+                continue
+            centre, radius = measure_cluster(pts, sensor_xyz, self.dims, cfg.near_side_correction)
+            out.append(Cluster(centre, radius, size, free))
+        return out
+
+    def step(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray,
+             t_s: float) -> TrackerOutput:
+        """One reading: returns (n, 3) [m] in ``map``, ``static`` (n,) whether each is in a confirmed
+        static occupied cell, the sensor's position (3,) [m], the stamp [s].  A reading older than
+        the last one only reads the tracks (no filter runs backwards).
+        """
+        cfg = self.config
+        pts = np.asarray(points_xyz, float).reshape(-1, 3)
+        static = np.asarray(static, bool).reshape(-1)
+        moving = np.zeros(len(pts), bool)
+        if t_s < self.last_s:
+            return TrackerOutput(self.track_set(self.last_s), moving)
+        self.last_s = t_s
+        found = self.clusters(pts, static, np.asarray(sensor_xyz, float).reshape(3))
+        # association: Hungarian on distance to each track's prediction, gated
+        assigned: dict[int, int] = {}
+        if self.tracks and found:
+            cost = np.full((len(self.tracks), len(found)), UNGATED)
+            centres = np.array([c.centre_m for c in found])
+            for i, tr in enumerate(self.tracks):
+                x, p = self._predict(tr, t_s)
+                d = centres - x[:3]
+                if self.dims == 2:
+                    d[:, 2] = 0.0
+                dist = np.linalg.norm(d, axis=1)
+                gate = cfg.gate_m + 2.0 * math.sqrt(max(float(np.trace(p[:3, :3])), 0.0)) + tr.radius_m
+                cost[i] = np.where(dist <= gate, dist, UNGATED)
+            rows, cols = linear_sum_assignment(cost)
+            for r, c in zip(rows, cols):
+                if cost[r, c] < UNGATED:
+                    assigned[int(c)] = int(r)
+        for j, c in enumerate(found):
+            i = assigned.get(j)
+            if i is None:
+                self.tracks.append(self._new_track(t_s, c))
+                tr = self.tracks[-1]
+            else:
+                tr = self.tracks[i]
+                self._update(tr, t_s, c)
+            tr.moving = self._speed_state(tr)
+            if tr.moving or tr.hits < cfg.confirm_hits:
+                moving[c.members] = True
+        self.tracks = [tr for tr in self.tracks if t_s - tr.last_seen_s <=
+                       (cfg.max_coast_s if tr.hits >= cfg.confirm_hits else cfg.tentative_coast_s)]
+        return TrackerOutput(self.track_set(t_s), moving)
+
+    def track_set(self, t_s: float) -> TrackSet:
+        """The confirmed moving tracks predicted to ``t_s`` [s]."""
+        out = []
+        for tr in self.tracks:
+            if not tr.moving:
+                continue
+            x, p = self._predict(tr, t_s)
+            out.append(Track(id=tr.id, stamp_s=t_s, position_m=tuple(map(float, x[:3])),
+                             velocity_mps=tuple(map(float, x[3:])), radius_m=float(tr.radius_m),
+                             size_m=tuple(map(float, tr.size_m)),
+                             position_cov=tuple(map(float, p[:3, :3].ravel())),
+                             velocity_cov=tuple(map(float, p[3:, 3:].ravel())), hits=tr.hits))
+        return TrackSet.of(t_s, out)
