@@ -7,10 +7,11 @@ a confirmed static occupied cell, the sensor's position and the reading's stamp,
    than ``cluster_distance_m``, :func:`cluster_points`); a cluster with fewer than
    ``min_points`` returns, larger than ``max_size_m``, or mostly static returns (more than
    ``max_static_fraction``: a wall the map already holds, with a fresh piece) is not tracked;
-2. **measures** each tracked cluster's centre: the centroid of its returns, moved away from the
-   sensor by the mean depth of the near side of a circle (2-D: π/4) or sphere (3-D: 2/3) as wide
-   as the cluster (a sensor sees only the side facing it; uncorrected, the bias turns as the
-   bearing turns and reads as velocity; ``near_side_correction``);
+2. **measures** each tracked cluster's centre: a sensor sees only the side facing it, so the
+   centroid of the returns lies short of the centre by an amount that changes with the view
+   (read as velocity); a track most of whose clusters a circle (3-D: sphere) fits is measured
+   by the fit's centre, or by the centroid moved back by the near side's depth where one does not
+   fit (``near_side_correction``); other tracks (flat faces, boxes) by the centroid;
 3. **associates** the clusters to the tracks' predictions at the stamp (Hungarian assignment,
    :func:`scipy.optimize.linear_sum_assignment`, on distance, gated at ``gate_m`` plus what the
    track's speed uncertainty adds over the gap);
@@ -43,6 +44,9 @@ from uv_planning.tracks import Track, TrackSet
 #: Mean depth behind the visible edge of the near side of a circle seen by beams spread evenly
 #: across it, per unit radius (mean of √(1 − u²) over u in [−1, 1]): π/4; of a sphere (over the disc): 2/3.
 NEAR_SIDE_DEPTH = {2: math.pi / 4.0, 3: 2.0 / 3.0}
+#: A fitted circle is taken only when its radius is at most this times the returns' half extent (a
+#: round thing seen from any side shows about half its circumference; a flat face fits a huge circle).
+ROUND_RATIO = 1.25
 UNGATED = 1e9                     # cost of a pair outside the gate
 
 
@@ -53,6 +57,8 @@ class TrackerConfig:
     track_moving_obstacles: bool = setting(True, 'track returns the static map does not hold, publish '
                                            '/obstacles, and keep the moving ones out of the static map', read_only=True)
     cluster_distance_m: float = setting(0.5, 'returns closer than this are one cluster [m]', 0.01, 10.0)
+    cluster_angle_deg: float = setting(0.0, 'and returns closer than this angle seen from the sensor (a sparse '
+                                       'sensor\'s neighbouring beams far away) [deg]', 0.0, 45.0)
     min_points: int = setting(2, 'returns a cluster needs to be tracked', 1, 10000)
     max_size_m: float = setting(12.0, 'a cluster wider than this (a wall) is not tracked [m]', 0.1, 1000.0)
     max_static_fraction: float = setting(0.5, 'a cluster with more of its returns in static occupied cells '
@@ -68,18 +74,28 @@ class TrackerConfig:
     initial_speed_sigma_mps: float = setting(1.0, 'σ of a new track\'s velocity [m/s]', 1e-3, 100.0)
     min_speed_mps: float = setting(0.15, 'a confirmed track faster than this (and than twice its speed σ) '
                                    'is moving; one below half of it stands still [m/s]', 0.0, 100.0)
-    near_side_correction: bool = setting(True, 'move a cluster\'s centroid away from the sensor by the '
-                                         'near side\'s mean depth of a circle (sphere) as wide as it')
+    near_side_correction: bool = setting(True, 'measure a round cluster\'s centre by a circle (3-D: sphere) '
+                                         'fit, not its centroid (which lies on the side the sensor sees)')
+    fit_tolerance_m: float = setting(0.05, 'RMS residual up to which a circle (sphere) fit is the cluster\'s '
+                                     'centre [m]', 0.0, 10.0)
 
 
-def cluster_points(points_xyz: np.ndarray, distance_m: float) -> tuple[int, np.ndarray]:
-    """Connected components of the points (n, 3) [m] whose pairs closer than ``distance_m`` [m] join:
-    (count, label (n,) in 0 .. count − 1).
+def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarray | None = None,
+                   angle_rad: float = 0.0) -> tuple[int, np.ndarray]:
+    """Connected components of the points (n, 3) [m] whose pairs closer than ``distance_m`` [m] join
+    (or, with ``ranges_m`` (n,) [m] from the sensor, than ``angle_rad`` times the nearer one's range:
+    neighbouring beams of a sparse sensor far away): (count, label (n,) in 0 .. count − 1).
     """
     n = len(points_xyz)
     if n == 0:
         return 0, np.zeros(0, np.int64)
-    pairs = cKDTree(points_xyz).query_pairs(distance_m, output_type='ndarray')
+    reach = distance_m if ranges_m is None or angle_rad <= 0.0 else \
+        max(distance_m, angle_rad * float(np.max(ranges_m)))
+    pairs = cKDTree(points_xyz).query_pairs(reach, output_type='ndarray')
+    if reach > distance_m and len(pairs):
+        d = np.linalg.norm(points_xyz[pairs[:, 0]] - points_xyz[pairs[:, 1]], axis=1)
+        near = np.minimum(ranges_m[pairs[:, 0]], ranges_m[pairs[:, 1]])
+        pairs = pairs[d <= np.maximum(distance_m, angle_rad * near)]
     graph = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     count, labels = connected_components(graph, directed=False)
     return int(count), labels.astype(np.int64)
@@ -87,40 +103,68 @@ def cluster_points(points_xyz: np.ndarray, distance_m: float) -> tuple[int, np.n
 
 @dataclass(frozen=True)
 class Cluster:
-    """One measured cluster: centre [m] (near side corrected), radius [m] about it, extent along
-    x, y, z [m], the indices of its returns.
+    """One cluster of returns: their points (k, 3) [m] and indices, centroid [m], extent along x, y,
+    z [m], the unit line of sight from the sensor to the centroid, and the circle (sphere) fitted
+    to them (centre (3,) [m], radius [m]) or None.
     """
 
-    centre_m: np.ndarray
-    radius_m: float
-    size_m: np.ndarray
+    points: np.ndarray
     members: np.ndarray
+    centroid_m: np.ndarray
+    size_m: np.ndarray
+    sight: np.ndarray
+    fit: tuple[np.ndarray, float] | None
+
+    @property
+    def centre_m(self) -> np.ndarray:
+        """The best centre of the cluster alone: the fit's, else the centroid."""
+        if self.fit is None:
+            return self.centroid_m
+        c = self.centroid_m.copy()
+        c[:len(self.fit[0])] = self.fit[0]
+        return c
 
 
-def measure_cluster(points_xyz: np.ndarray, sensor_xyz: np.ndarray, dims: int, correct: bool) -> tuple[
-        np.ndarray, float]:
-    """Centre [m] and radius [m] of one cluster's returns (k, 3) seen from ``sensor_xyz`` (3,) [m]:
-    the centroid moved away from the sensor by the near-side depth (module docstring) of a circle
-    (``dims`` 2) or sphere (3) whose radius is the returns' spread across the line of sight.
+def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float] | None:
+    """Least-squares circle (k, 2) or sphere (k, 3) through the points [m]: (centre, radius, RMS
+    residual) [m], or None when the points do not fix one (collinear, too few).
     """
-    centroid = points_xyz.mean(axis=0)
-    los = centroid - sensor_xyz
-    if dims == 2:
-        los[2] = 0.0
-    dist = float(np.linalg.norm(los))
-    centre = centroid
-    if correct and dist > 1e-6 and len(points_xyz) > 1:
-        u = los / dist
-        rel = points_xyz - centroid
-        across = rel - np.outer(rel @ u, u)
-        if dims == 2:
-            across[:, 2] = 0.0
-        half_width = float(np.max(np.linalg.norm(across, axis=1)))
-        centre = centroid + NEAR_SIDE_DEPTH[dims] * half_width * u
-    d = points_xyz - centre
-    if dims == 2:
-        d = d[:, :2]
-    return centre, float(np.max(np.linalg.norm(d, axis=1)))
+    k, d = points.shape
+    if k < d + 2:
+        return None
+    shift = points.mean(axis=0)
+    p = points - shift
+    a = np.column_stack([2.0 * p, np.ones(k)])
+    b = np.sum(p * p, axis=1)
+    sol, _, rank, sv = np.linalg.lstsq(a, b, rcond=None)
+    if rank < d + 1 or sv[-1] < 1e-6 * sv[0]:
+        return None
+    c = sol[:d]
+    r2 = float(sol[d] + c @ c)
+    if r2 <= 0.0:
+        return None
+    radius = math.sqrt(r2)
+    resid = float(np.sqrt(np.mean((np.linalg.norm(p - c, axis=1) - radius) ** 2)))
+    return c + shift, radius, resid
+
+
+def round_fit(points_xyz: np.ndarray, sensor_xyz: np.ndarray, dims: int, max_radius_m: float,
+              fit_tolerance_m: float) -> tuple[np.ndarray, float] | None:
+    """The circle (``dims`` 2) or sphere (3) that fits one cluster's returns (k, 3) seen from
+    ``sensor_xyz`` (3,) [m]: (centre (dims,), radius) [m] when it fits them (RMS residual within
+    ``fit_tolerance_m``, radius at most ``max_radius_m`` and :data:`ROUND_RATIO` times the returns'
+    half extent, centre beyond them as seen from the sensor), else None (a flat face, a corner).
+    """
+    fit = fit_circle(points_xyz[:, :dims])
+    if fit is None:
+        return None
+    c, radius, resid = fit
+    centroid = points_xyz[:, :dims].mean(axis=0)
+    half_extent = 0.5 * float(np.max(np.ptp(points_xyz[:, :dims], axis=0)))
+    if resid <= fit_tolerance_m and radius <= min(max_radius_m, ROUND_RATIO * half_extent) and \
+            float(np.dot(c - centroid, centroid - sensor_xyz[:dims])) > 0:
+        return c, radius
+    return None
 
 
 @dataclass
@@ -137,6 +181,8 @@ class _TrackState:
     radius_m: float = 0.0
     size_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     moving: bool = False            # latched with hysteresis (TrackerConfig.min_speed_mps)
+    roundness: float = 0.0          # running share of its clusters a circle (sphere) fitted
+    round_radius_m: float = 0.0     # the fitted radius, running mean [m]
 
 
 @dataclass(frozen=True)
@@ -180,21 +226,42 @@ class Tracker:
             qm[2, 2] = qm[5, 5] = qm[2, 5] = qm[5, 2] = 0.0
         return f @ tr.x, f @ tr.p @ f.T + qm
 
+    def _measure(self, tr: _TrackState, c: Cluster) -> tuple[np.ndarray, float]:
+        """The track's measurement of the cluster: centre [m] and radius [m] about it.
+
+        A round track (most of its clusters fitted a circle or sphere) is measured by the fit, or
+        where this cluster fits none by its centroid moved away from the sensor by the near side's
+        mean depth (:data:`NEAR_SIDE_DEPTH`) of the track's radius; another by the centroid.
+        """
+        a = 0.3
+        tr.roundness = (1 - a) * tr.roundness + a * (c.fit is not None)
+        if c.fit is not None:
+            tr.round_radius_m = c.fit[1] if tr.round_radius_m == 0.0 else (1 - a) * tr.round_radius_m + a * c.fit[1]
+        centre = c.centroid_m.copy()
+        if self.config.near_side_correction and tr.roundness > 0.5:
+            if c.fit is not None:
+                centre[:self.dims] = c.fit[0]
+            else:
+                centre += NEAR_SIDE_DEPTH[self.dims] * tr.round_radius_m * c.sight
+        d = c.points - centre
+        return centre, float(np.max(np.linalg.norm(d[:, :self.dims], axis=1)))
+
     def _update(self, tr: _TrackState, t_s: float, c: Cluster) -> None:
-        """Predict to ``t_s`` and correct with the cluster's centre."""
+        """Predict to ``t_s`` and correct with the cluster's measurement."""
         x, p = self._predict(tr, t_s)
+        centre, radius = self._measure(tr, c)
         r = self.config.measurement_noise_m ** 2
         s = p[:3, :3] + r * np.eye(3)
         k = p[:, :3] @ np.linalg.inv(s)
-        x = x + k @ (c.centre_m - x[:3])
+        x = x + k @ (centre - x[:3])
         p = (np.eye(6) - k[:, :3] @ np.eye(3, 6)) @ p
         tr.x, tr.p = x, 0.5 * (p + p.T)
         if self.dims == 2:
-            tr.x[2], tr.x[5] = c.centre_m[2], 0.0
+            tr.x[2], tr.x[5] = centre[2], 0.0
         tr.stamp_s = tr.last_seen_s = t_s
         tr.hits += 1
         a = 0.3                                     # radius and size: smoothed (their view changes)
-        tr.radius_m = (1 - a) * tr.radius_m + a * c.radius_m if tr.hits > 2 else max(tr.radius_m, c.radius_m)
+        tr.radius_m = (1 - a) * tr.radius_m + a * radius if tr.hits > 2 else max(tr.radius_m, radius)
         tr.size_m = (1 - a) * tr.size_m + a * c.size_m
 
     def _new_track(self, t_s: float, c: Cluster) -> _TrackState:
@@ -202,8 +269,9 @@ class Tracker:
         p = np.diag([cfg.measurement_noise_m ** 2] * 3 + [cfg.initial_speed_sigma_mps ** 2] * 3)
         if self.dims == 2:
             p[5, 5] = 0.0
-        tr = _TrackState(self.next_id, np.concatenate([c.centre_m, np.zeros(3)]), p, t_s, t_s, t_s,
-                         radius_m=c.radius_m, size_m=c.size_m.copy())
+        tr = _TrackState(self.next_id, np.zeros(6), p, t_s, t_s, t_s, size_m=c.size_m.copy(),
+                         roundness=1.0 if c.fit is not None else 0.0)
+        tr.x[:3], tr.radius_m = self._measure(tr, c)
         self.next_id += 1
         return tr
 
@@ -225,7 +293,8 @@ class Tracker:
     def clusters(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray) -> list[Cluster]:
         """The trackable clusters of a reading's returns (module docstring, steps 1 and 2)."""
         cfg = self.config
-        count, labels = cluster_points(points_xyz, cfg.cluster_distance_m)
+        ranges = np.linalg.norm(points_xyz - sensor_xyz, axis=1)
+        count, labels = cluster_points(points_xyz, cfg.cluster_distance_m, ranges, math.radians(cfg.cluster_angle_deg))
         out = []
         if count == 0:
             return out
@@ -240,8 +309,14 @@ class Tracker:
             size = np.ptp(pts, axis=0)
             if float(np.max(size)) > cfg.max_size_m:
                 continue
-            centre, radius = measure_cluster(pts, sensor_xyz, self.dims, cfg.near_side_correction)
-            out.append(Cluster(centre, radius, size, free))
+            centroid = pts.mean(axis=0)
+            sight = centroid - sensor_xyz
+            if self.dims == 2:
+                sight[2] = 0.0
+            sight /= max(float(np.linalg.norm(sight)), 1e-9)
+            fit = round_fit(pts, sensor_xyz, self.dims, 0.5 * cfg.max_size_m, cfg.fit_tolerance_m) \
+                if cfg.near_side_correction else None
+            out.append(Cluster(pts, free, centroid, size, sight, fit))
         return out
 
     def step(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray,

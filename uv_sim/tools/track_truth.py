@@ -2,7 +2,7 @@
 
 :func:`track_scene` drives the vehicle kinematically along the line from the scene's start to its
 goal (``speed_mps``; it waits where going on would bring it within ``standoff_m`` of an obstacle,
-so it never drives through one), casts the simulator's radar (2-D) or sonar (3-D) on the scene as
+and backs away from a moving one that comes closer), casts the simulator's radar (2-D) or sonar (3-D) on the scene as
 it stands at each reading's instant, and feeds odometry and readings to the mapper's plain
 pipeline (:func:`uv_planning.mapper.make_mapper`, tracking on).  Every confirmed track published
 is matched to the nearest moving obstacle's true centre (:func:`true_centre`; within
@@ -86,6 +86,30 @@ class TrackAccuracy:
     errors: dict[str, list[float]] = field(default_factory=dict, repr=False)
 
 
+def _next_position(scene: Scene, t_s: float, xy: np.ndarray, z: float, unit: np.ndarray, goal: np.ndarray,
+                   step_m: float, standoff_m: float) -> np.ndarray:
+    """The vehicle's next position: on along the line to the goal; while a moving obstacle is within
+    ``standoff_m``, away from its centre (never through a static one); else where it is.
+    """
+    def clear(p: np.ndarray) -> tuple[float, float]:
+        q = np.append(p, z)[None, :] if scene.is_3d else p[None, :]
+        static, moving = scene.clearances(np.array([t_s]), q)
+        return float(static[0]), float(moving[0])
+
+    static, moving = clear(xy)
+    if moving < standoff_m:
+        near = min(scene.moving_indices, key=lambda i: float(scene.obstacle_clearance(
+            i, np.array([t_s]), (np.append(xy, z) if scene.is_3d else xy)[None, :])[0]))
+        away = xy - true_centre(scene, near, t_s)[:2]
+        nxt = xy + step_m * away / max(float(np.linalg.norm(away)), 1e-9)
+        return nxt if clear(nxt)[0] > 1.0 else xy
+    nxt = xy + step_m * unit
+    s, m = clear(nxt)
+    if min(s, m) > standoff_m and float(np.dot(goal - xy, unit)) > 0.5:
+        return nxt
+    return xy
+
+
 def mapper_values(scene: Scene, scene_file: str | Path, three_d: bool,
                   overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """The mapper's parameter values for ``scene``: its defaults, the repository's config file of
@@ -148,12 +172,7 @@ def track_scene(scene_file: str | Path, duration_s: float = 60.0, speed_mps: flo
         t_read = (k + 1) / rate
         for j in range(n_odom):                           # odometry up to the reading's stamp
             t = t_read - (n_odom - 1 - j) / ODOM_RATE_HZ
-            step = unit * speed_mps / ODOM_RATE_HZ
-            nxt = np.append(xy + step, z)[None, :] if three_d else (xy + step)[None, :]
-            static, moving = scene.clearances(np.array([t]), nxt)
-            if min(float(static[0]), float(moving[0])) > standoff_m and \
-                    float(np.dot(goal - xy, unit)) > 0.5:
-                xy = xy + step
+            xy = _next_position(scene, t, xy, z, unit, goal, speed_mps / ODOM_RATE_HZ, standoff_m)
             mapper.take_odometry(t, Pose(float(xy[0]), float(xy[1]), yaw, z, q))
         world = worlds.at(t_read)
         pos3 = np.array([xy[0], xy[1], z])
