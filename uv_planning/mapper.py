@@ -83,8 +83,24 @@ class SensorMap(Protocol):
     def sensor_mount(self, mount: Mount) -> Any:
         """What :meth:`integrate` takes of a frame's mount, or a string saying why it cannot."""
 
-    def integrate(self, reading: Any, pose: Pose, mount: Any) -> bool:
-        """Integrate a reading taken at the vehicle's ``pose``; True when the occupancy changed."""
+    def integrate(self, reading: Any, pose: Pose, mount: Any, t_s: float, moving: np.ndarray | None = None) -> bool:
+        """Integrate a reading taken at the vehicle's ``pose`` at its stamp ``t_s`` [s] (the
+        transient cells decay to it first: stamps only, never wall time); ``moving`` (bool per
+        beam/point, indexed as :meth:`returns_xyz`' index; None: all False): returns the tracker
+        flags as moving, whose beams clear on their way but whose ends are never static occupancy
+        (they add ``log_odds_hit_moving`` and stay transient).  True when the occupancy changed.
+        """
+
+    def returns_xyz(self, reading: Any, pose: Pose, mount: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The reading's returns that mark (hits within range): their ``map`` points (n, 3) [m] (ENU,
+        z up; z = 0 in 2-D) and the index (n,) of each into the reading's beams (2-D: the scan's beam
+        index; 3-D: the cloud's point index).
+        """
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell the map holds as confirmed
+        static occupied (hit, unflagged, over ``static_confirm_s``; it does not decay).
+        """
 
     def update_pose(self, x_m: float, y_m: float) -> bool:
         """Count an entry of the vehicle at (x, y) [m]; True when a count changed."""
@@ -270,7 +286,7 @@ class Mapper:
             return
         t0 = time.perf_counter()
         self.count_visits_until(t_s)
-        changed = self.map.integrate(reading, pose, mount)
+        changed = self.map.integrate(reading, pose, mount, t_s)
         self.update_ms = (self.update_ms + [(time.perf_counter() - t0) * 1e3])[-UPDATE_MS_KEPT:]
         self.integrated += 1
         out.integrated.append((reading.stamp, reading.frame_id))

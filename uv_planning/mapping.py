@@ -7,7 +7,38 @@ No rclpy here.  :class:`OccupancyMapper` keeps
   occupied only above ``occupied_threshold`` and the hit/miss steps are smaller than the margins;
 * the distance [m] from every cell centre to the nearest sensed (occupied) cell centre, the exact
   Euclidean distance kept incrementally (only rows a scan changed are recomputed), capped;
-* a :class:`VisitCounter` that counts entries into coarse cells.
+* a :class:`VisitCounter` that counts entries into coarse cells;
+* per cell, the kind of its evidence (:class:`LogOddsCells`: none, transient, static), so that the
+  map forgets what has left (moving obstacles) but keeps the static walls it cannot see now.
+
+**Clearing and decay (the map forgets what has left).**  The rule, in 2-D and in the voxel map
+(:mod:`uv_planning.voxel`) alike, all of it a function of the readings' stamps ``t_s`` (never wall
+time, so a replay rebuilds the same map):
+
+1. *Clearing*: a beam that passes a cell is a miss there, whatever the cell held.  Log-odds are
+   clamped at ``log_odds_max``, so a cell hit for however long is cleared (falls to the occupied
+   threshold or below) by at most ``ceil((log_odds_max − occupied_threshold) / |log_odds_miss|)``
+   readings whose beams pass it (6 with the defaults): :func:`misses_to_clear`.
+2. *Evidence*: a cell's first hit by a return not flagged moving starts a *transient* episode
+   (stamp of that hit kept).  A later such hit at least ``static_confirm_s`` after the first makes
+   the cell *static*.  A return flagged moving (``moving`` of ``integrate``, from the tracker) adds
+   ``log_odds_hit_moving`` (0: it marks nothing), keeps its cell transient and never counts towards
+   static; its beam clears on its way like any other, and its end cell is not a miss.
+3. *Decay*: between two readings stamped t0 < t1 every transient cell with positive log-odds is
+   multiplied by ``exp(−(t1 − t0) / decay_time_constant_s)`` (0 = no decay), so an unconfirmed cell
+   of log-odds L0 stops being occupied ``τ · ln(L0 / occupied_threshold)`` after its last hit
+   (at most ``τ · ln(log_odds_max / occupied_threshold)``, 1.07 τ with the defaults).  Static cells
+   never decay: a wall seen for a while stays however long the vehicle looks away (a trap's walls
+   behind it), until beams clear it.
+4. *End of an episode*: a transient cell whose log-odds fall to ``FADED_LOG_ODDS`` or below (decay
+   or misses), or a static one cleared to that by misses, holds no evidence again; its next hit
+   starts a new transient episode.
+
+The cost per reading is bounded by the cells it touches plus the transient cells (kept as a sorted
+list of flat indices, not a sweep of the grid).  A moving obstacle's cells that beams pass again
+are cleared within :func:`misses_to_clear` readings; those no beam reaches any more (behind it, out
+of range) decay unless they were confirmed static (an obstacle that stood still, unflagged, for
+``static_confirm_s``): those stay until a beam passes them.
 
 :meth:`OccupancyMapper.costmap` turns them into the values of ``interfaces.md``: 100 sensed obstacle,
 99 virtual obstacle (closer than ``passing_distance_m``), 98 visited-too-often mark, 1–97 soft
@@ -42,6 +73,13 @@ from uv_planning.grid import (
 
 MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
 
+# The evidence a cell holds (LogOddsCells.evidence; module docstring, "Clearing and decay").
+EVIDENCE_NONE = 0
+EVIDENCE_TRANSIENT = 1
+EVIDENCE_STATIC = 2
+FADED_LOG_ODDS = 0.05        # log-odds at or below which a cell's evidence episode is over
+_NO_CELLS = np.empty(0, np.int64)
+
 
 @dataclass
 class MapperConfig:
@@ -59,6 +97,12 @@ class MapperConfig:
     visit_cell_size_m: float = setting(1.0, 'size of the cells whose entries are counted [m]', 0.05, 100.0,
                                        read_only=True)
     visit_mark_threshold: int = setting(3, 'entries that mark a cell (paper: "several"); 0 = off', 0, 1000)
+    decay_time_constant_s: float = setting(10.0, 'occupied cells not confirmed static decay: log-odds times '
+                                           'exp(-dt / this) [s]; 0 = off', 0.0, 1e5)
+    static_confirm_s: float = setting(1.0, 'a cell hit by returns not flagged moving over at least this long is '
+                                      'static: it never decays, only beams clear it [s]', 0.0, 3600.0)
+    log_odds_hit_moving: float = setting(0.85, 'log-odds added at a return flagged moving (its cell stays '
+                                         'transient and decays); 0 = such returns mark nothing', 0.0, 10.0)
 
     @property
     def max_distance_m(self) -> float:
@@ -131,10 +175,19 @@ class VisitCounter:
         return np.zeros(self.spec.shape, bool) if m is None else m.fine()
 
 
+def misses_to_clear(config: MapperConfig) -> int:
+    """The most readings whose beams pass a cell that it takes to clear it, however long it was
+    hit (from the clamp ``log_odds_max`` down to ``occupied_threshold`` or below).
+    """
+    return max(int(math.ceil((config.log_odds_max - config.occupied_threshold) / -config.log_odds_miss
+                             - 1e-9)), 0)
+
+
 class LogOddsCells:
     """What the 2-D grid and the voxel map hold alike: log-odds and occupied cells of ``shape``, the
-    distance field [m] capped at the passing plus soft-cost distance, and the visit counts on the
-    horizontal ``grid``.
+    distance field [m] capped at the passing plus soft-cost distance, the visit counts on the
+    horizontal ``grid``, and each cell's evidence (``EVIDENCE_*``) with the transient cells' list
+    (module docstring, "Clearing and decay").
     """
 
     def __init__(self, shape: tuple[int, ...], grid: GridSpec, config: MapperConfig) -> None:
@@ -144,6 +197,82 @@ class LogOddsCells:
         self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
         self.distance_m = np.full(shape, self.max_distance_m, np.float32)
         self.visits = VisitCounter(grid, config.visit_cell_size_m)
+        self.evidence = np.zeros(shape, np.uint8)
+        self.transient = _NO_CELLS                  # flat indices of the transient cells, sorted
+        self.first_hit_s = np.empty(0)              # each one's first unflagged hit [s] (nan: none yet)
+        self.clock_s: float | None = None           # stamp of the last reading [s]
+
+    def static_mask(self) -> np.ndarray:
+        """Cells held as confirmed static occupied (``shape``)."""
+        return self.occupied & (self.evidence == EVIDENCE_STATIC)
+
+    def _advance(self, t_s: float | None) -> np.ndarray:
+        """Decay the transient cells from the last reading's stamp to ``t_s`` [s] (None: no time
+        passes); the flat indices of the cells whose occupancy changed.  Time going back decays nothing.
+        """
+        if t_s is None:
+            return _NO_CELLS
+        prev, self.clock_s = self.clock_s, float(t_s)
+        tau = self.config.decay_time_constant_s
+        if prev is None or not t_s > prev or tau <= 0.0 or len(self.transient) == 0:
+            return _NO_CELLS
+        lo = self.log_odds.reshape(-1)
+        idx = self.transient
+        v = lo[idx]
+        v = np.where(v > 0.0, v * np.float32(math.exp(-(float(t_s) - prev) / tau)), v).astype(np.float32)
+        lo[idx] = v
+        occ = self.occupied.reshape(-1)
+        now = v > np.float32(self.config.occupied_threshold)
+        changed = idx[now != occ[idx]]
+        occ[idx] = now
+        self._prune()
+        return changed
+
+    def _prune(self) -> None:
+        """Drop from the transient list the cells no longer transient or faded (their evidence ends)."""
+        idx = self.transient
+        if len(idx) == 0:
+            return
+        ev = self.evidence.reshape(-1)
+        kind = ev[idx]
+        keep = (kind == EVIDENCE_TRANSIENT) & (self.log_odds.reshape(-1)[idx] > FADED_LOG_ODDS)
+        if keep.all():
+            return
+        faded = idx[~keep & (kind == EVIDENCE_TRANSIENT)]
+        ev[faded] = EVIDENCE_NONE
+        self.transient, self.first_hit_s = idx[keep], self.first_hit_s[keep]
+
+    def _take_hits(self, cells: np.ndarray, static_evidence: bool) -> None:
+        """The evidence of one reading's hit cells (flat indices, unique), stamped ``clock_s``:
+        returns not flagged moving (``static_evidence``) start and confirm episodes, flagged ones
+        only keep their cells transient.
+        """
+        if len(cells) == 0:
+            return
+        self._prune()
+        t = 0.0 if self.clock_s is None else self.clock_s
+        confirm_s = self.config.static_confirm_s
+        ev = self.evidence.reshape(-1)
+        kind = ev[cells]
+        if static_evidence:
+            old = cells[kind == EVIDENCE_TRANSIENT]
+            if len(old):
+                pos = np.searchsorted(self.transient, old)
+                first = self.first_hit_s[pos]
+                unset = np.isnan(first)
+                self.first_hit_s[pos[unset]] = t
+                ev[old[~unset & (t - first >= confirm_s)]] = EVIDENCE_STATIC
+        new = cells[kind == EVIDENCE_NONE]
+        if len(new) == 0:
+            return
+        if static_evidence and confirm_s <= 0.0:
+            ev[new] = EVIDENCE_STATIC
+            return
+        ev[new] = EVIDENCE_TRANSIENT
+        idx = np.concatenate([self.transient, new])
+        first = np.concatenate([self.first_hit_s, np.full(len(new), t if static_evidence else np.nan)])
+        order = np.argsort(idx, kind='stable')
+        self.transient, self.first_hit_s = idx[order], first[order]
 
 
 class OccupancyMapper(LogOddsCells):
@@ -158,22 +287,28 @@ class OccupancyMapper(LogOddsCells):
     # ---- scan integration ------------------------------------------------------------------
 
     def integrate_scan(self, x_m: float, y_m: float, yaw_rad: float, body_angles_rad: np.ndarray,
-                       ranges_m: np.ndarray, range_max_m: float, range_min_m: float = 0.0) -> bool:
+                       ranges_m: np.ndarray, range_max_m: float, range_min_m: float = 0.0,
+                       t_s: float | None = None, moving: np.ndarray | None = None) -> bool:
         """Trace every beam of one scan taken at pose (x, y, yaw) [m, rad] in the map.
 
         REP-117: ``+inf`` beams clear up to ``range_max_m``; NaN, ``-inf`` and ranges below
         ``range_min_m`` (negative ones too) are invalid and ignored, never an obstacle.  Beams
         longer than the grid's diagonal are cut there (a ``range_max`` of 1e7 m costs nothing).
+        ``t_s`` [s]: the scan's stamp, to which the transient cells decay first (None: no time
+        passes); ``moving`` (one bool per beam, None: all False): beams whose return the tracker
+        flags as moving (module docstring, "Clearing and decay").
         Returns True when the occupancy (occupied/not) of some cell changed.
         """
         spec, cfg = self.spec, self.config
+        decayed = self._advance(t_s)
         range_max_m = min(float(range_max_m), self.diagonal_m)
         ranges_m = np.asarray(ranges_m, float)
         valid = ~np.isnan(ranges_m) & (ranges_m >= max(float(range_min_m), 0.0))
         if not valid.any():
-            return False
+            return self._settle(decayed, None)
         ang = np.asarray(body_angles_rad, float)[valid] + yaw_rad
         r = ranges_m[valid]
+        flagged = (np.zeros(len(r), bool) if moving is None else np.asarray(moving, bool).reshape(-1)[valid])
         hit = np.isfinite(r) & (r <= range_max_m)
         free_len = np.minimum(np.where(np.isfinite(r), r, range_max_m), range_max_m)
         # The window the scan can touch.
@@ -184,20 +319,70 @@ class OccupancyMapper(LogOddsCells):
         r0, c0 = max(int(r0), 0), max(int(c0), 0)
         r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
         if r0 >= r1 or c0 >= c1:
-            return False
+            return self._settle(decayed, None)
         miss = np.zeros((r1 - r0, c1 - c0), bool)
         hits = np.zeros_like(miss)
         step = 0.7 * res                # close enough that a beam leaves no cell on its line out
         t = np.arange(int(math.ceil(free_len.max() / step)) + 1) * step
-        trace_beams(miss, hits, x_m, y_m, np.cos(ang), np.sin(ang), free_len, t, hit, r,
+        cos, sin = np.cos(ang), np.sin(ang)
+        trace_beams(miss, hits, x_m, y_m, cos, sin, free_len, t, hit & ~flagged, r,
                     spec.origin_x, spec.origin_y, res, r0, c0)
+        # The cells of flagged returns: no miss there, their own (transient) step below.
+        fm = hit & flagged
+        mrow = np.floor((y_m + sin[fm] * r[fm] - spec.origin_y) / res).astype(np.int64) - r0
+        mcol = np.floor((x_m + cos[fm] * r[fm] - spec.origin_x) / res).astype(np.int64) - c0
+        inside = (mrow >= 0) & (mrow < r1 - r0) & (mcol >= 0) & (mcol < c1 - c0)
+        mrow, mcol = mrow[inside], mcol[inside]
+        keep = ~hits[mrow, mcol]
+        mrow, mcol = mrow[keep], mcol[keep]
+        miss[mrow, mcol] = False
         f32 = np.float32
         box = _apply_beams(self.log_odds, self.occupied, miss, hits, r0, c0, float(cfg.log_odds_miss),
                            float(cfg.log_odds_hit), f32(cfg.log_odds_min), f32(cfg.log_odds_max),
                            f32(cfg.occupied_threshold))
-        if box[0] < 0:
+        box_or_none = None if box[0] < 0 else box
+        # Evidence: static cells cleared by misses end their episode; then this scan's hits.
+        win = (slice(r0, r1), slice(c0, c1))
+        ev = self.evidence[win]
+        ev[(ev == EVIDENCE_STATIC) & (self.log_odds[win] <= FADED_LOG_ODDS)] = EVIDENCE_NONE
+        w = spec.width
+        hr, hc = np.nonzero(hits)
+        self._take_hits((hr + r0) * w + hc + c0, True)
+        if len(mrow) and cfg.log_odds_hit_moving > 0.0:
+            cells = np.unique((mrow + r0) * w + mcol + c0)
+            box_or_none = _union_box(box_or_none, self._step_cells(cells, cfg.log_odds_hit_moving))
+            self._take_hits(cells, False)
+        return self._settle(decayed, box_or_none)
+
+    def _step_cells(self, cells: np.ndarray, step: float) -> tuple[int, int, int, int] | None:
+        """Add ``step`` to the log-odds of flat ``cells`` (as :func:`_apply_beams` adds, clipped,
+        thresholded); the box of the cells whose occupancy changed, or None.
+        """
+        cfg = self.config
+        lo, occ = self.log_odds.reshape(-1), self.occupied.reshape(-1)
+        v = (lo[cells].astype(np.float64) + step).astype(np.float32)
+        v = np.clip(v, np.float32(cfg.log_odds_min), np.float32(cfg.log_odds_max))
+        lo[cells] = v
+        now = v > np.float32(cfg.occupied_threshold)
+        changed = cells[now != occ[cells]]
+        occ[cells] = now
+        return self._box(changed)
+
+    def _box(self, cells: np.ndarray) -> tuple[int, int, int, int] | None:
+        """The box [r0, r1) × [c0, c1) of flat ``cells``, or None when there are none."""
+        if len(cells) == 0:
+            return None
+        rows, cols = np.divmod(cells, self.spec.width)
+        return int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1
+
+    def _settle(self, decayed: np.ndarray, box: tuple[int, int, int, int] | None) -> bool:
+        """Bring the distance field up to date after the cells ``decayed`` (flat) and those in
+        ``box`` changed occupancy; True when any did.
+        """
+        box = _union_box(box, self._box(decayed))
+        if box is None:
             return False
-        self._update_distance(box[0], box[1], box[2], box[3])
+        self._update_distance(*box)
         return True
 
     def apply_beams_numpy(self, win: tuple[slice, slice], miss: np.ndarray, hits: np.ndarray
@@ -279,14 +464,43 @@ class OccupancyMapper(LogOddsCells):
         except MountError as exc:
             return f'frame "{mount.child_frame}" is not a horizontal scan: {exc}'
 
-    def integrate(self, scan: Scan, pose: Pose, mount: PlanarMount) -> bool:
-        """Integrate ``scan`` taken with the vehicle at ``pose`` through ``mount``; True when the
-        occupancy changed (:meth:`integrate_scan`).
+    def integrate(self, scan: Scan, pose: Pose, mount: PlanarMount, t_s: float | None = None,
+                  moving: np.ndarray | None = None) -> bool:
+        """Integrate ``scan`` taken with the vehicle at ``pose`` through ``mount`` at its stamp
+        ``t_s`` [s], ``moving`` (bool per beam, None: all False) the beams whose return the tracker
+        flags as moving; True when the occupancy changed (:meth:`integrate_scan`).
         """
         n = len(scan.ranges_m)
         angles = mount.beam_angles(scan.angle_min_rad + scan.angle_increment_rad * np.arange(n))
         return self.integrate_scan(*mount.sensor_pose(pose.x, pose.y, pose.yaw), angles,
-                                   np.asarray(scan.ranges_m, float), scan.range_max_m, scan.range_min_m)
+                                   np.asarray(scan.ranges_m, float), scan.range_max_m, scan.range_min_m,
+                                   t_s, moving)
+
+    def returns_xyz(self, scan: Scan, pose: Pose, mount: PlanarMount) -> tuple[np.ndarray, np.ndarray]:
+        """The scan's returns that mark (valid, finite, within range): their ``map`` points (n, 3)
+        [m] (z = 0) and their beam indices (n,).
+        """
+        n = len(scan.ranges_m)
+        angles = mount.beam_angles(scan.angle_min_rad + scan.angle_increment_rad * np.arange(n))
+        x, y, yaw = mount.sensor_pose(pose.x, pose.y, pose.yaw)
+        r = np.asarray(scan.ranges_m, float)
+        with np.errstate(invalid='ignore'):
+            ok = (np.isfinite(r) & (r >= max(float(scan.range_min_m), 0.0))
+                  & (r <= min(float(scan.range_max_m), self.diagonal_m)))
+        index = np.flatnonzero(ok)
+        a = np.asarray(angles, float)[index] + yaw
+        pts = np.stack([x + r[index] * np.cos(a), y + r[index] * np.sin(a), np.zeros(len(index))], axis=1)
+        return pts, index
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell held as confirmed static occupied."""
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        row, col = self.spec.world_to_cell(p[:, 0], p[:, 1])
+        row, col = np.asarray(row, np.int64), np.asarray(col, np.int64)
+        ok = np.asarray(self.spec.in_bounds(row, col), bool)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.occupied[row[ok], col[ok]] & (self.evidence[row[ok], col[ok]] == EVIDENCE_STATIC)
+        return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the costmap, the occupancy if asked for; no points."""
@@ -303,6 +517,13 @@ class MapLayers:
     costmap: np.ndarray
     occupancy: np.ndarray | None = None
     points: np.ndarray | None = None
+
+
+def _union_box(a: tuple[int, ...] | None, b: tuple[int, ...] | None) -> tuple[int, ...] | None:
+    """The smallest half-open box (lo, hi pairs per axis) holding boxes ``a`` and ``b`` (None: empty)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return tuple(min(a[i], b[i]) if i % 2 == 0 else max(a[i], b[i]) for i in range(len(a)))
 
 
 @njit(cache=True)

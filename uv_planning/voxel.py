@@ -21,6 +21,13 @@ the same :class:`~uv_planning.mapping.MapperConfig` (same steps and thresholds):
   they were (unknown counts as free for the planner anyway, as in 2-D).  When the caller knows the
   directions of the silent beams (the sonar's beam pattern minus the returned ones), it may pass
   them as ``free_directions``: they clear up to the maximum range, like a 2-D ``+inf`` beam.
+* **Clearing and decay** as in 2-D (:mod:`uv_planning.mapping`, "Clearing and decay"): per-voxel
+  evidence (none, transient, static), the transient voxels decaying with
+  ``decay_time_constant_s`` between pings, static ones kept until rays clear them; returns flagged
+  moving add ``log_odds_hit_moving`` and stay transient.  Since silent beams clear nothing (above),
+  a voxel a moving obstacle left with open water behind it is not cleared by rays: it decays if
+  transient, and stays if it had been confirmed static (the obstacle stood there, unflagged, for
+  ``static_confirm_s``) until a ray passes it.
 * the distance [m] from every voxel centre to the nearest occupied voxel centre, capped at
   ``passing_distance_m + soft_cost_distance_m``: an exact Euclidean distance transform (separable,
   compiled, truncated at the cap), recomputed only in the window a ping changed, grown by the cap
@@ -48,7 +55,15 @@ from numba import njit
 from uv_common.config import setting
 from uv_common.frames import Mount, Pose
 from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
-from uv_planning.mapping import LogOddsCells, MapLayers, MapperConfig
+from uv_planning.mapping import (
+    EVIDENCE_NONE,
+    EVIDENCE_STATIC,
+    FADED_LOG_ODDS,
+    LogOddsCells,
+    MapLayers,
+    MapperConfig,
+    _union_box,
+)
 
 _INF32 = np.float32(np.inf)
 
@@ -272,13 +287,16 @@ def _update_voxel(log_odds: np.ndarray, occupied: np.ndarray, v: int, step: floa
 @njit(cache=True)
 def _insert_rays(log_odds: np.ndarray, occupied: np.ndarray, stamp: np.ndarray, generation: int,
                  nz: int, ny: int, nx: int, origin: np.ndarray, ends: np.ndarray, hit: np.ndarray,
-                 lo_hit: float, lo_miss: float, lo_min: float, lo_max: float, threshold: float):
-    """One ping: hits at the ends of ``hit`` rays, misses along every ray, each voxel once.
+                 lo_hit: np.ndarray, lo_miss: float, lo_min: float, lo_max: float, threshold: float,
+                 evidence: np.ndarray, faded: float):
+    """One ping: hits at the ends of ``hit`` rays (ray i adds ``lo_hit[i]``), misses along every
+    ray, each voxel once.
 
-    ``log_odds``/``occupied``/``stamp`` are flat; ``stamp == generation + 1`` marks a hit voxel of
-    this ping, ``generation`` a miss.  The hits go first, so a voxel holding a return is never also
-    a miss.  Returns ``(changed, bbox)``: how many voxels changed occupied/not and the
-    (k0, k1, r0, r1, c0, c1) half-open box holding them.
+    ``log_odds``/``occupied``/``stamp``/``evidence`` are flat; ``stamp == generation + 1`` marks a
+    hit voxel of this ping, ``generation`` a miss.  The hits go first (the first ray's step wins),
+    so a voxel holding a return is never also a miss.  A static voxel missed down to ``faded`` or
+    below holds no evidence any more.  Returns ``(changed, bbox)``: how many voxels changed
+    occupied/not and the (k0, k1, r0, r1, c0, c1) half-open box holding them.
     """
     g_hit = generation + 1
     bbox = np.array([nz, 0, ny, 0, nx, 0])
@@ -288,7 +306,7 @@ def _insert_rays(log_odds: np.ndarray, occupied: np.ndarray, stamp: np.ndarray, 
             v = (int(ends[i, 0]) * ny + int(ends[i, 1])) * nx + int(ends[i, 2])
             if stamp[v] != g_hit:
                 stamp[v] = g_hit
-                changed += _update_voxel(log_odds, occupied, v, lo_hit, lo_min, lo_max, threshold,
+                changed += _update_voxel(log_odds, occupied, v, lo_hit[i], lo_min, lo_max, threshold,
                                          ny, nx, bbox)
     buf = np.empty(nz + ny + nx + 4, np.int64)
     for i in range(ends.shape[0]):
@@ -301,6 +319,8 @@ def _insert_rays(log_odds: np.ndarray, occupied: np.ndarray, stamp: np.ndarray, 
                 stamp[v] = generation
                 changed += _update_voxel(log_odds, occupied, v, lo_miss, lo_min, lo_max, threshold,
                                          ny, nx, bbox)
+                if evidence[v] == EVIDENCE_STATIC and log_odds[v] <= faded:
+                    evidence[v] = EVIDENCE_NONE
     return changed, bbox
 
 
@@ -401,25 +421,35 @@ class LogOddsVoxelMap(LogOddsCells):
 
     @property
     def memory_bytes(self) -> int:
-        """Bytes held by the map's arrays (log-odds, occupancy, distance, stamps, visit counts)."""
-        return int(self.log_odds.nbytes + self.occupied.nbytes + self.distance_m.nbytes
-                   + self._stamp.nbytes + self.visits.counts.nbytes)
+        """Bytes held by the map's arrays (log-odds, occupancy, distance, evidence, stamps, visit
+        counts, the transient list)."""
+        return int(self.log_odds.nbytes + self.occupied.nbytes + self.distance_m.nbytes + self.evidence.nbytes
+                   + self._stamp.nbytes + self.visits.counts.nbytes + self.transient.nbytes
+                   + self.first_hit_s.nbytes)
 
     # ---- ping integration ------------------------------------------------------------------
 
     def insert_cloud(self, points_xyz: np.ndarray, origin_xyz: np.ndarray, max_range_m: float,
-                     free_directions: np.ndarray | None = None) -> bool:
+                     free_directions: np.ndarray | None = None, t_s: float | None = None,
+                     moving: np.ndarray | None = None) -> bool:
         """Integrate one sonar ping: returns (N, 3) [m] in ``map``, sensor origin (3,) [m] in ``map``.
 
         Non-finite points are ignored; points farther than ``max_range_m`` clear up to it and mark
         nothing.  ``free_directions`` (M, 3), optional: directions in ``map`` of beams known to have
-        had no return; they clear up to ``max_range_m``.  Returns True when the occupancy
-        (occupied/not) of some voxel changed; the distance field is then updated.
+        had no return; they clear up to ``max_range_m``.  ``t_s`` [s]: the ping's stamp, to which
+        the transient voxels decay first (None: no time passes); ``moving`` (N,) bool (None: all
+        False): the returns the tracker flags as moving (module docstring).  Returns True when the
+        occupancy (occupied/not) of some voxel changed; the distance field is then updated.
         """
         spec, cfg = self.spec, self.config
+        decayed = self._advance(t_s)
         origin = np.asarray(origin_xyz, float).reshape(3)
         pts = np.asarray(points_xyz, float).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        finite = np.all(np.isfinite(pts), axis=1)
+        flagged = (np.zeros(len(pts), bool) if moving is None else np.asarray(moving, bool).reshape(-1))[finite]
+        pts = pts[finite]
+        order = np.argsort(flagged, kind='stable')           # unflagged returns first: their hit wins
+        pts, flagged = pts[order], flagged[order]
         delta = pts - origin
         length = np.linalg.norm(delta, axis=1)
         hit = length <= max_range_m
@@ -427,27 +457,49 @@ class LogOddsVoxelMap(LogOddsCells):
         if far.any():
             delta[far] *= (max_range_m / length[far])[:, None]
         ends = [origin + delta]
+        steps = np.where(flagged, cfg.log_odds_hit_moving, cfg.log_odds_hit)
         if free_directions is not None:
             dirs = np.asarray(free_directions, float).reshape(-1, 3)
             norm = np.linalg.norm(dirs, axis=1)
             ok = np.isfinite(norm) & (norm > 0)
             ends.append(origin + dirs[ok] * (max_range_m / norm[ok])[:, None])
             hit = np.concatenate([hit, np.zeros(int(ok.sum()), bool)])
+            steps = np.concatenate([steps, np.zeros(int(ok.sum()))])
         end_xyz = np.concatenate(ends) if len(ends) > 1 else ends[0]
         if len(end_xyz) == 0:
-            return False
+            return self._settle(decayed, None)
         if self._generation >= np.iinfo(np.int32).max - 4:
             self._stamp[:] = 0
             self._generation = 0
         self._generation += 2
+        end_idx = spec.to_index_coords(end_xyz)
         changed, bbox = _insert_rays(
             self.log_odds.ravel(), self.occupied.ravel(), self._stamp, self._generation,
-            spec.nz, spec.ny, spec.nx, spec.to_index_coords(origin)[0], spec.to_index_coords(end_xyz),
-            hit, cfg.log_odds_hit, cfg.log_odds_miss, cfg.log_odds_min, cfg.log_odds_max,
-            cfg.occupied_threshold)
-        if changed == 0:
+            spec.nz, spec.ny, spec.nx, spec.to_index_coords(origin)[0], end_idx,
+            hit, steps.astype(float), cfg.log_odds_miss, cfg.log_odds_min, cfg.log_odds_max,
+            cfg.occupied_threshold, self.evidence.ravel(), FADED_LOG_ODDS)
+        # This ping's hit voxels: evidence (unflagged first; a voxel both is an unflagged hit).
+        n = len(pts)
+        ijk = np.floor(end_idx[:n]).astype(np.int64)
+        inside = hit[:n] & np.all((ijk >= 0) & (ijk < np.array(spec.shape)), axis=1)
+        flat = (ijk[:, 0] * spec.ny + ijk[:, 1]) * spec.nx + ijk[:, 2]
+        cells = np.unique(flat[inside & ~flagged])
+        self._take_hits(cells, True)
+        if cfg.log_odds_hit_moving > 0.0:
+            self._take_hits(np.setdiff1d(flat[inside & flagged], cells), False)
+        return self._settle(decayed, None if changed == 0 else tuple(int(b) for b in bbox))
+
+    def _settle(self, decayed: np.ndarray, box: tuple[int, ...] | None) -> bool:
+        """Bring the distance field up to date after the voxels ``decayed`` (flat) and those in
+        ``box`` changed occupancy; True when any did.
+        """
+        if len(decayed):
+            k, r, c = np.unravel_index(decayed, self.spec.shape)
+            box = _union_box(box, (int(k.min()), int(k.max()) + 1, int(r.min()), int(r.max()) + 1,
+                                   int(c.min()), int(c.max()) + 1))
+        if box is None:
             return False
-        self._update_distance(*(int(b) for b in bbox))
+        self._update_distance(*box)
         return True
 
     def _update_distance(self, k0: int, k1: int, r0: int, r1: int, c0: int, c1: int) -> None:
@@ -542,14 +594,39 @@ class LogOddsVoxelMap(LogOddsCells):
         """A cloud is integrated through any mount."""
         return mount
 
-    def integrate(self, cloud: Cloud, pose: Pose, mount: Mount) -> bool:
-        """Integrate ``cloud`` taken with the vehicle at ``pose`` through ``mount``; True when the
-        occupancy changed (:meth:`insert_cloud`).
-        """
+    def _cloud_in_map(self, cloud: Cloud, pose: Pose, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
+        """The cloud's points (N, 3) and the sensor's origin (3,), in ``map`` [m]."""
         rot = pose.rotation()
         origin = pose.position + rot @ mount.translation()
-        world = points_to_map(cloud.points, origin, rot @ mount.rotation_matrix())
-        return self.insert_cloud(world, origin, cloud.range_max_m)
+        return points_to_map(cloud.points, origin, rot @ mount.rotation_matrix()), origin
+
+    def integrate(self, cloud: Cloud, pose: Pose, mount: Mount, t_s: float | None = None,
+                  moving: np.ndarray | None = None) -> bool:
+        """Integrate ``cloud`` taken with the vehicle at ``pose`` through ``mount`` at its stamp
+        ``t_s`` [s], ``moving`` (bool per point, None: all False) the points the tracker flags as
+        moving; True when the occupancy changed (:meth:`insert_cloud`).
+        """
+        world, origin = self._cloud_in_map(cloud, pose, mount)
+        return self.insert_cloud(world, origin, cloud.range_max_m, t_s=t_s, moving=moving)
+
+    def returns_xyz(self, cloud: Cloud, pose: Pose, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
+        """The cloud's returns that mark (finite, within ``range_max_m``): their ``map`` points
+        (n, 3) [m] and their indices (n,) into ``cloud.points``.
+        """
+        world, origin = self._cloud_in_map(cloud, pose, mount)
+        ok = np.all(np.isfinite(world), axis=1)
+        ok[ok] = np.linalg.norm(world[ok] - origin, axis=1) <= cloud.range_max_m
+        index = np.flatnonzero(ok)
+        return world[index], index
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a voxel held as confirmed static occupied."""
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        k, r, c = self.spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
+        ok = np.asarray(self.spec.in_bounds(k, r, c), bool)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.occupied[k[ok], r[ok], c[ok]] & (self.evidence[k[ok], r[ok], c[ok]] == EVIDENCE_STATIC)
+        return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the layer at the vehicle's depth (costmap, occupancy if asked for)
