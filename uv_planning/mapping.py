@@ -208,23 +208,24 @@ class LogOddsCells:
 
     def _advance(self, t_s: float | None) -> np.ndarray:
         """Decay the transient cells from the last reading's stamp to ``t_s`` [s] (None: no time
-        passes); the flat indices of the cells whose occupancy changed.  Time going back decays nothing.
+        passes; time going back decays nothing), then drop the episodes that ended; the flat indices
+        of the cells whose occupancy changed.  Called first for every reading.
         """
-        if t_s is None:
-            return _NO_CELLS
-        prev, self.clock_s = self.clock_s, float(t_s)
+        changed = _NO_CELLS
+        prev = self.clock_s
+        if t_s is not None:
+            self.clock_s = float(t_s)
         tau = self.config.decay_time_constant_s
-        if prev is None or not t_s > prev or tau <= 0.0 or len(self.transient) == 0:
-            return _NO_CELLS
-        lo = self.log_odds.reshape(-1)
-        idx = self.transient
-        v = lo[idx]
-        v = np.where(v > 0.0, v * np.float32(math.exp(-(float(t_s) - prev) / tau)), v).astype(np.float32)
-        lo[idx] = v
-        occ = self.occupied.reshape(-1)
-        now = v > np.float32(self.config.occupied_threshold)
-        changed = idx[now != occ[idx]]
-        occ[idx] = now
+        if t_s is not None and prev is not None and t_s > prev and tau > 0.0 and len(self.transient):
+            lo = self.log_odds.reshape(-1)
+            idx = self.transient
+            v = lo[idx]
+            v = np.where(v > 0.0, v * np.float32(math.exp(-(float(t_s) - prev) / tau)), v).astype(np.float32)
+            lo[idx] = v
+            occ = self.occupied.reshape(-1)
+            now = v > np.float32(self.config.occupied_threshold)
+            changed = idx[now != occ[idx]]
+            occ[idx] = now
         self._prune()
         return changed
 
@@ -243,13 +244,12 @@ class LogOddsCells:
         self.transient, self.first_hit_s = idx[keep], self.first_hit_s[keep]
 
     def _take_hits(self, cells: np.ndarray, static_evidence: bool) -> None:
-        """The evidence of one reading's hit cells (flat indices, unique), stamped ``clock_s``:
-        returns not flagged moving (``static_evidence``) start and confirm episodes, flagged ones
-        only keep their cells transient.
+        """The evidence of one reading's hit cells (flat indices, sorted, unique), stamped
+        ``clock_s``, after :meth:`_advance`: returns not flagged moving (``static_evidence``) start
+        and confirm episodes, flagged ones only keep their cells transient.
         """
         if len(cells) == 0:
             return
-        self._prune()
         t = 0.0 if self.clock_s is None else self.clock_s
         confirm_s = self.config.static_confirm_s
         ev = self.evidence.reshape(-1)
@@ -261,7 +261,7 @@ class LogOddsCells:
                 first = self.first_hit_s[pos]
                 unset = np.isnan(first)
                 self.first_hit_s[pos[unset]] = t
-                ev[old[~unset & (t - first >= confirm_s)]] = EVIDENCE_STATIC
+                ev[old[~unset & (t - first >= confirm_s)]] = EVIDENCE_STATIC   # pruned at the next reading
         new = cells[kind == EVIDENCE_NONE]
         if len(new) == 0:
             return
@@ -269,10 +269,9 @@ class LogOddsCells:
             ev[new] = EVIDENCE_STATIC
             return
         ev[new] = EVIDENCE_TRANSIENT
-        idx = np.concatenate([self.transient, new])
-        first = np.concatenate([self.first_hit_s, np.full(len(new), t if static_evidence else np.nan)])
-        order = np.argsort(idx, kind='stable')
-        self.transient, self.first_hit_s = idx[order], first[order]
+        pos = np.searchsorted(self.transient, new)          # none of them is in the list (pruned)
+        self.transient = np.insert(self.transient, pos, new)
+        self.first_hit_s = np.insert(self.first_hit_s, pos, t if static_evidence else np.nan)
 
 
 class OccupancyMapper(LogOddsCells):
