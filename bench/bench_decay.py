@@ -12,8 +12,9 @@ integrated into:
 - ``decay off``: this tree's maps with ``decay_time_constant_s = 0`` (evidence kept, nothing decays);
 - ``decay on``: this tree's maps with the default ``decay_time_constant_s`` (10 s).
 
-Each row: median and 90th percentile [ms] per reading over the run (after one warm-up reading), and
-the ratio of the median to ``before``'s in the same run.  No asserts: figures only.
+The three maps take each reading in turn (so the machine's load falls on all alike).  Each row:
+median and 90th percentile [ms] per reading over the run (after one warm-up reading), and the ratio
+of the median to ``before``'s in the same run.  No asserts: figures only.
 """
 
 from __future__ import annotations
@@ -85,18 +86,21 @@ def readings(n: int):
     return scans, clouds
 
 
-def timed(make, rows, mount, with_stamp: bool) -> np.ndarray:
-    """Milliseconds per reading of a fresh map from ``make()`` fed ``rows``."""
-    m = make()
-    ms = []
+def timed(variants, rows, mount) -> list[np.ndarray]:
+    """Milliseconds per reading of fresh maps, one per variant ``(name, make, with_stamp)``, fed
+    ``rows`` in turn (reading by reading, so that the machine's load falls on all alike).
+    """
+    maps = [(make(), stamp) for _, make, stamp in variants]
+    ms = [[] for _ in maps]
     for t, pose, reading in rows:
-        t0 = time.perf_counter()
-        if with_stamp:
-            m.integrate(reading, pose, mount, t)
-        else:
-            m.integrate(reading, pose, mount)
-        ms.append((time.perf_counter() - t0) * 1e3)
-    return np.array(ms[1:])
+        for (m, stamp), out in zip(maps, ms):
+            t0 = time.perf_counter()
+            if stamp:
+                m.integrate(reading, pose, mount, t)
+            else:
+                m.integrate(reading, pose, mount)
+            out.append((time.perf_counter() - t0) * 1e3)
+    return [np.array(x[1:]) for x in ms]
 
 
 def main() -> None:
@@ -128,13 +132,11 @@ def main() -> None:
         print('| reading | map | median [ms] | p90 [ms] | median / before |')
         print('| --- | --- | --- | --- | --- |')
         for what, mount, rows, variants in cases:
-            for name, make, stamp in variants:                     # warm the kernels (compile or cache)
-                timed(make, rows[:3], mount, stamp)
-            ref = None
-            for name, make, stamp in variants:
-                ms = timed(make, rows, mount, stamp)
+            timed(variants, rows[:3], mount)                      # warm the kernels (compile or cache)
+            times = timed(variants, rows, mount)
+            ref = float(np.median(times[0]))
+            for (name, _, _), ms in zip(variants, times):
                 med = float(np.median(ms))
-                ref = med if ref is None else ref
                 print(f'| {what} | {name} | {med:.2f} | {np.percentile(ms, 90):.2f} | '
                       f'{med / ref if ref > 0 else math.nan:.2f} |', flush=True)
 

@@ -422,7 +422,8 @@ class LogOddsVoxelMap(LogOddsCells):
     @property
     def memory_bytes(self) -> int:
         """Bytes held by the map's arrays (log-odds, occupancy, distance, evidence, stamps, visit
-        counts, the transient list)."""
+        counts, the transient list).
+        """
         return int(self.log_odds.nbytes + self.occupied.nbytes + self.distance_m.nbytes + self.evidence.nbytes
                    + self._stamp.nbytes + self.visits.counts.nbytes + self.transient.nbytes
                    + self.first_hit_s.nbytes)
@@ -491,16 +492,31 @@ class LogOddsVoxelMap(LogOddsCells):
 
     def _settle(self, decayed: np.ndarray, box: tuple[int, ...] | None) -> bool:
         """Bring the distance field up to date after the voxels ``decayed`` (flat) and those in
-        ``box`` changed occupancy; True when any did.
+        ``box`` changed occupancy; True when any did.  The two boxes are updated apart when that
+        recomputes less than their union (decayed voxels may lie far from the ping's).
         """
+        boxes = [] if box is None else [box]
         if len(decayed):
             k, r, c = np.unravel_index(decayed, self.spec.shape)
-            box = _union_box(box, (int(k.min()), int(k.max()) + 1, int(r.min()), int(r.max()) + 1,
-                                   int(c.min()), int(c.max()) + 1))
-        if box is None:
+            boxes.append((int(k.min()), int(k.max()) + 1, int(r.min()), int(r.max()) + 1,
+                          int(c.min()), int(c.max()) + 1))
+        if not boxes:
             return False
-        self._update_distance(*box)
+        if len(boxes) == 2:
+            union = _union_box(boxes[0], boxes[1])
+            if self._window_voxels(union) <= self._window_voxels(boxes[0]) + self._window_voxels(boxes[1]):
+                boxes = [union]
+        for b in boxes:
+            self._update_distance(*b)
         return True
+
+    def _window_voxels(self, box: tuple[int, ...]) -> int:
+        """Voxels :meth:`_update_distance` computes on for ``box`` (grown by twice the cap)."""
+        n = 2 * (int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1)
+        size = 1
+        for (lo, hi), extent in zip(((box[0], box[1]), (box[2], box[3]), (box[4], box[5])), self.spec.shape):
+            size *= min(hi + n, extent) - max(lo - n, 0)
+        return size
 
     def _update_distance(self, k0: int, k1: int, r0: int, r1: int, c0: int, c1: int) -> None:
         """Recompute the distance field where voxels in the half-open box changed.
