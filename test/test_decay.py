@@ -337,3 +337,31 @@ def test_a_return_flagged_moving_marks_no_static_voxel_3d():
     assert m.log_odds[before] < 0.0
     far = Cloud('sonar_link', (0, 0), np.array([[30.0, 0.0, 0.0]]), 15.0)
     assert len(m.returns_xyz(far, pose, mount)[1]) == 0       # beyond the range: no return that marks
+
+
+def test_the_pipeline_decays_by_the_readings_stamps_and_refuses_a_mask_of_the_wrong_length():
+    from dataclasses import fields
+
+    from uv_common.frames import MountTable
+    from uv_planning.mapper import PipelineConfig, make_mapper
+    from uv_planning.voxel import VoxelGridConfig
+    v = {f.name: f.default for cls in (MapperConfig, PipelineConfig, VoxelGridConfig) for f in fields(cls)}
+    v.update(x_min=-2.0, y_min=-10.0, x_max=20.0, y_max=10.0, mode='2d', decay_time_constant_s=4.0)
+    p = make_mapper(v, MountTable('base_link', []))
+    odom_s = 0.0
+    for t, r in ((1.0, 5.05), (1.1, 5.05), (6.0, np.inf)):    # two hits, then 4.9 s later a silent beam
+        while odom_s <= t + 0.1:                              # odometry at 10 Hz, still at the origin
+            p.take_odometry(odom_s, Pose(0.0, 0.0, 0.0))
+            odom_s = round(odom_s + 0.1, 6)
+        sec = int(t)
+        out = p.take_reading(Scan('base_link', (sec, int(round((t - sec) * 1e9))), 0.0, 0.0, np.array([r]), 0.1, 8.0))
+        assert len(out.integrated) == 1, out
+    m = p.map
+    rc = SPEC.world_to_cell(5.05, 0.0)
+    assert m.clock_s == pytest.approx(6.0)
+    l0 = 0.85 * (1.0 + math.exp(-0.1 / 4.0))
+    # the last scan's beam passed the cell: a miss after the decay from 1.1 s to 6.0 s
+    assert m.log_odds[rc] == pytest.approx(l0 * math.exp(-4.9 / 4.0) - 0.4, rel=1e-4)
+    with pytest.raises(ValueError, match='2 flags for a reading of 1 beams'):
+        m.integrate(Scan('base_link', (7, 0), 0.0, 0.0, np.array([3.0]), 0.1, 8.0), Pose(0.0, 0.0, 0.0),
+                    PlanarMount(0.0, 0.0, 0.0), 7.0, moving=np.array([True, False]))

@@ -175,6 +175,14 @@ class VisitCounter:
         return np.zeros(self.spec.shape, bool) if m is None else m.fine()
 
 
+def moving_mask(moving: np.ndarray, n: int) -> np.ndarray:
+    """``moving`` as n bools (one per beam or point), or ValueError saying why it is not."""
+    m = np.asarray(moving, bool).reshape(-1)
+    if len(m) != n:
+        raise ValueError(f'moving has {len(m)} flags for a reading of {n} beams or points')
+    return m
+
+
 def misses_to_clear(config: MapperConfig) -> int:
     """The most readings whose beams pass a cell that it takes to clear it, however long it was
     hit (from the clamp ``log_odds_max`` down to ``occupied_threshold`` or below).
@@ -307,7 +315,7 @@ class OccupancyMapper(LogOddsCells):
             return self._settle(decayed, None)
         ang = np.asarray(body_angles_rad, float)[valid] + yaw_rad
         r = ranges_m[valid]
-        flagged = (np.zeros(len(r), bool) if moving is None else np.asarray(moving, bool).reshape(-1)[valid])
+        flagged = np.zeros(len(r), bool) if moving is None else moving_mask(moving, len(ranges_m))[valid]
         hit = np.isfinite(r) & (r <= range_max_m)
         free_len = np.minimum(np.where(np.isfinite(r), r, range_max_m), range_max_m)
         # The window the scan can touch.

@@ -63,6 +63,7 @@ from uv_planning.mapping import (
     MapLayers,
     MapperConfig,
     _union_box,
+    moving_mask,
 )
 
 _INF32 = np.float32(np.inf)
@@ -447,7 +448,7 @@ class LogOddsVoxelMap(LogOddsCells):
         origin = np.asarray(origin_xyz, float).reshape(3)
         pts = np.asarray(points_xyz, float).reshape(-1, 3)
         finite = np.all(np.isfinite(pts), axis=1)
-        flagged = (np.zeros(len(pts), bool) if moving is None else np.asarray(moving, bool).reshape(-1))[finite]
+        flagged = (np.zeros(len(pts), bool) if moving is None else moving_mask(moving, len(pts)))[finite]
         pts = pts[finite]
         order = np.argsort(flagged, kind='stable')           # unflagged returns first: their hit wins
         pts, flagged = pts[order], flagged[order]
