@@ -162,7 +162,7 @@ class MapperStatus(Status):
     the publisher's sequence numbers), so that integrated + dropped (+ the few still waiting for
     odometry) is what was sent.  ``dropped_odom``: odometry messages lost to load or unusable;
     ``dropped_points``: non-finite points left out of clouds that were kept; ``pending``: readings
-    waiting for odometry.
+    waiting for odometry; ``tracks``: confirmed moving tracks now (``/obstacles``).
     """
 
     NODE: ClassVar[str] = 'mapper'
@@ -182,6 +182,7 @@ class MapperStatus(Status):
     dropped_odom: int = 0
     dropped_points: int = 0
     pending: int = 0
+    tracks: int = 0
 
 
 # --------------------------------------------------------------------------------------------

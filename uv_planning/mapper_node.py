@@ -15,7 +15,11 @@ Both subscribe ``/odom`` and ``/tf_static`` (transient local, as tf2's static li
 ``/map`` (only built while someone listens) and ``/costmap`` (transient local), ``/diagnostics``
 (:class:`uv_common.status.MapperStatus`) and ``/mapper/integrated``: one ``std_msgs/Header`` per
 integrated reading, its stamp and frame (reliable, transient local, depth 100), so that a replay
-of a bag integrates exactly the readings this run did.
+of a bag integrates exactly the readings this run did.  With ``track_moving_obstacles`` (default)
+the tracker's confirmed moving tracks (:mod:`uv_planning.tracker`) go out after every integrated
+reading, also when there are none: ``/obstacles`` (``nav2_dynamic_msgs/msg/ObstacleArray``, frame
+``map``, reliable, depth 10) and, while someone listens, ``/obstacles/markers``
+(``visualization_msgs/MarkerArray``, :mod:`uv_planning.track_markers`).
 
 A reading is integrated from the pose of its sensor: the vehicle's pose from ``/odom`` composed with
 the mount of the reading's frame in ``base_link``.  Mounts come from ``/tf_static`` (chains of static
@@ -42,7 +46,9 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Header
+from nav2_dynamic_msgs.msg import ObstacleArray
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 
 from uv_common import rclpy_take
 from uv_common import ros as rc
@@ -62,6 +68,9 @@ from uv_planning.mapper import (
     odometry_pose,
 )
 from uv_planning.mapping import MapperConfig
+from uv_planning.track_markers import tracks_to_markers
+from uv_planning.track_messages import tracks_to_msg
+from uv_planning.tracker import TrackerConfig
 
 __all__ = ['MapperNode', 'PARAMS', 'SENSORS', 'scan_problem', 'main']
 
@@ -72,6 +81,7 @@ TF_STATIC_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 INTEGRATED_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 INTEGRATED_TOPIC = '/mapper/integrated'
+OBSTACLES_TOPIC, MARKERS_TOPIC = '/obstacles', '/obstacles/markers'
 #: A sensor publisher's first number seen counts the messages before it as lost (a publisher that
 #: started with the mapper) when they are at most this many; more: it ran before the mapper joined.
 FIRST_GAP = 100
@@ -118,6 +128,9 @@ class MapperNode(rc.GuardedNode):
             self.create_publisher(PointCloud2, self.sensor.points_topic, rc.LATCHED)
         self.integrated_pub = self.create_publisher(Header, INTEGRATED_TOPIC, INTEGRATED_QOS)
         self.diag_pub = self.create_publisher(rc.DiagnosticArray, '/diagnostics', rc.RELIABLE_10)
+        if self.mapping.tracker is not None:
+            self.obstacles_pub = self.create_publisher(ObstacleArray, OBSTACLES_TOPIC, rc.RELIABLE_10)
+            self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, rc.RELIABLE_10)
         self.sensor_seq = SequenceCount(max_first_gap=FIRST_GAP)
         self.sensor_sub = self.create_subscription(self.sensor.msg_type, self.sensor.topic, self.on_reading,
                                                    rc.SENSOR)
@@ -143,7 +156,8 @@ class MapperNode(rc.GuardedNode):
     def on_parameters(self, params) -> None:
         """Apply changed tunables (ranges were checked by rclpy)."""
         self.p = rc.parameter_values(self, PARAMS)
-        self.mapping.configure(from_values(PipelineConfig, self.p), from_values(MapperConfig, self.p))
+        self.mapping.configure(from_values(PipelineConfig, self.p), from_values(MapperConfig, self.p),
+                               from_values(TrackerConfig, self.p))
 
     def on_tf_static(self, msg: TFMessage) -> None:
         """Store the static transforms (sensor mounts); a malformed one is skipped with a warning."""
@@ -223,6 +237,12 @@ class MapperNode(rc.GuardedNode):
             h = Header(frame_id=frame)
             h.stamp.sec, h.stamp.nanosec = sec, nanosec
             self.integrated_pub.publish(h)
+        for tp in out.tracks:
+            stamp = Header().stamp
+            stamp.sec, stamp.nanosec = tp.stamp
+            self.obstacles_pub.publish(tracks_to_msg(tp.tracks, 'map', stamp))
+            if self.markers_pub.get_subscription_count() > 0:
+                self.markers_pub.publish(tracks_to_markers(tp.tracks, stamp, 'map', self.p['mode'] == '3d'))
         for pub in out.publications:
             stamp = Header().stamp
             stamp.sec, stamp.nanosec = pub.stamp
@@ -245,7 +265,7 @@ class MapperNode(rc.GuardedNode):
                           message='mapping; overloaded: readings lost' if overloaded else 'mapping',
                           callback_errors=self.callback_errors, dropped_overload=m.dropped_overload,
                           dropped_odom=self.odom_in.lost + self.odom_unusable, dropped_points=m.dropped_points,
-                          pending=len(m.pending),
+                          pending=len(m.pending), tracks=m.track_count,
                           **dict(zip(keys, (m.integrated, m.dropped, median, top, int(m.map.occupied.sum())))))
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 

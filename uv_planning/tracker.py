@@ -11,7 +11,9 @@ a confirmed static occupied cell, the sensor's position and the reading's stamp,
    centroid of the returns lies short of the centre by an amount that changes with the view
    (read as velocity); a track most of whose clusters a circle (3-D: sphere) fits is measured
    by the fit's centre, or by the centroid moved back by the near side's depth where one does not
-   fit (``near_side_correction``); other tracks (flat faces, boxes) by the centroid;
+   fit (``near_side_correction``, off by default: measured on the moving scenes, the centroid's
+   bias is steadier than the switch between fit and centroid, and velocity is what the planner
+   predicts with); other tracks (flat faces, boxes) by the centroid;
 3. **associates** the clusters to the tracks' predictions at the stamp (Hungarian assignment,
    :func:`scipy.optimize.linear_sum_assignment`, on distance, gated at ``gate_m`` plus what the
    track's speed uncertainty adds over the gap);
@@ -74,7 +76,7 @@ class TrackerConfig:
     initial_speed_sigma_mps: float = setting(1.0, 'σ of a new track\'s velocity [m/s]', 1e-3, 100.0)
     min_speed_mps: float = setting(0.15, 'a confirmed track faster than this (and than twice its speed σ) '
                                    'is moving; one below half of it stands still [m/s]', 0.0, 100.0)
-    near_side_correction: bool = setting(True, 'measure a round cluster\'s centre by a circle (3-D: sphere) '
+    near_side_correction: bool = setting(False, 'measure a round cluster\'s centre by a circle (3-D: sphere) '
                                          'fit, not its centroid (which lies on the side the sensor sees)')
     fit_tolerance_m: float = setting(0.05, 'RMS residual up to which a circle (sphere) fit is the cluster\'s '
                                      'centre [m]', 0.0, 10.0)

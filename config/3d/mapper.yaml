@@ -24,6 +24,23 @@ mapper:
     log_odds_hit_moving: 0.85           # log-odds added at a return flagged moving (its cell stays transient and decays); 0 = such returns mark nothing [0 .. 10]
     publish_rate_hz: 2.0                # /map and /costmap at least this often (of scan time), and after every scan that changes the occupancy [Hz] [0.01 .. 100]
     pose_tolerance_s: 0.2               # a scan without odometry this close to its stamp is dropped [s] [0 .. 10]
+    # Tracker of moving obstacles (uv_planning/tracker.py): /obstacles and /obstacles/markers.
+    track_moving_obstacles: true        # track returns the static map does not hold, publish /obstacles, and keep the moving ones out of the static map
+    cluster_distance_m: 0.5             # returns closer than this are one cluster [m] [0.01 .. 10]
+    cluster_angle_deg: 6.0              # and returns closer than this angle seen from the sensor (a sparse sensor's neighbouring beams far away) [deg] [0 .. 45]
+    min_points: 2                       # returns a cluster needs to be tracked [1 .. 10000]
+    max_size_m: 12.0                    # a cluster wider than this (a wall) is not tracked [m] [0.1 .. 1000]
+    max_static_fraction: 0.5            # a cluster with more of its returns in static occupied cells is part of the static map, not tracked [0 .. 1]
+    gate_m: 1.5                         # a cluster farther than this from a track's prediction is not its measurement [m] [0.01 .. 100]
+    confirm_hits: 4                     # readings that confirm a track [1 .. 1000]
+    max_coast_s: 2.0                    # a confirmed track unseen this long ends [s] [0 .. 3600]
+    tentative_coast_s: 0.5              # a tentative track unseen this long ends [s] [0 .. 3600]
+    accel_noise_mps2: 0.3               # process noise: white acceleration σ of the constant-velocity filter [m/s²] [0.0001 .. 100]
+    measurement_noise_m: 0.1            # measurement noise σ of a cluster centre [m] [0.0001 .. 100]
+    initial_speed_sigma_mps: 1.0        # σ of a new track's velocity [m/s] [0.001 .. 100]
+    min_speed_mps: 0.15                 # a confirmed track faster than this (and than twice its speed σ) is moving; one below half of it stands still [m/s] [0 .. 100]
+    near_side_correction: false         # measure a round cluster's centre by a circle (3-D: sphere) fit, not its centroid (which lies on the side the sensor sees)
+    fit_tolerance_m: 0.05               # RMS residual up to which a circle (sphere) fit is the cluster's centre [m] [0 .. 10]
     mode: "3d"                          # 2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and /map and /costmap as the layer at the vehicle's depth
     depth_max_m: 20.0                   # 3-D: the voxel map spans depths [0, this] [m] [0.1 .. 11000]
     sonar_range_max_m: 20.0             # 3-D: returns farther than this clear up to it and mark nothing [m] [0.1 .. 1000]

@@ -1,0 +1,211 @@
+"""The tracker of moving obstacles against geometry and the scene's truth (uv_planning/tracker.py),
+and the mapper node's /obstacles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from uv_planning.tracker import Tracker, TrackerConfig, cluster_points, fit_circle
+from uv_sim.radar import Radar, RadarConfig, Worlds
+from uv_sim.scene import parse_scene
+from uv_sim.tools.track_truth import track_scene, true_centre, true_velocity
+
+VELOCITY_BOUND_MPS = 0.15          # velocity RMS of a constant-velocity obstacle's track
+
+
+def scene_file(tmp_path, obstacles, three_d=False, name='t'):
+    data = {'name': name, 'bounds': {'x_min': -5.0, 'y_min': -15.0, 'x_max': 35.0, 'y_max': 15.0},
+            'start': {'x': 0.0, 'y': 0.0, 'yaw': 0.0, 'depth': 5.0 if three_d else 2.0},
+            'goal': {'x': 30.0, 'y': 0.0, **({'depth': 5.0} if three_d else {})}, 'obstacles': obstacles}
+    if three_d:
+        data['seabed'] = {'depth': 15.0}
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+# ---- geometry ------------------------------------------------------------------------------------
+
+def test_clusters_join_neighbours_and_split_gaps():
+    a = np.column_stack([np.arange(0.0, 2.0, 0.3), np.zeros(7), np.zeros(7)])       # a chain, 0.3 m steps
+    b = a + [3.0, 0.0, 0.0]                                                       # 1 m beyond its end
+    count, labels = cluster_points(np.vstack([a, b]), 0.5)
+    assert count == 2 and len(set(labels[:7])) == 1 and len(set(labels[7:])) == 1 and labels[0] != labels[7]
+    # far from the sensor, neighbouring beams 1 m apart join when the angle allows it
+    far = np.array([[20.0, 0.0, 0.0], [20.0, 1.0, 0.0]])
+    assert cluster_points(far, 0.5)[0] == 2
+    assert cluster_points(far, 0.5, np.linalg.norm(far, axis=1), math.radians(4.0))[0] == 1
+
+
+def test_circle_and_sphere_fits_find_the_centre_from_one_side():
+    rng = np.random.default_rng(1)
+    a = rng.uniform(-1.2, 1.2, 40)                                  # the side facing -x only
+    arc = np.column_stack([5.0 - 0.8 * np.cos(a), 2.0 + 0.8 * np.sin(a)])
+    c, r, resid = fit_circle(arc)
+    assert np.allclose(c, [5.0, 2.0], atol=1e-9) and r == pytest.approx(0.8) and resid < 1e-9
+    u = rng.normal(size=(60, 3))
+    u[:, 0] = -np.abs(u[:, 0])
+    cap = [1.0, -2.0, -6.0] + 0.5 * u / np.linalg.norm(u, axis=1)[:, None]
+    c, r, _ = fit_circle(cap)
+    assert np.allclose(c, [1.0, -2.0, -6.0], atol=1e-9) and r == pytest.approx(0.5)
+    assert fit_circle(np.column_stack([np.arange(5.0), np.zeros(5)])) is None        # collinear
+
+
+# ---- the filter and the bookkeeping, fed by the simulator's radar ---------------------------------
+
+def radar_returns(scene, t_s, xy=(0.0, 0.0)):
+    """The returns (n, 3) [m] of one level sweep at (x, y) on the scene at ``t_s``."""
+    radar = Radar(RadarConfig(noise_sigma_m=0.01, seed=3))
+    r = Worlds(scene).at(t_s).level_fan(radar, xy[0], xy[1], -2.0, 0.0)
+    ok = np.isfinite(r)
+    a = radar.body_angles_rad[ok]
+    return np.column_stack([xy[0] + r[ok] * np.cos(a), xy[1] + r[ok] * np.sin(a), np.full(ok.sum(), -2.0)])
+
+
+def run_tracker(scene, t_end_s, rate_hz=10.0, config=TrackerConfig()):
+    tracker, sets = Tracker(config, 2), []
+    for k in range(1, int(t_end_s * rate_hz) + 1):
+        t = k / rate_hz
+        pts = radar_returns(scene, t)
+        sets.append(tracker.step(pts, np.zeros(len(pts), bool), np.array([0.0, 0.0, -2.0]), t))
+    return tracker, sets
+
+
+def test_two_crossing_obstacles_keep_their_ids():
+    # Both pass (6, 0) at t = 10 s; seen from the origin they merge, then part.
+    scene = parse_scene({'name': 'x', 'bounds': {'x_min': -10, 'y_min': -10, 'x_max': 20, 'y_max': 10},
+                         'start': {'x': 0.0, 'y': 0.0}, 'goal': {'x': 1.0, 'y': 0.0}, 'obstacles': [
+                             {'type': 'circle', 'center': [6.0, -5.0], 'radius': 0.5, 'motion': {'velocity': [0.0, 0.5]}},
+                             {'type': 'circle', 'center': [6.0, 5.0], 'radius': 0.5, 'motion': {'velocity': [0.0, -0.5]}}]})
+    tracker, sets = run_tracker(scene, 17.0)
+
+    def ids_by_obstacle(out):
+        got = {}
+        for tr in out.tracks.tracks:
+            d = [np.hypot(*(np.asarray(tr.position_m[:2]) - true_centre(scene, i, out.tracks.stamp_s)[:2]))
+                 for i in (0, 1)]
+            got[int(np.argmin(d))] = tr.id
+        return got
+
+    before, after = ids_by_obstacle(sets[70]), ids_by_obstacle(sets[-1])        # t = 7.1 s and 17 s
+    assert set(before) == {0, 1} and before == after
+    for tr in sets[-1].tracks.tracks:                                          # and their velocities
+        i = next(k for k, v in after.items() if v == tr.id)
+        assert np.linalg.norm(np.asarray(tr.velocity_mps[:2]) - true_velocity(scene, i, 17.0)[:2]) < 0.2
+
+
+def test_a_track_ends_after_the_coast_time():
+    scene = parse_scene({'name': 'c', 'bounds': {'x_min': -10, 'y_min': -10, 'x_max': 20, 'y_max': 10},
+                         'start': {'x': 0.0, 'y': 0.0}, 'goal': {'x': 1.0, 'y': 0.0}, 'obstacles': [
+                             {'type': 'circle', 'center': [5.0, -3.0], 'radius': 0.5, 'motion': {'velocity': [0.0, 0.4]}}]})
+    cfg = TrackerConfig(max_coast_s=1.5)
+    tracker, sets = run_tracker(scene, 3.0, config=cfg)
+    assert len(sets[-1].tracks) == 1
+    empty = np.zeros((0, 3))
+    for k in range(1, 25):                                                      # the obstacle vanishes
+        t = 3.0 + k / 10.0
+        out = tracker.step(empty, np.zeros(0, bool), np.zeros(3), t)
+        assert len(out.tracks) == (1 if k / 10.0 <= cfg.max_coast_s + 1e-9 else 0), t
+        if out.tracks.tracks:                                                   # it coasts on its velocity
+            assert out.tracks.tracks[0].position_m[1] == pytest.approx(-3.0 + 0.4 * t, abs=0.15)
+
+
+def test_returns_of_moving_tracks_are_flagged_and_static_ones_are_not():
+    scene = parse_scene({'name': 'f', 'bounds': {'x_min': -10, 'y_min': -10, 'x_max': 20, 'y_max': 10},
+                         'start': {'x': 0.0, 'y': 0.0}, 'goal': {'x': 1.0, 'y': 0.0}, 'obstacles': [
+                             {'type': 'circle', 'center': [5.0, -3.0], 'radius': 0.5, 'motion': {'velocity': [0.0, 0.4]}},
+                             {'type': 'circle', 'center': [-4.0, 2.0], 'radius': 0.5}]})
+    _, sets = run_tracker(scene, 3.0)
+    pts = radar_returns(scene, 3.0)
+    last = sets[-1]
+    near_moving = np.hypot(pts[:, 0] - 5.0, pts[:, 1] - (-3.0 + 1.2)) < 0.7
+    near_static = np.hypot(pts[:, 0] + 4.0, pts[:, 1] - 2.0) < 0.7
+    assert near_moving.any() and near_static.any()
+    assert last.moving[near_moving].all() and not last.moving[near_static].any()
+    assert len(last.tracks) == 1
+
+
+# ---- the mapper's pipeline against the scene's truth (2-D radar, 3-D sonar) ----------------------
+
+def test_constant_velocity_obstacle_radar_2d(tmp_path):
+    path = scene_file(tmp_path, [{'type': 'circle', 'center': [14.0, -6.0], 'radius': 0.8,
+                                  'motion': {'velocity': [-0.3, 0.5]}}])
+    acc = track_scene(path, duration_s=25.0)
+    assert acc.samples > 50 and acc.false_tracks == 0 and acc.id_switches == 0
+    assert acc.velocity_rms_mps < VELOCITY_BOUND_MPS and acc.position_rms_m < 0.3
+
+
+def test_constant_velocity_obstacle_sonar_3d(tmp_path):
+    path = scene_file(tmp_path, [{'type': 'sphere', 'center': [24.0, 3.0, 5.0], 'radius': 0.8,
+                                  'motion': {'velocity': [-0.5, -0.1, 0.0]}}], three_d=True)
+    acc = track_scene(path, duration_s=30.0, overrides={'cluster_angle_deg': 6.0})
+    assert acc.samples > 20 and acc.false_tracks == 0 and acc.id_switches == 0
+    assert acc.velocity_rms_mps < VELOCITY_BOUND_MPS and acc.position_rms_m < 0.5
+
+
+def test_static_walls_and_obstacles_make_no_track(tmp_path):
+    path = scene_file(tmp_path, [{'type': 'polyline', 'points': [[2.0, 3.0], [28.0, 3.0]], 'thickness': 0.5},
+                                 {'type': 'polyline', 'points': [[2.0, -3.0], [12.0, -3.0], [12.0, -8.0]],
+                                  'thickness': 0.5},
+                                 {'type': 'circle', 'center': [20.0, -2.0], 'radius': 0.6}])
+    acc = track_scene(path, duration_s=40.0, speed_mps=1.0)
+    assert acc.false_tracks == 0 and acc.samples == 0
+
+
+# ---- the node ------------------------------------------------------------------------------------
+
+def test_mapper_node_publishes_obstacles_with_the_moving_track(ros):
+    from nav2_dynamic_msgs.msg import ObstacleArray
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import LaserScan
+
+    from uv_common.ros import RELIABLE_10, SENSOR
+    from uv_planning.mapper_node import MapperNode
+    from uv_planning.track_messages import tracks_from_msg
+    mapper = ros.add(MapperNode(context=ros.context, parameter_overrides=[
+        Parameter('x_min', value=-10.0), Parameter('y_min', value=-10.0), Parameter('x_max', value=20.0),
+        Parameter('y_max', value=10.0)]))
+    h = ros.node('feeder')
+    scan_pub = h.create_publisher(LaserScan, '/scan', SENSOR)
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    got = []
+    h.create_subscription(ObstacleArray, '/obstacles', got.append, RELIABLE_10)
+    assert ros.spin_until(lambda: mapper.count_publishers('/scan') and scan_pub.get_subscription_count()
+                          and mapper.count_subscribers('/obstacles'), 5)
+    scene = parse_scene({'name': 'n', 'bounds': {'x_min': -10, 'y_min': -10, 'x_max': 20, 'y_max': 10},
+                         'start': {'x': 0.0, 'y': 0.0}, 'goal': {'x': 1.0, 'y': 0.0}, 'obstacles': [
+                             {'type': 'circle', 'center': [6.0, -4.0], 'radius': 0.6, 'motion': {'velocity': [0.0, 0.5]}}]})
+    radar = Radar(RadarConfig(noise_sigma_m=0.01))
+    worlds = Worlds(scene)
+    n = 30
+    for k in range(1, n + 1):
+        t = 1.0 + k / 10.0
+        stamp = (int(t), int(round((t - int(t)) * 1e9)))
+        odom = Odometry()
+        odom.header.frame_id, odom.child_frame_id = 'map', 'base_link'
+        odom.header.stamp.sec, odom.header.stamp.nanosec = stamp
+        odom.pose.pose.orientation.w = 1.0
+        odom_pub.publish(odom)
+        scan = LaserScan()
+        scan.header.frame_id = 'base_link'
+        scan.header.stamp.sec, scan.header.stamp.nanosec = stamp
+        scan.angle_min, scan.angle_increment = radar.angle_min_rad, radar.angle_increment_rad
+        scan.angle_max = radar.angle_max_rad
+        scan.range_min, scan.range_max = 0.1, 10.0
+        scan.ranges = [float(v) for v in worlds.at(t - 1.0).level_fan(radar, 0.0, 0.0, 0.0, 0.0)]
+        scan_pub.publish(scan)
+        assert ros.spin_until(lambda k=k: mapper.mapping.integrated >= k and len(got) >= k, 5), k
+    assert all(m.header.frame_id == 'map' for m in got)
+    last = tracks_from_msg(got[-1])
+    assert not isinstance(last, str) and len(last) == 1
+    tr = last.tracks[0]
+    t_truth = n / 10.0
+    assert np.linalg.norm(np.asarray(tr.velocity_mps[:2]) - true_velocity(scene, 0, t_truth)[:2]) < VELOCITY_BOUND_MPS
+    assert np.linalg.norm(np.asarray(tr.position_m[:2]) - true_centre(scene, 0, t_truth)[:2]) < 0.3
+    assert len(tracks_from_msg(got[0])) == 0                 # published before there is a track too
