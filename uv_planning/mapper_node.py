@@ -42,11 +42,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from nav2_dynamic_msgs.msg import ObstacleArray
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Header
-from nav2_dynamic_msgs.msg import ObstacleArray
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
