@@ -352,8 +352,9 @@ class ColregsCritic:
 @dataclass(frozen=True)
 class SafestRollout:
     """The fallback when no rollout keeps the passing distance from a predicted track: among the
-    rollouts every *other* check admits, the one of the largest least predicted clearance (when they
-    admit none: of the largest least of the predicted and the sensed clearance); ties to the slowest.
+    rollouts every *other* check admits (all, when they admit none), the one of the largest least of
+    the predicted clearance and the sensed (static) clearance: away from the track without running
+    at a wall; ties to the slowest.
     :attr:`MovingObstacles.avoiding` records it.
     """
 
@@ -369,11 +370,8 @@ class SafestRollout:
             if not isinstance(c, PredictedClearance):
                 others_admit &= v.admissible
         clear, which = self.moving.clearance(ctx)
-        least = self.moving.long_least(ctx)
-        if others_admit.any():
-            score = np.where(others_admit, least, -np.inf)
-        else:                               # the static checks admit none either: the least of both
-            score = np.minimum(least, ctx.clearance_m.min(axis=1))
+        least = np.minimum(self.moving.long_least(ctx), ctx.clearance_m.min(axis=1))   # tracks and walls
+        score = np.where(others_admit, least, -np.inf) if others_admit.any() else least
         score = score - 1e-6 * ctx.rollouts.v          # ties to the slowest
         best = int(np.argmax(score))
         j = int(which[best, int(np.argmin(clear[best]))])
