@@ -22,7 +22,9 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'rosbags', 'matplotlib',
                       'mcap'],  # bag_reindex reads killed recordings with mcap's StreamReader
-    extras_require={'test': ['pytest', 'pytest-timeout', 'ruff', 'mcap-ros2-support']},
+    extras_require={'test': ['pytest', 'pytest-timeout', 'ruff', 'mcap-ros2-support'],
+                    # run_campaign only (the nodes never import them)
+                    'campaign': ['dask[distributed]', 'pandas', 'pyarrow', 'tqdm']},
     zip_safe=True,
     maintainer='uv_navigation developers',
     maintainer_email='uv-navigation@example.com',
@@ -39,6 +41,7 @@ setup(
             'bag_play = uv_sim.entry:bag_play',
             'bag_reindex = uv_sim.entry:bag_reindex',
             'plot_run = uv_sim.entry:plot_run',
+            'run_campaign = uv_sim.entry:run_campaign',
         ],
     },
 )
