@@ -219,10 +219,13 @@ def plan(args: argparse.Namespace) -> Plan:
             except BadInput as exc:
                 raise BadInput(str(exc).replace('--set ', '--sweep ', 1)) from None
     combos = sweep_product(sweeps)
+    # run_scenario's own default for 2-D scenes (no --params-dir), the package's config/3d for 3-D
     if args.params_dir:
-        params_dirs = {2: check_params_dir(args.params_dir, tables), 3: check_params_dir(args.params_dir, tables)}
+        given = str(check_params_dir(args.params_dir, tables).resolve())
+        params_dirs: dict[int, str | None] = {2: given, 3: given}
     else:
-        params_dirs = {2: check_params_dir(None, tables), 3: check_params_dir(default_params_dir() / '3d', tables)}
+        check_params_dir(None, tables)
+        params_dirs = {2: None, 3: str(check_params_dir(default_params_dir() / '3d', tables).resolve())}
 
     scenes: list[dict[str, Any]] = []          # name, text, file, dim, scene_seed, generated
     for f in scene_files(args.scenes):
@@ -265,9 +268,10 @@ def plan(args: argparse.Namespace) -> Plan:
                     node, _, param = name.partition('.')
                     over.setdefault(node, {})[param] = v
                 check_overrides(over, tables)       # ints for floats become floats, as in run_scenario
-                pdir = str(params_dirs[sc['dim']])
+                pdir = params_dirs[sc['dim']]
                 key_src = json.dumps({'scene': scene_hash(sc['text']), 'seed': seed, 'repeat': r, 'params': over,
-                                      'params_dir': _dir_hash(Path(pdir)), 'timeout_s': args.timeout_s},
+                                      'params_dir': _dir_hash(Path(pdir) if pdir else default_params_dir()),
+                                      'timeout_s': args.timeout_s},
                                      sort_keys=True)
                 specs.append({
                     'key': hashlib.sha256(key_src.encode()).hexdigest()[:20], 'scene_name': sc['name'],

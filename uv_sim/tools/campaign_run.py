@@ -34,7 +34,8 @@ from uv_sim.tools.scene_gen import optimal_length_m, static_part
 
 LOCK_DIR = Path(tempfile.gettempdir()) / 'uv_campaign_domains'
 # Every key of the result JSON, as table columns (planning_ms flattened).
-RESULT_COLUMNS = tuple(k for k in ScenarioResult.__dataclass_fields__ if k not in ('trajectory', 'is_3d',
+# (``scene``, the scene's name, is the row's own column.)
+RESULT_COLUMNS = tuple(k for k in ScenarioResult.__dataclass_fields__ if k not in ('scene', 'trajectory', 'is_3d',
                                                                                     'planning_ms')) + \
     ('planning_ms_median', 'planning_ms_max')
 STATUS_OK, STATUS_ERROR, STATUS_UNSOLVABLE = 'ran', 'error', 'unsolvable'
