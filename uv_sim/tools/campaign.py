@@ -53,7 +53,8 @@ class Sweep:
 
 def parse_sweep(text: str, seed: int) -> Sweep:
     """``node.param=v1,v2,...``, ``node.param=lo:hi:K`` (K evenly spaced) or
-    ``node.param=lo:hi:random:K`` (K drawn uniformly, seeded by ``seed``)."""
+    ``node.param=lo:hi:random:K`` (K drawn uniformly, seeded by ``seed``).
+    """
     key, sep, raw = text.partition('=')
     node, dot, param = key.partition('.')
     if not sep or not dot or node not in NODE_NAMES or not param or not raw:
@@ -85,7 +86,8 @@ def parse_sweep(text: str, seed: int) -> Sweep:
 
 def sweep_product(sweeps: list[Sweep]) -> list[dict[str, Any]]:
     """Every combination of the sweeps' values (the product), as {'node.param': value}; one empty
-    combination without sweeps."""
+    combination without sweeps.
+    """
     return [dict(zip([s.name for s in sweeps], combo)) for combo in itertools.product(*[s.values for s in sweeps])]
 
 
@@ -114,7 +116,8 @@ def parse_domains(text: str) -> list[int]:
 
 def scene_files(patterns: list[str]) -> list[Path]:
     """Files, folders (their ``*.yaml``) and globs → scene files; :class:`BadInput` for one that
-    names nothing."""
+    names nothing.
+    """
     out: list[Path] = []
     for pat in patterns:
         p = Path(pat)
@@ -186,9 +189,10 @@ class Plan:
 
 def plan(args: argparse.Namespace) -> Plan:
     """Check every input and expand the campaign into run specs (:class:`BadInput` at the first
-    problem)."""
-    from uv_sim.tools.runner import declared_parameters
+    problem).
+    """
     from uv_sim.tools.run_config import default_params_dir, load_scene_input
+    from uv_sim.tools.runner import declared_parameters
     from uv_sim.tools.scene_gen import GenOptions, random_scene, scene_hash
 
     if args.random < 0 or args.repeats < 1:
@@ -447,7 +451,8 @@ class _quiet_shutdown:
 
 def _row_of(fut: Any, spec: dict[str, Any]) -> dict[str, Any]:
     """The row a finished future gives: its result, or a failed row naming what happened to it
-    (its worker died: retryable)."""
+    (its worker died: retryable).
+    """
     from uv_sim.tools.campaign_run import base_row
     try:
         return fut.result()

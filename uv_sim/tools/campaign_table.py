@@ -120,8 +120,8 @@ def summary(frame: Any, passing_m: float = 2.0) -> str:
                  f'{int((frame["status"] == "error").sum())} failed to run, '
                  f'{len(unsolvable)} generated scenes without a {passing_m:g} m-clear way (not run)')
     lines.append('')
-    lines.append('| configuration | runs | success | 95 % CI | clear >= {p:g} m | clearance p5 / p50 / min [m] '
-                 '| time to goal p50 / p95 [s] | time / optimum p50 |'.format(p=passing_m))
+    lines.append(f'| configuration | runs | success | 95 % CI | clear >= {passing_m:g} m '
+                 '| clearance p5 / p50 / min [m] | time to goal p50 / p95 [s] | time / optimum p50 |')
     lines.append('| --- | --- | --- | --- | --- | --- | --- | --- |')
     for config, g in ran.groupby('config', sort=True):
         ok = succeeded(g)
