@@ -298,3 +298,16 @@ def test_the_rule_sees_an_import_inside_a_function_two_modules_away(tmp_path, mo
     finally:
         for cached in (modules, reach, node_modules):
             cached.cache_clear()
+
+
+CAMPAIGN_LIBRARIES = ('dask', 'distributed', 'pandas', 'pyarrow', 'tqdm')
+
+
+def test_the_campaign_libraries_stay_in_the_campaign_tool():
+    """Dask, pandas, pyarrow and tqdm (the optional ``campaign`` extra) are imported only by the
+    ``uv_sim.tools.campaign*`` modules, and no other module reaches those: a vehicle never needs them."""
+    users = {n for n, m in modules().items() if {i.split('.')[0] for i in m.imports} & set(CAMPAIGN_LIBRARIES)}
+    assert users and all(n.startswith('uv_sim.tools.campaign') for n in users), sorted(users)
+    campaign = {n for n in modules() if n.startswith('uv_sim.tools.campaign')}
+    reaching = {n for n in modules() if n not in campaign and reach(n) & campaign}
+    assert not reaching, sorted(reaching)
