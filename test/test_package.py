@@ -9,7 +9,7 @@ from conftest import ROOT
 
 PREFIX = Path(sys.prefix)
 EXECUTABLES = ['vehicle_sim', 'mapper', 'planner', 'regulator', 'run_scenario', 'bag_record',
-               'bag_play', 'plot_run']
+               'bag_play', 'plot_run', 'run_campaign']
 
 
 @pytest.mark.skipif(not (PREFIX / 'share' / 'uv_navigation').exists(),

@@ -365,7 +365,7 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
         except (OSError, TimeoutError, ValueError) as exc:
             raise BadInput(f'--scheduler {args.scheduler}: cannot connect ({exc})') from None
     n = args.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
                            silence_logs=logging.CRITICAL, scheduler_port=0)
     return Client(cluster), cluster
 
