@@ -159,7 +159,8 @@ def test_sweep_product_expands_every_combination(tmp_path):
 def test_generated_scenes_are_seeded_and_checked():
     a, b = generate(3), generate(3)
     assert a.data == b.data and a.solvable and a.optimal_length_m is not None
-    straight = ((a.data['goal']['x'] - a.data['start']['x']) ** 2 + (a.data['goal']['y'] - a.data['start']['y']) ** 2) ** 0.5
+    s, g = a.data['start'], a.data['goal']
+    straight = ((g['x'] - s['x']) ** 2 + (g['y'] - s['y']) ** 2) ** 0.5
     assert straight <= a.optimal_length_m <= 1.6 * straight
     assert not generate(0).solvable                       # an obstacle within 2 m of the start
     g3 = generate(1, GenOptions(dim=3, moving=1))
