@@ -154,6 +154,12 @@ def test_sweep_product_expands_every_combination(tmp_path):
     assert campaign.parse_sweep('planner.passing_distance_m=1:2:3', 0).values == (1.0, 1.5, 2.0)
     with pytest.raises(BadInput):
         campaign.parse_sweep('planner.passing_distance_m=1,1', 0)
+    # two parameters tied: one value for both, not their product
+    tied = campaign.build_parser().parse_args([
+        FIG3A, '--sweep', 'planner.passing_distance_m,mapper.passing_distance_m=1.5,2.5', '--out', str(tmp_path / 't')])
+    specs = campaign.plan(tied).specs
+    assert sorted((s['overrides']['planner']['passing_distance_m'], s['overrides']['mapper']['passing_distance_m'])
+                  for s in specs) == [(1.5, 1.5), (2.5, 2.5)]
 
 
 def test_generated_scenes_are_seeded_and_checked():

@@ -40,26 +40,35 @@ DEFAULT_DOMAINS = '1-101'
 
 @dataclass(frozen=True)
 class Sweep:
-    """One swept parameter and its values."""
+    """One swept parameter (or several tied together: they take the same value) and its values."""
 
-    node: str
-    param: str
+    names: tuple[str, ...]        # 'node.param'
     values: tuple[Any, ...]
 
     @property
     def name(self) -> str:
-        return f'{self.node}.{self.param}'
+        return self.names[0]
+
+    def overrides(self, value: Any) -> dict[str, dict[str, Any]]:
+        out: dict[str, dict[str, Any]] = {}
+        for name in self.names:
+            node, _, param = name.partition('.')
+            out.setdefault(node, {})[param] = value
+        return out
 
 
 def parse_sweep(text: str, seed: int) -> Sweep:
     """``node.param=v1,v2,...``, ``node.param=lo:hi:K`` (K evenly spaced) or
-    ``node.param=lo:hi:random:K`` (K drawn uniformly, seeded by ``seed``).
+    ``node.param=lo:hi:random:K`` (K drawn uniformly, seeded by ``seed``); ``a.p,b.q=...`` sweeps
+    both together (e.g. the planner's and the mapper's passing distance).
     """
     key, sep, raw = text.partition('=')
-    node, dot, param = key.partition('.')
-    if not sep or not dot or node not in NODE_NAMES or not param or not raw:
-        raise BadInput(f'--sweep {text!r}: expected NODE.PARAM=V1,V2,... or NODE.PARAM=LO:HI[:random]:K '
-                       f'with NODE one of {", ".join(NODE_NAMES)}')
+    names = tuple(k.strip() for k in key.split(','))
+    for name in names:
+        node, dot, param = name.partition('.')
+        if not sep or not dot or node not in NODE_NAMES or not param or not raw:
+            raise BadInput(f'--sweep {text!r}: expected NODE.PARAM[,NODE.PARAM]=V1,V2,... or '
+                           f'NODE.PARAM=LO:HI[:random]:K with NODE one of {", ".join(NODE_NAMES)}')
     parts = raw.split(':')
     try:
         if len(parts) in (3, 4) and (len(parts) == 3 or parts[2] == 'random'):
@@ -81,12 +90,12 @@ def parse_sweep(text: str, seed: int) -> Sweep:
                        f'LO:HI:random:K (LO <= HI numbers, 1 <= K <= 10000)') from None
     if len(set(map(repr, values))) != len(values):
         raise BadInput(f'--sweep {text!r}: a value is given twice')
-    return Sweep(node, param, values)
+    return Sweep(names, values)
 
 
 def sweep_product(sweeps: list[Sweep]) -> list[dict[str, Any]]:
-    """Every combination of the sweeps' values (the product), as {'node.param': value}; one empty
-    combination without sweeps.
+    """Every combination of the sweeps' values (the product), as {'node.param': value} (tied
+    parameters under the first one's name); one empty combination without sweeps.
     """
     return [dict(zip([s.name for s in sweeps], combo)) for combo in itertools.product(*[s.values for s in sweeps])]
 
@@ -213,11 +222,12 @@ def plan(args: argparse.Namespace) -> Plan:
     fixed = parse_overrides(args.set)
     check_overrides(fixed, tables)
     sweeps = [parse_sweep(s, args.seed) for s in args.sweep]
-    if len({s.name for s in sweeps}) != len(sweeps):
+    every = [n for s in sweeps for n in s.names]
+    if len(set(every)) != len(every):
         raise BadInput('--sweep: a parameter is swept twice')
     for s in sweeps:
         for v in s.values:
-            trial = {s.node: {s.param: v}}
+            trial = s.overrides(v)
             try:
                 check_overrides(trial, tables)
             except BadInput as exc:
@@ -268,9 +278,9 @@ def plan(args: argparse.Namespace) -> Plan:
                 over.setdefault('vehicle_sim', {}).update(seeds)
                 for node, values in fixed.items():
                     over.setdefault(node, {}).update(values)
-                for name, v in combo.items():
-                    node, _, param = name.partition('.')
-                    over.setdefault(node, {})[param] = v
+                for sw in sweeps:
+                    for node, values in sw.overrides(combo[sw.name]).items():
+                        over.setdefault(node, {}).update(values)
                 check_overrides(over, tables)       # ints for floats become floats, as in run_scenario
                 pdir = params_dirs[sc['dim']]
                 key_src = json.dumps({'scene': scene_hash(sc['text']), 'seed': seed, 'repeat': r, 'params': over,
@@ -356,7 +366,6 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
     import dask
     from distributed import Client, LocalCluster
     dask.config.set({'distributed.scheduler.allowed-failures': 0,
-                     'distributed.worker.daemon': False,
                      'distributed.admin.tick.limit': '60s',
                      'distributed.scheduler.work-stealing': True})
     if args.scheduler:
