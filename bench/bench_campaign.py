@@ -10,7 +10,9 @@ against the issue's target 0.85 × N.
 What limits it is measured in the same run: the CPU time of each run's process (``run_cpu_s``,
 its user + system time: a run uses more than one core when this exceeds its wall time: rclpy's
 executor threads, DDS's own threads), the machine's cores, and how busy the machine was outside
-this bench (``/proc/stat`` busy time less this bench's processes', in cores).
+this bench (``/proc/stat`` busy time less this bench's processes', in cores), the cores the
+campaign got (its CPU time over its wall time) and the CPU-bound ceiling (min(N, cores) cores
+over the campaign's CPU time per run, workers and start-up included).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def campaign(scene: str, runs: int, workers: int, out: Path, domains: str) -> di
     assert len(rows) == runs and all(r['status'] == 'ran' for r in rows), rows
     run_wall = [float(r['run_wall_s']) for r in rows]
     run_cpu = [float(r['run_cpu_s']) for r in rows]
-    return {'wall_s': wall, 'per_min': runs / wall * 60.0, 'run_wall_s': sum(run_wall) / runs,
+    return {'runs': runs, 'wall_s': wall, 'per_min': runs / wall * 60.0, 'run_wall_s': sum(run_wall) / runs,
             'run_cpu_s': sum(run_cpu) / runs, 'cores_per_run': sum(run_cpu) / sum(run_wall),
             'campaign_cpu_s': mine, 'others_cores': max(busy1 - busy0 - mine, 0.0) / wall}
 
@@ -73,11 +75,15 @@ def main() -> None:
     target = 0.85 * args.workers
     print(f'Machine: {os.cpu_count()} cores; scene {Path(args.scene).stem}, {args.runs} runs per campaign\n')
     print('| workers | campaign wall [s] | runs / min | run wall [s] | run CPU [s] | cores per run '
-          '| campaign CPU [s] | other load [cores] |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- |')
+          '| campaign CPU [s] | cores it got | other load [cores] | CPU-bound ceiling [runs / min] |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    cores = os.cpu_count() or 1
     for n, f in figures.items():
+        got = f['campaign_cpu_s'] / f['wall_s']
+        ceiling = 60.0 * min(n, cores) * f['runs'] / f['campaign_cpu_s']
         print(f'| {n} | {f["wall_s"]:.1f} | {f["per_min"]:.2f} | {f["run_wall_s"]:.1f} | {f["run_cpu_s"]:.1f} '
-              f'| {f["cores_per_run"]:.2f} | {f["campaign_cpu_s"]:.1f} | {f["others_cores"]:.2f} |')
+              f'| {f["cores_per_run"]:.2f} | {f["campaign_cpu_s"]:.1f} | {got:.2f} | {f["others_cores"]:.2f} '
+              f'| {ceiling:.1f} |')
     print(f'\n{args.workers} workers / 1: {ratio:.2f}x the serial rate (target {target:.2f}x = 0.85 x {args.workers}); '
           f'one run takes {one["cores_per_run"]:.2f} cores while it runs alone, so {args.workers} at once '
           f'want {args.workers * one["cores_per_run"]:.2f} of {os.cpu_count()} cores')
