@@ -69,4 +69,6 @@ bench: $(STAMP)
 	  printf '\n## CPU of the nodes at real time (fig3d, four processes) against do-nothing floors\n\n```\n'; \
 	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
-	  $(PY) bench/bench_cdr.py; } >> bench/README.md
+	  $(PY) bench/bench_cdr.py; \
+	  printf '\n## Campaign throughput: runs per minute on 1 worker and on 2\n\n'; \
+	  $(PY) bench/bench_campaign.py; } >> bench/README.md
