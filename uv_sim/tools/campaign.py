@@ -431,6 +431,8 @@ def run(args: argparse.Namespace) -> int:
                 client.close(timeout=10)
                 if cluster is not None:
                     cluster.close(timeout=10)
+            import shutil
+            shutil.rmtree(p.out / '.running', ignore_errors=True)     # the runs' pid notes
     if table.rows:
         table.write_parquet()
         frame = table.frame()
