@@ -18,6 +18,8 @@ from typing import Any
 from uv_sim.tools.campaign_run import STATUS_OK, STATUS_UNSOLVABLE
 
 CSV_NAME, PARQUET_NAME = 'runs.csv', 'runs.parquet'
+TEXT_COLUMNS = ('key', 'scene', 'scene_file', 'scene_hash', 'config', 'params', 'status', 'error', 'end_reason',
+                'worker', 'command')
 
 
 class Table:
@@ -71,14 +73,12 @@ class Table:
     def frame(self) -> Any:
         """The rows as a pandas DataFrame with typed columns (read back from the CSV)."""
         import pandas as pd
-        frame = pd.read_csv(self.csv, keep_default_na=True, low_memory=False)
+        text = [c for c in TEXT_COLUMNS if c in self.columns]
+        frame = pd.read_csv(self.csv, low_memory=False, dtype={c: str for c in text}, keep_default_na=False,
+                            na_values={c: [''] for c in self.columns if c not in text})
         for c in ('reached_goal', 'collision', 'solvable', 'retryable'):
             if c in frame:
                 frame[c] = frame[c].map({True: True, False: False, 'True': True, 'False': False})
-        for c in ('scene', 'scene_file', 'config', 'params', 'status', 'error', 'end_reason', 'worker',
-                  'command', 'key', 'scene_hash'):
-            if c in frame:
-                frame[c] = frame[c].fillna('').astype(str) if c != 'scene_seed' else frame[c]
         return frame
 
     def write_parquet(self) -> None:
@@ -139,7 +139,14 @@ def summary(frame: Any, passing_m: float = 2.0) -> str:
                      f'| {pct(c, 5)} / {pct(c, 50)} / {(f"{c.min():.2f}" if len(c) else "—")} '
                      f'| {pct(t, 50)} / {pct(t, 95)} | {pct(ratio, 50)} s/m |')
     fails = ran[~succeeded(ran)]
+    close = ran[succeeded(ran) & (pd_num(ran['min_clearance_m']) < passing_m)]
     lines.append('')
+    if len(close):
+        lines.append(f'{len(close)} runs reached the goal closer than {passing_m:g} m to an obstacle:')
+        for _, r in close.iterrows():
+            lines.append(f'- {r["scene"]} [{r["config"]}, seed {r["seed"]}, repeat {r["repeat"]}]: '
+                         f'{float(r["min_clearance_m"]):.2f} m')
+            lines.append(f'    {r["command"]}')
     if len(fails):
         lines.append(f'{len(fails)} runs did not succeed (each alone: the command after it):')
         for _, r in fails.iterrows():
@@ -148,7 +155,7 @@ def summary(frame: Any, passing_m: float = 2.0) -> str:
             lines.append(f'- {r["scene"]} [{r["config"]}, seed {r["seed"]}, repeat {r["repeat"]}]: {why}')
             lines.append(f'    {r["command"]}')
     else:
-        lines.append('every run succeeded')
+        lines.append('every run reached the goal without a collision')
     return '\n'.join(lines)
 
 
