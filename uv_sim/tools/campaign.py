@@ -365,7 +365,10 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
     """
     import dask
     from distributed import Client, LocalCluster
+    # worker-saturation 1: a worker holds only the task it runs, so one that dies takes no queued
+    # run with it (each queued task on a dying worker would count a failure too)
     dask.config.set({'distributed.scheduler.allowed-failures': 0,
+                     'distributed.scheduler.worker-saturation': 1.0,
                      'distributed.admin.tick.limit': '60s',
                      'distributed.scheduler.work-stealing': True})
     if args.scheduler:
