@@ -250,7 +250,7 @@ def test_the_same_out_again_skips_the_runs_done(three_runs):
 
 def test_a_killed_worker_costs_one_retry(tmp_path):
     out = tmp_path / 'out'
-    proc = start_campaign(FIG3A, '--workers', '1', '--out', str(out))
+    proc = start_campaign(FIG3A, '--workers', '1', '--repeats', '2', '--out', str(out))
     try:
         running = out / '.running'
         wait_for(lambda: running.is_dir() and any(running.glob('*.run')), 120, 'the run started')
@@ -266,8 +266,9 @@ def test_a_killed_worker_costs_one_retry(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     assert code == 0, err
     table = rows(out)
-    assert len(table) == 1
-    assert table[0]['attempt'] == '2' and table[0]['status'] == 'ran' and table[0]['reached_goal'] == 'True', table
+    assert len(table) == 2 and all(r['status'] == 'ran' and r['reached_goal'] == 'True' for r in table), table
+    # the run on the killed worker ran again; the one waiting its turn was not on that worker
+    assert sorted(r['attempt'] for r in table) == ['1', '2'], table
 
 
 def test_a_killed_run_twice_is_recorded_as_failed_with_its_error(tmp_path):

@@ -404,19 +404,32 @@ def run(args: argparse.Namespace) -> int:
         futures: dict[Any, dict[str, Any]] = {}
         try:
             from distributed import as_completed
-            for s in todo:
-                futures[client.submit(campaign_run.execute, s, key=f'run-{s["key"]}-1', pure=False)] = s
-            pending = as_completed(list(futures))
+            # Only as many runs handed to Dask as the workers have threads (more as workers join):
+            # a worker then holds just the run it works on, so one that dies costs only that run.
+            waiting = list(reversed(todo))
+            pending = as_completed([])
+
+            def submit(spec: dict[str, Any]) -> None:
+                fut = client.submit(campaign_run.execute, spec, key=f'run-{spec["key"]}-{spec.get("attempt", 1)}',
+                                    pure=False)
+                futures[fut] = spec
+                pending.add(fut)
+
+            def top_up() -> None:
+                threads = max(sum(client.nthreads().values()), 1)
+                while waiting and len(futures) < threads:
+                    submit(waiting.pop())
+
+            top_up()
             last_parquet = 0.0
             for fut in pending:
                 spec = futures.pop(fut)
                 row = _row_of(fut, spec)
                 if row.get('retryable') and spec.get('attempt', 1) == 1:
-                    again = dict(spec, attempt=2)
-                    nf = client.submit(campaign_run.execute, again, key=f'run-{spec["key"]}-2', pure=False)
-                    futures[nf] = again
-                    pending.add(nf)
+                    submit(dict(spec, attempt=2))
+                    top_up()
                     continue
+                top_up()
                 table.append(row)
                 bad = row['status'] == campaign_run.STATUS_ERROR
                 failed += bad
