@@ -494,8 +494,13 @@ def _row_of(fut: Any, spec: dict[str, Any]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> None:
     """``run_campaign``: see the module docstring; exit 0/1/2."""
+    import signal
     args = build_parser().parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, stop)          # kill (a batch system's stop) ends it as Ctrl-C does
     try:
         code = run(args)
     except BadInput as exc:
