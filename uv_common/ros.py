@@ -410,6 +410,55 @@ class GuardedNode(Node):
         super().add_post_set_parameters_callback(self.guard(callback))
 
 
+class ClockDriver:
+    """Sets the ROS clocks of nodes in this process to the time owner's time directly.
+
+    In one process (``run_scenario``) the simulator owns time; instead of each node taking
+    ``/clock`` (a message, an executor event and a TimeSource callback per node per tick) the
+    simulator calls :meth:`set` once per tick and every driven node's clock reads that time at
+    once.  A driven node's TimeSource is detached from ``/clock`` (its clocks stay on ROS time), so
+    ``/clock`` is still published for whatever else listens (a recorder, ``ros2 topic echo``) but
+    no driven node takes it.  Timers on a driven clock fire as they would on ``/clock``: rcl wakes
+    them on the clock's time jump.
+
+    Reaching a node's TimeSource needs rclpy's private ``Node._time_source`` (rclpy 7.x); a node
+    without one is refused (ValueError), so the caller keeps ``/clock`` for it.
+    """
+
+    def __init__(self) -> None:
+        self.clocks: list[Any] = []
+        self.now_ns = 0
+
+    def drive(self, node: Node) -> None:
+        """From now on ``node``'s ROS clocks follow :meth:`set`, not ``/clock``.
+
+        Raises:
+            ValueError: the node has no TimeSource with ROS time active (not ``use_sim_time``).
+        """
+        source = getattr(node, '_time_source', None)
+        clocks = getattr(source, '_associated_clocks', None)
+        if source is None or clocks is None or not source.ros_time_is_active:
+            raise ValueError(f'{node.get_name()}: no TimeSource on sim time to drive')
+        source.detach_node()                       # its /clock subscription gone; clocks stay on ROS time
+        for clock in clocks:
+            if clock not in self.clocks:
+                self.clocks.append(clock)
+                clock.set_ros_time_override(_ros_time(self.now_ns))
+
+    def set(self, now_ns: int) -> None:
+        """Every driven clock to ``now_ns`` [ns]."""
+        self.now_ns = now_ns
+        t = _ros_time(now_ns)
+        for clock in self.clocks:
+            clock.set_ros_time_override(t)
+
+
+def _ros_time(ns: int) -> Any:
+    from rclpy.clock_type import ClockType
+    from rclpy.time import Time
+    return Time(nanoseconds=ns, clock_type=ClockType.ROS_TIME)
+
+
 def _try_shutdown() -> None:
     """``rclpy.try_shutdown``, quiet when Ctrl-C's handler shut the context down in between."""
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy

@@ -26,6 +26,7 @@ from __future__ import annotations
 import array
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 from geometry_msgs.msg import Point, TransformStamped
@@ -161,6 +162,8 @@ class VehicleSimNode(rc.GuardedNode):
                         altimeter_range_max_m=p['altimeter_range_max_m'], owns_time=p['publish_clock'])
         self.sim = Simulator(self.scene, model, radar, cfg, self.radar_mount, sonar, self.sonar_mount)
         self.tick_s = tick_s
+        self.clock_driver: rc.ClockDriver | None = None   # in one process: the nodes' clocks, set each tick
+        self.odom_taps: list[Callable[[bytes], None]] = []   # in one process: handed each /odom's bytes
 
         self.odom_pub = self.create_publisher(Odometry, '/odom', rc.RELIABLE_10)
         self.tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS) if p['publish_tf'] else None
@@ -220,6 +223,8 @@ class VehicleSimNode(rc.GuardedNode):
             return
         step = self.sim.step(self.now_s())
         sec, nanosec = self.stamp_parts()
+        if self.clock_driver is not None:
+            self.clock_driver.set(sec * 1_000_000_000 + nanosec)
         if self.clock_pub is not None:
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
         if step.collision is not None:
@@ -229,7 +234,10 @@ class VehicleSimNode(rc.GuardedNode):
                 f'obstacle, hull radius {self.p["vehicle_radius_m"]:g} m; vehicle ' +
                 ('stopped' if self.p['collision_behavior'] == 'stop' else 'continues'))
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.sim.cmd)]))
-        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist))
+        odom = cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist)
+        self.odom_pub.publish(odom)
+        for tap in self.odom_taps:
+            tap(odom)
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():    # volatile: none missed
             self.tf_pub.publish(cdr.tf_message_bytes(
                 (cdr.TransformFields(sec, nanosec, 'map', 'base_link', step.pose[:3], step.pose[3:]),)))

@@ -27,7 +27,8 @@ class Monitor:
     """
 
     def __init__(self, node: Any, scene: Any, settle_speed_mps: float = 0.1,
-                 unreachable_s: float = 5.0, goal_listeners: tuple[str, ...] = ('planner',)) -> None:
+                 unreachable_s: float = 5.0, goal_listeners: tuple[str, ...] = ('planner',),
+                 subscribe_odom: bool = True) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Odometry
@@ -52,7 +53,8 @@ class Monitor:
         self.ended: str | None = None              # the end reason, once found: later messages are ignored
         self._watch: tuple[float, Any] | None = None   # (timeout_s, future) while callbacks watch
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', LATCHED)   # a restarted planner keeps it
-        node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
+        if subscribe_odom:       # else the caller hands it each /odom (in one process: the simulator)
+            node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
         node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, RELIABLE_10)
 
     def on_odom(self, data: bytes) -> None:

@@ -96,17 +96,29 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                 raise BadInput(f'--bag {bag_dir}: {exc}') from exc
             nodes.append(rec)
             executor.add_node(rec)
+        drive_clocks(nodes)
         mon_node = rclpy.create_node('scenario_monitor', context=ctx)
         nodes.append(mon_node)
         executor.add_node(mon_node)
-        monitor = Monitor(mon_node, scene, unreachable_s=unreachable_s,
+        monitor = Monitor(mon_node, scene, unreachable_s=unreachable_s, subscribe_odom=False,
                           goal_listeners=('planner', 'bag_record') if bag_dir is not None else ('planner',))
+        nodes[0].odom_taps.append(monitor.on_odom)      # the simulator's /odom, no DDS hop
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def drive_clocks(nodes: Sequence[Any]) -> None:
+    """In one process the simulator (the first node) sets the other nodes' clocks each tick
+    (:class:`uv_common.ros.ClockDriver`): no ``/clock`` round trip."""
+    from uv_common.ros import ClockDriver
+    driver = ClockDriver()
+    for node in nodes[1:]:
+        driver.drive(node)
+    nodes[0].clock_driver = driver
 
 
 def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float,
