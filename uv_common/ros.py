@@ -19,6 +19,7 @@ import sys
 import threading
 import traceback
 import warnings
+from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -223,6 +224,33 @@ def _stamp_ns(data: bytes) -> int:
         return -1
 
 
+class LocalFeed:
+    """A polled input's source in one process: the publisher hands it each message (no DDS hop);
+    it keeps the newest ``depth`` (KEEP_LAST, as the middleware's history) and counts those it
+    overwrote (:attr:`overwritten`).
+    """
+
+    def __init__(self, depth: int) -> None:
+        self._kept: deque[Any] = deque(maxlen=depth)
+        self.overwritten = 0
+
+    def push(self, msg: Any) -> None:
+        """A message published (bytes for a raw input)."""
+        if len(self._kept) == self._kept.maxlen:
+            self.overwritten += 1
+        self._kept.append(msg)
+
+    def take_numbered(self, raw: bool) -> list[tuple[Any, int | None]]:
+        """Every message kept since the last call, oldest first (no sequence numbers: None)."""
+        out = [(msg, None) for msg in self._kept]
+        self._kept.clear()
+        return out
+
+    def destroy(self) -> None:
+        """Forget what is kept (idempotent)."""
+        self._kept.clear()
+
+
 class PolledInput:
     """A subscription the node reads when it needs the data, not on every message.
 
@@ -257,7 +285,22 @@ class PolledInput:
     @property
     def lost(self) -> int:
         """Messages this input never gave the node: overwritten in the history, or dropped from the hold."""
-        return self.sequence.lost + self.dropped_held
+        return self.sequence.lost + self.dropped_held + getattr(self.source, 'overwritten', 0)
+
+    @property
+    def local(self) -> bool:
+        """Fed by its publisher in this process (:meth:`feed_locally`), not by DDS."""
+        return isinstance(self.source, LocalFeed)
+
+    def feed_locally(self) -> Callable[[Any], None]:
+        """In one process (``run_scenario``): from now on the messages come from the publisher, which
+        calls the returned function with each one (the bytes, for a raw input), instead of through
+        DDS; the DDS subscription is destroyed (``ros2 topic info`` no longer lists it).  The
+        messages, their order and the hold for the node's clock are as they were.
+        """
+        self.source.destroy()
+        self.source = LocalFeed(self.depth)
+        return self.source.push
 
     def take_all(self, until_ns: int | None = None) -> list[Any]:
         """Every message received since the last call, oldest first (bytes when ``raw``).
@@ -270,11 +313,14 @@ class PolledInput:
         """
         got = self.source.take_numbered(self.raw)
         if got:
-            if self._node.count_publishers(self.topic) > 1:
-                self.sequence.reset()
-            for msg, seq in got:
-                self.sequence.seen(seq)
-                self._held.append(msg)
+            if self.local:                      # one publisher, in this process; no numbers
+                self._held.extend(msg for msg, _ in got)
+            else:
+                if self._node.count_publishers(self.topic) > 1:
+                    self.sequence.reset()
+                for msg, seq in got:
+                    self.sequence.seen(seq)
+                    self._held.append(msg)
             self._bound_held()
         if until_ns is None or not self.raw:
             out, self._held = self._held, []

@@ -96,7 +96,7 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                 raise BadInput(f'--bag {bag_dir}: {exc}') from exc
             nodes.append(rec)
             executor.add_node(rec)
-        drive_clocks(nodes)
+        wire_in_process(nodes)
         mon_node = rclpy.create_node('scenario_monitor', context=ctx)
         nodes.append(mon_node)
         executor.add_node(mon_node)
@@ -111,14 +111,20 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
         rclpy.try_shutdown(context=ctx)
 
 
-def drive_clocks(nodes: Sequence[Any]) -> None:
+def wire_in_process(nodes: Sequence[Any]) -> None:
     """In one process the simulator (the first node) sets the other nodes' clocks each tick
-    (:class:`uv_common.ros.ClockDriver`): no ``/clock`` round trip."""
+    (:class:`uv_common.ros.ClockDriver`: no ``/clock`` round trip) and hands its ``/odom`` bytes
+    straight to the nodes' polled ``/odom`` inputs (:meth:`uv_common.ros.PolledInput.feed_locally`:
+    no DDS hop).  ``/clock`` and ``/odom`` are still published for whatever else listens.
+    """
     from uv_common.ros import ClockDriver
-    driver = ClockDriver()
+    sim, driver = nodes[0], ClockDriver()
     for node in nodes[1:]:
         driver.drive(node)
-    nodes[0].clock_driver = driver
+        for polled in getattr(node, 'polled_inputs', ()):
+            if polled.topic == '/odom' and polled.raw:
+                sim.odom_taps.append(polled.feed_locally())
+    sim.clock_driver = driver
 
 
 def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float,
