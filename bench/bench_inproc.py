@@ -148,7 +148,8 @@ def main(argv: list[str] | None = None) -> None:
         rtf = [r['rtf'] for r in rs]
         med = statistics.median(rtf)
         target = TARGETS.get(scene)
-        mark = '' if target is None or label != 'this tree' else f'{target:g}× ({"met" if med >= target else "not met"})'
+        met = target is not None and med >= target
+        mark = '' if target is None or label != 'this tree' else f'{target:g}× ({"met" if met else "not met"})'
         print(f'| {scene} | {label} | {sum(r["reached"] for r in rs)}/{len(rs)} '
               f'| {statistics.median(r["sim_s"] for r in rs):.1f} | {statistics.median(r["wall_s"] for r in rs):.2f} '
               f'| {med:.1f} ({min(rtf):.1f}–{max(rtf):.1f}) '

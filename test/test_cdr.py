@@ -61,3 +61,36 @@ def test_float64_multi_array_bytes_is_rclpys(values, label):
     got = cdr.float64_multi_array_bytes(values, label)
     assert deserialize_message(got, Float64MultiArray) == msg
     assert len(got) == len(serialize_message(msg))            # same layout (padding bytes are arbitrary)
+
+
+@pytest.mark.parametrize('n', [0, 1, 5, 360])
+@pytest.mark.parametrize('frame', ['radar_link', '', 'abc'])
+def test_laser_scan_bytes_is_rclpys(n, frame):
+    from sensor_msgs.msg import LaserScan
+    ranges = np.random.default_rng(n).uniform(0.0, 30.0, n).astype(np.float32)
+    msg = LaserScan()
+    msg.header.stamp = Time(sec=5, nanosec=250)
+    msg.header.frame_id = frame
+    msg.angle_min, msg.angle_max, msg.angle_increment = -3.14159, 3.125, 0.0174533
+    msg.time_increment, msg.scan_time, msg.range_min, msg.range_max = 0.0, 0.1, 0.2, 30.0
+    msg.ranges = ranges.tolist()
+    got = cdr.laser_scan_bytes(5, 250, frame, -3.14159, 3.125, 0.0174533, 0.0, 0.1, 0.2, 30.0, ranges)
+    assert deserialize_message(got, LaserScan) == deserialize_message(serialize_message(msg), LaserScan)
+    assert len(got) == len(serialize_message(msg))
+
+
+@pytest.mark.parametrize('n', [0, 1, 4096])
+@pytest.mark.parametrize('names', [('x', 'y', 'z', 'range'), ('x', 'y', 'z')])
+def test_point_cloud_bytes_is_rclpys(n, names):
+    from sensor_msgs.msg import PointCloud2, PointField
+    pts = np.random.default_rng(n).uniform(-20.0, 20.0, (n, len(names))).astype(np.float32)
+    msg = PointCloud2()
+    msg.header.stamp = Time(sec=9, nanosec=1)
+    msg.header.frame_id = 'sonar_link'
+    msg.height, msg.width = 1, n
+    msg.fields = [PointField(name=f, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, f in enumerate(names)]
+    msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense = False, 4 * len(names), 4 * len(names) * n, True
+    msg.data = pts.tobytes()
+    got = cdr.point_cloud_bytes(9, 1, 'sonar_link', pts, names)
+    assert deserialize_message(got, PointCloud2) == msg
+    assert len(got) == len(serialize_message(msg))

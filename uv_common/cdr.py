@@ -276,3 +276,48 @@ def tf_message_bytes(transforms: list[TransformFields] | tuple[TransformFields, 
 def clock_bytes(sec: int, nanosec: int) -> bytes:
     """The serialised rosgraph_msgs/Clock of this time."""
     return _HEADER_LE + _STAMP.pack(int(sec), int(nanosec))
+
+
+def laser_scan_bytes(sec: int, nanosec: int, frame_id: str, angle_min: float, angle_max: float,
+                     angle_increment: float, time_increment: float, scan_time: float, range_min: float,
+                     range_max: float, ranges: np.ndarray, intensities: np.ndarray | None = None) -> bytes:
+    """The serialised sensor_msgs/LaserScan: angles [rad], times [s], ranges [m] (float32 each)."""
+    body = bytearray(_STAMP.pack(int(sec), int(nanosec)))
+    _put_string(body, frame_id)
+    _pad(body, 4)
+    body.extend(struct.pack('<7f', angle_min, angle_max, angle_increment, time_increment, scan_time,
+                            range_min, range_max))
+    for values in (ranges, () if intensities is None else intensities):
+        a = np.ascontiguousarray(values, '<f4')
+        body.extend(_U32.pack(a.size))
+        body.extend(a.tobytes())
+    return _HEADER_LE + bytes(body)
+
+
+_FLOAT32 = 7          # sensor_msgs/PointField FLOAT32
+
+
+def point_cloud_bytes(sec: int, nanosec: int, frame_id: str, points: np.ndarray,
+                      names: tuple[str, ...]) -> bytes:
+    """The serialised unorganised sensor_msgs/PointCloud2 of float32 fields ``names`` from an
+    (M, len(names)) array: height 1, little endian, dense.
+    """
+    pts = np.ascontiguousarray(points, '<f4').reshape(-1, len(names))
+    body = bytearray(_STAMP.pack(int(sec), int(nanosec)))
+    _put_string(body, frame_id)
+    _pad(body, 4)
+    body.extend(struct.pack('<III', 1, len(pts), len(names)))
+    for i, name in enumerate(names):
+        _pad(body, 4)
+        _put_string(body, name)
+        _pad(body, 4)
+        body.extend(struct.pack('<IB', 4 * i, _FLOAT32))
+        _pad(body, 4)
+        body.extend(_U32.pack(1))
+    step = 4 * len(names)
+    body.extend(struct.pack('<?', False))
+    _pad(body, 4)
+    body.extend(struct.pack('<III', step, step * len(pts), pts.nbytes))
+    body.extend(pts.tobytes())
+    body.extend(struct.pack('<?', True))
+    return _HEADER_LE + bytes(body)

@@ -465,7 +465,8 @@ class ClockDriver:
     once.  A driven node's TimeSource is detached from ``/clock`` (its clocks stay on ROS time), so
     ``/clock`` is still published for whatever else listens (a recorder, ``ros2 topic echo``) but
     no driven node takes it.  Timers on a driven clock fire as they would on ``/clock``: rcl wakes
-    them on the clock's time jump.
+    them on the clock's time jump.  A driven clock's ``now()`` returns the Time :meth:`set` made
+    (the value rcl holds, without asking it: a node reads its clock several times per callback).
 
     Reaching a node's TimeSource needs rclpy's private ``Node._time_source`` (rclpy 7.x); a node
     without one is refused (ValueError), so the caller keeps ``/clock`` for it.
@@ -473,7 +474,7 @@ class ClockDriver:
 
     def __init__(self) -> None:
         self.clocks: list[Any] = []
-        self.now_ns = 0
+        self.time = _ros_time(0)
 
     def drive(self, node: Node) -> None:
         """From now on ``node``'s ROS clocks follow :meth:`set`, not ``/clock``.
@@ -489,12 +490,21 @@ class ClockDriver:
         for clock in clocks:
             if clock not in self.clocks:
                 self.clocks.append(clock)
-                clock.set_ros_time_override(_ros_time(self.now_ns))
+                clock.set_ros_time_override(self.time)
+                clock.now = self.now               # what rcl now holds, as a Time, without asking it
+
+    def now(self) -> Any:
+        """The time last set (an ``rclpy.time.Time`` on ROS time)."""
+        return self.time
+
+    @property
+    def now_ns(self) -> int:
+        """The time last set [ns]."""
+        return self.time.nanoseconds
 
     def set(self, now_ns: int) -> None:
-        """Every driven clock to ``now_ns`` [ns]."""
-        self.now_ns = now_ns
-        t = _ros_time(now_ns)
+        """Every driven clock to ``now_ns`` [ns] (its timers due by then become ready)."""
+        self.time = t = _ros_time(now_ns)
         for clock in self.clocks:
             clock.set_ros_time_override(t)
 

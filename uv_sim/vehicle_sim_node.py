@@ -23,7 +23,6 @@ cast against the 3-D solids at the vehicle's depth.
 
 from __future__ import annotations
 
-import array
 import dataclasses
 import math
 from collections.abc import Callable
@@ -276,25 +275,21 @@ class VehicleSimNode(rc.GuardedNode):
         ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
         return divmod(ns, 1_000_000_000)
 
-    def laser_scan(self) -> LaserScan:
-        """One radar sweep in ``radar_link`` (REP-117 ranges)."""
+    def laser_scan(self) -> bytes:
+        """One radar sweep in ``radar_link`` (REP-117 ranges): a serialised LaserScan (no message objects)."""
         radar = self.sim.radar
         cfg = radar.config
-        msg = LaserScan()
-        msg.header.stamp = self.stamp()
-        msg.header.frame_id = RADAR_FRAME
-        msg.angle_min = float(radar.angle_min_rad)
-        msg.angle_max = float(radar.angle_max_rad)
-        msg.angle_increment = float(radar.angle_increment_rad)
-        msg.scan_time = 1.0 / self.p['radar_rate_hz']
-        msg.range_min = cfg.range_min_m
-        msg.range_max = cfg.range_max_m
-        msg.ranges = array.array('f', np.ascontiguousarray(self.sim.radar_ranges(), np.float32).tobytes())
-        return msg
+        sec, nanosec = self.stamp_parts()
+        return cdr.laser_scan_bytes(sec, nanosec, RADAR_FRAME, float(radar.angle_min_rad), float(radar.angle_max_rad),
+                                    float(radar.angle_increment_rad), 0.0, 1.0 / self.p['radar_rate_hz'],
+                                    cfg.range_min_m, cfg.range_max_m, self.sim.radar_ranges())
 
-    def sonar_cloud(self) -> PointCloud2:
-        """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned beam."""
-        return point_cloud(self.sim.sonar_points(), self.stamp(), SONAR_FRAME, ('x', 'y', 'z', 'range'))
+    def sonar_cloud(self) -> bytes:
+        """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned
+        beam; a serialised PointCloud2 (no message objects).
+        """
+        sec, nanosec = self.stamp_parts()
+        return cdr.point_cloud_bytes(sec, nanosec, SONAR_FRAME, self.sim.sonar_points(), ('x', 'y', 'z', 'range'))
 
     def altitude_range(self) -> Range:
         """Altimeter reading: straight down to the seabed, ``+inf`` without one in range (REP-117)."""
