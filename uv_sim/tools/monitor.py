@@ -42,7 +42,8 @@ class Monitor:
                      else np.array([scene.goal.x, scene.goal.y]))
         self.goal_listeners = set(goal_listeners)     # the planner, and a recorder if any
         self.result = ScenarioResult(scene=scene.name)
-        self.last: np.ndarray | None = None
+        self._goal = tuple(float(v) for v in self.goal)
+        self.last: tuple[float, ...] | None = None      # the vehicle's position [m] (x, y[, z]) at the last /odom
         self.speed = 0.0
         self.t = 0.0
         self.goal_sent_at: float | None = None
@@ -67,7 +68,7 @@ class Monitor:
             return
         x, y, z = f.pose[:3]
         tx, ty, tz = f.twist[:3]
-        self.last = np.array([x, y, z] if self.is_3d else [x, y])
+        self.last = (x, y, z) if self.is_3d else (x, y)
         self.speed = math.sqrt(tx ** 2 + ty ** 2 + tz ** 2) if self.is_3d else math.hypot(tx, ty)
         self.t = f.sec + f.nanosec * 1e-9
         self.result.trajectory.append((self.t, x, y, z, self.speed))
@@ -160,7 +161,7 @@ class Monitor:
         if r.collision:
             return 'collision'
         if self.last is not None and self.tol is not None \
-                and float(np.linalg.norm(self.goal - self.last)) <= self.tol \
+                and math.dist(self._goal, self.last) <= self.tol \
                 and self.speed < self.settle and not r.reached_goal:
             r.reached_goal, r.time_to_goal_s = True, self.t
         if r.reached_goal:
@@ -176,7 +177,7 @@ class Monitor:
         return None
 
     def progress_line(self) -> str:
-        d = float(np.linalg.norm(self.goal - self.last)) if self.last is not None else math.inf
+        d = math.dist(self._goal, self.last) if self.last is not None else math.inf
         return (f'[{self.scene.name}] t={self.t:6.1f} s  to goal {d:5.2f} m  speed {self.speed:4.2f} m/s'
                 f'  replans {self.result.replans}')
 
