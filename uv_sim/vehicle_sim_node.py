@@ -224,7 +224,7 @@ class VehicleSimNode(rc.GuardedNode):
         sec, nanosec = self.stamp_parts()
         if self.clock_driver is not None:
             self.clock_driver.set(sec * 1_000_000_000 + nanosec)
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and self.clock_pub.get_subscription_count():   # in one process: often none
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
         if step.collision is not None:
             x, y, z = step.collision.position
