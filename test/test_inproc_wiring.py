@@ -21,9 +21,9 @@ def test_driven_nodes_read_the_simulators_time_without_clock(ros):
     """Each driven node's clock is the simulator's time at every tick (its TimeSource no longer
     subscribes to /clock), and a 10 Hz timer on that clock fires once per 0.1 s of sim time."""
     import rclpy
+    from nav_msgs.msg import Odometry
     from rclpy.clock import Clock
 
-    from uv_common import cdr
     from uv_common.ros import ClockDriver, GuardedNode
     from uv_sim.tools.runner import wire_in_process
     sim = _sim(ros)
@@ -35,14 +35,16 @@ def test_driven_nodes_read_the_simulators_time_without_clock(ros):
     wire_in_process([sim, *followers])
     assert all(f.count_subscribers('/clock') == 0 for f in followers)      # nobody takes /clock
     seen: list[tuple[int, list[int], list[int]]] = []
+
+    def look() -> None:               # outside the simulator's tick: every clock at the simulator's time
+        seen.append((round(sim.sim_time_s * 1e9), [f.get_clock().now().nanoseconds for f in followers],
+                     [Clock.now(f.get_clock()).nanoseconds for f in followers]))     # as rcl holds it
     fired: list[int] = []
-    followers[0].create_timer(0.1, lambda: fired.append(followers[0].get_clock().now().nanoseconds))
-    sim.odom_taps.append(lambda data: seen.append((          # at each /odom: the stamp, the clocks as read, rcl's
-        cdr.header_stamp_ns(data), [f.get_clock().now().nanoseconds for f in followers],
-        [Clock.now(f.get_clock()).nanoseconds for f in followers])))
+    followers[0].create_timer(0.1, lambda: (fired.append(followers[0].get_clock().now().nanoseconds), look()))
+    followers[1].create_subscription(Odometry, '/odom', lambda _: look(), 1000, raw=True)
     assert ros.spin_until(lambda: sim.sim_time_s >= 2.0, 60)
-    assert len(seen) >= 100
-    assert all(clocks == rcl == [ns] * 3 for ns, clocks, rcl in seen)     # the simulator's time, at once
+    assert len(seen) >= 50
+    assert all(clocks == rcl == [ns] * 3 for ns, clocks, rcl in seen)     # the simulator's time, all at once
     assert all(f.get_clock().ros_time_is_active for f in followers)
     assert 15 <= len(fired) <= 21                                         # 10 Hz of sim time over 2 s
     assert all(b - a == 100_000_000 for a, b in zip(fired, fired[1:]))    # on the 0.1 s grid of sim time

@@ -222,8 +222,6 @@ class VehicleSimNode(rc.GuardedNode):
             return
         step = self.sim.step(self.now_s())
         sec, nanosec = self.stamp_parts()
-        if self.clock_driver is not None:
-            self.clock_driver.set(sec * 1_000_000_000 + nanosec)
         if self.clock_pub is not None and self.clock_pub.get_subscription_count():   # in one process: often none
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
         if step.collision is not None:
@@ -251,6 +249,8 @@ class VehicleSimNode(rc.GuardedNode):
         if self.scene.has_moving and step.time_s >= self.markers_next_s:   # where they are now (seabed once)
             self.markers_next_s = step.time_s + MARKERS_PERIOD_S
             self.marker_pub.publish(self.scene_markers(self.scene.at(step.time_s), with_seabed=False))
+        if self.clock_driver is not None:      # last, as /clock's callbacks came after this tick's messages
+            self.clock_driver.set(sec * 1_000_000_000 + nanosec)
 
     def waiting_for_subscribers(self) -> bool:
         """True while owned time is held for ``wait_for_subscribers`` (logged once)."""
