@@ -75,4 +75,6 @@ bench: $(STAMP)
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
 	  $(PY) bench/bench_cdr.py; \
 	  printf '\n## Campaign throughput: runs per minute on 1 worker and on 2\n\n'; \
-	  $(PY) bench/bench_campaign.py; } >> bench/README.md
+	  $(PY) bench/bench_campaign.py; \
+	  printf '\n## One closed-loop run in one process, next to a machine reference (issue 27)\n\n'; \
+	  $(PY) bench/bench_inproc.py --against adfe315; } >> bench/README.md

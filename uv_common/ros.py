@@ -19,6 +19,7 @@ import sys
 import threading
 import traceback
 import warnings
+from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -223,6 +224,33 @@ def _stamp_ns(data: bytes) -> int:
         return -1
 
 
+class LocalFeed:
+    """A polled input's source in one process: the publisher hands it each message (no DDS hop);
+    it keeps the newest ``depth`` (KEEP_LAST, as the middleware's history) and counts those it
+    overwrote (:attr:`overwritten`).
+    """
+
+    def __init__(self, depth: int) -> None:
+        self._kept: deque[Any] = deque(maxlen=depth)
+        self.overwritten = 0
+
+    def push(self, msg: Any) -> None:
+        """A message published (bytes for a raw input)."""
+        if len(self._kept) == self._kept.maxlen:
+            self.overwritten += 1
+        self._kept.append(msg)
+
+    def take_numbered(self, raw: bool) -> list[tuple[Any, int | None]]:
+        """Every message kept since the last call, oldest first (no sequence numbers: None)."""
+        out = [(msg, None) for msg in self._kept]
+        self._kept.clear()
+        return out
+
+    def destroy(self) -> None:
+        """Forget what is kept (idempotent)."""
+        self._kept.clear()
+
+
 class PolledInput:
     """A subscription the node reads when it needs the data, not on every message.
 
@@ -257,7 +285,22 @@ class PolledInput:
     @property
     def lost(self) -> int:
         """Messages this input never gave the node: overwritten in the history, or dropped from the hold."""
-        return self.sequence.lost + self.dropped_held
+        return self.sequence.lost + self.dropped_held + getattr(self.source, 'overwritten', 0)
+
+    @property
+    def local(self) -> bool:
+        """Fed by its publisher in this process (:meth:`feed_locally`), not by DDS."""
+        return isinstance(self.source, LocalFeed)
+
+    def feed_locally(self) -> Callable[[Any], None]:
+        """In one process (``run_scenario``): from now on the messages come from the publisher, which
+        calls the returned function with each one (the bytes, for a raw input), instead of through
+        DDS; the DDS subscription is destroyed (``ros2 topic info`` no longer lists it).  The
+        messages, their order and the hold for the node's clock are as they were.
+        """
+        self.source.destroy()
+        self.source = LocalFeed(self.depth)
+        return self.source.push
 
     def take_all(self, until_ns: int | None = None) -> list[Any]:
         """Every message received since the last call, oldest first (bytes when ``raw``).
@@ -270,11 +313,14 @@ class PolledInput:
         """
         got = self.source.take_numbered(self.raw)
         if got:
-            if self._node.count_publishers(self.topic) > 1:
-                self.sequence.reset()
-            for msg, seq in got:
-                self.sequence.seen(seq)
-                self._held.append(msg)
+            if self.local:                      # one publisher, in this process; no numbers
+                self._held.extend(msg for msg, _ in got)
+            else:
+                if self._node.count_publishers(self.topic) > 1:
+                    self.sequence.reset()
+                for msg, seq in got:
+                    self.sequence.seen(seq)
+                    self._held.append(msg)
             self._bound_held()
         if until_ns is None or not self.raw:
             out, self._held = self._held, []
@@ -408,6 +454,65 @@ class GuardedNode(Node):
     def add_post_set_parameters_callback(self, callback: Callable[..., Any]) -> None:
         """As Node's, with the callback guarded."""
         super().add_post_set_parameters_callback(self.guard(callback))
+
+
+class ClockDriver:
+    """Sets the ROS clocks of nodes in this process to the time owner's time directly.
+
+    In one process (``run_scenario``) the simulator owns time; instead of each node taking
+    ``/clock`` (a message, an executor event and a TimeSource callback per node per tick) the
+    simulator calls :meth:`set` once per tick and every driven node's clock reads that time at
+    once.  A driven node's TimeSource is detached from ``/clock`` (its clocks stay on ROS time), so
+    ``/clock`` is still published for whatever else listens (a recorder, ``ros2 topic echo``) but
+    no driven node takes it.  Timers on a driven clock fire as they would on ``/clock``: rcl wakes
+    them on the clock's time jump.  A driven clock's ``now()`` returns the Time :meth:`set` made
+    (the value rcl holds, without asking it: a node reads its clock several times per callback).
+
+    Reaching a node's TimeSource needs rclpy's private ``Node._time_source`` (rclpy 7.x); a node
+    without one is refused (ValueError), so the caller keeps ``/clock`` for it.
+    """
+
+    def __init__(self) -> None:
+        self.clocks: list[Any] = []
+        self.time = _ros_time(0)
+
+    def drive(self, node: Node) -> None:
+        """From now on ``node``'s ROS clocks follow :meth:`set`, not ``/clock``.
+
+        Raises:
+            ValueError: the node has no TimeSource with ROS time active (not ``use_sim_time``).
+        """
+        source = getattr(node, '_time_source', None)
+        clocks = getattr(source, '_associated_clocks', None)
+        if source is None or clocks is None or not source.ros_time_is_active:
+            raise ValueError(f'{node.get_name()}: no TimeSource on sim time to drive')
+        source.detach_node()                       # its /clock subscription gone; clocks stay on ROS time
+        for clock in clocks:
+            if clock not in self.clocks:
+                self.clocks.append(clock)
+                clock.set_ros_time_override(self.time)
+                clock.now = self.now               # what rcl now holds, as a Time, without asking it
+
+    def now(self) -> Any:
+        """The time last set (an ``rclpy.time.Time`` on ROS time)."""
+        return self.time
+
+    @property
+    def now_ns(self) -> int:
+        """The time last set [ns]."""
+        return self.time.nanoseconds
+
+    def set(self, now_ns: int) -> None:
+        """Every driven clock to ``now_ns`` [ns] (its timers due by then become ready)."""
+        self.time = t = _ros_time(now_ns)
+        for clock in self.clocks:
+            clock.set_ros_time_override(t)
+
+
+def _ros_time(ns: int) -> Any:
+    from rclpy.clock_type import ClockType
+    from rclpy.time import Time
+    return Time(nanoseconds=ns, clock_type=ClockType.ROS_TIME)
 
 
 def _try_shutdown() -> None:

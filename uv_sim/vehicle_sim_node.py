@@ -23,9 +23,9 @@ cast against the 3-D solids at the vehicle's depth.
 
 from __future__ import annotations
 
-import array
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 from geometry_msgs.msg import Point, TransformStamped
@@ -161,6 +161,8 @@ class VehicleSimNode(rc.GuardedNode):
                         altimeter_range_max_m=p['altimeter_range_max_m'], owns_time=p['publish_clock'])
         self.sim = Simulator(self.scene, model, radar, cfg, self.radar_mount, sonar, self.sonar_mount)
         self.tick_s = tick_s
+        self.clock_driver: rc.ClockDriver | None = None   # in one process: the nodes' clocks, set each tick
+        self.odom_taps: list[Callable[[bytes], None]] = []   # in one process: handed each /odom's bytes
 
         self.odom_pub = self.create_publisher(Odometry, '/odom', rc.RELIABLE_10)
         self.tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS) if p['publish_tf'] else None
@@ -220,7 +222,7 @@ class VehicleSimNode(rc.GuardedNode):
             return
         step = self.sim.step(self.now_s())
         sec, nanosec = self.stamp_parts()
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and self.clock_pub.get_subscription_count():   # in one process: often none
             self.clock_pub.publish(cdr.clock_bytes(sec, nanosec))
         if step.collision is not None:
             x, y, z = step.collision.position
@@ -229,7 +231,10 @@ class VehicleSimNode(rc.GuardedNode):
                 f'obstacle, hull radius {self.p["vehicle_radius_m"]:g} m; vehicle ' +
                 ('stopped' if self.p['collision_behavior'] == 'stop' else 'continues'))
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.sim.cmd)]))
-        self.odom_pub.publish(cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist))
+        odom = cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist)
+        self.odom_pub.publish(odom)
+        for tap in self.odom_taps:
+            tap(odom)
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():    # volatile: none missed
             self.tf_pub.publish(cdr.tf_message_bytes(
                 (cdr.TransformFields(sec, nanosec, 'map', 'base_link', step.pose[:3], step.pose[3:]),)))
@@ -244,6 +249,8 @@ class VehicleSimNode(rc.GuardedNode):
         if self.scene.has_moving and step.time_s >= self.markers_next_s:   # where they are now (seabed once)
             self.markers_next_s = step.time_s + MARKERS_PERIOD_S
             self.marker_pub.publish(self.scene_markers(self.scene.at(step.time_s), with_seabed=False))
+        if self.clock_driver is not None:      # last, as /clock's callbacks came after this tick's messages
+            self.clock_driver.set(sec * 1_000_000_000 + nanosec)
 
     def waiting_for_subscribers(self) -> bool:
         """True while owned time is held for ``wait_for_subscribers`` (logged once)."""
@@ -268,25 +275,21 @@ class VehicleSimNode(rc.GuardedNode):
         ns = self.get_clock().now().nanoseconds if self.clock_pub is None else int(round(self.sim_time_s * 1e9))
         return divmod(ns, 1_000_000_000)
 
-    def laser_scan(self) -> LaserScan:
-        """One radar sweep in ``radar_link`` (REP-117 ranges)."""
+    def laser_scan(self) -> bytes:
+        """One radar sweep in ``radar_link`` (REP-117 ranges): a serialised LaserScan (no message objects)."""
         radar = self.sim.radar
         cfg = radar.config
-        msg = LaserScan()
-        msg.header.stamp = self.stamp()
-        msg.header.frame_id = RADAR_FRAME
-        msg.angle_min = float(radar.angle_min_rad)
-        msg.angle_max = float(radar.angle_max_rad)
-        msg.angle_increment = float(radar.angle_increment_rad)
-        msg.scan_time = 1.0 / self.p['radar_rate_hz']
-        msg.range_min = cfg.range_min_m
-        msg.range_max = cfg.range_max_m
-        msg.ranges = array.array('f', np.ascontiguousarray(self.sim.radar_ranges(), np.float32).tobytes())
-        return msg
+        sec, nanosec = self.stamp_parts()
+        return cdr.laser_scan_bytes(sec, nanosec, RADAR_FRAME, float(radar.angle_min_rad), float(radar.angle_max_rad),
+                                    float(radar.angle_increment_rad), 0.0, 1.0 / self.p['radar_rate_hz'],
+                                    cfg.range_min_m, cfg.range_max_m, self.sim.radar_ranges())
 
-    def sonar_cloud(self) -> PointCloud2:
-        """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned beam."""
-        return point_cloud(self.sim.sonar_points(), self.stamp(), SONAR_FRAME, ('x', 'y', 'z', 'range'))
+    def sonar_cloud(self) -> bytes:
+        """One sonar ping from its mount: float32 x, y, z, range in ``sonar_link``, one point per returned
+        beam; a serialised PointCloud2 (no message objects).
+        """
+        sec, nanosec = self.stamp_parts()
+        return cdr.point_cloud_bytes(sec, nanosec, SONAR_FRAME, self.sim.sonar_points(), ('x', 'y', 'z', 'range'))
 
     def altitude_range(self) -> Range:
         """Altimeter reading: straight down to the seabed, ``+inf`` without one in range (REP-117)."""

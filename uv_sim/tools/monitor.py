@@ -27,7 +27,8 @@ class Monitor:
     """
 
     def __init__(self, node: Any, scene: Any, settle_speed_mps: float = 0.1,
-                 unreachable_s: float = 5.0, goal_listeners: tuple[str, ...] = ('planner',)) -> None:
+                 unreachable_s: float = 5.0, goal_listeners: tuple[str, ...] = ('planner',),
+                 subscribe_odom: bool = True) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Odometry
@@ -41,7 +42,8 @@ class Monitor:
                      else np.array([scene.goal.x, scene.goal.y]))
         self.goal_listeners = set(goal_listeners)     # the planner, and a recorder if any
         self.result = ScenarioResult(scene=scene.name)
-        self.last: np.ndarray | None = None
+        self._goal = tuple(float(v) for v in self.goal)
+        self.last: tuple[float, ...] | None = None      # the vehicle's position [m] (x, y[, z]) at the last /odom
         self.speed = 0.0
         self.t = 0.0
         self.goal_sent_at: float | None = None
@@ -52,7 +54,8 @@ class Monitor:
         self.ended: str | None = None              # the end reason, once found: later messages are ignored
         self._watch: tuple[float, Any] | None = None   # (timeout_s, future) while callbacks watch
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', LATCHED)   # a restarted planner keeps it
-        node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
+        if subscribe_odom:       # else the caller hands it each /odom (in one process: the simulator)
+            node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
         node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, RELIABLE_10)
 
     def on_odom(self, data: bytes) -> None:
@@ -65,7 +68,7 @@ class Monitor:
             return
         x, y, z = f.pose[:3]
         tx, ty, tz = f.twist[:3]
-        self.last = np.array([x, y, z] if self.is_3d else [x, y])
+        self.last = (x, y, z) if self.is_3d else (x, y)
         self.speed = math.sqrt(tx ** 2 + ty ** 2 + tz ** 2) if self.is_3d else math.hypot(tx, ty)
         self.t = f.sec + f.nanosec * 1e-9
         self.result.trajectory.append((self.t, x, y, z, self.speed))
@@ -158,7 +161,7 @@ class Monitor:
         if r.collision:
             return 'collision'
         if self.last is not None and self.tol is not None \
-                and float(np.linalg.norm(self.goal - self.last)) <= self.tol \
+                and math.dist(self._goal, self.last) <= self.tol \
                 and self.speed < self.settle and not r.reached_goal:
             r.reached_goal, r.time_to_goal_s = True, self.t
         if r.reached_goal:
@@ -174,7 +177,7 @@ class Monitor:
         return None
 
     def progress_line(self) -> str:
-        d = float(np.linalg.norm(self.goal - self.last)) if self.last is not None else math.inf
+        d = math.dist(self._goal, self.last) if self.last is not None else math.inf
         return (f'[{self.scene.name}] t={self.t:6.1f} s  to goal {d:5.2f} m  speed {self.speed:4.2f} m/s'
                 f'  replans {self.result.replans}')
 

@@ -105,17 +105,35 @@ def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                                      parameter_overrides=[Parameter('use_sim_time', value=True)])
             nodes.append(feeder)
             executor.add_node(feeder)
+        wire_in_process(nodes)
         mon_node = rclpy.create_node('scenario_monitor', context=ctx)
         nodes.append(mon_node)
         executor.add_node(mon_node)
-        monitor = Monitor(mon_node, scene, unreachable_s=unreachable_s,
+        monitor = Monitor(mon_node, scene, unreachable_s=unreachable_s, subscribe_odom=False,
                           goal_listeners=('planner', 'bag_record') if bag_dir is not None else ('planner',))
+        nodes[0].odom_taps.append(monitor.on_odom)      # the simulator's /odom, no DDS hop
         return _watch(executor, monitor, timeout_s, wall_timeout_s, quiet)
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def wire_in_process(nodes: Sequence[Any]) -> None:
+    """In one process the simulator (the first node) sets the other nodes' clocks each tick
+    (:class:`uv_common.ros.ClockDriver`: no ``/clock`` round trip) and hands its ``/odom`` bytes
+    straight to the nodes' polled ``/odom`` inputs (:meth:`uv_common.ros.PolledInput.feed_locally`:
+    no DDS hop).  ``/clock`` and ``/odom`` are still published for whatever else listens.
+    """
+    from uv_common.ros import ClockDriver
+    sim, driver = nodes[0], ClockDriver()
+    for node in nodes[1:]:
+        driver.drive(node)
+        for polled in getattr(node, 'polled_inputs', ()):
+            if polled.topic == '/odom' and polled.raw:
+                sim.odom_taps.append(polled.feed_locally())
+    sim.clock_driver = driver
 
 
 def _watch(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: float,
