@@ -19,6 +19,7 @@ from uv_planning.mapping import (
     EVIDENCE_NONE,
     EVIDENCE_STATIC,
     EVIDENCE_TRANSIENT,
+    DECAY_FLUSH_S,
     MapperConfig,
     OccupancyMapper,
     Scan,
@@ -139,8 +140,10 @@ def test_an_unconfirmed_cell_decays_as_exp_minus_t_over_tau_2d():
         want = l0 * math.exp(-(t - 0.1) / tau)
         if want > 0.05:
             assert m.log_odds[r, c] == pytest.approx(want, rel=1e-4), t
-        if abs(t - t_free) > 0.02:
-            assert m.occupied[r, c] == (t < t_free), t
+        if t < t_free - 0.02:
+            assert m.occupied[r, c], t
+        if t > t_free + DECAY_FLUSH_S + 0.02:                 # applied at most DECAY_FLUSH_S late
+            assert not m.occupied[r, c], t
     assert m.evidence[r, c] == EVIDENCE_NONE                  # faded: its episode is over
 
 
@@ -165,15 +168,20 @@ def test_an_unconfirmed_voxel_decays_as_exp_minus_t_over_tau_3d():
     assert m.occupied[v] and m.evidence[v] == EVIDENCE_TRANSIENT
     l0 = cfg.log_odds_hit * (1.0 + math.exp(-PING_S / tau))
     away = np.array([[-1.9, 0.1, -3.1]])
+    was = True
     for i in range(1, 40):
         t = PING_S + i * PING_S
         changed = m.insert_cloud(away, o, 20.0, t_s=t)
         want = l0 * math.exp(-(t - PING_S) / tau)
         assert m.log_odds[v] == pytest.approx(want, rel=1e-4)
-        assert m.occupied[v] == (want > cfg.occupied_threshold)
-        if m.occupied[v] != (l0 * math.exp(-(t - 2 * PING_S) / tau) > cfg.occupied_threshold):
-            assert changed                                    # the change is reported: a publication
-            assert m.distance_at(*p[0]) > 0.0                 # and the distance field follows
+        t_free = PING_S + tau * math.log(l0 / cfg.occupied_threshold)
+        if t < t_free - 0.02:
+            assert m.occupied[v], t
+        if was and not m.occupied[v]:
+            assert changed and m.distance_at(*p[0]) > 0.0     # reported (a publication), field follows
+            assert t_free - 0.02 < t < t_free + DECAY_FLUSH_S + PING_S
+        was = m.occupied[v]
+    assert not m.occupied[v]
 
 
 def test_a_moving_obstacles_trail_decays_while_decay_off_keeps_it_2d():

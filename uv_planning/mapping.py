@@ -27,7 +27,10 @@ time, so a replay rebuilds the same map):
 3. *Decay*: between two readings stamped t0 < t1 every transient cell with positive log-odds is
    multiplied by ``exp(−(t1 − t0) / decay_time_constant_s)`` (0 = no decay), so an unconfirmed cell
    of log-odds L0 stops being occupied ``τ · ln(L0 / occupied_threshold)`` after its last hit
-   (at most ``τ · ln(log_odds_max / occupied_threshold)``, 1.07 τ with the defaults).  Static cells
+   (at most ``τ · ln(log_odds_max / occupied_threshold)``, 1.07 τ with the defaults), applied to
+   the occupancy with the next reading that changes it anyway, or ``DECAY_FLUSH_S`` after the last
+   such application, whichever comes first (so that the distance field is recomputed for decay at
+   most once a second, not at every reading; the log-odds decay at every reading).  Static cells
    never decay: a wall seen for a while stays however long the vehicle looks away (a trap's walls
    behind it), until beams clear it.
 4. *End of an episode*: a transient cell whose log-odds fall to ``FADED_LOG_ODDS`` or below (decay
@@ -78,6 +81,7 @@ EVIDENCE_NONE = 0
 EVIDENCE_TRANSIENT = 1
 EVIDENCE_STATIC = 2
 FADED_LOG_ODDS = 0.05        # log-odds at or below which a cell's evidence episode is over
+DECAY_FLUSH_S = 1.0          # decayed cells change occupancy at most this late [s] (module docstring)
 _NO_CELLS = np.empty(0, np.int64)
 
 
@@ -209,17 +213,19 @@ class LogOddsCells:
         self.transient = _NO_CELLS                  # flat indices of the transient cells, sorted
         self.first_hit_s = np.empty(0)              # each one's first unflagged hit [s] (nan: none yet)
         self.clock_s: float | None = None           # stamp of the last reading [s]
+        self._due = _NO_CELLS                       # cells whose occupancy the decay is to change
+        self._flushed_s: float | None = None        # when the decay's changes were last applied [s]
 
     def static_mask(self) -> np.ndarray:
         """Cells held as confirmed static occupied (``shape``)."""
         return self.occupied & (self.evidence == EVIDENCE_STATIC)
 
-    def _advance(self, t_s: float | None) -> np.ndarray:
-        """Decay the transient cells from the last reading's stamp to ``t_s`` [s] (None: no time
-        passes; time going back decays nothing), then drop the episodes that ended; the flat indices
-        of the cells whose occupancy changed.  Called first for every reading.
+    def _advance(self, t_s: float | None) -> None:
+        """Decay the transient cells' log-odds from the last reading's stamp to ``t_s`` [s] (None:
+        no time passes; time going back decays nothing), noting the cells whose occupancy is due to
+        change (applied by :meth:`_flush`), then drop the episodes that ended.  Called first for
+        every reading.
         """
-        changed = _NO_CELLS
         prev = self.clock_s
         if t_s is not None:
             self.clock_s = float(t_s)
@@ -230,11 +236,25 @@ class LogOddsCells:
             v = lo[idx]
             v = np.where(v > 0.0, v * np.float32(math.exp(-(float(t_s) - prev) / tau)), v).astype(np.float32)
             lo[idx] = v
-            occ = self.occupied.reshape(-1)
-            now = v > np.float32(self.config.occupied_threshold)
-            changed = idx[now != occ[idx]]
-            occ[idx] = now
+            due = idx[(v > np.float32(self.config.occupied_threshold)) != self.occupied.reshape(-1)[idx]]
+            if len(due):
+                self._due = np.union1d(self._due, due)
         self._prune()
+
+    def _flush(self, now: bool) -> np.ndarray:
+        """Apply the decay's occupancy changes (:meth:`_advance`) if ``now`` (the reading changed
+        occupancy anyway) or ``DECAY_FLUSH_S`` after the last time; the flat cells that changed.
+        """
+        if len(self._due) == 0:
+            return _NO_CELLS
+        t = self.clock_s
+        if not now and self._flushed_s is not None and t is not None and 0.0 <= t - self._flushed_s < DECAY_FLUSH_S:
+            return _NO_CELLS
+        cells, self._due, self._flushed_s = self._due, _NO_CELLS, t
+        occ = self.occupied.reshape(-1)
+        now_occ = self.log_odds.reshape(-1)[cells] > np.float32(self.config.occupied_threshold)
+        changed = cells[now_occ != occ[cells]]
+        occ[cells] = now_occ
         return changed
 
     def _prune(self) -> None:
@@ -307,12 +327,12 @@ class OccupancyMapper(LogOddsCells):
         Returns True when the occupancy (occupied/not) of some cell changed.
         """
         spec, cfg = self.spec, self.config
-        decayed = self._advance(t_s)
+        self._advance(t_s)
         range_max_m = min(float(range_max_m), self.diagonal_m)
         ranges_m = np.asarray(ranges_m, float)
         valid = ~np.isnan(ranges_m) & (ranges_m >= max(float(range_min_m), 0.0))
         if not valid.any():
-            return self._settle(decayed, None)
+            return self._settle(None)
         ang = np.asarray(body_angles_rad, float)[valid] + yaw_rad
         r = ranges_m[valid]
         flagged = np.zeros(len(r), bool) if moving is None else moving_mask(moving, len(ranges_m))[valid]
@@ -326,7 +346,7 @@ class OccupancyMapper(LogOddsCells):
         r0, c0 = max(int(r0), 0), max(int(c0), 0)
         r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
         if r0 >= r1 or c0 >= c1:
-            return self._settle(decayed, None)
+            return self._settle(None)
         miss = np.zeros((r1 - r0, c1 - c0), bool)
         hits = np.zeros_like(miss)
         step = 0.7 * res                # close enough that a beam leaves no cell on its line out
@@ -359,7 +379,7 @@ class OccupancyMapper(LogOddsCells):
             cells = np.unique((mrow + r0) * w + mcol + c0)
             box_or_none = _union_box(box_or_none, self._step_cells(cells, cfg.log_odds_hit_moving))
             self._take_hits(cells, False)
-        return self._settle(decayed, box_or_none)
+        return self._settle(box_or_none)
 
     def _step_cells(self, cells: np.ndarray, step: float) -> tuple[int, int, int, int] | None:
         """Add ``step`` to the log-odds of flat ``cells`` (as :func:`_apply_beams` adds, clipped,
@@ -382,11 +402,11 @@ class OccupancyMapper(LogOddsCells):
         rows, cols = np.divmod(cells, self.spec.width)
         return int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1
 
-    def _settle(self, decayed: np.ndarray, box: tuple[int, int, int, int] | None) -> bool:
-        """Bring the distance field up to date after the cells ``decayed`` (flat) and those in
-        ``box`` changed occupancy; True when any did.
+    def _settle(self, box: tuple[int, int, int, int] | None) -> bool:
+        """Bring the distance field up to date after the cells in ``box`` (None: none) changed
+        occupancy, with the decay's changes (:meth:`_flush`); True when any cell changed.
         """
-        box = _union_box(box, self._box(decayed))
+        box = _union_box(box, self._box(self._flush(box is not None)))
         if box is None:
             return False
         self._update_distance(*box)

@@ -444,7 +444,7 @@ class LogOddsVoxelMap(LogOddsCells):
         occupancy (occupied/not) of some voxel changed; the distance field is then updated.
         """
         spec, cfg = self.spec, self.config
-        decayed = self._advance(t_s)
+        self._advance(t_s)
         origin = np.asarray(origin_xyz, float).reshape(3)
         pts = np.asarray(points_xyz, float).reshape(-1, 3)
         finite = np.all(np.isfinite(pts), axis=1)
@@ -469,7 +469,7 @@ class LogOddsVoxelMap(LogOddsCells):
             steps = np.concatenate([steps, np.zeros(int(ok.sum()))])
         end_xyz = np.concatenate(ends) if len(ends) > 1 else ends[0]
         if len(end_xyz) == 0:
-            return self._settle(decayed, None)
+            return self._settle(None)
         if self._generation >= np.iinfo(np.int32).max - 4:
             self._stamp[:] = 0
             self._generation = 0
@@ -489,14 +489,16 @@ class LogOddsVoxelMap(LogOddsCells):
         self._take_hits(cells, True)
         if cfg.log_odds_hit_moving > 0.0:
             self._take_hits(np.setdiff1d(flat[inside & flagged], cells), False)
-        return self._settle(decayed, None if changed == 0 else tuple(int(b) for b in bbox))
+        return self._settle(None if changed == 0 else tuple(int(b) for b in bbox))
 
-    def _settle(self, decayed: np.ndarray, box: tuple[int, ...] | None) -> bool:
-        """Bring the distance field up to date after the voxels ``decayed`` (flat) and those in
-        ``box`` changed occupancy; True when any did.  The two boxes are updated apart when that
-        recomputes less than their union (decayed voxels may lie far from the ping's).
+    def _settle(self, box: tuple[int, ...] | None) -> bool:
+        """Bring the distance field up to date after the voxels in ``box`` (None: none) changed
+        occupancy, with the decay's changes (:meth:`_flush`); True when any voxel changed.  The two
+        boxes are updated apart when that recomputes less than their union (decayed voxels may lie
+        far from the ping's).
         """
         boxes = [] if box is None else [box]
+        decayed = self._flush(box is not None)
         if len(decayed):
             k, r, c = np.unravel_index(decayed, self.spec.shape)
             boxes.append((int(k.min()), int(k.max()) + 1, int(r.min()), int(r.max()) + 1,
