@@ -1,7 +1,7 @@
 """Per-reading cost of the maps' clearing and decay (issue 25), against the maps without it, in one run.
 
     python bench/bench_decay.py                 # reference: the maps of commit REF (before decay)
-    python bench/bench_decay.py --ref <commit> --readings 300
+    python bench/bench_decay.py --ref <commit> --readings 150
 
 A 2-D radar scan (360 beams, 10 m) and a 3-D sonar ping (64 × 16 beams, 15 m) of a scene with walls
 and a moving obstacle, taken by the simulator (``uv_sim``) along a vehicle's straight run, are
@@ -14,7 +14,10 @@ integrated into:
 
 The three maps take each reading in turn (so the machine's load falls on all alike).  Each row:
 median and 90th percentile [ms] per reading over the run (after one warm-up reading), and the ratio
-of the median to ``before``'s in the same run.  No asserts: figures only.
+of the median to ``before``'s in the same run.  A second table counts what each map holds at the end:
+the walls' cells behind the vehicle (out of view: they must stay) against the map without decay, and
+the cells of the moving circle's trail (they should go).  The circle closes head-on at 0.6 m/s while
+the vehicle drives at it at 1 m/s: 150 readings (15 s) end before they meet.  No asserts: figures only.
 """
 
 from __future__ import annotations
@@ -100,13 +103,30 @@ def timed(variants, rows, mount) -> list[np.ndarray]:
             else:
                 m.integrate(reading, pose, mount)
             out.append((time.perf_counter() - t0) * 1e3)
-    return [np.array(x[1:]) for x in ms]
+    return [np.array(x[1:]) for x in ms], [m for m, _ in maps]
+
+
+def rows_end_s(rows) -> float:
+    """Stamp [s] of the last reading."""
+    return rows[-1][0]
+
+
+def held(m, circle_x: float) -> tuple[int, int]:
+    """(occupied wall cells behind the vehicle, occupied trail cells of the circle) of a map."""
+    idx = np.nonzero(m.occupied)
+    if len(idx) == 3:
+        x, y, _ = m.spec.voxel_to_world(*idx)
+    else:
+        x, y = m.spec.cell_to_world(*idx)
+    wall = np.abs(np.abs(y) - 5.75) < 0.3
+    trail = ~wall & (np.abs(y) < 3.0) & (np.hypot(x - circle_x, y) > 1.5)
+    return int((wall & (x < 20.0)).sum()), int(trail.sum())
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--ref', default=REF, help='the commit whose maps are "before"')
-    ap.add_argument('--readings', type=int, default=300, help='radar scans (the sonar pings half as many)')
+    ap.add_argument('--readings', type=int, default=150, help='radar scans (the sonar pings half as many)')
     args = ap.parse_args()
     scans, clouds = readings(args.readings)
     sc = parse_scene(SCENE)
@@ -116,6 +136,8 @@ def main() -> None:
     spec2 = GridSpec.from_bounds(*grid, 0.1)
     spec3 = VoxelSpec.from_bounds(*grid, 16.0, 0.25)
     on, off = MapperConfig(), MapperConfig(decay_time_constant_s=0.0)
+    # 3-D as config/3d/mapper.yaml has it: a shorter static_confirm_s (sparse sonar hits)
+    on3, off3 = MapperConfig(static_confirm_s=0.4), MapperConfig(decay_time_constant_s=0.0, static_confirm_s=0.4)
     with tempfile.TemporaryDirectory() as tmp:
         Old2, Old3 = reference_maps(args.ref, Path(tmp))
         cases = [
@@ -125,20 +147,32 @@ def main() -> None:
                 ('decay on (τ = 10 s)', lambda: OccupancyMapper(spec2, on), True)]),
             ('3-D ping (64 × 16 beams)', Mount('base_link', 'sonar_link'), clouds, [
                 ('before', lambda: Old3(spec3, MapperConfig()), False),
-                ('decay off', lambda: LogOddsVoxelMap(spec3, off), True),
-                ('decay on (τ = 10 s)', lambda: LogOddsVoxelMap(spec3, on), True)]),
+                ('decay off', lambda: LogOddsVoxelMap(spec3, off3), True),
+                ('decay on (τ = 10 s)', lambda: LogOddsVoxelMap(spec3, on3), True)]),
         ]
+        kept = []
         print(f'Per-reading cost, {args.readings} scans / {len(clouds)} pings, reference {args.ref}\n')
         print('| reading | map | median [ms] | p90 [ms] | median / before |')
         print('| --- | --- | --- | --- | --- |')
         for what, mount, rows, variants in cases:
             timed(variants, rows[:3], mount)                      # warm the kernels (compile or cache)
-            times = timed(variants, rows, mount)
+            times, maps = timed(variants, rows, mount)
+            kept.append((what, maps))
             ref = float(np.median(times[0]))
             for (name, _, _), ms in zip(variants, times):
                 med = float(np.median(ms))
                 print(f'| {what} | {name} | {med:.2f} | {np.percentile(ms, 90):.2f} | '
                       f'{med / ref if ref > 0 else math.nan:.2f} |', flush=True)
+        print('\nWhat the maps hold at the end: the static walls (y = ±5.75 m) behind the vehicle (x < 20 m),'
+              ' out of the sensors\' view, against the map without decay; and the moving circle\'s trail'
+              ' (cells more than 0.5 m from its surface now, off the walls).\n')
+        print('| reading | map | wall cells behind | of decay off | trail cells |')
+        print('| --- | --- | --- | --- | --- |')
+        circle_x = 30.0 - 0.6 * rows_end_s(scans)
+        for (what, maps), (_, _, _, variants) in zip(kept, cases):
+            counts = [held(m, circle_x) for m in maps]
+            for (name, _, _), (wall, trail) in zip(variants, counts):
+                print(f'| {what} | {name} | {wall} | {wall / max(counts[1][0], 1):.2f} | {trail} |')
 
 
 if __name__ == '__main__':

@@ -16,10 +16,10 @@ import pytest
 from uv_common.frames import Mount, PlanarMount, Pose
 from uv_planning.grid import GridSpec
 from uv_planning.mapping import (
+    DECAY_FLUSH_S,
     EVIDENCE_NONE,
     EVIDENCE_STATIC,
     EVIDENCE_TRANSIENT,
-    DECAY_FLUSH_S,
     MapperConfig,
     OccupancyMapper,
     Scan,

@@ -20,7 +20,10 @@ mapper:
     visit_cell_size_m: 1.0              # size of the cells whose entries are counted [m] [0.05 .. 100]
     visit_mark_threshold: 3             # entries that mark a cell (paper: "several"); 0 = off [0 .. 1000]
     decay_time_constant_s: 10.0         # occupied cells not confirmed static decay: log-odds times exp(-dt / this) [s]; 0 = off [0 .. 100000]
-    static_confirm_s: 1.0               # a cell hit by returns not flagged moving over at least this long is static: it never decays, only beams clear it [s] [0 .. 3600]
+    # 3-D: the sonar's 64 x 16 beams sample a wall sparsely (0.4 m x 0.9 m apart at 13 m), so a wall
+    # voxel is often hit in only two or three pings: 0.4 s (two pings apart at 5 Hz) keeps 98 % of
+    # them static (bench/bench_decay.py), where 1 s would let a fifth of a wall decay behind the vehicle.
+    static_confirm_s: 0.4               # a cell hit by returns not flagged moving over at least this long is static: it never decays, only beams clear it [s] [0 .. 3600]
     log_odds_hit_moving: 0.85           # log-odds added at a return flagged moving (its cell stays transient and decays); 0 = such returns mark nothing [0 .. 10]
     publish_rate_hz: 2.0                # /map and /costmap at least this often (of scan time), and after every scan that changes the occupancy [Hz] [0.01 .. 100]
     pose_tolerance_s: 0.2               # a scan without odometry this close to its stamp is dropped [s] [0 .. 10]
