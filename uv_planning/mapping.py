@@ -369,9 +369,7 @@ class OccupancyMapper(LogOddsCells):
                            f32(cfg.occupied_threshold))
         box_or_none = None if box[0] < 0 else box
         # Evidence: static cells cleared by misses end their episode; then this scan's hits.
-        win = (slice(r0, r1), slice(c0, c1))
-        ev = self.evidence[win]
-        ev[(ev == EVIDENCE_STATIC) & (self.log_odds[win] <= FADED_LOG_ODDS)] = EVIDENCE_NONE
+        _end_cleared_static(self.evidence, self.log_odds, miss, r0, c0, FADED_LOG_ODDS)
         w = spec.width
         hr, hc = np.nonzero(hits)
         self._take_hits((hr + r0) * w + hc + c0, True)
@@ -551,6 +549,19 @@ def _union_box(a: tuple[int, ...] | None, b: tuple[int, ...] | None) -> tuple[in
     if a is None or b is None:
         return a if b is None else b
     return tuple(min(a[i], b[i]) if i % 2 == 0 else max(a[i], b[i]) for i in range(len(a)))
+
+
+@njit(cache=True)
+def _end_cleared_static(evidence: np.ndarray, log_odds: np.ndarray, miss: np.ndarray, r0: int, c0: int,
+                        faded: float) -> None:
+    """Static cells of the window (top-left r0, c0) that a miss brought to ``faded`` or below hold
+    no evidence any more.
+    """
+    h, w = miss.shape
+    for i in range(h):
+        for j in range(w):
+            if miss[i, j] and evidence[r0 + i, c0 + j] == EVIDENCE_STATIC and log_odds[r0 + i, c0 + j] <= faded:
+                evidence[r0 + i, c0 + j] = EVIDENCE_NONE
 
 
 @njit(cache=True)
