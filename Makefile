@@ -62,4 +62,6 @@ bench: $(STAMP)
 	  printf '\n## CPU of the nodes at real time (fig3d, four processes) against do-nothing floors\n\n```\n'; \
 	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
-	  $(PY) bench/bench_cdr.py; } >> bench/README.md
+	  $(PY) bench/bench_cdr.py; \
+	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
+	  $(PY) bench/bench_decay.py; } >> bench/README.md
