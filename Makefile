@@ -77,4 +77,6 @@ bench: $(STAMP)
 	  printf '\n## Campaign throughput: runs per minute on 1 worker and on 2\n\n'; \
 	  $(PY) bench/bench_campaign.py; \
 	  printf '\n## One closed-loop run in one process, next to a machine reference (issue 27)\n\n'; \
-	  $(PY) bench/bench_inproc.py --against adfe315; } >> bench/README.md
+	  $(PY) bench/bench_inproc.py --against adfe315; \
+	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
+	  $(PY) bench/bench_decay.py; } >> bench/README.md
