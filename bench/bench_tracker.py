@@ -9,9 +9,9 @@ Part 1, in one process: a scene with walls and 0, 1 or 5 moving obstacles, the s
 (360 beams, 10 m) and 3-D sonar (64 × 16 beams, 20 m) along a vehicle's straight run; the mapper's
 plain pipeline (:func:`uv_planning.mapper.make_mapper`) with tracking on takes each reading, and one
 with tracking off takes the same reading right after (so load falls on both alike).  Per row: the
-median [ms] of the tracker step (returns in ``map``, static lookup, clustering, association,
-filter), of the map update with tracking on and off, and the ratio of the tracker step to the map
-update without tracking in the same run.
+median CPU time [ms] (``time.process_time``: a shared machine's load does not count) of the tracker
+step (clustering, association, filter), of the map update with tracking on and off, and the ratio
+of the tracker step to the map update without tracking in the same run.
 
 Part 2, four processes at real time (``bench/bench_cpu.py``'s :func:`measure`, sim clock, no floors)
 on a moving scene, once with ``track_moving_obstacles`` true and once false: % of one core of each
@@ -24,6 +24,7 @@ import argparse
 import math
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +70,18 @@ def step_costs(n_moving: int, three_d: bool, readings: int) -> dict[str, float]:
     mounts = [Mount(BASE_FRAME, 'radar_link'), Mount(BASE_FRAME, 'sonar_link')]
     on = make_mapper(values, MountTable(BASE_FRAME, mounts))
     off = make_mapper({**values, 'track_moving_obstacles': False}, MountTable(BASE_FRAME, mounts))
+    cpu: dict[str, list[float]] = {'track': [], 'on': [], 'off': []}
+
+    def timed(fn, key):
+        def run(*a, **kw):
+            t0 = time.process_time()
+            got = fn(*a, **kw)
+            cpu[key].append((time.process_time() - t0) * 1e3)
+            return got
+        return run
+    on.tracker.step = timed(on.tracker.step, 'track')
+    on.map.integrate = timed(on.map.integrate, 'on')
+    off.map.integrate = timed(off.map.integrate, 'off')
     worlds = Worlds(scene)
     radar, sonar = Radar(RadarConfig(noise_sigma_m=0.01)), Sonar(SonarConfig(noise_sigma_m=0.02))
     rate = 5.0 if three_d else 10.0
@@ -92,10 +105,9 @@ def step_costs(n_moving: int, three_d: bool, readings: int) -> dict[str, float]:
             out = m.take_reading(reading)
             if m is on:
                 tracks += [len(p.tracks) for p in out.tracks]
-    skip = slice(1, None)                                      # the first reading compiles and allocates
-    track_ms = float(np.median(on.track_ms[skip]))
-    off_ms = float(np.median(off.update_ms[skip]))
-    return {'track_ms': track_ms, 'update_on_ms': float(np.median(on.update_ms[skip])), 'update_off_ms': off_ms,
+    med = {k: float(np.median(v[1:])) for k, v in cpu.items()}     # the first compiles and allocates
+    track_ms, off_ms = med['track'], med['off']
+    return {'track_ms': track_ms, 'update_on_ms': med['on'], 'update_off_ms': off_ms,
             'ratio': track_ms / off_ms if off_ms > 0 else math.nan, 'tracks_max': max(tracks) if tracks else 0}
 
 
