@@ -63,4 +63,6 @@ bench: $(STAMP)
 	  printf '\n## CPU of the nodes at real time (fig3d, four processes) against do-nothing floors\n\n```\n'; \
 	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
-	  $(PY) bench/bench_cdr.py; } >> bench/README.md
+	  $(PY) bench/bench_cdr.py; \
+	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
+	  $(PY) bench/bench_tracker.py; } >> bench/README.md
