@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from uv_planning.tracker import Tracker, TrackerConfig, cluster_points, fit_circle
+from uv_planning.tracker import Tracker, TrackerConfig, cluster_points, components, fit_circle
 from uv_sim.radar import Radar, RadarConfig, Worlds
 from uv_sim.scene import parse_scene
 from uv_sim.tools.track_truth import track_scene, true_centre, true_velocity
@@ -49,6 +49,20 @@ def test_clusters_join_neighbours_and_split_gaps():
     far = np.array([[20.0, 0.0, 0.0], [20.0, 1.0, 0.0]])
     assert cluster_points(far, 0.5)[0] == 2
     assert cluster_points(far, 0.5, np.linalg.norm(far, axis=1), math.radians(4.0))[0] == 1
+
+
+def test_components_partition_as_scipy_does():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        n, m = int(rng.integers(1, 60)), int(rng.integers(0, 80))
+        pairs = rng.integers(0, n, (m, 2))
+        count, labels = components(n, pairs)
+        ref_count, ref = connected_components(coo_matrix((np.ones(m), (pairs[:, 0], pairs[:, 1])), shape=(n, n)),
+                                              directed=False)
+        assert count == ref_count
+        assert np.array_equal(labels[:, None] == labels[None, :], ref[:, None] == ref[None, :])
 
 
 def test_circle_and_sphere_fits_find_the_centre_from_one_side():

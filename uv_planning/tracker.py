@@ -36,8 +36,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from uv_common.config import setting
@@ -98,9 +96,32 @@ def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarr
         d = np.linalg.norm(points_xyz[pairs[:, 0]] - points_xyz[pairs[:, 1]], axis=1)
         near = np.minimum(ranges_m[pairs[:, 0]], ranges_m[pairs[:, 1]])
         pairs = pairs[d <= np.maximum(distance_m, angle_rad * near)]
-    graph = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    count, labels = connected_components(graph, directed=False)
-    return int(count), labels.astype(np.int64)
+    return components(n, pairs)
+
+
+def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of ``n`` nodes joined by ``pairs`` (m, 2): (count, label (n,) numbered
+    0 .. count − 1 in order of each component's smallest node).  Min-label hooking with pointer
+    jumping, vectorised (a few passes for the clusters of a reading).
+    """
+    root = np.arange(n)
+    i, j = pairs[:, 0], pairs[:, 1]
+    while True:
+        ri, rj = root[i], root[j]
+        low = np.minimum(ri, rj)
+        new = root.copy()
+        np.minimum.at(new, ri, low)
+        np.minimum.at(new, rj, low)
+        while True:                                   # every node to its root
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, root):
+            break
+        root = new
+    _, labels = np.unique(root, return_inverse=True)
+    return int(labels.max()) + 1, labels.astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -206,7 +227,7 @@ class Tracker:
         self.tracks: list[_TrackState] = []
         self.next_id = 1
         self.last_s = -math.inf
-        self.step_ms: list[float] = []
+        self._axes = np.diag([1.0, 1.0, 1.0 if dims == 3 else 0.0])
 
     def configure(self, config: TrackerConfig) -> None:
         """New parameters (the tracks are kept)."""
@@ -219,13 +240,8 @@ class Tracker:
         dt = max(t_s - tr.stamp_s, 0.0)
         f = np.eye(6)
         f[:3, 3:] = dt * np.eye(3)
-        q = self.config.accel_noise_mps2 ** 2
-        g = np.array([[dt ** 4 / 4.0, dt ** 3 / 2.0], [dt ** 3 / 2.0, dt ** 2]]) * q
-        qm = np.zeros((6, 6))
-        for k in range(3):
-            qm[np.ix_([k, k + 3], [k, k + 3])] = g
-        if self.dims == 2:
-            qm[2, 2] = qm[5, 5] = qm[2, 5] = qm[5, 2] = 0.0
+        g = np.array([[dt ** 4 / 4.0, dt ** 3 / 2.0], [dt ** 3 / 2.0, dt ** 2]]) * self.config.accel_noise_mps2 ** 2
+        qm = np.kron(g, self._axes)                 # white acceleration on each axis (not z in 2-D)
         return f @ tr.x, f @ tr.p @ f.T + qm
 
     def _measure(self, tr: _TrackState, c: Cluster) -> tuple[np.ndarray, float]:
