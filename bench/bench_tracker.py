@@ -151,7 +151,11 @@ def main(argv: list[str] | None = None) -> None:
                   f'{r["ratio"]:.2f} | {r["tracks_max"]} |', flush=True)
     if args.no_cpu:
         return
-    cpu = cpu_on_off(Path(args.cpu_scene).resolve(), args.window_s)
+    try:
+        cpu = cpu_on_off(Path(args.cpu_scene).resolve(), args.window_s)
+    except RuntimeError as exc:                    # bench_cpu.measure: the run never started driving
+        print(f'\nCPU at real time: not measured ({exc})')
+        return
     print(f'\nCPU at real time, four processes, sim clock, {Path(args.cpu_scene).name}, {args.window_s:g} s window '
           '[% of one core]:\n')
     print('| node | tracking on | tracking off | on − off |')
