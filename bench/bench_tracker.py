@@ -136,6 +136,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--readings', type=int, default=150)
     ap.add_argument('--no-cpu', action='store_true', help='skip part 2 (the four processes)')
+    ap.add_argument('--no-steps', action='store_true', help='skip part 1 (the step costs)')
     ap.add_argument('--cpu-scene', default=str(ROOT / 'config' / 'scenes' / 'moving' / 'several_crossing.yaml'))
     ap.add_argument('--window-s', type=float, default=20.0)
     args = ap.parse_args(argv)
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     print('| reading | moving obstacles | tracker step [ms] | map update, tracking on [ms] | '
           'map update, tracking off [ms] | tracker / map update | most tracks |')
     print('| --- | --- | --- | --- | --- | --- | --- |')
-    for three_d in (False, True):
+    for three_d in () if args.no_steps else (False, True):
         for n in (0, 1, 5):
             r = step_costs(n, three_d, args.readings)
             kind = '3-D sonar ping (64 × 16)' if three_d else '2-D radar scan (360)'

@@ -27,7 +27,7 @@ mapper:
     # Tracker of moving obstacles (uv_planning/tracker.py): /obstacles and /obstacles/markers.
     track_moving_obstacles: true        # track returns the static map does not hold, publish /obstacles, and keep the moving ones out of the static map
     cluster_distance_m: 0.5             # returns closer than this are one cluster [m] [0.01 .. 10]
-    cluster_angle_deg: 6.0              # and returns closer than this angle seen from the sensor (a sparse sensor's neighbouring beams far away) [deg] [0 .. 45]
+    cluster_angle_deg: 10.0             # and returns closer than this angle seen from the sensor (a sparse sensor's neighbouring beams far away) [deg] [0 .. 45]
     min_points: 2                       # returns a cluster needs to be tracked [1 .. 10000]
     max_size_m: 12.0                    # a cluster wider than this (a wall) is not tracked [m] [0.1 .. 1000]
     max_static_fraction: 0.5            # a cluster with more of its returns in static occupied cells is part of the static map, not tracked [0 .. 1]
