@@ -64,5 +64,13 @@ bench: $(STAMP)
 	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
 	  $(PY) bench/bench_cdr.py; \
-	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
+	  printf '
+## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it
+
+'; \
+	  $(PY) bench/bench_decay.py; \
+	  printf '
+## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off
+
+'; \
 	  $(PY) bench/bench_tracker.py; } >> bench/README.md
