@@ -64,13 +64,7 @@ bench: $(STAMP)
 	  $(PY) bench/bench_cpu.py --inprocess-runs 3; printf '```\n'; \
 	  printf '\n## Message (de)serialisation: uv_common.cdr against rclpy and rosbags\n\n'; \
 	  $(PY) bench/bench_cdr.py; \
-	  printf '
-## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it
-
-'; \
+	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
 	  $(PY) bench/bench_decay.py; \
-	  printf '
-## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off
-
-'; \
+	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
 	  $(PY) bench/bench_tracker.py; } >> bench/README.md
