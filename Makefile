@@ -79,4 +79,6 @@ bench: $(STAMP)
 	  printf '\n## One closed-loop run in one process, next to a machine reference (issue 27)\n\n'; \
 	  $(PY) bench/bench_inproc.py --against adfe315; \
 	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
-	  $(PY) bench/bench_decay.py; } >> bench/README.md
+	  $(PY) bench/bench_decay.py; \
+	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
+	  $(PY) bench/bench_tracker.py; } >> bench/README.md
