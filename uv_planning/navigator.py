@@ -707,8 +707,9 @@ class Navigator:
             self.avoiding_since = None
             out.diagnostics = True
         self.last_command = (res.v_mps, res.w_radps, now_s)
-        if res.fallback or self.moving.close_call(res.best):
-            # Near a predicted track the rollout's speed matters (slow down, let it pass): the
+        slower = res.v_mps < 0.9 * (top_mps or self.cfg.dwa.max_speed_mps)
+        if res.fallback or (slower and self.moving.close_call(res.best)):
+            # Near a predicted track a slower rollout's speed matters (slow down, let it pass): the
             # local plan is the rollout alone, so the regulator slows toward its end.
             out.local = res.trajectory[:, :2]
         else:
