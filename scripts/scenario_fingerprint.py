@@ -7,8 +7,9 @@ precision, one JSON line per run: the check that a change meant to be only faste
 ``bench/fingerprint_2d.jsonl`` is the record of the current tree (re-recorded by issue 27, whose
 one-process wiring moved every 2-D result by millimetres: the simulator sets the nodes' clocks
 instead of their taking ``/clock``, so callbacks run in another order; every scene still reached
-with ≥ 2.13 m clearance).  The 2-D runs in one process are repeatable to the last bit; the 3-D ones are not (they move with
-the machine's timing), so for them compare what is reached, not the digits.
+with ≥ 2.13 m clearance).  The 2-D runs in one process are repeatable to the last bit; the 3-D
+ones are not (they move with the machine's timing), so for them compare what is reached, not the
+digits.
 """
 
 import json
