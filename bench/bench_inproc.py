@@ -16,9 +16,10 @@ numpy, struct packing, dict and list work in a Python loop, the mix each node do
 code of this package, so a change here never moves it), timed before and after the runs (median of
 those).  ``× ref`` = real-time factor × reference time [s]: the sim seconds the loop covers in the
 time this machine takes for one reference workload; on a machine twice as fast both the factor and
-1 / reference time double, and ``× ref`` stays.  ``--against REV`` runs the same scenes with the
-code of git revision ``REV`` (``git archive``) in turn with this tree's, so that the speed-up is
-measured under the same load.
+1 / reference time double, and ``× ref`` stays (on quiet machines: under heavy load the short
+reference gets the CPU in bursts the long loop does not, and it moved 3×).  ``--against REV``
+runs the same scenes with the code of git revision ``REV`` (``git archive``) in turn with this
+tree's, so that the speed-up is measured under the same load.
 """
 
 from __future__ import annotations
