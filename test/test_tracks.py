@@ -50,3 +50,22 @@ def test_bad_messages_are_refused_with_the_reason():
     msg = tracks_to_msg(TrackSet.of(1.0, [_track(0)]))
     msg.obstacles[0].size.x = -1.0
     assert 'negative' in tracks_from_msg(msg)
+
+
+def test_a_bag_stores_and_reads_obstacle_arrays(tmp_path):
+    """/obstacles' type is not in rosbags' Jazzy store: the bag learns it from the installed package."""
+    from rclpy.serialization import serialize_message
+
+    from uv_sim.tools.bag import BagWriter, TopicQos, deserialize, known_type, read_messages
+
+    assert known_type('nav2_dynamic_msgs/msg/ObstacleArray') is None
+    assert 'no definition' in known_type('no_such_msgs/msg/Nothing')
+    msg = tracks_to_msg(TrackSet.of(2.5, [_track(4)]))
+    writer = BagWriter(tmp_path / 'bag', 'mcap')
+    writer.add_topic('/obstacles', 'nav2_dynamic_msgs/msg/ObstacleArray', TopicQos(reliable=True))
+    writer.write('/obstacles', 2_500_000_000, serialize_message(msg))
+    writer.close()
+    (got,) = list(read_messages(tmp_path / 'bag'))
+    back = deserialize(got)
+    assert back.obstacles[0].position.x == pytest.approx(5.0)
+    assert int.from_bytes(bytes(back.obstacles[0].id.uuid), 'big') == 4

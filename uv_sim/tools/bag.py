@@ -18,6 +18,7 @@ import errno
 import os
 import shutil
 import sqlite3
+import sys
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from uv_sim.tools import bag_flush
 
@@ -35,12 +36,50 @@ STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 @lru_cache(maxsize=1)
 def typestore():
-    """The ROS 2 Jazzy type store (built once)."""
+    """The ROS 2 Jazzy type store (built once; :func:`known_type` adds installed packages to it)."""
     return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _share_dirs(package: str) -> list[Path]:
+    """Where an installed message package's ``share/<package>`` may be: the ament prefixes, this
+    interpreter's prefix (a venv where ``scripts/build_msgs.sh`` installed it).
+    """
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p] + [sys.prefix]
+    return [Path(p) / 'share' / package for p in prefixes]
+
+
+def known_type(msgtype: str) -> str | None:
+    """Make ``msgtype`` (``pkg/msg/Type``) known to :func:`typestore`: a Jazzy type is, another is
+    read from its installed package's ``msg/*.msg`` definitions (all of the package's messages, so
+    nested ones come too). None when known, else why not.
+    """
+    store = typestore()
+    if msgtype in store.fielddefs:
+        return None
+    package, _, name = msgtype.partition('/msg/')
+    if not name:
+        return f'{msgtype} is not a message type (pkg/msg/Type)'
+    for share in _share_dirs(package):
+        files = sorted((share / 'msg').glob('*.msg'))
+        if not files:
+            continue
+        types: dict = {}
+        try:
+            for f in files:
+                types.update(get_types_from_msg(f.read_text(), f'{package}/msg/{f.stem}'))
+            store.register(types)
+        except Exception as exc:                     # noqa: BLE001 - rosbags' parser raises several kinds
+            return f'{msgtype}: the definitions in {share / "msg"} do not parse: {exc}'
+        return None if msgtype in store.fielddefs else f'{msgtype} is not among {share / "msg"}'
+    return f'{msgtype}: no definition found (share/{package}/msg in AMENT_PREFIX_PATH or {sys.prefix})'
 
 
 class BagError(Exception):
     """A bag cannot be written or read."""
+
+
+class BagTypeError(BagError):
+    """A topic's type has no definition the bag can store (the topic is left out, the bag goes on)."""
 
 
 class BagWriteError(BagError):
@@ -140,11 +179,15 @@ class BagWriter:
         """Register a topic (``pkg/msg/Type``) with the QoS it is offered with.
 
         Raises:
+            BagTypeError: the type has no definition here (the topic is not recorded).
             BagWriteError: the storage failed, or had failed before.
         """
         if topic in self._connections:
             return
         writer = self._live()
+        unknown = known_type(msgtype)
+        if unknown:
+            raise BagTypeError(unknown)
         try:
             self._connections[topic] = writer.add_connection(
                 topic, msgtype, typestore=typestore(), offered_qos_profiles=[qos.to_rosbags()])
@@ -313,5 +356,12 @@ def read_messages(path: str | Path, topics: Sequence[str] = ()) -> Iterator[BagM
 
 
 def deserialize(msg: BagMessage):
-    """The rosbags object (attribute access like the ROS message) of a bag message."""
+    """The rosbags object (attribute access like the ROS message) of a bag message.
+
+    Raises:
+        BagTypeError: its type has no definition here.
+    """
+    unknown = known_type(msg.msgtype)
+    if unknown:
+        raise BagTypeError(unknown)
     return typestore().deserialize_cdr(msg.data, msg.msgtype)

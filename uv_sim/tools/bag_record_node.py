@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from uv_common import ros as rc
-from uv_sim.tools.bag import BagError, BagWriteError, BagWriter, TopicQos
+from uv_sim.tools.bag import BagError, BagTypeError, BagWriteError, BagWriter, TopicQos
 
 PARAMS = [
     rc.Param('output', '', 'bag folder to create; required', read_only=True),
@@ -89,8 +89,13 @@ class BagRecordNode(Node):
                 self.get_logger().warning(f'not recording {topic}: unknown type {msgtype}')
                 self.subs[topic] = None
                 continue
-            if not self._storing(self.writer.add_topic, topic, msgtype, qos):
-                return
+            try:
+                if not self._storing(self.writer.add_topic, topic, msgtype, qos):
+                    return
+            except BagTypeError as exc:
+                self.get_logger().warning(f'not recording {topic}: {exc}')
+                self.subs[topic] = None
+                continue
             sub_qos = QoSProfile(depth=100, reliability=offered.reliability,
                                  durability=offered.durability)
             self.subs[topic] = self.create_subscription(

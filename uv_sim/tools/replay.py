@@ -306,6 +306,15 @@ class PlannerReplay:
         for out in self.planner.map(pub.stamp_s, world_map, now_s):
             self._publish(out)
 
+    def tracks(self, tracks: Any, now_s: float) -> None:
+        """The mapper's tracks of one reading (:class:`~uv_planning.tracks.TrackSet`), read as the
+        node reads ``/obstacles`` (through the message).
+        """
+        from uv_planning.track_messages import tracks_from_msg, tracks_to_msg
+        got = tracks_from_msg(tracks_to_msg(tracks))
+        if not isinstance(got, str):
+            self._publish(self.planner.tracks(got, now_s))
+
     def _publish(self, out: Any) -> None:
         if out.plan is None:
             return
@@ -316,12 +325,15 @@ class PlannerReplay:
 
 
 def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 600.0,
-                    scene_file: str | Path | None = None, params_dir: str | Path | None = None) -> ReplayReport:
+                    scene_file: str | Path | None = None, params_dir: str | Path | None = None,
+                    overrides: dict[str, dict[str, Any]] | None = None) -> ReplayReport:
     """Drive a fresh mapper and navigator from ``bag_dir``'s inputs and compare (module docstring);
     ``timeout_s`` bounds the wall time (``rate`` is not used: nothing is played in real time).  A bag
     with ``/voxel_map`` is a 3-D run: its clouds go into a 3-D mapper and navigator, with
     ``params_dir``'s files and what ``scene_file`` implies (bounds, depth); a 2-D bag uses the nodes'
     defaults, and ``params_dir``'s files when given.
+
+    ``overrides`` (node → name → value): parameters the live run was given on top of its files.
 
     Raises:
         ValueError: a 3-D bag without the scene file or the 3-D parameter folder.
@@ -348,6 +360,9 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     values = {name: _node_values(rows, folder / f'{name}.yaml' if folder else None, name,
                                  {k: v for k, v in implied[name].items() if k != 'use_sim_time'})
               for name, rows in (('mapper', MAPPER_PARAMS), ('planner', planner_setup.PARAMS))}
+    for name, given in (overrides or {}).items():
+        if name in values:
+            values[name].update(given)                 # what the live run was given on top of its files
     mv = values['mapper']
     warm_kernels(three_d)
 
@@ -369,6 +384,8 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
 
     def emit(out: Any, now_s: float) -> None:
         drops.extend(out.dropped)
+        for tp in out.tracks:                              # the node publishes them first, as here
+            planner.tracks(tp.tracks, now_s)
         for pub in out.publications:
             layers = pub.layers
             maps.setdefault(pub.stamp, kind['cells'](layers))
