@@ -26,6 +26,7 @@ import logging
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,9 @@ import yaml
 from uv_sim.tools.run_config import NODE_NAMES, BadInput, check_overrides, check_params_dir, parse_overrides
 
 DEFAULT_DOMAINS = '1-101'
+
+#: Set by SIGINT/SIGTERM: the runs loop stops, keeping every finished row.
+STOP = threading.Event()
 
 
 @dataclass(frozen=True)
@@ -422,13 +426,15 @@ def run(args: argparse.Namespace) -> int:
 
             top_up()
             last_parquet = 0.0
-            for fut in pending:
+
+            def _take(fut: Any) -> None:
+                nonlocal failed, last_parquet
                 spec = futures.pop(fut)
                 row = _row_of(fut, spec)
                 if row.get('retryable') and spec.get('attempt', 1) == 1:
                     submit(dict(spec, attempt=2))
                     top_up()
-                    continue
+                    return
                 top_up()
                 table.append(row)
                 bad = row['status'] == campaign_run.STATUS_ERROR
@@ -437,6 +443,15 @@ def run(args: argparse.Namespace) -> int:
                 if time.monotonic() - last_parquet > 5.0:
                     table.write_parquet()
                     last_parquet = time.monotonic()
+
+            while not pending.is_empty():
+                if STOP.is_set():
+                    raise KeyboardInterrupt
+                if not pending.has_ready():
+                    time.sleep(0.1)                  # a signal sets STOP: seen within 0.1 s
+                    continue
+                for fut in pending.next_batch(block=False):
+                    _take(fut)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -499,7 +514,8 @@ def main(argv: list[str] | None = None) -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
     def stop(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        STOP.set()                               # not an exception: it could land in Dask's gc callback
+    signal.signal(signal.SIGINT, stop)           # Ctrl-C: the runs loop stops within 0.1 s
     signal.signal(signal.SIGTERM, stop)          # kill (a batch system's stop) ends it as Ctrl-C does
     try:
         code = run(args)
