@@ -376,7 +376,8 @@ PARAMS = [
     *param_rows(TrackerConfig),
     Param('mode', '2d', '2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and '
              '/map and /costmap as the layer at the vehicle\'s depth', choices=MODES, read_only=True),
-    *param_rows(VoxelGridConfig, skip=('resolution_m', 'x_min', 'y_min', 'x_max', 'y_max')),
+    *param_rows(VoxelGridConfig, skip=('resolution_m', 'x_min', 'y_min', 'x_max', 'y_max', 'window_size_m',
+                                         'coarse_resolution_m')),
     Param('sonar_range_max_m', 20.0, '3-D: returns farther than this clear up to it and mark nothing [m]',
              0.1, 1000.0),
     Param('radar_frame', 'radar_link', 'the frame radar_mount_xyz/rpy place in base_link, used '

@@ -83,6 +83,12 @@ class VoxelGridConfig:
     y_max: float = setting(22.5, 'scene bounds, north edge [m] in map', -1e5, 1e5, read_only=True)
     depth_max_m: float = setting(20.0, '3-D: the voxel map spans depths [0, this] [m]', 0.1, 11000.0,
                                  read_only=True)
+    window_size_m: float = setting(60.0, 'the map the planner works on is a window of this side centred '
+                                   'on the vehicle when the bounds are larger, moved by whole coarse '
+                                   'cells; 0: the whole bounds [m]', 0.0, 1e4, read_only=True)
+    coarse_resolution_m: float = setting(1.0, 'cell of the coarse layer kept over the whole mission '
+                                         '(sparse tiles), and the step the window moves by; a whole '
+                                         'number of cells [m]', 0.05, 100.0, read_only=True)
 
     def grid(self) -> GridSpec:
         """The horizontal grid over the bounds."""

@@ -9,6 +9,8 @@ mapper:
     y_min: -2.5                         # scene bounds, south edge [m] in map [-100000 .. 100000]
     x_max: 22.5                         # scene bounds, east edge [m] in map [-100000 .. 100000]
     y_max: 22.5                         # scene bounds, north edge [m] in map [-100000 .. 100000]
+    window_size_m: 50.0                 # the map the planner works on is a window of this side centred on the vehicle when the bounds are larger, moved by whole coarse cells; 0: the whole bounds [m] [0 .. 10000]
+    coarse_resolution_m: 1.0            # cell of the coarse layer kept over the whole mission (sparse tiles), and the step the window moves by; a whole number of cells [m] [0.05 .. 100]
     passing_distance_m: 2.0             # minimum passing distance: closer cells are virtual obstacles [m] [0 .. 100]
     soft_cost_distance_m: 1.0           # soft cost decays over this distance beyond the passing distance [m]; 0 = off [0 .. 100]
     log_odds_hit: 0.85                  # log-odds added at a return [0.01 .. 10]

@@ -56,6 +56,8 @@ planner:
     y_min: -2.5                         # 3-D: scene bounds, south edge [m] in map
     x_max: 22.5                         # 3-D: scene bounds, east edge [m] in map
     y_max: 22.5                         # 3-D: scene bounds, north edge [m] in map
+    window_size_m: 50.0                 # 3-D: the map the planner works on is a window of this side centred on the vehicle when the bounds are larger, moved by whole coarse cells; 0: the whole bounds [m] [0 .. 10000]
+    coarse_resolution_m: 1.0            # 3-D: cell of the coarse layer kept over the whole mission (sparse tiles), and the step the window moves by; a whole number of cells [m] [0.05 .. 100]
     depth_max_m: 20.0                   # 3-D: the voxel grid spans depths [0, this] [m] [0.1 .. 11000]
     min_depth_m: 1.0                    # 3-D: paths stay at least this deep [m] [0 .. 11000]
     vertical_weight: 2.0                # 3-D: a vertical metre costs this many horizontal ones [0.1 .. 100]
