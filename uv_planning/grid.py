@@ -16,6 +16,7 @@ from numba import njit
 from scipy import ndimage
 
 from uv_common.config import setting
+from uv_planning.tiles import shift_window, window_corner
 
 
 def passing_distance_setting() -> float:
@@ -96,6 +97,55 @@ class GridSpec:
         return np.broadcast_to(x, self.shape), np.broadcast_to(y, self.shape)
 
 
+@dataclass(frozen=True)
+class RollingGrid:
+    """A window of ``shape`` cells (rows, cols) on the lattice of ``world`` (the grid over the
+    scene's bounds: its origin and extent), its corner on whole ``step`` cells (the coarse cell), as
+    :func:`uv_planning.tiles.window_corner` places it round the vehicle.  World cell (r, c) is window
+    cell (r − corner_row, c − corner_col).
+    """
+
+    world: GridSpec
+    shape: tuple[int, int]
+    step: int
+
+    def corner(self, x_m: float, y_m: float, current: tuple[int, int] | None = None) -> tuple[int, int]:
+        """The window's corner (world cells) with the vehicle at (x, y) [m], held while it is within a
+        step of the middle of the ``current`` one.
+        """
+        r, c = self.world.world_to_cell(x_m, y_m)
+        return window_corner((int(r), int(c)), self.shape, self.step, current, (0, 0), self.world.shape)
+
+    def window(self, corner: tuple[int, int]) -> GridSpec:
+        """The window's grid with its lower-left cell at world cell ``corner``."""
+        w = self.world
+        return GridSpec(w.origin_x + corner[1] * w.resolution, w.origin_y + corner[0] * w.resolution,
+                        w.resolution, self.shape[1], self.shape[0])
+
+
+def rolling_grid(world: GridSpec, window_size_m: float, coarse_resolution_m: float) -> RollingGrid | None:
+    """The rolling window of side ``window_size_m`` [m] moved by ``coarse_resolution_m`` [m] on
+    ``world``'s cells, or None when the window would hold the whole world (``window_size_m`` 0, or
+    the bounds no larger: one fixed grid, as before issue 26).
+    """
+    if window_size_m <= 0.0:
+        return None
+    n = int(round(window_size_m / world.resolution))
+    if world.height <= n and world.width <= n:
+        return None
+    step = max(int(round(coarse_resolution_m / world.resolution)), 1)
+    return RollingGrid(world, (min(n, world.height), min(n, world.width)), step)
+
+
+def coarse_step_problem(resolution_m: float, coarse_resolution_m: float) -> str | None:
+    """Why ``coarse_resolution_m`` [m] is not a whole number of cells of ``resolution_m`` [m], or None."""
+    k = coarse_resolution_m / resolution_m
+    if abs(k - round(k)) <= 1e-6 * max(k, 1.0) and round(k) >= 1:
+        return None
+    return (f'coarse_resolution_m {coarse_resolution_m:g} m is not a whole number of cells of '
+            f'resolution_m {resolution_m:g} m')
+
+
 #: The largest grid the mapper and planner take: about 2 GB of their per-cell arrays.
 MAX_GRID_CELLS = 50_000_000
 BYTES_PER_CELL = 40          # mapper (log-odds, distance, grids) plus planner (A* workspace, fields)
@@ -170,6 +220,49 @@ class ObstacleDistance:
         self.update(occupied)
         return self.distance_m.copy()
 
+    def shift(self, shift_rows: int, shift_cols: int, spec: GridSpec | None = None) -> np.ndarray:
+        """Move the grid by whole cells, as a rolling window moves (:func:`uv_planning.tiles.shift_window`:
+        ``new[i] = old[i + shift]``; ``spec`` the moved grid, same shape): what leaves is forgotten,
+        what enters is free; the field stays exact for the cells kept.  A boolean mask of the rows
+        whose distances were recomputed.
+
+        Only what the move can change is redone: the column distances of the columns that held an
+        occupied cell (a vertical move), and the row pass of the rows entering (a vertical move) or
+        of every row (a horizontal move with occupied cells left: the entering columns' distances).
+        """
+        if spec is not None:
+            if spec.shape != self.spec.shape:
+                raise ValueError(f'shift: a grid of shape {spec.shape}, not {self.spec.shape}')
+            self.spec = spec
+        h, w = self.spec.shape
+        dr, dc = int(shift_rows), int(shift_cols)
+        rows = np.zeros(h, np.bool_)
+        if dr == 0 and dc == 0:
+            return rows
+        had = np.flatnonzero(self.occupied.any(axis=0)) - dc if dr else np.zeros(0, np.int64)
+        had = had[(had >= 0) & (had < w)]                 # those columns, where they are now
+        self.occupied = shift_window(self.occupied, (dr, dc), False)
+        self.count = int(self.occupied.sum())
+        inf = self.infinity
+        if self.count == 0:
+            self.column_cells[:] = inf
+            self.squared_cells[:] = inf ** 2
+            self.distance_m[:] = np.inf
+            rows[:] = True
+            return rows
+        self.column_cells = shift_window(self.column_cells, (dr, dc), inf)
+        self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
+        self.distance_m = shift_window(self.distance_m, (dr, dc), np.inf)
+        if dc:
+            rows[:] = True
+        elif dr > 0:
+            rows[max(h - dr, 0):] = True
+        else:
+            rows[:min(-dr, h)] = True
+        _update_distance_rows(self.occupied, had.astype(np.int64), self.column_cells, self.squared_cells,
+                              self.distance_m, rows, inf, float(self.spec.resolution), False)
+        return rows
+
 
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
@@ -179,11 +272,12 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
     distances ``dist_m`` [m] of every row where ``g`` changed, marked in ``rows``.
 
     A row where ``g`` only decreased takes the minimum with the changed columns' parabolas (the
-    others' are in ``d2`` already); one where it grew somewhere gets the whole row pass.
+    others' are in ``d2`` already); one where it grew somewhere gets the whole row pass, and so does
+    every row marked in ``rows`` on entry (forced).
     """
     h, w = occupied.shape
     nc = cols.shape[0]
-    grew = np.zeros(h, np.bool_)
+    grew = rows.copy()
     fell = np.zeros((h, nc), np.bool_)
     col = np.empty(h, np.int64)
     for ci in range(nc):

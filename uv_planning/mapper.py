@@ -42,7 +42,7 @@ from uv_common.config import Param, from_values, param_rows, setting
 from uv_common.frames import Mount, MountTable, Pose, PoseHistory
 from uv_common.odometry import OdomSample
 from uv_common.stamp_sync import StampGuard, StampQueue
-from uv_planning.grid import GridSpec, grid_size_problem
+from uv_planning.grid import GridSpec, coarse_step_problem, grid_size_problem, rolling_grid
 from uv_planning.mapping import MapLayers, MapperConfig, OccupancyMapper
 from uv_planning.tracker import Tracker, TrackerConfig
 from uv_planning.tracks import TrackSet
@@ -361,7 +361,9 @@ def make_mapper(values: Mapping[str, Any], mounts: MountTable) -> Mapper:
     if dims == 3:
         sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config)
     else:
-        sensor_map = OccupancyMapper(geometry.grid(), config)
+        world = geometry.grid()
+        sensor_map = OccupancyMapper(world, config, rolling_grid(world, geometry.window_size_m,
+                                                                 geometry.coarse_resolution_m))
     tracking = from_values(TrackerConfig, values)
     tracker = Tracker(tracking, dims) if tracking.track_moving_obstacles else None
     return Mapper(sensor_map, from_values(PipelineConfig, values), mounts, tracker)
@@ -395,11 +397,23 @@ CONSTRAINTS = [
     f'log_odds_min {p["log_odds_min"]:g} must be below log_odds_max {p["log_odds_max"]:g}',
     lambda p: None if p['log_odds_min'] <= p['free_threshold'] < p['occupied_threshold'] <= p['log_odds_max']
     else 'want log_odds_min <= free_threshold < occupied_threshold <= log_odds_max',
-    lambda p: grid_size_problem(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['resolution_m']),
+    lambda p: grid_size_problem(*window_bounds(p), p['resolution_m']),
+    lambda p: coarse_step_problem(p['resolution_m'], p['coarse_resolution_m']),
     lambda p: None if p['radar_frame'] != BASE_FRAME or not any(p['radar_mount_xyz'] + p['radar_mount_rpy'])
     else f'radar_frame {BASE_FRAME} is the vehicle itself: its mount is the identity, not '
          f'{p["radar_mount_xyz"]} / {p["radar_mount_rpy"]}',
 ]
+
+
+def window_bounds(p: Mapping[str, Any]) -> tuple[float, float, float, float]:
+    """The bounds [m] of the grid the map holds: the scene's, or (2-D, a rolling window) a window of
+    ``window_size_m`` within them (what :func:`~uv_planning.grid.grid_size_problem` must judge).
+    """
+    b = (p['x_min'], p['y_min'], p['x_max'], p['y_max'])
+    side = p['window_size_m']
+    if p.get('mode', '2d') == '3d' or side <= 0.0:
+        return b
+    return b[0], b[1], min(b[2], b[0] + side), min(b[3], b[1] + side)
 
 
 def odometry_pose(o: OdomSample) -> Pose:

@@ -69,10 +69,12 @@ from uv_planning.grid import (
     CellMarks,
     GridSpec,
     ObstacleDistance,
+    RollingGrid,
     layer_costmap,
     layer_costmap_numpy,
     passing_distance_setting,
 )
+from uv_planning.tiles import shift_window
 
 MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
 
@@ -134,28 +136,50 @@ class Scan:
         return len(self.ranges_m)
 
 
+class CellCounts(dict):
+    """Entries per coarse cell ``(row, col)`` of the world's lattice (a dict: only cells entered hold
+    memory, however large the world).
+    """
+
+    @property
+    def nbytes(self) -> int:
+        """About the bytes held (a dict entry and its key and count)."""
+        return 100 * len(self)
+
+
 class VisitCounter:
     """Counts entries into coarse cells of ``cell_size_m`` (not time spent in them).
 
     A cell counts as entered when the vehicle is at least ``hysteresis`` × size inside it, so
-    wobbling on a border does not count twice.
+    wobbling on a border does not count twice.  The cells are those of ``world`` (the scene's grid,
+    default ``spec``) from its lower-left corner; the counts are sparse (:class:`CellCounts`), and
+    the marks are rendered into the map's grid, a window of ``world`` that :meth:`follow` moves.
     """
 
-    def __init__(self, spec: GridSpec, cell_size_m: float, hysteresis: float = 0.15) -> None:
-        self.spec = spec
+    def __init__(self, spec: GridSpec, cell_size_m: float, hysteresis: float = 0.15,
+                 world: GridSpec | None = None) -> None:
+        self.world = world if world is not None else spec
         self.size = cell_size_m
         self.hysteresis = hysteresis
-        x0, y0, x1, y1 = spec.bounds
+        x0, y0, x1, y1 = self.world.bounds
         self.shape = (int(math.ceil((y1 - y0) / cell_size_m)), int(math.ceil((x1 - x0) / cell_size_m)))
-        self.counts = np.zeros(self.shape, np.int32)
+        self.counts = CellCounts()
         self.current: tuple[int, int] | None = None
-        fx, fy = spec.cell_to_world(np.arange(spec.height)[:, None], np.arange(spec.width)[None, :])
-        self._fine_row = np.clip(((fy - y0) // cell_size_m).astype(np.int64), 0, self.shape[0] - 1)
-        self._fine_col = np.clip(((fx - x0) // cell_size_m).astype(np.int64), 0, self.shape[1] - 1)
+        self.follow((0, 0), spec.shape)
+
+    def follow(self, corner: tuple[int, int], shape: tuple[int, int]) -> None:
+        """The map's grid is now ``shape`` cells from world cell ``corner`` (row, col)."""
+        w = self.world
+        self.spec_corner = corner
+        _, y0_fine = w.cell_to_world(corner[0] + np.arange(shape[0]), 0)
+        x0_fine, _ = w.cell_to_world(0, corner[1] + np.arange(shape[1]))
+        x0, y0, _, _ = w.bounds
+        self._fine_row = np.clip(((y0_fine - y0) // self.size).astype(np.int64), 0, self.shape[0] - 1)
+        self._fine_col = np.clip(((x0_fine - x0) // self.size).astype(np.int64), 0, self.shape[1] - 1)
 
     def update(self, x_m: float, y_m: float) -> bool:
         """Feed a vehicle position [m]; True when it counted an entry into a new cell."""
-        x0, y0, _, _ = self.spec.bounds
+        x0, y0, _, _ = self.world.bounds
         fx, fy = (x_m - x0) / self.size, (y_m - y0) / self.size
         r, c = int(math.floor(fy)), int(math.floor(fx))
         if not (0 <= r < self.shape[0] and 0 <= c < self.shape[1]) or (r, c) == self.current:
@@ -164,24 +188,27 @@ class VisitCounter:
         if self.current is not None and not (h <= fx - c <= 1 - h and h <= fy - r <= 1 - h):
             return False
         self.current = (r, c)
-        self.counts[r, c] += 1
+        self.counts[r, c] = self.counts.get((r, c), 0) + 1
         return True
 
     def cell_marks(self, threshold: int) -> CellMarks | None:
         """The coarse cells entered ``threshold`` times, current excluded, as a lookup from the fine
-        grid; None when marks are off (``threshold`` 0).
+        grid (the coarse cells under it only); None when marks are off (``threshold`` 0).
         """
         if threshold <= 0:
             return None
-        coarse = self.counts >= threshold
-        if self.current is not None:
-            coarse[self.current] = False
-        return CellMarks(coarse, self._fine_row.ravel(), self._fine_col.ravel())
+        r_lo, c_lo = int(self._fine_row[0]), int(self._fine_col[0])
+        coarse = np.zeros((int(self._fine_row[-1]) - r_lo + 1, int(self._fine_col[-1]) - c_lo + 1), bool)
+        h, w = coarse.shape
+        for (r, c), n in self.counts.items():
+            if n >= threshold and 0 <= r - r_lo < h and 0 <= c - c_lo < w and (r, c) != self.current:
+                coarse[r - r_lo, c - c_lo] = True
+        return CellMarks(coarse, self._fine_row - r_lo, self._fine_col - c_lo)
 
     def marks(self, threshold: int) -> np.ndarray:
         """Fine-grid mask of cells in coarse cells entered ``threshold`` times, current excluded."""
         m = self.cell_marks(threshold)
-        return np.zeros(self.spec.shape, bool) if m is None else m.fine()
+        return np.zeros((len(self._fine_row), len(self._fine_col)), bool) if m is None else m.fine()
 
 
 def moving_mask(moving: np.ndarray, n: int) -> np.ndarray:
@@ -207,13 +234,14 @@ class LogOddsCells:
     (module docstring, "Clearing and decay").
     """
 
-    def __init__(self, shape: tuple[int, ...], grid: GridSpec, config: MapperConfig) -> None:
+    def __init__(self, shape: tuple[int, ...], grid: GridSpec, config: MapperConfig,
+                 world: GridSpec | None = None) -> None:
         self.config = config
         self.log_odds = np.zeros(shape, np.float32)
         self.occupied = np.zeros(shape, bool)
         self.max_distance_m = config.passing_distance_m + config.soft_cost_distance_m
         self.distance_m = np.full(shape, self.max_distance_m, np.float32)
-        self.visits = VisitCounter(grid, config.visit_cell_size_m)
+        self.visits = VisitCounter(grid, config.visit_cell_size_m, world=world)
         self.evidence = np.zeros(shape, np.uint8)
         self.transient = _NO_CELLS                  # flat indices of the transient cells, sorted
         self.first_hit_s = np.empty(0)              # each one's first unflagged hit [s] (nan: none yet)
@@ -224,6 +252,33 @@ class LogOddsCells:
     def static_mask(self) -> np.ndarray:
         """Cells held as confirmed static occupied (``shape``)."""
         return self.occupied & (self.evidence == EVIDENCE_STATIC)
+
+    def shift_cells(self, shift: tuple[int, ...]) -> None:
+        """Move every per-cell array by whole cells as a rolling window moves (``new[i] = old[i +
+        shift]``, :func:`uv_planning.tiles.shift_window`): log-odds, occupancy, the capped distance,
+        evidence, the transient cells (with their first-hit stamps) and the cells the decay is due
+        to change follow; what leaves is forgotten, what enters holds nothing (unknown, free, no
+        evidence, the distance cap).  The caller brings the distance field up to date (the cells
+        near what entered and left).
+        """
+        self.log_odds = shift_window(self.log_odds, shift, 0.0)
+        self.occupied = shift_window(self.occupied, shift, False)
+        self.distance_m = shift_window(self.distance_m, shift, self.max_distance_m)
+        self.evidence = shift_window(self.evidence, shift, EVIDENCE_NONE)
+        keep, self.transient = self._shifted_cells(self.transient, shift)
+        self.first_hit_s = self.first_hit_s[keep]
+        _, self._due = self._shifted_cells(self._due, shift)
+
+    def _shifted_cells(self, cells: np.ndarray, shift: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(which of the flat ``cells`` stay in the moved window, their new flat indices); a
+        translation keeps their sorted order.
+        """
+        shape = self.log_odds.shape
+        if len(cells) == 0:
+            return np.zeros(0, bool), _NO_CELLS
+        idx = [i - int(d) for i, d in zip(np.unravel_index(cells, shape), shift, strict=True)]
+        keep = np.logical_and.reduce([(i >= 0) & (i < n) for i, n in zip(idx, shape, strict=True)])
+        return keep, np.ravel_multi_index(tuple(i[keep] for i in idx), shape).astype(np.int64)
 
     def _advance(self, t_s: float | None) -> None:
         """Decay the transient cells' log-odds from the last reading's stamp to ``t_s`` [s] (None:
@@ -308,13 +363,44 @@ class LogOddsCells:
 
 
 class OccupancyMapper(LogOddsCells):
-    """Log-odds occupancy grid with a windowed distance field and visit counts."""
+    """Log-odds occupancy grid with a windowed distance field and visit counts.
 
-    def __init__(self, spec: GridSpec, config: MapperConfig) -> None:
-        super().__init__(spec.shape, spec, config)
+    With ``rolling`` (:class:`~uv_planning.grid.RollingGrid`; ``spec`` is then ignored) the grid is a
+    window of the scene's grid round the vehicle, moved by whole coarse cells as the vehicle moves
+    (:meth:`follow`, from :meth:`update_pose` and every scan's pose): the cells kept keep their
+    values, what enters is unknown, and the distance field is updated near what entered and left
+    (:meth:`~uv_planning.grid.ObstacleDistance.shift`).  Cell arithmetic is on the scene's lattice,
+    so the window holds exactly what a fixed grid over the scene holds in the same cells (except
+    what left and came back: unknown again).  Without it, one fixed grid ``spec``.
+    """
+
+    def __init__(self, spec: GridSpec, config: MapperConfig, rolling: RollingGrid | None = None) -> None:
+        self.rolling = rolling
+        self.lattice = spec if rolling is None else rolling.world   # world cell arithmetic
+        self.corner = (0, 0)                                         # world cell of the grid's cell (0, 0)
+        if rolling is not None:
+            spec = rolling.window(self.corner)
+        super().__init__(spec.shape, spec, config, world=self.lattice)
         self.spec = spec
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
         self._field = ObstacleDistance(spec)                 # exact, uncapped
+        self.shifts = 0                                      # times the window moved
+
+    def follow(self, x_m: float, y_m: float) -> bool:
+        """Move the window (a rolling map) so that it stays round (x, y) [m]; True when it moved."""
+        if self.rolling is None:
+            return False
+        new = self.rolling.corner(x_m, y_m, self.corner)
+        if new == self.corner:
+            return False
+        shift = (new[0] - self.corner[0], new[1] - self.corner[1])
+        self.corner, self.spec = new, self.rolling.window(new)
+        self.shift_cells(shift)
+        rows = self._field.shift(shift[0], shift[1], self.spec)
+        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
+        self.visits.follow(new, self.spec.shape)
+        self.shifts += 1
+        return True
 
     # ---- scan integration ------------------------------------------------------------------
 
@@ -331,7 +417,8 @@ class OccupancyMapper(LogOddsCells):
         flags as moving (module docstring, "Clearing and decay").
         Returns True when the occupancy (occupied/not) of some cell changed.
         """
-        spec, cfg = self.spec, self.config
+        self.follow(x_m, y_m)
+        spec, cfg, lat = self.spec, self.config, self.lattice
         self._advance(t_s)
         range_max_m = min(float(range_max_m), self.diagonal_m)
         ranges_m = np.asarray(ranges_m, float)
@@ -346,10 +433,11 @@ class OccupancyMapper(LogOddsCells):
         # The window the scan can touch.
         res = spec.resolution
         reach = range_max_m + res
-        r0, c0 = spec.world_to_cell(x_m - reach, y_m - reach)
-        r1, c1 = spec.world_to_cell(x_m + reach, y_m + reach)
-        r0, c0 = max(int(r0), 0), max(int(c0), 0)
-        r1, c1 = min(int(r1) + 1, spec.height), min(int(c1) + 1, spec.width)
+        kr, kc = self.corner                   # box in window cells; the arithmetic in world cells
+        r0, c0 = lat.world_to_cell(x_m - reach, y_m - reach)
+        r1, c1 = lat.world_to_cell(x_m + reach, y_m + reach)
+        r0, c0 = max(int(r0) - kr, 0), max(int(c0) - kc, 0)
+        r1, c1 = min(int(r1) - kr + 1, spec.height), min(int(c1) - kc + 1, spec.width)
         if r0 >= r1 or c0 >= c1:
             return self._settle(None)
         miss = np.zeros((r1 - r0, c1 - c0), bool)
@@ -358,11 +446,11 @@ class OccupancyMapper(LogOddsCells):
         t = np.arange(int(math.ceil(free_len.max() / step)) + 1) * step
         cos, sin = np.cos(ang), np.sin(ang)
         trace_beams(miss, hits, x_m, y_m, cos, sin, free_len, t, hit & ~flagged, r,
-                    spec.origin_x, spec.origin_y, res, r0, c0)
+                    lat.origin_x, lat.origin_y, res, r0 + kr, c0 + kc)
         # The cells of flagged returns: no miss there, their own (transient) step below.
         fm = hit & flagged
-        mrow = np.floor((y_m + sin[fm] * r[fm] - spec.origin_y) / res).astype(np.int64) - r0
-        mcol = np.floor((x_m + cos[fm] * r[fm] - spec.origin_x) / res).astype(np.int64) - c0
+        mrow = np.floor((y_m + sin[fm] * r[fm] - lat.origin_y) / res).astype(np.int64) - r0 - kr
+        mcol = np.floor((x_m + cos[fm] * r[fm] - lat.origin_x) / res).astype(np.int64) - c0 - kc
         inside = (mrow >= 0) & (mrow < r1 - r0) & (mcol >= 0) & (mcol < c1 - c0)
         mrow, mcol = mrow[inside], mcol[inside]
         keep = ~hits[mrow, mcol]
@@ -448,7 +536,8 @@ class OccupancyMapper(LogOddsCells):
     # ---- visits and outputs ------------------------------------------------------------------
 
     def update_pose(self, x_m: float, y_m: float) -> bool:
-        """Feed the vehicle position [m]; True when a visit count changed."""
+        """Feed the vehicle position [m] (a rolling window follows it); True when a visit count changed."""
+        self.follow(x_m, y_m)
         return self.visits.update(x_m, y_m)
 
     def occupancy(self) -> np.ndarray:
@@ -525,28 +614,30 @@ class OccupancyMapper(LogOddsCells):
     def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
         """True (n,) where a ``map`` point (n, 3) [m] lies in a cell held as confirmed static occupied."""
         p = np.asarray(points_xyz, float).reshape(-1, 3)
-        row, col = self.spec.world_to_cell(p[:, 0], p[:, 1])
-        row, col = np.asarray(row, np.int64), np.asarray(col, np.int64)
+        row, col = self.lattice.world_to_cell(p[:, 0], p[:, 1])
+        row, col = np.asarray(row, np.int64) - self.corner[0], np.asarray(col, np.int64) - self.corner[1]
         ok = np.asarray(self.spec.in_bounds(row, col), bool)
         out = np.zeros(len(p), bool)
         out[ok] = self.occupied[row[ok], col[ok]] & (self.evidence[row[ok], col[ok]] == EVIDENCE_STATIC)
         return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
-        """What is published: the costmap, the occupancy if asked for; no points."""
-        return MapLayers(self.costmap(), self.occupancy() if occupancy else None)
+        """What is published: the costmap, the occupancy if asked for, on the grid of now; no points."""
+        return MapLayers(self.costmap(), self.occupancy() if occupancy else None, grid=self.spec)
 
 
 @dataclass(frozen=True)
 class MapLayers:
     """A map's published layers at one stamp: ``/costmap`` and ``/map`` values (int8, (H, W)) on
     the map's grid (``occupancy`` None when not asked for), and (3-D) the occupied voxel centres
-    (N, 3) [m] of ``/voxel_map``.
+    (N, 3) [m] of ``/voxel_map``; ``grid`` the grid they are on (a rolling window's moves; None:
+    the map's ``grid`` at publication).
     """
 
     costmap: np.ndarray
     occupancy: np.ndarray | None = None
     points: np.ndarray | None = None
+    grid: GridSpec | None = None
 
 
 def _union_box(a: tuple[int, ...] | None, b: tuple[int, ...] | None) -> tuple[int, ...] | None:

@@ -389,7 +389,7 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
         for pub in out.publications:
             layers = pub.layers
             maps.setdefault(pub.stamp, kind['cells'](layers))
-            planner.map(pub, mapper.map.grid, now_s)
+            planner.map(pub, layers.grid if layers.grid is not None else mapper.map.grid, now_s)
 
     for m in read_messages(bag_dir, kind['inputs']):
         if time.monotonic() > deadline:
