@@ -6,6 +6,14 @@ dynamic window samples.
   margin and the clearance part), plans with :func:`uv_planning.astar.plan_on_costmap` from the
   vehicle's cell to the goal's, one ``/plan`` point per cell, the last one on the goal itself; the
   moving obstacles' bands (:meth:`GridPlanner.take_tracks`) are a soft cost there;
+* long missions (issue 26): the costmap may be a window that moves with the vehicle (its origin
+  moves by whole cells): the held path's cells are re-indexed, the distance field shifted.  Every
+  window is written into a coarse layer over the whole mission (:class:`uv_planning.coarse.CoarseLayer`);
+  window blocks that entered unseen and that the coarse layer holds as sensed count as sensed (walls
+  seen long ago stay when they come back into the window).  A goal off the window (within the
+  scene's bounds) is reached by the coarse route (:func:`uv_planning.coarse.coarse_route`), refined
+  by the fine A* up to where the route leaves the window (the join): the path is the fine part then
+  the route's rest, replanned whenever the window moves;
 * :class:`FlatClearance` (a :class:`uv_planning.navigator.Clearance`): the distance field on the
   grid, the dynamic window's own checks and top speed, the rollout stitched to the path; the plans
   carry no depth (the node publishes them at its planning depth).
@@ -19,12 +27,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from uv_planning import astar as A
+from uv_planning.astar_kernel import STRAIGHT_COST
+from uv_planning.coarse import CoarseLayer, coarse_route
 from uv_planning.dwa import DistanceField, PathReference, stitch_to_path
-from uv_planning.grid import LETHAL, GridSpec, ObstacleDistance
+from uv_planning.grid import LETHAL, UNKNOWN, GridSpec, ObstacleDistance
 from uv_planning.moving import band_cells, band_mask, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
+from uv_planning.tiles import shift_window
 from uv_planning.tracks import TrackSet
+
+JOIN_INSET_CELLS = 2          # the join stays this many coarse cells inside the window's edge
+JOIN_TRIES = 6                # joins tried, each further back along the route, before failing
+JOIN_BACK_POINTS = 3          # route points (about a coarse cell apart) between two joins tried
 
 
 @dataclass(frozen=True)
@@ -33,6 +48,16 @@ class GridMap:
 
     values: np.ndarray
     spec: GridSpec
+
+
+@dataclass(frozen=True)
+class GridPath:
+    """A plan's record: its fine cells (N, 2) in the window, and the cost of the coarse route's rest
+    beyond them (A*'s units; 0 when the goal is in the window).
+    """
+
+    cells: np.ndarray
+    rest_cost: float = 0.0
 
 
 def outside_map(bounds: tuple[float, float, float, float], goal: Place) -> str | None:
@@ -50,8 +75,21 @@ class GridPlanner:
 
     point_columns = 2
 
-    def __init__(self, astar: A.AStarConfig | None = None) -> None:
+    def __init__(self, astar: A.AStarConfig | None = None,
+                 world_bounds: tuple[float, float, float, float] | None = None,
+                 coarse_resolution_m: float = 1.0) -> None:
+        """``world_bounds`` (x_min, y_min, x_max, y_max) [m]: the scene's, where goals off the costmap
+        are still taken (None: the costmap's only); ``coarse_resolution_m``: the coarse layer's cell
+        [m] (0: no coarse layer).
+        """
         self.astar = astar if astar is not None else A.AStarConfig()
+        self.world_bounds = world_bounds
+        self.coarse_m = float(coarse_resolution_m)
+        self.coarse: CoarseLayer | None = None                # on the first costmap's lattice
+        self.remembered: np.ndarray | None = None              # window blocks unseen since they entered
+        self.rest_cost = 0.0                                   # the held plan's coarse rest
+        self.window_moves = 0
+        self.raw_costmap: np.ndarray | None = None             # as received (self.costmap: as planned on)
         self.workspace = A.AStarWorkspace()
         self.costmap: np.ndarray | None = None
         self.spec: GridSpec | None = None
@@ -79,8 +117,15 @@ class GridPlanner:
         """Nothing to do: the grid has no depth."""
 
     def goal_problem(self, goal: Place) -> str | None:
-        """A goal off the costmap's grid: "outside the map" (None before the first costmap)."""
-        return None if self.spec is None else outside_map(self.spec.bounds, goal)
+        """A goal off the costmap's grid and off the scene's bounds: "outside the map" (None before
+        the first costmap).
+        """
+        if self.spec is None:
+            return None
+        problem = outside_map(self.spec.bounds, goal)
+        if problem is None or self.world_bounds is None or self.coarse is None:
+            return problem
+        return outside_map(self.world_bounds, goal)
 
     @property
     def has_map(self) -> bool:
@@ -93,19 +138,74 @@ class GridPlanner:
         return DistanceField(self.spec, self.distance_m)
 
     def take_map(self, world_map: GridMap) -> bool:
-        """Use this costmap: the distance to its sensed cells and the planning margin; True (the path
-        dropped) on a grid of another size, resolution or origin.
+        """Use this costmap: the coarse layer, the distance to its sensed cells and the planning
+        margin.  True (plan anew) on a grid of another size or resolution (the path dropped), or on a
+        window moved while the path held runs beyond it (its join must move); a window moved by whole
+        cells keeps the path's cells, re-indexed.
         """
         values, spec = world_map.values, world_map.spec
-        other = self.spec is not None and spec != self.spec
+        moved = self._window_shift(spec)
+        other = self.spec is not None and spec != self.spec and moved is None
         if other:
             self.drop()
+        if moved is not None:
+            self.window_moves += 1
+            self.cells = self.cells - np.array(moved, np.int64)
+            if self.obstacle_field is not None:
+                self.obstacle_field.shift(moved[0], moved[1], spec)
+        self.raw_costmap = values
+        values = self._take_coarse(values, spec, moved, other)
         self.costmap, self.spec = values, spec
         if self.obstacle_field is None or self.obstacle_field.spec != spec:
             self.obstacle_field = ObstacleDistance(spec)
         self.distance_m = self.obstacle_field.distances(values == LETHAL)
         self.margin_mask = self.distance_m < self.margin_m
-        return other
+        return other or (moved is not None and self.rest_cost > 0.0)
+
+    def _window_shift(self, spec: GridSpec) -> tuple[int, int] | None:
+        """(rows, cols) the window moved by, when ``spec`` is the last grid moved by whole cells (same
+        size and resolution); None otherwise (no grid yet, the same one, or another).
+        """
+        old = self.spec
+        if old is None or spec == old or spec.shape != old.shape or spec.resolution != old.resolution:
+            return None
+        dr, dc = (spec.origin_y - old.origin_y) / spec.resolution, (spec.origin_x - old.origin_x) / spec.resolution
+        r, c = round(dr), round(dc)
+        if abs(dr - r) > 1e-6 or abs(dc - c) > 1e-6:
+            return None
+        return int(r), int(c)
+
+    def _take_coarse(self, values: np.ndarray, spec: GridSpec, moved: tuple[int, int] | None,
+                     other: bool) -> np.ndarray:
+        """Write the window into the coarse layer; the costmap to plan on: blocks unseen since they
+        entered the window that the coarse layer holds as sensed are sensed (module docstring).
+        """
+        if self.coarse_m <= 0.0:
+            return values
+        if self.coarse is None:
+            self.coarse = CoarseLayer(self.coarse_m, spec.origin_x, spec.origin_y)
+        if self.coarse.corner(spec) is None:
+            self.remembered = None
+            return values
+        k = self.coarse.factor(spec)
+        nb = (-(-spec.height // k), -(-spec.width // k))
+        if self.remembered is None or self.remembered.shape != nb or other:
+            self.remembered = np.zeros(nb, bool)
+        elif moved is not None:
+            if moved[0] % k or moved[1] % k:
+                self.remembered[:] = False
+            else:
+                self.remembered = shift_window(self.remembered, (moved[0] // k, moved[1] // k), True)
+        _, seen = self.coarse.blocks(values, spec)
+        self.remembered &= ~seen
+        written = self.coarse.write(values, spec, keep=self.remembered)
+        walls = self.remembered & (written == LETHAL)
+        if not walls.any():
+            return values
+        fine = np.repeat(np.repeat(walls, k, axis=0), k, axis=1)[:spec.height, :spec.width]
+        out = values.copy()
+        out[fine & (values == UNKNOWN)] = LETHAL
+        return out
 
     def take_tracks(self, tracks: TrackSet) -> None:
         """The moving obstacles now (``tracks`` at the time of the call): their bands
@@ -158,28 +258,75 @@ class GridPlanner:
         start = tuple(int(v) for v in spec.world_to_cell(at[0], at[1]))
         goal_cell = tuple(int(v) for v in spec.world_to_cell(goal[0], goal[1]))
         costmap = self.planning_costmap()
-        result = A.plan_on_costmap(costmap, start, goal_cell, spec.resolution, self.astar,
-                                   self.margin_mask, self.workspace)
         mult = A.step_multipliers(costmap, self.astar)
-        held = (A.path_cost(mult, self.cells[from_index:]) if len(self.cells) and not held_blocked
-                else math.inf)
-        x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
-        pts = np.stack([x, y], axis=1)
-        if result.goal_cell == goal_cell:
-            pts[-1] = goal[:2]
-        return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost,
-                         held_cost=held, cells=result.cells,
-                         summary=f'{len(pts)} cells, cost {result.cost:.0f}, {result.expansions} expansions')
+        held = (A.path_cost(mult, self.cells[from_index:]) + self.rest_cost
+                if len(self.cells) and not held_blocked else math.inf)
+        if self.coarse is None or bool(spec.in_bounds(*goal_cell)):
+            result = A.plan_on_costmap(costmap, start, goal_cell, spec.resolution, self.astar,
+                                       self.margin_mask, self.workspace)
+            x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
+            pts = np.stack([x, y], axis=1)
+            if result.goal_cell == goal_cell:
+                pts[-1] = goal[:2]
+            return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost,
+                             held_cost=held, cells=GridPath(result.cells),
+                             summary=f'{len(pts)} cells, cost {result.cost:.0f}, {result.expansions} expansions')
+        return self._plan_through_window(costmap, start, goal, held)
+
+    def _plan_through_window(self, costmap: np.ndarray, start: tuple[int, int], goal: Place,
+                             held: float) -> Candidate:
+        """The goal off the window: the coarse route, the fine A* to its join, the route's rest.
+
+        Raises:
+            PlanningError: the coarse route's or the fine A*'s failures (the last join tried).
+        """
+        spec = self.spec
+        at_xy = spec.cell_to_world(*start)
+        route = coarse_route(self.coarse, (float(at_xy[0]), float(at_xy[1])), (goal[0], goal[1]),
+                             self.margin_m, self.astar)
+        inset = JOIN_INSET_CELLS * self.coarse_m
+        x0, y0, x1, y1 = spec.bounds
+        p = route.points
+        inside = (p[:, 0] >= x0 + inset) & (p[:, 0] < x1 - inset) & (p[:, 1] >= y0 + inset) & (p[:, 1] < y1 - inset)
+        out = np.flatnonzero(~inside)
+        first_out = int(out[0]) if len(out) else len(p)
+        error: A.PlanningError | None = None
+        for t in range(JOIN_TRIES):
+            j = max(first_out - 1 - t * JOIN_BACK_POINTS, 0)
+            join = tuple(int(v) for v in spec.world_to_cell(p[j, 0], p[j, 1]))
+            try:
+                result = A.plan_on_costmap(costmap, start, join, spec.resolution, self.astar,
+                                           self.margin_mask, self.workspace)
+            except (A.NoPath, A.GoalOccupied) as exc:
+                error = exc
+                if j == 0:
+                    break
+                continue
+            x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
+            rest = p[j + 1:]
+            pts = np.concatenate([np.stack([x, y], axis=1), rest])
+            rest_cost = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest])) / spec.resolution * STRAIGHT_COST
+            return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost + rest_cost,
+                             held_cost=held, cells=GridPath(result.cells, rest_cost),
+                             summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
+                                     f'({route.length_m:.0f} m route), cost {result.cost + rest_cost:.0f}, '
+                                     f'{result.expansions} + {route.expansions} expansions')
+        assert error is not None
+        raise error
 
     def adopt(self, candidate: Candidate) -> None:
-        """Hold its cells and their values now."""
-        self.cells = candidate.cells
+        """Hold its cells, their values now, and the cost of its coarse rest."""
+        held = candidate.cells
+        if not isinstance(held, GridPath):
+            held = GridPath(np.asarray(held, np.int64))
+        self.cells, self.rest_cost = held.cells, held.rest_cost
         self.planned_values = self.costmap[self.cells[:, 0], self.cells[:, 1]]
 
     def drop(self) -> None:
         """Hold no path."""
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
+        self.rest_cost = 0.0
 
 
 class FlatClearance:

@@ -61,14 +61,16 @@ def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:
 
 def build_navigator(p: dict[str, Any]) -> Navigator:
     """The navigator for the ``mode`` parameter: its parts chosen here, once (2-D: A* on the
-    ``/costmap`` grid and its distance field; 3-D: A* on the voxels of ``/voxel_map`` and the
+    ``/costmap`` grid (a window moving with the vehicle on long missions: goals within the scene's
+    bounds off it reached by the coarse route) and its distance field; 3-D: A* on the voxels of ``/voxel_map`` and the
     depth-aware field, tracks predicted in 3-D).
     """
     planner_cfg, clearance_cfg = part_configs(p)
     if p['mode'] == '3d':
         return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg),
                          vertical=True)
-    return Navigator(navigator_config(p), GridPlanner(planner_cfg), FlatClearance())
+    world = (p['x_min'], p['y_min'], p['x_max'], p['y_max'])
+    return Navigator(navigator_config(p), GridPlanner(planner_cfg, world, p['coarse_resolution_m']), FlatClearance())
 
 
 def check_parameters(p: dict[str, Any]) -> None:

@@ -167,7 +167,8 @@ def scenario_parameters(scene: Any, scene_file: str | Path, real_time_factor: fl
                         'real_time_factor': float(real_time_factor)},
         'mapper': {'x_min': b.x_min, 'y_min': b.y_min, 'x_max': b.x_max, 'y_max': b.y_max,
                    'use_sim_time': True},
-        'planner': {'depth_m': scene.start.depth, 'use_sim_time': True},
+        'planner': {'depth_m': scene.start.depth, 'use_sim_time': True,   # bounds: goals off a rolling window
+                    'x_min': b.x_min, 'y_min': b.y_min, 'x_max': b.x_max, 'y_max': b.y_max},
         'regulator': {'depth_m': scene.start.depth, 'use_sim_time': True},
     }
     if getattr(scene, 'is_3d', False):
