@@ -109,3 +109,129 @@ def test_coarse_resolution_must_be_whole_cells():
     assert coarse_step_problem(0.1, 1.0) is None and coarse_step_problem(0.25, 1.0) is None
     assert any(c is not None and c.__code__.co_names and 'coarse_step_problem' in c.__code__.co_names
                for c in CONSTRAINTS)
+
+
+# ---- the planner's side: moving windows, the coarse layer, the route over the whole mission ----
+
+def world_costmap(world, walls):
+    """/costmap codes of a fully seen world with wall segments ((x0, y0), (x1, y1)) 0.3 m thick."""
+    x, y = world.cell_centres()
+    occ = np.zeros(world.shape, bool)
+    for (x0, y0), (x1, y1) in walls:
+        d = np.array([x1 - x0, y1 - y0])
+        t = np.clip(((x - x0) * d[0] + (y - y0) * d[1]) / (d @ d), 0.0, 1.0)
+        occ |= np.hypot(x - x0 - t * d[0], y - y0 - t * d[1]) <= 0.15
+    dist = obstacle_distance_m(occ, world)
+    return layer_costmap(dist, occ, 2.0, 1.0), occ
+
+
+def cut(full, world, corner, shape=(600, 600), unseen=None):
+    """The window of ``full`` at world cell ``corner``; ``unseen`` (slices of the window): unknown."""
+    from uv_planning.grid_parts import GridMap
+    r, c = corner
+    spec = GridSpec(world.origin_x + c * world.resolution, world.origin_y + r * world.resolution,
+                    world.resolution, shape[1], shape[0])
+    values = full[r:r + shape[0], c:c + shape[1]].copy()
+    if unseen is not None:
+        values[unseen] = -1
+    return GridMap(values, spec)
+
+
+def grid_planner(world):
+    from uv_planning import astar as A
+    from uv_planning.grid_parts import GridPlanner
+    from uv_planning.navigator import NavigatorConfig
+    gp = GridPlanner(A.AStarConfig(), world.bounds, 1.0)
+    gp.configure(NavigatorConfig())
+    return gp
+
+
+def test_planner_window_moves_keep_the_path_cells_and_the_distance_field():
+    world = GridSpec.from_bounds(0.0, -30.0, 300.0, 30.0, 0.1)
+    full, occ = world_costmap(world, [((40.0, -10.0), (40.0, 3.0))])
+    gp = grid_planner(world)
+    gp.take_map(cut(full, world, (0, 0)))
+    cand = gp.plan((5.0, 0.0), (50.0, 0.0), 0, False)
+    gp.adopt(cand)
+    x_before = gp.spec.cell_to_world(gp.cells[:, 0], gp.cells[:, 1])
+    assert gp.take_map(cut(full, world, (0, 30))) is False       # goal in the window: no forced replan
+    x_after = gp.spec.cell_to_world(gp.cells[:, 0], gp.cells[:, 1])
+    assert np.allclose(x_before, x_after)                         # the same places, re-indexed
+    assert not gp.blocked(0)
+    want = obstacle_distance_m(occ[0:600, 30:630], gp.spec)
+    assert np.array_equal(gp.distance_m, want)
+
+
+def test_coarse_layer_keeps_walls_after_they_leave_the_window():
+    world = GridSpec.from_bounds(0.0, -30.0, 300.0, 30.0, 0.1)
+    wall = ((40.0, -20.0), (40.0, 4.0))
+    full, occ = world_costmap(world, [wall])
+    gp = grid_planner(world)
+    gp.take_map(cut(full, world, (0, 0)))                        # x 0 .. 60: the wall seen
+    for c in range(100, 1001, 100):                               # then the window goes east, to x 100 .. 160
+        gp.take_map(cut(full, world, (0, c)))
+    r, col = gp.coarse.cell(40.0, -5.0)
+    assert gp.coarse.read((r, col), (1, 1))[0, 0] == 100         # still held, 60 m out of the window
+    assert gp.coarse.memory_bytes <= 4 * 64 * 64
+    # a route planned from here back west goes round the wall's north end, as the fine optimum would
+    route = __import__('uv_planning.coarse', fromlist=['coarse_route']).coarse_route(
+        gp.coarse, (130.0, -5.0), (10.0, -5.0), gp.margin_m, gp.astar)
+    assert route.points[:, 1].max() > 4.0 + 2.0                  # round the end (y 4) at the passing distance
+    # the window comes back with the wall's cells unseen (the mapper forgot them): they count as sensed
+    gp.take_map(cut(full, world, (0, 600)))                       # x 60 .. 120: the wall still out
+    back = cut(full, world, (0, 200), unseen=(slice(None), slice(0, 300)))   # x 20 .. 80, west half unknown
+    gp.take_map(back)
+    rows, cols = gp.spec.world_to_cell(np.full(10, 40.05), np.linspace(-15.0, 0.0, 10))
+    assert np.all(gp.costmap[rows, cols] == 100)
+    assert np.all(back.values[rows, cols] == -1)
+    # once the window sees the blocks again (the wall gone, say), what it sees replaces the memory
+    seen_free = cut(np.zeros_like(full), world, (0, 200))
+    gp.take_map(seen_free)
+    assert not np.any(gp.costmap == 100)
+    assert gp.coarse.read((r, col), (1, 1))[0, 0] == 0
+
+
+def optimum_round_a_disc(s, g, centre, radius):
+    """Length [m] of the shortest path from s to g round a disc (tangent, arc, tangent) when the
+    straight line crosses it.
+    """
+    s, g, centre = (np.asarray(p, float) for p in (s, g, centre))
+    ds, dg = np.linalg.norm(s - centre), np.linalg.norm(g - centre)
+    ts, tg = math.sqrt(ds ** 2 - radius ** 2), math.sqrt(dg ** 2 - radius ** 2)
+    a = math.acos(np.dot(s - centre, g - centre) / (ds * dg))
+    arc = a - math.acos(radius / ds) - math.acos(radius / dg)
+    return ts + tg + radius * max(arc, 0.0)
+
+
+def test_a_1km_coarse_route_is_within_a_bound_of_the_exact_optimum():
+    from uv_planning import astar as A
+    from uv_planning.coarse import CoarseLayer, coarse_route
+    layer = CoarseLayer(1.0, -1000.0, -1000.0)
+    # a 300 m wall across the line at x = 0 (y -200 .. 100) seen once by a window
+    spec = GridSpec(-10.0, -200.0, 0.1, 200, 3000)
+    seen = np.full(spec.shape, -1, np.int8)
+    seen[:, 100] = 100
+    layer.write(seen, spec)
+    margin = 2.3
+    route = coarse_route(layer, (-500.0, 0.0), (500.0, 0.0), margin, A.AStarConfig())
+    end = np.array([0.05, 100.0])                                # the wall's end cell centre
+    best = optimum_round_a_disc((-500.5, 0.5), (500.0, 0.0), end, margin)
+    assert best > 1019.0
+    assert best - 1.0 <= route.length_m <= 1.005 * best + 2.0
+    # it keeps the margin from the wall (to the wall's cells, less the half coarse cell it may cut)
+    x, y = route.points.T
+    near = np.abs(x) < 3.0
+    assert np.all(np.hypot(x[near] - 0.05, np.maximum(y[near] - 100.0, 0.0)) >= margin - 0.5 * math.sqrt(2))
+
+
+def test_a_2km_world_with_a_few_obstacles_costs_a_few_tiles():
+    from uv_planning.coarse import CoarseLayer
+    layer = CoarseLayer(1.0, -1000.0, -1000.0)
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform(-990.0, 930.0, (20, 2)):              # 20 windows of 60 m, a post in each
+        spec = GridSpec(float(np.floor(x)), float(np.floor(y)), 0.1, 600, 600)
+        v = np.zeros(spec.shape, np.int8)
+        v[300:310, 300:310] = 100
+        layer.write(v, spec)
+    # a dense 2 km × 2 km layer at 1 m would be 4 MB; each window wrote at most 4 tiles of 64 × 64
+    assert layer.memory_bytes <= 20 * 4 * 64 * 64 < 4_000_000 / 2
