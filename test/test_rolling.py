@@ -235,3 +235,14 @@ def test_a_2km_world_with_a_few_obstacles_costs_a_few_tiles():
         layer.write(v, spec)
     # a dense 2 km × 2 km layer at 1 m would be 4 MB; each window wrote at most 4 tiles of 64 × 64
     assert layer.memory_bytes <= 20 * 4 * 64 * 64 < 4_000_000 / 2
+
+
+def test_coarse_blocks_are_the_block_reduction_of_the_window():
+    from uv_planning.coarse import CoarseLayer
+    from uv_planning.tiles import block_reduce
+    rng = np.random.default_rng(5)
+    values = rng.choice(np.array([-1, 0, 5, 98, 99, 100], np.int8), (73, 61))
+    spec = GridSpec(0.0, 0.0, 0.1, 61, 73)
+    coarse, seen = CoarseLayer(1.0, 0.0, 0.0).blocks(values, spec)
+    assert np.array_equal(coarse, block_reduce(values, 10, 'max', -1))
+    assert np.array_equal(seen, block_reduce(values != -1, 10, 'any', False))

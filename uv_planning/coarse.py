@@ -27,7 +27,7 @@ from numba import njit
 
 from uv_planning import astar as A
 from uv_planning.grid import LETHAL, UNKNOWN, VISITED, GridSpec
-from uv_planning.tiles import SparseTiles, block_reduce
+from uv_planning.tiles import SparseTiles
 
 TILE_CELLS = 64                 # coarse cells per tile side
 BOX_MARGIN_M = 40.0             # the route's box reaches this far beyond start and goal [m] ...
@@ -80,9 +80,11 @@ class CoarseLayer:
         return int(r), int(c)
 
     def blocks(self, values: np.ndarray, spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
-        """(the max code of each coarse block of the window, whether the window sees any cell of it)."""
+        """(the max code of each coarse block of the window, whether the window sees any cell of it):
+        :func:`uv_planning.tiles.block_reduce`'s max (unknown the fill), in one compiled pass.
+        """
         k = self.factor(spec)
-        return block_reduce(values, k, 'max', UNKNOWN), block_reduce(values != UNKNOWN, k, 'any', False)
+        return _block_max(np.ascontiguousarray(values, np.int8), k)
 
     def write(self, values: np.ndarray, spec: GridSpec, keep: np.ndarray | None = None) -> np.ndarray | None:
         """Take a costmap window (values on ``spec``, on the lattice): every coarse block it sees
@@ -197,6 +199,24 @@ def _stamp(out: np.ndarray, rows: np.ndarray, cols: np.ndarray, dr: np.ndarray, 
             r, c = rows[i] + dr[j], cols[i] + dc[j]
             if 0 <= r < h and 0 <= c < w:
                 out[r, c] = True
+
+
+@njit(cache=True)
+def _block_max(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Max of each k × k block of int8 codes (a partial block at the high end from the cells it has;
+    ``UNKNOWN`` is the smallest code), and whether any of its cells is known.
+    """
+    h, w = values.shape
+    bh, bw = (h + k - 1) // k, (w + k - 1) // k
+    out = np.full((bh, bw), UNKNOWN, np.int8)
+    for r in range(h):
+        br = r // k
+        for c in range(w):
+            v = values[r, c]
+            bc = c // k
+            if v > out[br, bc]:
+                out[br, bc] = v
+    return out, out != UNKNOWN
 
 
 def resample(points: np.ndarray, step_m: float) -> np.ndarray:

@@ -383,7 +383,6 @@ class OccupancyMapper(LogOddsCells):
         super().__init__(spec.shape, spec, config, world=self.lattice)
         self.spec = spec
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
-        self._field = ObstacleDistance(spec)                 # exact, uncapped
         self.shifts = 0                                      # times the window moved
 
     def follow(self, x_m: float, y_m: float) -> bool:
@@ -396,8 +395,16 @@ class OccupancyMapper(LogOddsCells):
         shift = (new[0] - self.corner[0], new[1] - self.corner[1])
         self.corner, self.spec = new, self.rolling.window(new)
         self.shift_cells(shift)
-        rows = self._field.shift(shift[0], shift[1], self.spec)
-        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
+        h, w = self.spec.shape
+        for axis, d in enumerate(shift):          # the edge that lost cells, the strip that entered
+            n = (h, w)[axis]
+            if d == 0:
+                continue
+            spans = [(0, 1), (n - d, n)] if d > 0 else [(n - 1, n), (0, -d)]
+            for a, b in spans:
+                a, b = min(max(a, 0), n), min(max(b, 0), n)
+                box = (a, b, 0, w) if axis == 0 else (0, h, a, b)
+                self._update_distance(*box)
         self.visits.follow(new, self.spec.shape)
         self.shifts += 1
         return True
@@ -526,12 +533,20 @@ class OccupancyMapper(LogOddsCells):
         """Bring the distance field up to date after cells in rows [r0, r1) × cols [c0, c1) changed
         (or the cap ``max_distance_m`` did, in that box).
 
-        The exact field is kept incrementally (:class:`~uv_planning.grid.ObstacleDistance`: only
-        rows whose distances changed are recomputed); this one is it capped at ``max_distance_m``.
+        The field is the exact distance capped at ``max_distance_m``, so only cells within the cap of
+        the box can change: those are recomputed from the occupied cells within twice the cap of it
+        (an exact transform of that patch, :class:`~uv_planning.grid.ObstacleDistance`, the same
+        floats as over the whole grid).  The cost follows the box, not the grid.
         """
-        rows = self._field.update(self.occupied)
-        rows[max(r0, 0):max(r1, 0)] = True
-        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
+        h, w = self.spec.shape
+        if r0 >= r1 or c0 >= c1:
+            return
+        k = int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
+        a0, a1, b0, b1 = max(r0 - k, 0), min(r1 + k, h), max(c0 - k, 0), min(c1 + k, w)
+        s0, s1, t0, t1 = max(r0 - 2 * k, 0), min(r1 + 2 * k, h), max(c0 - 2 * k, 0), min(c1 + 2 * k, w)
+        patch = ObstacleDistance(GridSpec(0.0, 0.0, self.spec.resolution, t1 - t0, s1 - s0))
+        near = patch.distances(self.occupied[s0:s1, t0:t1])[a0 - s0:a1 - s0, b0 - t0:b1 - t0]
+        self.distance_m[a0:a1, b0:b1] = np.minimum(near, self.max_distance_m)
 
     # ---- visits and outputs ------------------------------------------------------------------
 
