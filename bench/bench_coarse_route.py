@@ -14,8 +14,9 @@ route:  a 1 km route over a 2 km × 2 km area with 200 obstacles (discs of 2–8
         lengths and of the times.
 mapper: the mapper's update per scan (OccupancyMapper.integrate_scan + update_pose, 360 beams,
         10 m range, the same scans and poses) on fig3d's 25 m × 25 m world (one fixed grid) and
-        on a 2 km × 2 km world at 0.1 m (a 60 m rolling window; the fixed grid would be 400 M
-        cells): median per scan, the ratio, and each map's array bytes.
+        on fixed 60 m and 100 m worlds (the scans inside them, away from their edges) and on a
+        2 km × 2 km world at 0.1 m (a 60 m rolling window; the fixed grid would be 400 M cells):
+        median per scan, the ratios, and each map's array bytes.
 """
 
 from __future__ import annotations
@@ -162,13 +163,18 @@ def bench_mapper(runs: int) -> None:
     fig3d = ROOT / 'config' / 'scenes' / 'fig3d.yaml'
     readings, radar = scans(fig3d, 120)
     small = GridSpec.from_bounds(-2.5, -2.5, 22.5, 22.5, 0.1)
+    sixty = GridSpec.from_bounds(-25.0, -25.0, 35.0, 35.0, 0.1)
+    hundred = GridSpec.from_bounds(-50.0, -50.0, 50.0, 50.0, 0.1)
     big = GridSpec.from_bounds(-1000.0, -1000.0, 1000.0, 1000.0, 0.1)
-    rows = []
-    for name, make in (('fig3d 25 m world, fixed grid', lambda: OccupancyMapper(small, MapperConfig())),
-                       ('2 km world, 60 m rolling window', lambda: OccupancyMapper(big, MapperConfig(),
-                                                                                   rolling_grid(big, 60.0, 1.0)))):
-        per = []
-        for _ in range(runs):
+    makers = (('fig3d 25 m world, fixed grid', lambda: OccupancyMapper(small, MapperConfig())),
+              ('60 m world, fixed grid', lambda: OccupancyMapper(sixty, MapperConfig())),
+              ('100 m world, fixed grid', lambda: OccupancyMapper(hundred, MapperConfig())),
+              ('2 km world, 60 m rolling window', lambda: OccupancyMapper(big, MapperConfig(),
+                                                                          rolling_grid(big, 60.0, 1.0))))
+    per: dict[str, list[float]] = {name: [] for name, _ in makers}
+    last = {}
+    for _ in range(runs):                       # interleaved, so that a busy spell hits them alike
+        for name, make in makers:
             m = make()
             for x, y, yaw, r in readings[:3]:                   # warm (compile) outside the timing
                 m.integrate_scan(x, y, yaw, radar.body_angles_rad, r, radar.config.range_max_m)
@@ -179,15 +185,21 @@ def bench_mapper(runs: int) -> None:
                 m.update_pose(x, y)
                 m.integrate_scan(x, y, yaw, radar.body_angles_rad, r, radar.config.range_max_m, t_s=0.1 * k)
                 ms.append((time.perf_counter() - t0) * 1e3)
-            per.append(statistics.median(ms))
+            per[name].append(statistics.median(ms))
+            last[name] = m
+    rows = []
+    for name, _ in makers:
+        m = last[name]
         nbytes = sum(a.nbytes for a in (m.log_odds, m.occupied, m.distance_m, m.evidence))
-        rows.append((name, statistics.median(per), nbytes, getattr(m, 'shifts', 0), m.spec.shape))
-    print(f'mapper: {len(readings)} scans of {radar.config.beams} beams along fig3d\'s diagonal, {runs} runs')
+        rows.append((name, min(per[name]), nbytes, m.shifts, m.spec.shape))
+    print(f'mapper: {len(readings)} scans of {radar.config.beams} beams along fig3d\'s diagonal, {runs} runs '
+          f'interleaved, the least of their medians')
     for name, ms, nbytes, shifts, shape in rows:
-        print(f'  {name:34s} {ms:7.3f} ms per scan (median)  grid {shape[0]}×{shape[1]}, '
+        print(f'  {name:34s} {ms:7.3f} ms per scan  grid {shape[0]}×{shape[1]}, '
               f'{nbytes / 1e6:6.1f} MB of arrays, window moved {shifts} times')
-    print(f'  ratio 2 km / fig3d: {rows[1][1] / rows[0][1]:.2f}x per scan (the window holds 5.8x the cells '
-          f'of fig3d\'s grid)')
+    print(f'  ratios per scan: 2 km rolling / fig3d {rows[3][1] / rows[0][1]:.2f}x, / 60 m fixed '
+          f'{rows[3][1] / rows[1][1]:.2f}x, / 100 m fixed {rows[3][1] / rows[2][1]:.2f}x (fig3d\'s grid '
+          f'clips the scans\' 20 m box near its edges; the others hold all of it)')
 
 
 def main() -> None:
@@ -197,7 +209,7 @@ def main() -> None:
     if 'route' in parts:
         bench_route(runs)
     if 'mapper' in parts:
-        bench_mapper(max(runs // 2, 1))
+        bench_mapper(runs)
 
 
 if __name__ == '__main__':

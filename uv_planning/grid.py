@@ -264,6 +264,9 @@ class ObstacleDistance:
         return rows
 
 
+FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distances only fell is redone whole
+
+
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, rows: np.ndarray, infinity: int, res: float,
@@ -272,8 +275,9 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
     distances ``dist_m`` [m] of every row where ``g`` changed, marked in ``rows``.
 
     A row where ``g`` only decreased takes the minimum with the changed columns' parabolas (the
-    others' are in ``d2`` already); one where it grew somewhere gets the whole row pass, and so does
-    every row marked in ``rows`` on entry (forced).
+    others' are in ``d2`` already) when they are few (``FELL_COLUMNS_MAX``: each costs a pass over
+    the row); one where it grew somewhere, or with more changed columns, gets the whole row pass
+    (one pass, the same values), and so does every row marked in ``rows`` on entry (forced).
     """
     h, w = occupied.shape
     nc = cols.shape[0]
@@ -309,7 +313,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
         if not rows[r]:
             continue
         gr = g[r]
-        if not grew[r] and not empty:
+        if not grew[r] and not empty and nc <= FELL_COLUMNS_MAX:
             for ci in range(nc):
                 if not fell[r, ci]:
                     continue

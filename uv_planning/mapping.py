@@ -396,15 +396,13 @@ class OccupancyMapper(LogOddsCells):
         self.corner, self.spec = new, self.rolling.window(new)
         self.shift_cells(shift)
         h, w = self.spec.shape
-        for axis, d in enumerate(shift):          # the edge that lost cells, the strip that entered
-            n = (h, w)[axis]
+        k = self._cap_cells()
+        for axis, d in enumerate(shift):          # the cells within the cap of the edge that lost
+            n = (h, w)[axis]                      # cells, and the strip that entered
             if d == 0:
                 continue
-            spans = [(0, 1), (n - d, n)] if d > 0 else [(n - 1, n), (0, -d)]
-            for a, b in spans:
-                a, b = min(max(a, 0), n), min(max(b, 0), n)
-                box = (a, b, 0, w) if axis == 0 else (0, h, a, b)
-                self._update_distance(*box)
+            for a, b in ([(0, k), (n - d, n)] if d > 0 else [(n - k, n), (0, -d)]):
+                self._recompute(*((a, b, 0, w) if axis == 0 else (0, h, a, b)))
         self.visits.follow(new, self.spec.shape)
         self.shifts += 1
         return True
@@ -534,16 +532,27 @@ class OccupancyMapper(LogOddsCells):
         (or the cap ``max_distance_m`` did, in that box).
 
         The field is the exact distance capped at ``max_distance_m``, so only cells within the cap of
-        the box can change: those are recomputed from the occupied cells within twice the cap of it
-        (an exact transform of that patch, :class:`~uv_planning.grid.ObstacleDistance`, the same
-        floats as over the whole grid).  The cost follows the box, not the grid.
+        the box can change: those are recomputed (:meth:`_recompute`).  The cost follows the box,
+        not the grid.
+        """
+        k = self._cap_cells()
+        self._recompute(r0 - k, r1 + k, c0 - k, c1 + k)
+
+    def _cap_cells(self) -> int:
+        """The distance cap in whole cells, and one more."""
+        return int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
+
+    def _recompute(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """The capped distance of the cells in rows [r0, r1) × cols [c0, c1) (clipped to the grid),
+        from the occupied cells within the cap of them: an exact transform of that patch
+        (:class:`~uv_planning.grid.ObstacleDistance`, the same floats as over the whole grid).
         """
         h, w = self.spec.shape
-        if r0 >= r1 or c0 >= c1:
+        a0, a1, b0, b1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        if a0 >= a1 or b0 >= b1:
             return
-        k = int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
-        a0, a1, b0, b1 = max(r0 - k, 0), min(r1 + k, h), max(c0 - k, 0), min(c1 + k, w)
-        s0, s1, t0, t1 = max(r0 - 2 * k, 0), min(r1 + 2 * k, h), max(c0 - 2 * k, 0), min(c1 + 2 * k, w)
+        k = self._cap_cells()
+        s0, s1, t0, t1 = max(a0 - k, 0), min(a1 + k, h), max(b0 - k, 0), min(b1 + k, w)
         patch = ObstacleDistance(GridSpec(0.0, 0.0, self.spec.resolution, t1 - t0, s1 - s0))
         near = patch.distances(self.occupied[s0:s1, t0:t1])[a0 - s0:a1 - s0, b0 - t0:b1 - t0]
         self.distance_m[a0:a1, b0:b1] = np.minimum(near, self.max_distance_m)
