@@ -1,6 +1,6 @@
 """Issue 26 in 2-D, measured side by side in one run; printed only (no timed asserts).
 
-    python bench/bench_coarse_route.py [route] [mapper] [--runs N]
+    python bench/bench_coarse_route.py [route] [mapper] [loop] [--runs N]
 
 route:  a 1 km route over a 2 km × 2 km area with 200 obstacles (discs of 2–8 m radius, seeded),
         every one of them already in the coarse layer (1 m cells), the vehicle's 60 m window at
@@ -17,6 +17,9 @@ mapper: the mapper's update per scan (OccupancyMapper.integrate_scan + update_po
         on fixed 60 m and 100 m worlds (the scans inside them, away from their edges) and on a
         2 km × 2 km world at 0.1 m (a 60 m rolling window; the fixed grid would be 400 M cells):
         median per scan, the ratios, and each map's array bytes.
+loop:   the closed loop in one process (``run_scenario``) on test/scenes/long_corridor_2d.yaml
+        (160 m × 40 m, the 60 m window rolling, the trap half way) and on fig3d, one after the
+        other: reached, clearance, sim time, wall time and the real-time factors' ratio.
 """
 
 from __future__ import annotations
@@ -132,7 +135,8 @@ def bench_route(runs: int) -> None:
     pulled_len = A.path_length_m(np.stack([xs, ys], axis=1))
     straight = math.hypot(GOAL[0] - START[0], GOAL[1] - START[1])
     pts = cand.points
-    d = np.min(np.hypot(pts[:, None, 0] - discs[None, :, 0], pts[:, None, 1] - discs[None, :, 1]) - discs[None, :, 2], axis=1)
+    gap = np.hypot(pts[:, None, 0] - discs[None, :, 0], pts[:, None, 1] - discs[None, :, 1]) - discs[None, :, 2]
+    d = gap.min(axis=1)
     print(f'route: 1 km ({straight:.0f} m straight), 2 km × 2 km, {len(discs)} discs, {runs} runs, medians')
     print(f'  coarse layer: {len(gp.coarse.tiles)} tiles, {gp.coarse.memory_bytes / 1e3:.0f} kB '
           f'(dense 2 km × 2 km at 1 m: {4e6 / 1e3:.0f} kB)')
@@ -202,14 +206,33 @@ def bench_mapper(runs: int) -> None:
           f'clips the scans\' 20 m box near its edges; the others hold all of it)')
 
 
+def bench_loop() -> None:
+    import os
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from uv_sim.tools.runner import run_scenario
+    rows = []
+    for scene in (ROOT / 'test' / 'scenes' / 'long_corridor_2d.yaml', ROOT / 'config' / 'scenes' / 'fig3d.yaml'):
+        r = run_scenario(scene, timeout_s=600.0)
+        rows.append((scene.stem, r, r.sim_time_s / max(r.wall_time_s, 1e-9)))
+    print('loop: one process, real nodes, sim time as fast as it goes')
+    for name, r, rtf in rows:
+        print(f'  {name:18s} reached {r.reached_goal}, clearance {r.min_clearance_m:.2f} m, '
+              f'path {r.path_length_m:.1f} m, '
+              f'sim {r.sim_time_s:.1f} s, wall {r.wall_time_s:.1f} s: {rtf:.2f}x real time, planning median / max '
+              f'{r.planning_ms["median"]:.1f} / {r.planning_ms["max"]:.1f} ms')
+    print(f'  real-time factor long / fig3d: {rows[0][2] / rows[1][2]:.2f}')
+
+
 def main() -> None:
     args = sys.argv[1:]
     runs = int(args[args.index('--runs') + 1]) if '--runs' in args else 7
-    parts = [a for a in args if a in ('route', 'mapper')] or ['route', 'mapper']
+    parts = [a for a in args if a in ('route', 'mapper', 'loop')] or ['route', 'mapper', 'loop']
     if 'route' in parts:
         bench_route(runs)
     if 'mapper' in parts:
         bench_mapper(runs)
+    if 'loop' in parts:
+        bench_loop()
 
 
 if __name__ == '__main__':

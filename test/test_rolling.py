@@ -8,7 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from uv_planning.grid import GridSpec, coarse_step_problem, grid_size_problem, layer_costmap, obstacle_distance_m, rolling_grid
+from uv_planning.grid import (
+    GridSpec,
+    coarse_step_problem,
+    grid_size_problem,
+    layer_costmap,
+    obstacle_distance_m,
+    rolling_grid,
+)
 from uv_planning.mapper import CONSTRAINTS, window_bounds
 from uv_planning.mapping import MapperConfig, OccupancyMapper
 from uv_sim.radar import Radar, RadarConfig
@@ -61,7 +68,8 @@ def test_rolling_window_keeps_cells_exact_against_a_fixed_grid():
         marks = fixed.visits.cell_marks(cfg.visit_mark_threshold).fine()[win]
         assert np.array_equal(rolling.visits.marks(cfg.visit_mark_threshold), marks)
         want = layer_costmap(d, fixed.occupied[win], cfg.passing_distance_m, cfg.soft_cost_distance_m,
-                             fixed.log_odds[win], cfg.free_threshold, rolling.visits.cell_marks(cfg.visit_mark_threshold))
+                             fixed.log_odds[win], cfg.free_threshold,
+                             rolling.visits.cell_marks(cfg.visit_mark_threshold))
         assert np.array_equal(rolling.costmap(), want)
     assert rolling.shifts >= 30                              # it moved all along
     assert rolling.corner[1] * WORLD.resolution > 45.0

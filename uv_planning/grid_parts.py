@@ -305,7 +305,8 @@ class GridPlanner:
             x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
             rest = p[j + 1:]
             pts = np.concatenate([np.stack([x, y], axis=1), rest])
-            rest_cost = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest])) / spec.resolution * STRAIGHT_COST
+            rest_m = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest]))
+            rest_cost = rest_m / spec.resolution * STRAIGHT_COST
             return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost + rest_cost,
                              held_cost=held, cells=GridPath(result.cells, rest_cost),
                              summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
