@@ -86,16 +86,18 @@ class CoarseLayer:
         k = self.factor(spec)
         return _block_max(np.ascontiguousarray(values, np.int8), k)
 
-    def write(self, values: np.ndarray, spec: GridSpec, keep: np.ndarray | None = None) -> np.ndarray | None:
+    def write(self, values: np.ndarray, spec: GridSpec, keep: np.ndarray | None = None,
+              blocks: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray | None:
         """Take a costmap window (values on ``spec``, on the lattice): every coarse block it sees
         replaced by the max of what it sees, a block it sees nothing of kept where ``keep`` (a bool
-        mask of the window's blocks) and unknown elsewhere.  The window's blocks as written, or None
-        (a window off the lattice: nothing written).
+        mask of the window's blocks) and unknown elsewhere.  ``blocks``: :meth:`blocks` of it, when
+        the caller has them.  The window's blocks as written, or None (a window off the lattice:
+        nothing written).
         """
         lo = self.corner(spec)
         if lo is None:
             return None
-        coarse, seen = self.blocks(values, spec)
+        coarse, seen = blocks if blocks is not None else self.blocks(values, spec)
         if keep is not None:
             old = self.tiles.read(lo, coarse.shape)
             coarse = np.where(seen | ~keep, coarse, old)
@@ -209,13 +211,17 @@ def _block_max(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     h, w = values.shape
     bh, bw = (h + k - 1) // k, (w + k - 1) // k
     out = np.full((bh, bw), UNKNOWN, np.int8)
-    for r in range(h):
-        br = r // k
-        for c in range(w):
-            v = values[r, c]
-            bc = c // k
-            if v > out[br, bc]:
-                out[br, bc] = v
+    for br in range(bh):
+        r1 = min((br + 1) * k, h)
+        for bc in range(bw):
+            c0, c1 = bc * k, min((bc + 1) * k, w)
+            m = out[br, bc]
+            for r in range(br * k, r1):
+                row = values[r]
+                for c in range(c0, c1):
+                    if row[c] > m:
+                        m = row[c]
+            out[br, bc] = m
     return out, out != UNKNOWN
 
 

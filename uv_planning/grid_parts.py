@@ -196,9 +196,9 @@ class GridPlanner:
                 self.remembered[:] = False
             else:
                 self.remembered = shift_window(self.remembered, (moved[0] // k, moved[1] // k), True)
-        _, seen = self.coarse.blocks(values, spec)
-        self.remembered &= ~seen
-        written = self.coarse.write(values, spec, keep=self.remembered)
+        blocks = self.coarse.blocks(values, spec)
+        self.remembered &= ~blocks[1]
+        written = self.coarse.write(values, spec, keep=self.remembered, blocks=blocks)
         walls = self.remembered & (written == LETHAL)
         if not walls.any():
             return values

@@ -69,8 +69,18 @@ def build_navigator(p: dict[str, Any]) -> Navigator:
     if p['mode'] == '3d':
         return Navigator(navigator_config(p), VoxelPlanner(planner_cfg), DepthClearance(clearance_cfg),
                          vertical=True)
-    world = (p['x_min'], p['y_min'], p['x_max'], p['y_max'])
-    return Navigator(navigator_config(p), GridPlanner(planner_cfg, world, p['coarse_resolution_m']), FlatClearance())
+    return Navigator(navigator_config(p), GridPlanner(planner_cfg, rolling_world(p), p['coarse_resolution_m']),
+                     FlatClearance())
+
+
+def rolling_world(p: dict[str, Any]) -> tuple[float, float, float, float] | None:
+    """The scene's bounds (x_min, y_min, x_max, y_max) [m] when they are larger than ``window_size_m``
+    (the mapper's costmap is then a window round the vehicle, and goals off it within them are
+    taken); None when the costmap covers them (goals off it are refused, as always).
+    """
+    b = (p['x_min'], p['y_min'], p['x_max'], p['y_max'])
+    side = p['window_size_m']
+    return b if side > 0.0 and (b[2] - b[0] > side or b[3] - b[1] > side) else None
 
 
 def check_parameters(p: dict[str, Any]) -> None:
