@@ -17,9 +17,10 @@ mapper: the mapper's update per scan (OccupancyMapper.integrate_scan + update_po
         on fixed 60 m and 100 m worlds (the scans inside them, away from their edges) and on a
         2 km × 2 km world at 0.1 m (a 60 m rolling window; the fixed grid would be 400 M cells):
         median per scan, the ratios, and each map's array bytes.
-loop:   the closed loop in one process (``run_scenario``) on test/scenes/long_corridor_2d.yaml
-        (160 m × 40 m, the 60 m window rolling, the trap half way) and on fig3d, one after the
-        other: reached, clearance, sim time, wall time and the real-time factors' ratio.
+loop:   the closed loop in one process (``run_scenario``) on fig3d and on
+        test/scenes/long_corridor_2d.yaml (160 m × 40 m, the 60 m window rolling, the trap half
+        way), alternated over two rounds (the machine's load moves each run by 2x): reached,
+        clearance, sim time, wall time, and the real-time factors over the rounds with their ratio.
 """
 
 from __future__ import annotations
@@ -206,21 +207,25 @@ def bench_mapper(runs: int) -> None:
           f'clips the scans\' 20 m box near its edges; the others hold all of it)')
 
 
-def bench_loop() -> None:
+def bench_loop(rounds: int = 2) -> None:
     import os
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     from uv_sim.tools.runner import run_scenario
-    rows = []
-    for scene in (ROOT / 'test' / 'scenes' / 'long_corridor_2d.yaml', ROOT / 'config' / 'scenes' / 'fig3d.yaml'):
-        r = run_scenario(scene, timeout_s=600.0)
-        rows.append((scene.stem, r, r.sim_time_s / max(r.wall_time_s, 1e-9)))
-    print('loop: one process, real nodes, sim time as fast as it goes')
-    for name, r, rtf in rows:
-        print(f'  {name:18s} reached {r.reached_goal}, clearance {r.min_clearance_m:.2f} m, '
-              f'path {r.path_length_m:.1f} m, '
-              f'sim {r.sim_time_s:.1f} s, wall {r.wall_time_s:.1f} s: {rtf:.2f}x real time, planning median / max '
-              f'{r.planning_ms["median"]:.1f} / {r.planning_ms["max"]:.1f} ms')
-    print(f'  real-time factor long / fig3d: {rows[0][2] / rows[1][2]:.2f}')
+    scenes = (ROOT / 'config' / 'scenes' / 'fig3d.yaml', ROOT / 'test' / 'scenes' / 'long_corridor_2d.yaml')
+    sums = {s.stem: [0.0, 0.0] for s in scenes}
+    print(f'loop: one process, real nodes, sim time as fast as it goes; {rounds} rounds, alternated')
+    for _ in range(rounds):
+        for scene in scenes:
+            r = run_scenario(scene, timeout_s=600.0)
+            sums[scene.stem][0] += r.sim_time_s
+            sums[scene.stem][1] += r.wall_time_s
+            print(f'  {scene.stem:18s} reached {r.reached_goal}, clearance {r.min_clearance_m:.2f} m, '
+                  f'path {r.path_length_m:.1f} m, sim {r.sim_time_s:.1f} s, wall {r.wall_time_s:.1f} s: '
+                  f'{r.sim_time_s / max(r.wall_time_s, 1e-9):.2f}x real time, planning median / max '
+                  f'{r.planning_ms["median"]:.1f} / {r.planning_ms["max"]:.1f} ms', flush=True)
+    rtf = {k: v[0] / max(v[1], 1e-9) for k, v in sums.items()}
+    print(f'  real-time factor over the rounds: fig3d {rtf["fig3d"]:.2f}x, long_corridor_2d '
+          f'{rtf["long_corridor_2d"]:.2f}x; long / fig3d {rtf["long_corridor_2d"] / rtf["fig3d"]:.2f}')
 
 
 def main() -> None:
