@@ -177,6 +177,8 @@ def bench_mapper(runs: int) -> None:
               ('2 km world, 60 m rolling window', lambda: OccupancyMapper(big, MapperConfig(),
                                                                           rolling_grid(big, 60.0, 1.0))))
     per: dict[str, list[float]] = {name: [] for name, _ in makers}
+    moving: dict[str, list[float]] = {name: [] for name, _ in makers}   # scans that moved the window
+    still: dict[str, list[float]] = {name: [] for name, _ in makers}    # scans that did not
     last = {}
     for _ in range(runs):                       # interleaved, so that a busy spell hits them alike
         for name, make in makers:
@@ -184,25 +186,33 @@ def bench_mapper(runs: int) -> None:
             for x, y, yaw, r in readings[:3]:                   # warm (compile) outside the timing
                 m.integrate_scan(x, y, yaw, radar.body_angles_rad, r, radar.config.range_max_m)
             m = make()
-            ms = []
+            ms, moved = [], []
             for k, (x, y, yaw, r) in enumerate(readings):
                 t0 = time.perf_counter()
+                before = m.shifts
                 m.update_pose(x, y)
                 m.integrate_scan(x, y, yaw, radar.body_angles_rad, r, radar.config.range_max_m, t_s=0.1 * k)
                 ms.append((time.perf_counter() - t0) * 1e3)
-            per[name].append(statistics.median(ms))
+                moved.append(m.shifts > before)
+            per[name].append(statistics.mean(ms))
+            still[name].append(statistics.median([t for t, mv in zip(ms, moved, strict=True) if not mv]))
+            if any(moved):
+                moving[name].append(statistics.median([t for t, mv in zip(ms, moved, strict=True) if mv]))
             last[name] = m
     rows = []
     for name, _ in makers:
         m = last[name]
         nbytes = sum(a.nbytes for a in (m.log_odds, m.occupied, m.distance_m, m.evidence))
-        rows.append((name, min(per[name]), nbytes, m.shifts, m.spec.shape))
+        rows.append((name, min(per[name]), nbytes, m.shifts, m.spec.shape, min(still[name]),
+                     min(moving[name]) if moving[name] else None))
     print(f'mapper: {len(readings)} scans of {radar.config.beams} beams along fig3d\'s diagonal, {runs} runs '
-          f'interleaved, the least of their medians')
-    for name, ms, nbytes, shifts, shape in rows:
-        print(f'  {name:34s} {ms:7.3f} ms per scan  grid {shape[0]}×{shape[1]}, '
-              f'{nbytes / 1e6:6.1f} MB of arrays, window moved {shifts} times')
-    print(f'  ratios per scan: 2 km rolling / fig3d {rows[3][1] / rows[0][1]:.2f}x, / 60 m fixed '
+          f'interleaved, the least over the runs of: the mean per scan, the median of the scans that did not '
+          f'move the window, of those that did')
+    for name, mean, nbytes, shifts, shape, still_ms, moved_ms in rows:
+        moved_txt = f', moving it {moved_ms:6.2f} ms ({shifts} times)' if moved_ms is not None else ''
+        print(f'  {name:34s} mean {mean:6.2f} ms, not moving the window {still_ms:6.2f} ms{moved_txt}; '
+              f'grid {shape[0]}×{shape[1]}, {nbytes / 1e6:5.1f} MB of arrays')
+    print(f'  ratios of the means: 2 km rolling / fig3d {rows[3][1] / rows[0][1]:.2f}x, / 60 m fixed '
           f'{rows[3][1] / rows[1][1]:.2f}x, / 100 m fixed {rows[3][1] / rows[2][1]:.2f}x (fig3d\'s grid '
           f'clips the scans\' 20 m box near its edges; the others hold all of it)')
 
