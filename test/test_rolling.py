@@ -254,3 +254,31 @@ def test_coarse_blocks_are_the_block_reduction_of_the_window():
     coarse, seen = CoarseLayer(1.0, 0.0, 0.0).blocks(values, spec)
     assert np.array_equal(coarse, block_reduce(values, 10, 'max', -1))
     assert np.array_equal(seen, block_reduce(values != -1, 10, 'any', False))
+
+
+def test_trap_escape_with_visit_marks_to_a_goal_off_the_window():
+    """The paper's trap: the vehicle inside a "⊓" whose inside it has marked as visited (98), the goal
+    60 m beyond its back wall, off the window: marks never cut it off (A* retries without them), the
+    coarse route and the fine part lead out of the mouth and round, at the passing distance.
+    """
+    world = GridSpec.from_bounds(0.0, -30.0, 200.0, 30.0, 0.1)
+    walls = [((110.0, -6.0), (110.0, 6.0)), ((100.0, 6.0), (110.0, 6.0)), ((100.0, -6.0), (110.0, -6.0))]
+    full, occ = world_costmap(world, walls)
+    x, y = world.cell_centres()
+    inside = (x > 100.0) & (x < 109.0) & (np.abs(y) < 5.0) & (full < 99)
+    here = (np.floor(x) == 106.0) & (np.floor(y) == 0.0)              # the vehicle's own 1 m cell: never marked
+    full[inside & ~here] = 98
+    gp = grid_planner(world)
+    gp.take_map(cut(full, world, (0, 760), shape=(600, 600)))        # x 76 .. 136: the goal at 190 is off it
+    assert gp.goal_problem((190.0, 0.0, 0.0)) is None
+    cand = gp.plan((106.5, 0.5), (190.0, 0.0), 0, False)
+    pts = cand.points
+    assert np.allclose(pts[-1], (190.0, 0.0))
+    assert 'coarse points' in cand.summary                           # fine part to the join, then the route
+    mouth = int(np.argmax(pts[:, 0] < 100.0))
+    assert pts[mouth, 0] < 100.0 and pts[mouth:, 0].max() > 150.0      # out of the mouth, then on
+    seg = np.array(walls)
+    a, b = seg[:, 0][None], seg[:, 1][None]
+    t = np.clip(np.sum((pts[:, None] - a) * (b - a), axis=2) / np.sum((b - a) ** 2, axis=2), 0.0, 1.0)
+    gap = np.linalg.norm(pts[:, None] - (a + t[..., None] * (b - a)), axis=2).min(axis=1) - 0.15
+    assert gap.min() >= 2.0 - 0.15, gap.min()                         # the passing distance, to a cell
