@@ -116,7 +116,7 @@ def test_visit_marks_after_threshold_entries_never_on_the_current_cell():
     m2 = OccupancyMapper(SPEC, cfg)
     for k in range(20):
         m2.update_pose(2.99 if k % 2 else 3.01, 5.5)
-    assert max(m2.visits.counts.values()) <= 2
+    assert m2.visits.counts.read((0, 0), m2.visits.shape).max() <= 2
 
 
 def test_pose_history_interpolates_and_refuses_far_stamps():

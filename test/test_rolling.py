@@ -92,7 +92,10 @@ def test_visit_counts_are_sparse_and_marks_follow_the_window():
     for k in range(6):                                      # in and out of the 1 m cell at (500.5, 500.5) ...
         m.update_pose(500.5 if k % 2 == 0 else 501.5, 500.5)
     m.update_pose(502.5, 500.5)                             # ... three times each
-    assert len(m.visits.counts) == 3 and m.visits.counts.nbytes < 1000
+    counts = m.visits.counts
+    r, c = m.visits.current
+    assert (counts.count(r, c - 2), counts.count(r, c - 1), counts.count(r, c)) == (3, 3, 1)
+    assert len(counts) == 1 and counts.nbytes == 64 * 64 * 4          # one tile, not the 2 km world
     marks = m.visits.marks(3)
     x, y = m.spec.cell_to_world(*np.nonzero(marks))
     assert marks.sum() == 200                               # the two marked 1 m cells, 100 fine cells each

@@ -74,7 +74,7 @@ from uv_planning.grid import (
     layer_costmap_numpy,
     passing_distance_setting,
 )
-from uv_planning.tiles import shift_window
+from uv_planning.tiles import SparseTiles, shift_window
 
 MAX_SCAN_TILT_RAD = math.radians(1.0)   # a 2-D scan's fan may be this far out of level
 
@@ -136,15 +136,27 @@ class Scan:
         return len(self.ranges_m)
 
 
-class CellCounts(dict):
-    """Entries per coarse cell ``(row, col)`` of the world's lattice (a dict: only cells entered hold
-    memory, however large the world).
+class CellCounts(SparseTiles):
+    """Entries per coarse cell ``(row, col)`` of the world's lattice, in sparse tiles: only the
+    tiles the vehicle entered hold memory, however large the world, and reading the window's cells
+    costs the window, however long the mission.
     """
+
+    def __init__(self) -> None:
+        super().__init__(2, 64, np.int32, 0)
 
     @property
     def nbytes(self) -> int:
-        """About the bytes held (a dict entry and its key and count)."""
-        return 100 * len(self)
+        """Bytes held (:attr:`memory_bytes`)."""
+        return self.memory_bytes
+
+    def count(self, row: int, col: int) -> int:
+        """Entries of cell (row, col)."""
+        return int(self.at(np.array(row), np.array(col)))
+
+    def add(self, row: int, col: int) -> None:
+        """One more entry into cell (row, col)."""
+        self.write((row, col), np.full((1, 1), self.count(row, col) + 1, np.int32))
 
 
 class VisitCounter:
@@ -170,7 +182,6 @@ class VisitCounter:
     def follow(self, corner: tuple[int, int], shape: tuple[int, int]) -> None:
         """The map's grid is now ``shape`` cells from world cell ``corner`` (row, col)."""
         w = self.world
-        self.spec_corner = corner
         _, y0_fine = w.cell_to_world(corner[0] + np.arange(shape[0]), 0)
         x0_fine, _ = w.cell_to_world(0, corner[1] + np.arange(shape[1]))
         x0, y0, _, _ = w.bounds
@@ -188,7 +199,7 @@ class VisitCounter:
         if self.current is not None and not (h <= fx - c <= 1 - h and h <= fy - r <= 1 - h):
             return False
         self.current = (r, c)
-        self.counts[r, c] = self.counts.get((r, c), 0) + 1
+        self.counts.add(r, c)
         return True
 
     def cell_marks(self, threshold: int) -> CellMarks | None:
@@ -198,11 +209,12 @@ class VisitCounter:
         if threshold <= 0:
             return None
         r_lo, c_lo = int(self._fine_row[0]), int(self._fine_col[0])
-        coarse = np.zeros((int(self._fine_row[-1]) - r_lo + 1, int(self._fine_col[-1]) - c_lo + 1), bool)
-        h, w = coarse.shape
-        for (r, c), n in self.counts.items():
-            if n >= threshold and 0 <= r - r_lo < h and 0 <= c - c_lo < w and (r, c) != self.current:
-                coarse[r - r_lo, c - c_lo] = True
+        shape = (int(self._fine_row[-1]) - r_lo + 1, int(self._fine_col[-1]) - c_lo + 1)
+        coarse = self.counts.read((r_lo, c_lo), shape) >= threshold
+        if self.current is not None:
+            r, c = self.current[0] - r_lo, self.current[1] - c_lo
+            if 0 <= r < shape[0] and 0 <= c < shape[1]:
+                coarse[r, c] = False
         return CellMarks(coarse, self._fine_row - r_lo, self._fine_col - c_lo)
 
     def marks(self, threshold: int) -> np.ndarray:
