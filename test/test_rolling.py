@@ -285,3 +285,21 @@ def test_trap_escape_with_visit_marks_to_a_goal_off_the_window():
     t = np.clip(np.sum((pts[:, None] - a) * (b - a), axis=2) / np.sum((b - a) ** 2, axis=2), 0.0, 1.0)
     gap = np.linalg.norm(pts[:, None] - (a + t[..., None] * (b - a)), axis=2).min(axis=1) - 0.15
     assert gap.min() >= 2.0 - 0.15, gap.min()                         # the passing distance, to a cell
+
+
+def test_the_coarse_route_stays_within_the_scene_bounds():
+    """A wall from the scene's south edge: the route goes round its north end, never off the map
+    round the south one (unknown is free, but nothing is beyond the bounds).
+    """
+    from uv_planning import astar as A
+    from uv_planning.coarse import CoarseLayer, coarse_route
+    layer = CoarseLayer(1.0, -10.0, -50.0)
+    spec = GridSpec(490.0, -50.0, 0.1, 200, 600)                  # the wall x = 500, y -50 .. 10, seen
+    seen = np.full(spec.shape, -1, np.int8)
+    seen[:, 100] = 100
+    layer.write(seen, spec)
+    bounds = (-10.0, -50.0, 1010.0, 50.0)
+    free = coarse_route(layer, (440.0, -40.0), (560.0, -40.0), 2.3, A.AStarConfig())
+    assert free.points[:, 1].min() < -50.0                        # without bounds: round the south end
+    route = coarse_route(layer, (440.0, -40.0), (560.0, -40.0), 2.3, A.AStarConfig(), bounds)
+    assert route.points[:, 1].min() >= -50.0 and route.points[:, 1].max() > 12.0

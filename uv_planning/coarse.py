@@ -123,9 +123,12 @@ class CoarseRoute:
 
 
 def coarse_route(layer: CoarseLayer, start_xy: tuple[float, float], goal_xy: tuple[float, float],
-                 margin_m: float, config: A.AStarConfig) -> CoarseRoute:
+                 margin_m: float, config: A.AStarConfig,
+                 bounds: tuple[float, float, float, float] | None = None) -> CoarseRoute:
     """The global route from ``start_xy`` to ``goal_xy`` [m] on the coarse layer (module docstring),
-    keeping ``margin_m`` [m] (passing distance plus planning margin) from sensed blocks where it can.
+    keeping ``margin_m`` [m] (passing distance plus planning margin) from sensed blocks where it can,
+    and within ``bounds`` (x_min, y_min, x_max, y_max) [m] when given (coarse cells whose centre is
+    off them are impassable: the map ends there).
 
     Raises:
         PlanningError: A*'s typed failures on the widest box tried.
@@ -141,7 +144,7 @@ def coarse_route(layer: CoarseLayer, start_xy: tuple[float, float], goal_xy: tup
         if shape[0] * shape[1] > MAX_BOX_CELLS and error is not None:
             break
         try:
-            return _route_in_box(layer, lo, shape, s, g, goal_xy, margin_m, cfg)
+            return _route_in_box(layer, lo, shape, s, g, goal_xy, margin_m, cfg, bounds)
         except (A.NoPath, A.GoalOccupied) as exc:
             error = exc
         pad *= 3
@@ -151,7 +154,7 @@ def coarse_route(layer: CoarseLayer, start_xy: tuple[float, float], goal_xy: tup
 
 def _route_in_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int], s: tuple[int, int],
                   g: tuple[int, int], goal_xy: tuple[float, float], margin_m: float,
-                  cfg: A.AStarConfig) -> CoarseRoute:
+                  cfg: A.AStarConfig, bounds: tuple[float, float, float, float] | None = None) -> CoarseRoute:
     """:func:`coarse_route` in one box."""
     codes = layer.read(lo, shape)
     costmap = np.zeros(shape, np.int8)
@@ -165,6 +168,13 @@ def _route_in_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int
     if lethal.any() and margin_m > 0.0:
         # block centres are up to half a cell nearer than the cells they hold
         extra = near_cells(lethal, (margin_m + 0.5 * layer.cell_m) / layer.cell_m)
+    if bounds is not None:
+        centres = layer.centres(np.arange(lo[0], lo[0] + shape[0]), np.full(shape[0], lo[1]))[:, 1]
+        cols = layer.centres(np.full(shape[1], lo[0]), np.arange(lo[1], lo[1] + shape[1]))[:, 0]
+        off = (((centres < bounds[1]) | (centres > bounds[3]))[:, None]
+               | ((cols < bounds[0]) | (cols > bounds[2]))[None, :])
+        off[start] = False
+        costmap[off] = LETHAL                           # the map's end: no margin round it
     result = A.plan_on_costmap(costmap, start, goal, layer.cell_m, cfg, extra)
     blocked = costmap >= (VISITED if not result.ignored_visit_marks else LETHAL)
     if extra is not None and not result.ignored_extra_blocked:

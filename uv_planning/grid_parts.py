@@ -283,7 +283,7 @@ class GridPlanner:
         spec = self.spec
         at_xy = spec.cell_to_world(*start)
         route = coarse_route(self.coarse, (float(at_xy[0]), float(at_xy[1])), (goal[0], goal[1]),
-                             self.margin_m, self.astar)
+                             self.margin_m, self.astar, self.world_bounds)
         inset = JOIN_INSET_CELLS * self.coarse_m
         x0, y0, x1, y1 = spec.bounds
         p = route.points
