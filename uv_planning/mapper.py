@@ -359,7 +359,7 @@ def make_mapper(values: Mapping[str, Any], mounts: MountTable) -> Mapper:
     config = from_values(MapperConfig, values)
     dims = 3 if values['mode'] == '3d' else 2
     if dims == 3:
-        sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config)
+        sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config, geometry.window())
     else:
         sensor_map = OccupancyMapper(geometry.grid(), config)
     tracking = from_values(TrackerConfig, values)
@@ -395,7 +395,7 @@ CONSTRAINTS = [
     f'log_odds_min {p["log_odds_min"]:g} must be below log_odds_max {p["log_odds_max"]:g}',
     lambda p: None if p['log_odds_min'] <= p['free_threshold'] < p['occupied_threshold'] <= p['log_odds_max']
     else 'want log_odds_min <= free_threshold < occupied_threshold <= log_odds_max',
-    lambda p: grid_size_problem(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['resolution_m']),
+    lambda p: grid_size_problem(*from_values(VoxelGridConfig, p).held_bounds(), p['resolution_m']),
     lambda p: None if p['radar_frame'] != BASE_FRAME or not any(p['radar_mount_xyz'] + p['radar_mount_rpy'])
     else f'radar_frame {BASE_FRAME} is the vehicle itself: its mount is the identity, not '
          f'{p["radar_mount_xyz"]} / {p["radar_mount_rpy"]}',

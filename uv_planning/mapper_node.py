@@ -246,7 +246,8 @@ class MapperNode(rc.GuardedNode):
         for pub in out.publications:
             stamp = Header().stamp
             stamp.sec, stamp.nanosec = pub.stamp
-            grid, layers = self.mapping.map.grid, pub.layers
+            layers = pub.layers
+            grid = layers.grid if layers.grid is not None else self.mapping.map.grid
             if self.points_pub is not None and layers.points is not None:
                 self.points_pub.publish(xyz_cloud(layers.points, stamp, 'map'))
             if layers.occupancy is not None:

@@ -541,12 +541,14 @@ class OccupancyMapper(LogOddsCells):
 class MapLayers:
     """A map's published layers at one stamp: ``/costmap`` and ``/map`` values (int8, (H, W)) on
     the map's grid (``occupancy`` None when not asked for), and (3-D) the occupied voxel centres
-    (N, 3) [m] of ``/voxel_map``.
+    (N, 3) [m] of ``/voxel_map``; ``grid``: the grid they were taken on when the map's moves
+    (issue 26's rolling windows), else None.
     """
 
     costmap: np.ndarray
     occupancy: np.ndarray | None = None
     points: np.ndarray | None = None
+    grid: GridSpec | None = None          # the layers' grid when it moves (a rolling window); None: the map's
 
 
 def _union_box(a: tuple[int, ...] | None, b: tuple[int, ...] | None) -> tuple[int, ...] | None:

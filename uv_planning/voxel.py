@@ -56,6 +56,7 @@ from uv_common.config import setting
 from uv_common.frames import Mount, Pose
 from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
 from uv_planning.mapping import (
+    VisitCounter,
     EVIDENCE_NONE,
     EVIDENCE_STATIC,
     FADED_LOG_ODDS,
@@ -65,6 +66,7 @@ from uv_planning.mapping import (
     _union_box,
     moving_mask,
 )
+from uv_planning.tiles import shift_window, window_corner
 
 _INF32 = np.float32(np.inf)
 
@@ -98,6 +100,61 @@ class VoxelGridConfig:
         """The voxel grid over the bounds and depths [0, ``depth_max_m``]."""
         return VoxelSpec.from_bounds(self.x_min, self.y_min, self.x_max, self.y_max, self.depth_max_m,
                                      self.resolution_m)
+
+    def held_bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) [m] of the map a node holds: the window's extent when the
+        bounds are larger than ``window_size_m``, else the bounds (what the size check counts).
+        """
+        w = self.window_size_m if self.window_size_m > 0.0 else math.inf
+        return self.x_min, self.y_min, min(self.x_max, self.x_min + w), min(self.y_max, self.y_min + w)
+
+    def window(self) -> VoxelWindow | None:
+        """The rolling window over the voxel grid when the bounds are larger than ``window_size_m``
+        horizontally, else None (the map is the whole grid, as for small scenes).
+        """
+        return VoxelWindow.of(self.voxels(), self.window_size_m, self.coarse_resolution_m)
+
+
+@dataclass(frozen=True)
+class VoxelWindow:
+    """A window of ``ny`` × ``nx`` voxels × the whole water column of the ``world`` grid, its corner
+    on the world's lattice at multiples of ``step`` voxels (one coarse cell), moved with the vehicle
+    (:func:`uv_planning.tiles.window_corner`; corner indices are (row, col) of the world's grid).
+    """
+
+    world: VoxelSpec
+    ny: int
+    nx: int
+    step: int
+
+    @classmethod
+    def of(cls, world: VoxelSpec, size_m: float, coarse_m: float) -> VoxelWindow | None:
+        """The window of side ``size_m`` [m] (rounded up to whole steps of ``coarse_m`` [m]) over
+        ``world``, or None when ``size_m`` is 0 or the world fits in it.
+        """
+        step = max(int(round(coarse_m / world.resolution)), 1)
+        n = int(math.ceil(size_m / world.resolution / step - 1e-9)) * step
+        if size_m <= 0.0 or (world.nx <= n and world.ny <= n):
+            return None
+        return cls(world, min(n, world.ny), min(n, world.nx), step)
+
+    @property
+    def coarse_m(self) -> float:
+        """The coarse cell [m] (the step)."""
+        return self.step * self.world.resolution
+
+    def corner(self, x_m: float, y_m: float, current: tuple[int, int] | None = None) -> tuple[int, int]:
+        """The (row, col) corner of the window centred on (x, y) [m] (kept while within a step of it)."""
+        w = self.world
+        centre = (int(math.floor((y_m - w.origin_y) / w.resolution)), int(math.floor((x_m - w.origin_x) / w.resolution)))
+        r, c = window_corner(centre, (self.ny, self.nx), self.step, current, (0, 0), (w.ny, w.nx))
+        return int(r), int(c)
+
+    def spec(self, corner: tuple[int, int]) -> VoxelSpec:
+        """The window's voxel grid with its corner at (row, col) of the world's."""
+        w = self.world
+        return VoxelSpec(w.origin_x + corner[1] * w.resolution, w.origin_y + corner[0] * w.resolution,
+                         w.depth_min, w.resolution, self.nx, self.ny, w.nz)
 
 
 @dataclass(frozen=True)
@@ -422,14 +479,93 @@ def squared_distance_voxels(occ: np.ndarray, cap_voxels: float) -> np.ndarray:
 # The voxel map
 # --------------------------------------------------------------------------------------------
 
+def _shift_flat(flat: np.ndarray, shape: tuple[int, ...], shift: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices into an array of ``shape`` after :func:`~uv_planning.tiles.shift_window` by
+    ``shift``: (mask of those kept, their new indices; sorted stays sorted).
+    """
+    if len(flat) == 0:
+        return np.zeros(0, bool), flat
+    idx = np.stack(np.unravel_index(flat, shape), axis=1) - np.asarray(shift, np.int64)
+    keep = np.all((idx >= 0) & (idx < np.asarray(shape)), axis=1)
+    return keep, np.ravel_multi_index(tuple(idx[keep].T), shape).astype(flat.dtype)
+
+
 class LogOddsVoxelMap(LogOddsCells):
     """Log-odds voxel map with a windowed 3-D distance field and visit counts (module docstring)."""
 
-    def __init__(self, spec: VoxelSpec, config: MapperConfig) -> None:
+    def __init__(self, spec: VoxelSpec, config: MapperConfig, window: VoxelWindow | None = None) -> None:
+        """The map over ``spec`` (the whole grid), or, with ``window``, a rolling window of it around
+        the vehicle (:meth:`follow`; ``spec`` is then ignored: the window's grid starts at the world's corner).
+        """
+        self.window = window
+        self.corner = (0, 0)                    # the window's (row, col) in the world's grid
+        if window is not None:
+            spec = window.spec(self.corner)
         super().__init__(spec.shape, spec.grid, config)
         self.spec = spec
-        self._stamp = np.zeros(spec.nz * spec.ny * spec.nx, np.int32)
+        if window is not None:
+            # 2 bytes where 4 are not needed in a window of up to 16 M voxels: the distance is
+            # capped at a few metres (float16: better than 2 mm there).
+            self.distance_m = self.distance_m.astype(np.float16)
+        # uint16: a voxel is updated once per ping when its stamp is not this ping's; reset on wrap.
+        self._stamp = np.zeros(spec.nz * spec.ny * spec.nx, np.uint16)
         self._generation = 0
+        self.shifts = 0                         # times the window moved
+
+    # ---- the rolling window ------------------------------------------------------------------
+
+    def follow(self, x_m: float, y_m: float) -> bool:
+        """Move the window (if any) to stay centred on the vehicle at (x, y) [m], by whole steps:
+        every array follows the shift (:func:`uv_planning.tiles.shift_window`), the entering strips
+        are unknown, their distance field recomputed.  True when it moved.
+        """
+        win = self.window
+        if win is None:
+            return False
+        corner = win.corner(x_m, y_m, self.corner)
+        dr, dc = corner[0] - self.corner[0], corner[1] - self.corner[1]
+        if dr == 0 and dc == 0:
+            return False
+        shape = self.spec.shape
+        shift = (0, dr, dc)
+        self.corner = corner
+        self.spec = win.spec(corner)
+        self.log_odds = shift_window(self.log_odds, shift, 0.0)
+        self.occupied = shift_window(self.occupied, shift, False)
+        self.evidence = shift_window(self.evidence, shift, EVIDENCE_NONE)
+        self.distance_m = shift_window(self.distance_m, shift, self.max_distance_m)
+        keep, self.transient = _shift_flat(self.transient, shape, shift)
+        self.first_hit_s = self.first_hit_s[keep]
+        _, self._due = _shift_flat(self._due, shape, shift)
+        self._shift_visits(dr, dc)
+        self.shifts += 1
+        nz, ny, nx = shape
+        strips = []
+        if dc:
+            strips.append((0, nz, 0, ny, nx - dc, nx) if dc > 0 else (0, nz, 0, ny, 0, -dc))
+        if dr:
+            strips.append((0, nz, ny - dr, ny, 0, nx) if dr > 0 else (0, nz, 0, -dr, 0, nx))
+        n = int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
+        for k0, k1, r0, r1, c0, c1 in strips:
+            near = self.occupied[:, max(r0 - n, 0):r1 + n, max(c0 - n, 0):c1 + n]
+            if near.any():                      # else the strip is free and far from anything: the cap
+                self._update_distance(k0, k1, r0, r1, c0, c1)
+        return True
+
+    def _shift_visits(self, dr: int, dc: int) -> None:
+        """The visit counts on the new window's grid, shifted by whole visit cells (the window's
+        step is a whole number of them with the defaults; otherwise the nearest).
+        """
+        old = self.visits
+        new = VisitCounter(self.spec.grid, old.size, old.hysteresis)
+        vr = int(round(dr * self.spec.resolution / old.size))
+        vc = int(round(dc * self.spec.resolution / old.size))
+        if new.shape == old.counts.shape:
+            new.counts = shift_window(old.counts, (vr, vc), 0)
+        if old.current is not None:
+            r, c = old.current[0] - vr, old.current[1] - vc
+            new.current = (r, c) if 0 <= r < new.shape[0] and 0 <= c < new.shape[1] else None
+        self.visits = new
 
     @property
     def memory_bytes(self) -> int:
@@ -481,7 +617,7 @@ class LogOddsVoxelMap(LogOddsCells):
         end_xyz = np.concatenate(ends) if len(ends) > 1 else ends[0]
         if len(end_xyz) == 0:
             return self._settle(None)
-        if self._generation >= np.iinfo(np.int32).max - 4:
+        if self._generation >= np.iinfo(self._stamp.dtype).max - 4:
             self._stamp[:] = 0
             self._generation = 0
         self._generation += 2
@@ -557,7 +693,10 @@ class LogOddsVoxelMap(LogOddsCells):
     # ---- visits ------------------------------------------------------------------------------
 
     def update_pose(self, x_m: float, y_m: float) -> bool:
-        """Feed the vehicle's horizontal position [m]; True when a column's visit count changed."""
+        """Feed the vehicle's horizontal position [m] (the window follows it); True when a column's
+        visit count changed.
+        """
+        self.follow(x_m, y_m)
         return self.visits.update(x_m, y_m)
 
     # ---- outputs -----------------------------------------------------------------------------
@@ -636,6 +775,7 @@ class LogOddsVoxelMap(LogOddsCells):
         ``t_s`` [s], ``moving`` (bool per point, None: all False) the points the tracker flags as
         moving; True when the occupancy changed (:meth:`insert_cloud`).
         """
+        self.follow(pose.x, pose.y)
         world, origin = self._cloud_in_map(cloud, pose, mount)
         return self.insert_cloud(world, origin, cloud.range_max_m, t_s=t_s, moving=moving)
 
@@ -663,4 +803,5 @@ class LogOddsVoxelMap(LogOddsCells):
         and the occupied voxel centres.
         """
         return MapLayers(self.costmap_at_depth(pose.depth_m),
-                         self.occupancy_at_depth(pose.depth_m) if occupancy else None, self.occupied_centres())
+                         self.occupancy_at_depth(pose.depth_m) if occupancy else None, self.occupied_centres(),
+                         self.spec.grid if self.window is not None else None)
