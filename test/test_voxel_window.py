@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from uv_planning.mapping import EVIDENCE_STATIC, MapperConfig
+from uv_planning.mapping import MapperConfig
 from uv_planning.voxel import LogOddsVoxelMap, VoxelGridConfig, VoxelSpec, VoxelWindow, squared_distance_voxels
 
 CONFIG = MapperConfig(passing_distance_m=1.0, soft_cost_distance_m=0.5, static_confirm_s=0.0,
@@ -77,3 +77,108 @@ def test_rolling_window_keeps_voxels_exact_against_a_fixed_map():
     assert np.allclose(rolling.distance_m[cc][:, :, -4 * n:], own[cc][:, :, -4 * n:], atol=2e-3)
     # the published layers' grid is the window's
     assert rolling.spec.origin_x == c0 * 0.25 and rolling.spec.grid.width == win.nx
+
+
+# ---- the planner: the coarse layer and plans beyond the window -------------------------------------
+
+def _planner(world, window_m=40.0, coarse_m=1.0):
+    from uv_planning import astar3d as A3
+    from uv_planning.dwa import DwaConfig
+    from uv_planning.navigator import NavigatorConfig
+    from uv_planning.voxel_parts import Nav3DConfig, VoxelPlanner
+    cfg3d = Nav3DConfig(spec=world, window=VoxelWindow.of(world, window_m, coarse_m),
+                        astar=A3.AStar3DConfig(min_depth_m=1.0))
+    planner = VoxelPlanner(cfg3d)
+    planner.configure(NavigatorConfig(dwa=DwaConfig(passing_distance_m=1.0), planning_margin_m=0.2))
+    return planner
+
+
+def _box_points(x0, x1, y0, y1, d0, d1, res=0.5):
+    """Centres (N, 3) of the voxels of a box [m] (depths positive down)."""
+    xs, ys, ds = (np.arange(a + res / 2, b, res) for a, b in ((x0, x1), (y0, y1), (d0, d1)))
+    x, y, d = np.meshgrid(xs, ys, ds, indexing='ij')
+    return np.column_stack([x.ravel(), y.ravel(), -d.ravel()])
+
+
+WORLD = VoxelSpec.from_bounds(0.0, 0.0, 200.0, 80.0, 10.0, 0.5)
+WALL = _box_points(100.0, 101.0, 20.0, 70.0, 0.0, 10.0)        # a wall across the way, all the water column
+
+
+def test_coarse_layer_keeps_a_wall_after_it_leaves_the_window():
+    planner = _planner(WORLD)
+    planner.progress((90.0, 40.0, 5.0), None)                  # the wall is in the window: seen
+    planner.take_map(WALL)
+    assert planner.occupied3d.sum() > 0
+    planner.progress((40.0, 40.0, 5.0), None)                  # far west: the window [20, 60] m
+    planner.take_map(np.zeros((0, 3)))                         # the mapper's window forgot it too
+    assert planner.shifts >= 1 and not planner.occupied3d.any()
+    k, r, c = np.meshgrid(np.arange(10), np.arange(20, 60), np.arange(100, 101), indexing='ij')
+    assert planner.coarse.at(k, r, c).all()                    # every coarse cell of the wall seen kept
+    assert not planner.coarse.at(np.array([5]), np.array([40]), np.array([60])).any()
+    # back to 18 m from it, beyond the replace radius: the window's unknown voxels there count as
+    # occupied from the coarse layer
+    planner.progress((82.0, 40.0, 5.0), None)
+    planner.take_map(np.zeros((0, 3)))
+    kk, rr, cc = planner.vspec.world_to_voxel(100.5, 45.0, -5.0)
+    assert planner.occupied3d[kk, rr, cc] and planner.costmap3d[kk, rr, cc] == 100
+    assert planner.coarse.memory_bytes < 200_000
+
+
+def test_plan_beyond_the_window_goes_round_a_wall_seen_earlier():
+    planner = _planner(WORLD)
+    planner.progress((90.0, 40.0, 5.0), None)
+    planner.take_map(WALL)
+    start = (40.0, 40.0, 5.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    goal = (180.0, 40.0, 5.0)
+    found = planner.plan(start, goal, 0, False)
+    pts = found.points
+    assert np.allclose(pts[0, :2], start[:2], atol=0.5) and np.allclose(pts[-1], [180.0, 40.0, -5.0])
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert steps.max() <= 0.25 + 1e-6                          # one continuous /plan
+    across = (pts[:, 0] > 100.0 - 1.2) & (pts[:, 0] < 101.0 + 1.2)
+    assert across.any()
+    y = pts[across, 1]
+    assert np.all((y < 20.0 - 1.0) | (y > 60.0 + 1.0))         # round the end it saw (y 20-60 m), clear
+    # the refined voxels are the window's; the held path's cost counts the coarse part
+    planner.adopt(found)
+    assert planner.tail_cost > 0 and found.cost > planner.tail_cost
+    assert np.all(planner.vspec.in_bounds(*planner.cells.T))
+    # shorter than twice the straight line (it goes round, not back and forth)
+    length = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1).sum()
+    assert 140.0 < length < 200.0
+
+
+def test_held_path_is_reindexed_when_the_window_moves():
+    planner = _planner(WORLD)
+    start = (40.0, 40.0, 5.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    found = planner.plan(start, (55.0, 42.0, 5.0), 0, False)   # inside the window
+    planner.adopt(found)
+    before = planner.vspec.voxel_to_world(*planner.cells.T)
+    assert planner.follow((46.0, 41.0, 5.0))                   # the window moved
+    after = planner.vspec.voxel_to_world(*planner.cells.T)
+    assert np.allclose(before, after)                          # the same world voxels
+    assert not planner.blocked(0)
+
+
+def test_memory_does_not_grow_with_the_world():
+    """A 2 km × 2 km × 100 m world costs what its window does (mapper and planner), the coarse layer
+    what was seen."""
+    cfg = MapperConfig()
+    small = VoxelSpec.from_bounds(0.0, 0.0, 120.0, 120.0, 100.0, 0.5)
+    big = VoxelSpec.from_bounds(0.0, 0.0, 2000.0, 2000.0, 100.0, 0.5)
+    maps = [LogOddsVoxelMap(w, cfg, VoxelWindow.of(w, 50.0, 1.0)) for w in (small, big)]
+    assert maps[0].memory_bytes == maps[1].memory_bytes
+    voxels = 100 * 100 * 200
+    assert maps[1].memory_bytes <= 11 * voxels                 # bytes per voxel of the window
+    maps[1].follow(1000.0, 1000.0)
+    assert maps[1].spec.origin_x == pytest.approx(975.0) and maps[1].memory_bytes == maps[0].memory_bytes
+    planner = _planner(big, 50.0)
+    planner.progress((1000.0, 1000.0, 5.0), None)
+    planner.take_map(_box_points(1010.0, 1011.0, 990.0, 1010.0, 0.0, 20.0))
+    found = planner.plan((1000.0, 1000.0, 5.0), (1700.0, 1700.0, 5.0), 0, False)    # ~1 km away
+    assert np.allclose(found.points[-1], [1700.0, 1700.0, -5.0])
+    assert planner.coarse.memory_bytes < 100_000

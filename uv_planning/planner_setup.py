@@ -48,7 +48,8 @@ def nav3d_config(p: dict[str, Any]) -> Nav3DConfig:
     """
     spec = VoxelSpec.from_bounds(p['x_min'], p['y_min'], p['x_max'], p['y_max'], p['depth_max_m'],
                                  p['resolution_m'])
-    return from_values(Nav3DConfig, p, spec=spec, astar=from_values(A3.AStar3DConfig, p))
+    return from_values(Nav3DConfig, p, spec=spec, astar=from_values(A3.AStar3DConfig, p),
+                       window=from_values(VoxelGridConfig, p).window())
 
 
 def part_configs(p: dict[str, Any]) -> tuple[Any, Any]:

@@ -56,13 +56,13 @@ from uv_common.config import setting
 from uv_common.frames import Mount, Pose
 from uv_planning.grid import FREE, LETHAL, UNKNOWN, GridSpec, layer_costmap
 from uv_planning.mapping import (
-    VisitCounter,
     EVIDENCE_NONE,
     EVIDENCE_STATIC,
     FADED_LOG_ODDS,
     LogOddsCells,
     MapLayers,
     MapperConfig,
+    VisitCounter,
     _union_box,
     moving_mask,
 )
@@ -146,7 +146,8 @@ class VoxelWindow:
     def corner(self, x_m: float, y_m: float, current: tuple[int, int] | None = None) -> tuple[int, int]:
         """The (row, col) corner of the window centred on (x, y) [m] (kept while within a step of it)."""
         w = self.world
-        centre = (int(math.floor((y_m - w.origin_y) / w.resolution)), int(math.floor((x_m - w.origin_x) / w.resolution)))
+        centre = (int(math.floor((y_m - w.origin_y) / w.resolution)),
+                  int(math.floor((x_m - w.origin_x) / w.resolution)))
         r, c = window_corner(centre, (self.ny, self.nx), self.step, current, (0, 0), (w.ny, w.nx))
         return int(r), int(c)
 

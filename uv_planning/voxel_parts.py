@@ -39,6 +39,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from uv_common.config import setting
+from uv_planning import astar as A2
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import layer_costmap
@@ -46,8 +47,9 @@ from uv_planning.grid_parts import outside_map
 from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
+from uv_planning.tiles import SparseTiles, block_reduce, shift_window
 from uv_planning.tracks import TrackSet
-from uv_planning.voxel import VoxelSpec, squared_distance_voxels
+from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,10 @@ class Nav3DConfig:
                                            'consecutive valid /altitude readings [readings]', 1, 100)
     altimeter_frame: str = setting('base_link', '3-D: frame of /altitude (the altimeter looks straight down '
                                    'from the vehicle); a reading in another frame is dropped')
+    coarse_replace_radius_m: float = setting(15.0, '3-D, rolling window: coarse cells within this horizontal '
+                                             'distance of the vehicle take what the window holds (the sonar '
+                                             'sees them); farther ones only gain its obstacles [m]', 0.0, 1e4)
+    window: VoxelWindow | None = None     # the rolling window over ``spec`` (None: the map is all of it)
     path_spacing_m: float = 0.25
     shortcut: bool = True
     depth_follow_m: float = 0.75
@@ -238,7 +244,17 @@ class VoxelPlanner:
 
     def __init__(self, cfg3d: Nav3DConfig) -> None:
         self.cfg3d = cfg3d
-        self.vspec = cfg3d.spec
+        self.world = cfg3d.spec                    # the whole bounds' grid (goals are judged on it)
+        self.window = cfg3d.window                 # None: the map is all of it, as for small scenes
+        self.corner = (0, 0)                       # the window's (row, col) in the world's grid
+        self.vspec = cfg3d.spec if cfg3d.window is None else cfg3d.window.spec(self.corner)
+        # The coarse layer over the whole mission (windowed only): occupied coarse cells, sparse.
+        self.coarse = None if cfg3d.window is None else SparseTiles(3, 16, np.bool_, False)
+        self.points = np.zeros((0, 3))             # the last /voxel_map's occupied centres [m]
+        self.at: Place | None = None               # where the vehicle was last seen (window centre)
+        self.tail_cost = 0.0                       # of the held plan's coarse part beyond the window
+        self._tail_of: tuple[int, float] = (0, 0.0)     # (id, tail cost) of the last far candidate
+        self.shifts = 0                            # times the window moved
         self.astar = cfg3d.astar
         self.workspace = A3.AStar3DWorkspace()
         self.deepest_seabed_m = -math.inf          # from the altimeter, confirmed: paths stay above it
@@ -286,19 +302,130 @@ class VoxelPlanner:
 
     def take_map(self, world_map: np.ndarray) -> bool:
         """Use this ``/voxel_map`` (occupied voxel centres (N, 3) [m] in ``map``): the 3-D costmap and
-        distance field, rebuilt where voxels changed.  The grid never changes: False.
+        distance field, rebuilt where voxels changed.  The grid never changes (a rolling window
+        moves in :meth:`follow`, the held path re-indexed): False.
         """
-        occ = occupied_from_centres(self.vspec, world_map)
+        self.points = np.asarray(world_map, float).reshape(-1, 3)
+        self._refresh()
+        return False
+
+    def _refresh(self) -> None:
+        """The window's occupancy from the points (and the coarse layer), costmap and distance
+        updated where it changed.
+        """
+        occ = occupied_from_centres(self.vspec, self.points)
+        if self.coarse is not None:
+            self._merge_coarse(occ)
         args = (self.passing_m, self.cfg3d.soft_cost_distance_m, self.cap_m)
         if self.occupied3d is None or self.costmap3d is None:
             self.costmap3d, self.distance3d = voxel_costmap(self.vspec, occ, *args)
+            if self.window is not None:
+                self.distance3d = self.distance3d.astype(np.float16)    # capped at metres: 2 mm
         else:
             box = changed_box(occ, self.occupied3d)
             if box is not None:
                 update_voxel_costmap(self.vspec, occ, self.costmap3d, self.distance3d, box, *args)
         self.occupied3d = occ
         self.margin3d = self.distance3d < self.margin_m
-        return False
+
+    # ---- the rolling window and the coarse layer (issue 26) ------------------------------------
+
+    def _coarse_box(self) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+        """(lo, shape) of the window in the coarse layer's cells (k, row, col)."""
+        step = self.window.step
+        nz, ny, nx = self.vspec.shape
+        return ((0, self.corner[0] // step, self.corner[1] // step),
+                (-(-nz // step), -(-ny // step), -(-nx // step)))
+
+    def _merge_coarse(self, occ: np.ndarray) -> None:
+        """Write the window's sensed voxels ``occ`` into the coarse layer — coarse cells within
+        ``coarse_replace_radius_m`` of the vehicle take what the window holds, farther ones only
+        gain its obstacles — then mark occupied, in ``occ``, the fine voxels of the coarse cells
+        the layer holds occupied where the window holds nothing (unknown to the mapper's window:
+        an obstacle seen before it left the window).
+        """
+        step = self.window.step
+        lo, shape = self._coarse_box()
+        sensed = block_reduce(occ, step, 'any')
+        held = self.coarse.read(lo, shape)
+        merged = held | sensed
+        if self.at is not None:
+            w = self.world
+            cm = self.window.coarse_m
+            cx = w.origin_x + (lo[2] + np.arange(shape[2]) + 0.5) * cm
+            cy = w.origin_y + (lo[1] + np.arange(shape[1]) + 0.5) * cm
+            near = np.hypot(cx[None, :] - self.at[0], cy[:, None] - self.at[1]) <= self.cfg3d.coarse_replace_radius_m
+            merged = np.where(near[None], sensed, merged)
+        self.coarse.write(lo, merged, 'set')
+        need = merged & ~sensed
+        if need.any():
+            fine = need.repeat(step, 0).repeat(step, 1).repeat(step, 2)
+            occ |= fine[:occ.shape[0], :occ.shape[1], :occ.shape[2]]
+
+    def follow(self, at: Place) -> bool:
+        """Keep the rolling window (if any) centred on the vehicle at ``at`` (x, y, depth) [m]: it moves
+        by whole coarse cells; the costmap, distance field and occupancy follow the shift, the
+        entering strips are built from the last map's points and the coarse layer, the held path's
+        voxels are re-indexed (not dropped).  True when it moved.
+        """
+        self.at = at
+        if self.window is None:
+            return False
+        corner = self.window.corner(at[0], at[1], self.corner)
+        dr, dc = corner[0] - self.corner[0], corner[1] - self.corner[1]
+        if dr == 0 and dc == 0:
+            return False
+        self.corner = corner
+        self.vspec = self.window.spec(corner)
+        self.shifts += 1
+        shift = (0, dr, dc)
+        if self.costmap3d is not None:
+            self.costmap3d = shift_window(self.costmap3d, shift, 0)
+            self.distance3d = shift_window(self.distance3d, shift, self.cap_m)
+            self.occupied3d = shift_window(self.occupied3d, shift, False)
+            self._refresh()
+        if len(self.cells):
+            self.cells = self.cells - np.array(shift, np.int64)     # the same world voxels: the tree stays
+        return True
+
+    def coarse_route(self, at: Place, goal: Place) -> np.ndarray:
+        """The route (M, 2) [m] from ``at`` to ``goal`` over the coarse layer, in plan view (2.5-D): a
+        coarse column is blocked when one of its cells within the planning margin of the goal's
+        depth is occupied, grown by the margin; unknown is free.  A* (octile) on the box of the
+        start and goal grown by a quarter of their distance (at least 20 m), clamped to the bounds.
+
+        Raises:
+            NoPath, Timeout: as A* ends (a route blocked all round in the box).
+        """
+        from scipy.ndimage import distance_transform_edt
+        w, cm = self.world, self.window.coarse_m
+        hc, wc = -(-w.ny // self.window.step), -(-w.nx // self.window.step)
+
+        def cell(p: Place) -> tuple[int, int]:
+            return (min(max(int(math.floor((p[1] - w.origin_y) / cm)), 0), hc - 1),
+                    min(max(int(math.floor((p[0] - w.origin_x) / cm)), 0), wc - 1))
+        s, g = cell(at), cell(goal)
+        grow = max(int(math.ceil(20.0 / cm)), int(0.25 * math.hypot(g[0] - s[0], g[1] - s[1])))
+        r0, r1 = max(min(s[0], g[0]) - grow, 0), min(max(s[0], g[0]) + grow + 1, hc)
+        c0, c1 = max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, wc)
+        depth = goal[2]
+        k0 = max(int(math.floor((depth - self.margin_m - w.depth_min) / cm)), 0)
+        k1 = max(int(math.floor((depth + self.margin_m - w.depth_min) / cm)) + 1, k0 + 1)
+        blocked = self.coarse.read((k0, r0, c0), (k1 - k0, r1 - r0, c1 - c0)).any(axis=0)
+        if blocked.any():
+            blocked = distance_transform_edt(~blocked) * cm < self.margin_m + 0.5 * cm
+        rr, cc = np.ogrid[r0:r1, c0:c1]
+        free_r = (self.margin_m + cm) / cm
+        for p in (s, g):                      # the vehicle and the goal are the fine planner's to judge
+            blocked &= (rr - p[0]) ** 2 + (cc - p[1]) ** 2 > free_r ** 2
+        mult = np.where(blocked, np.inf, 1.0)
+        res = A2.astar(mult, (s[0] - r0, s[1] - c0), (g[0] - r0, g[1] - c0), 'octile')
+        cells = res.cells + np.array([r0, c0])
+        return np.column_stack([w.origin_x + (cells[:, 1] + 0.5) * cm, w.origin_y + (cells[:, 0] + 0.5) * cm])
+
+    def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
+        x0, y0, x1, y1 = self.vspec.grid.bounds
+        return x0 + inset_m <= x < x1 - inset_m and y0 + inset_m <= y < y1 - inset_m
 
     def take_tracks(self, tracks: TrackSet) -> None:
         """The moving obstacles now: their bands' voxels (:func:`uv_planning.moving.band_voxels`) are a
@@ -339,7 +466,7 @@ class VoxelPlanner:
         """Off the voxel grid horizontally ("outside the map"), or its depth (when known) shallower than
         ``min_depth_m``, below the grid, or below the seabed bound, by more than the goal tolerance.
         """
-        problem = outside_map(self.vspec.grid.bounds, goal)
+        problem = outside_map(self.world.grid.bounds, goal)
         depth, tol = goal[2], self.astar.goal_tolerance_m
         if problem is not None or math.isnan(depth):
             return problem
@@ -358,7 +485,10 @@ class VoxelPlanner:
         return math.sqrt((goal[0] - at[0]) ** 2 + (goal[1] - at[1]) ** 2 + (0.0 if math.isnan(dz) else dz) ** 2)
 
     def progress(self, at: Place, route: Route | None) -> tuple[int, float]:
-        """The held voxel nearest to ``at``, and the horizontal distance [m] from the route."""
+        """The held voxel nearest to ``at``, and the horizontal distance [m] from the route (the
+        rolling window follows ``at`` first).
+        """
+        self.follow(at)
         i, deviation = 0, 0.0
         if route is not None:
             d, _ = route.reference.tree.query((at[0], at[1]))
@@ -369,15 +499,46 @@ class VoxelPlanner:
         return i, deviation
 
     def blocked(self, from_index: int) -> bool:
-        """:func:`uv_planning.replanning.path_blocked` on the held voxels."""
+        """:func:`uv_planning.replanning.path_blocked` on the held voxels; with a coarse part beyond
+        them (a goal beyond the window), also when the refined voxels left are fewer than a quarter
+        of the window's side: the next stretch is refined.
+        """
+        if self.tail_cost > 0.0 and len(self.cells):
+            left_m = A3.path_length3d_m(A3.cells_to_world(self.vspec, self.cells[from_index:]))
+            if left_m < 0.25 * self.window.nx * self.vspec.resolution:
+                return True
         return path_blocked(self.costmap3d, self.cells, self.planned_values, from_index)
 
     def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
         """A* from the vehicle's voxel to the goal's, shortcut, resampled, with the anticipated depth.
 
+        A goal beyond the rolling window: :meth:`coarse_route` to it, the voxel path to where the
+        route leaves the window (less the margin and two coarse cells), then the route on, at the
+        goal's depth.
+
         Raises:
             PlanningError: A*'s typed failures.
         """
+        self.follow(at)
+        if self.window is not None and not self._in_window(goal[0], goal[1]):
+            return self._plan_far(at, goal, from_index, held_blocked)
+        return self._plan_fine(at, goal, from_index, held_blocked, None)
+
+    def _plan_far(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
+        route = self.coarse_route(at, goal)
+        inset = self.margin_m + 2.0 * self.window.coarse_m
+        inside = np.array([self._in_window(x, y, inset) for x, y in route])
+        j = int(np.argmin(inside)) if not inside.all() else len(route)
+        j = max(j, 1)
+        join = route[j - 1]
+        tail = np.column_stack([route[j:], np.full(len(route) - j, -goal[2])])
+        if len(tail):
+            tail[-1, :2] = goal[0], goal[1]
+        return self._plan_fine(at, (float(join[0]), float(join[1]), goal[2]), from_index, held_blocked, tail)
+
+    def _plan_fine(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
+                   tail: np.ndarray | None) -> Candidate:
+        """A* in the window to ``goal``, then the coarse ``tail`` (K, 3) [m] when given."""
         spec = self.vspec
         start = tuple(int(v) for v in spec.world_to_voxel(at[0], at[1], -at[2]))
         goal_v = tuple(int(v) for v in spec.world_to_voxel(goal[0], goal[1], -goal[2]))
@@ -395,17 +556,24 @@ class VoxelPlanner:
         mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
             mult[self.margin3d] = A3.IMPASSABLE
-        held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight)
+        held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight) + self.tail_cost
                 if len(self.cells) and not held_blocked else math.inf)
         way = result.cells if result.escaped_start or not self.cfg3d.shortcut else A3.shortcut3d(mult, result.cells)
         pts = A3.cells_to_world(spec, way)
         if result.goal_cell == goal_v:
             pts[-1] = [goal[0], goal[1], -goal[2]]
+        tail_cost, note = 0.0, ''
+        if tail is not None and len(tail):
+            tail_cost = A3.path_length3d_m(np.vstack([pts[-1:], tail])) / spec.resolution   # in voxel edges
+            pts = np.vstack([pts, tail])
+            note = f', then {len(tail)} coarse cells beyond the window'
         pts = self._anticipated(resample_polyline(pts, self.cfg3d.path_spacing_m), mult)
-        return Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]), cost=result.cost,
-                         held_cost=held, cells=result.cells,
-                         summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
-                                 f'{result.expansions} expansions')
+        found = Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]),
+                          cost=result.cost + tail_cost, held_cost=held, cells=result.cells,
+                          summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
+                                  f'{result.expansions} expansions' + note)
+        self._tail_of = (id(found), tail_cost)
+        return found
 
     def _anticipated(self, pts: np.ndarray, mult: np.ndarray) -> np.ndarray:
         """The path with :func:`anticipate_depth`'s profile (slope: 0.8 × the depth rate over the top
@@ -424,12 +592,14 @@ class VoxelPlanner:
     def adopt(self, candidate: Candidate) -> None:
         """Hold its voxels, their values now, and a tree of their centres."""
         cells = candidate.cells
+        self.tail_cost = self._tail_of[1] if self._tail_of[0] == id(candidate) else 0.0
         self.cells = cells
         self.planned_values = self.costmap3d[cells[:, 0], cells[:, 1], cells[:, 2]]
         self.cells_tree = cKDTree(A3.cells_to_world(self.vspec, cells))
 
     def drop(self) -> None:
         """Hold no path."""
+        self.tail_cost = 0.0
         self.cells = np.zeros((0, 3), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.cells_tree = None

@@ -64,4 +64,5 @@ planner:
     max_depth_rate_mps: 0.4             # 3-D: rollouts change depth at most this fast (the regulator's setpoint rate) [m/s] [0.01 .. 10]
     soft_cost_distance_m: 1.0           # 3-D: soft cost decays over this distance beyond the passing distance [m]; 0 = off [0 .. 100]
     seabed_confirm_readings: 5          # 3-D: the seabed bound moves to the median of this many consecutive valid /altitude readings [readings] [1 .. 100]
+    coarse_replace_radius_m: 15.0       # 3-D, rolling window: coarse cells within this horizontal distance of the vehicle take what the window holds (the sonar sees them); farther ones only gain its obstacles [m] [0 .. 10000]
     altimeter_frame: base_link          # 3-D: frame of /altitude (the altimeter looks straight down from the vehicle); a reading in another frame is dropped
