@@ -147,8 +147,23 @@ class SparseTiles:
                 raise ValueError(f'SparseTiles.write: how must be set or max, not {how!r}')
 
     def read(self, lo: Sequence[int], shape: Sequence[int]) -> np.ndarray:
-        """The dense box of ``shape`` cells from index ``lo``."""
+        """The dense box of ``shape`` cells from index ``lo`` (a box over many more tiles than are
+        held visits only the held ones).
+        """
         out = np.full(tuple(int(n) for n in shape), self.fill, self.dtype)
+        t = self.tile
+        first = [math.floor(a / t) for a in lo]
+        last = [math.floor((a + n - 1) / t) for a, n in zip(lo, shape, strict=True)]
+        if math.prod(max(b - a + 1, 0) for a, b in zip(first, last, strict=True)) > 4 * len(self.tiles):
+            for key, tile in self.tiles.items():
+                if all(a <= k <= b for k, a, b in zip(key, first, last, strict=True)):
+                    src, dst = [], []
+                    for k, a, n in zip(key, lo, shape, strict=True):
+                        s, e = max(a, k * t), min(a + n, (k + 1) * t)
+                        src.append(slice(s - k * t, e - k * t))
+                        dst.append(slice(s - a, e - a))
+                    out[tuple(dst)] = tile[tuple(src)]
+            return out
         for key, in_tile, in_block in self._spans(lo, shape):
             tile = self.tiles.get(key)
             if tile is not None:

@@ -47,7 +47,7 @@ from uv_planning.grid_parts import outside_map
 from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
-from uv_planning.tiles import SparseTiles, block_reduce, shift_window
+from uv_planning.tiles import SparseTiles, shift_window
 from uv_planning.tracks import TrackSet
 from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 
@@ -346,7 +346,11 @@ class VoxelPlanner:
         """
         step = self.window.step
         lo, shape = self._coarse_box()
-        sensed = block_reduce(occ, step, 'any')
+        sensed = np.zeros(shape, bool)                  # block_reduce(occ, step, 'any'), from the points
+        if len(self.points):
+            k, r, c = self.vspec.world_to_voxel(self.points[:, 0], self.points[:, 1], self.points[:, 2])
+            ok = self.vspec.in_bounds(k, r, c)
+            sensed[k[ok] // step, r[ok] // step, c[ok] // step] = True
         held = self.coarse.read(lo, shape)
         merged = held | sensed
         if self.at is not None:
@@ -357,10 +361,13 @@ class VoxelPlanner:
             near = np.hypot(cx[None, :] - self.at[0], cy[:, None] - self.at[1]) <= self.cfg3d.coarse_replace_radius_m
             merged = np.where(near[None], sensed, merged)
         self.coarse.write(lo, merged, 'set')
-        need = merged & ~sensed
-        if need.any():
-            fine = need.repeat(step, 0).repeat(step, 1).repeat(step, 2)
+        need = np.argwhere(merged & ~sensed) * step
+        if len(need) > 4096:
+            fine = (merged & ~sensed).repeat(step, 0).repeat(step, 1).repeat(step, 2)
             occ |= fine[:occ.shape[0], :occ.shape[1], :occ.shape[2]]
+        else:
+            for k, r, c in need.tolist():
+                occ[k:k + step, r:r + step, c:c + step] = True
 
     def follow(self, at: Place) -> bool:
         """Keep the rolling window (if any) centred on the vehicle at ``at`` (x, y, depth) [m]: it moves
@@ -397,7 +404,6 @@ class VoxelPlanner:
         Raises:
             NoPath, Timeout: as A* ends (a route blocked all round in the box).
         """
-        from scipy.ndimage import distance_transform_edt
         w, cm = self.world, self.window.coarse_m
         hc, wc = -(-w.ny // self.window.step), -(-w.nx // self.window.step)
 
@@ -412,15 +418,31 @@ class VoxelPlanner:
         k0 = max(int(math.floor((depth - self.margin_m - w.depth_min) / cm)), 0)
         k1 = max(int(math.floor((depth + self.margin_m - w.depth_min) / cm)) + 1, k0 + 1)
         blocked = self.coarse.read((k0, r0, c0), (k1 - k0, r1 - r0, c1 - c0)).any(axis=0)
-        if blocked.any():
-            blocked = distance_transform_edt(~blocked) * cm < self.margin_m + 0.5 * cm
-        rr, cc = np.ogrid[r0:r1, c0:c1]
-        free_r = (self.margin_m + cm) / cm
+        cells = np.argwhere(blocked)
+        if len(cells):                        # grown by the margin: a disk round each blocked cell
+            reach = self.margin_m / cm + 0.5
+            n = int(math.floor(reach))
+            dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
+            disk = np.column_stack([dr.ravel(), dc.ravel()])[(dr ** 2 + dc ** 2).ravel() < reach ** 2]
+            grown = (cells[:, None, :] + disk[None]).reshape(-1, 2)
+            h, wd = blocked.shape
+            ok = (grown[:, 0] >= 0) & (grown[:, 0] < h) & (grown[:, 1] >= 0) & (grown[:, 1] < wd)
+            blocked[grown[ok, 0], grown[ok, 1]] = True
+        free = int(math.ceil((self.margin_m + cm) / cm))
         for p in (s, g):                      # the vehicle and the goal are the fine planner's to judge
-            blocked &= (rr - p[0]) ** 2 + (cc - p[1]) ** 2 > free_r ** 2
-        mult = np.where(blocked, np.inf, 1.0)
+            a0, a1 = max(p[0] - r0 - free, 0), p[0] - r0 + free + 1
+            b0, b1 = max(p[1] - c0 - free, 0), p[1] - c0 + free + 1
+            rr, cc = np.ogrid[a0:a1, b0:b1]
+            near = (rr - (p[0] - r0)) ** 2 + (cc - (p[1] - c0)) ** 2 <= free ** 2
+            blocked[a0:a1, b0:b1] &= ~near[:blocked[a0:a1, b0:b1].shape[0], :blocked[a0:a1, b0:b1].shape[1]]
+        mult = np.where(blocked, np.float32(np.inf), np.float32(1.0))
         res = A2.astar(mult, (s[0] - r0, s[1] - c0), (g[0] - r0, g[1] - c0), 'octile')
         cells = res.cells + np.array([r0, c0])
+        turn = np.ones(len(cells), bool)                       # the corners only: the same polyline
+        if len(cells) > 2:
+            d = np.diff(cells, axis=0)
+            turn[1:-1] = np.any(d[1:] != d[:-1], axis=1)
+        cells = cells[turn]
         return np.column_stack([w.origin_x + (cells[:, 1] + 0.5) * cm, w.origin_y + (cells[:, 0] + 0.5) * cm])
 
     def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
@@ -563,11 +585,13 @@ class VoxelPlanner:
         if result.goal_cell == goal_v:
             pts[-1] = [goal[0], goal[1], -goal[2]]
         tail_cost, note = 0.0, ''
-        if tail is not None and len(tail):
-            tail_cost = A3.path_length3d_m(np.vstack([pts[-1:], tail])) / spec.resolution   # in voxel edges
-            pts = np.vstack([pts, tail])
-            note = f', then {len(tail)} coarse cells beyond the window'
         pts = self._anticipated(resample_polyline(pts, self.cfg3d.path_spacing_m), mult)
+        if tail is not None and len(tail):
+            # at the goal's depth, as the refined part ends: its depth needs no anticipation
+            tail = np.vstack([pts[-1:], tail])
+            tail_cost = A3.path_length3d_m(tail) / spec.resolution          # in voxel edges
+            pts = np.vstack([pts, resample_polyline(tail, self.cfg3d.path_spacing_m)[1:]])
+            note = f', then {len(tail) - 1} route corners beyond the window'
         found = Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]),
                           cost=result.cost + tail_cost, held_cost=held, cells=result.cells,
                           summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
