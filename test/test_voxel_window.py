@@ -182,3 +182,19 @@ def test_memory_does_not_grow_with_the_world():
     found = planner.plan((1000.0, 1000.0, 5.0), (1700.0, 1700.0, 5.0), 0, False)    # ~1 km away
     assert np.allclose(found.points[-1], [1700.0, 1700.0, -5.0])
     assert planner.coarse.memory_bytes < 100_000
+
+
+def test_refined_part_reaches_the_window_edge_on_an_open_route():
+    """No obstacle: the voxel path runs to where the straight route leaves the window (its edge
+    less the join inset), then the route goes on straight to the goal."""
+    planner = _planner(WORLD)
+    start = (20.0, 40.0, 5.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    found = planner.plan(start, (180.0, 40.0, 5.0), 0, False)
+    planner.adopt(found)
+    x_end = planner.vspec.voxel_to_world(*planner.cells[-1])[0]
+    x0, _, x1, _ = planner.vspec.grid.bounds
+    assert x1 - 6.0 < x_end < x1 and x0 < start[0] < x1
+    assert np.all(np.abs(found.points[:, 1] - 40.0) < 1.0)
+    assert planner.blocked(len(planner.cells) - 5)              # the refined part used up: replan

@@ -544,16 +544,37 @@ class VoxelPlanner:
         self.follow(at)
         if self.window is not None and not self._in_window(goal[0], goal[1]):
             return self._plan_far(at, goal, from_index, held_blocked)
-        return self._plan_fine(at, goal, from_index, held_blocked, None)
+        try:
+            return self._plan_fine(at, goal, from_index, held_blocked, None)
+        except (A3.NoPath, A3.GoalOccupied):
+            if self.window is None:
+                raise
+            # in the window, but the way may lead out of it (round a wall that leaves it)
+            route = self.coarse_route(at, goal)
+            if all(self._in_window(x, y, self._join_inset_m) for x, y in route):
+                raise
+            return self._plan_far(at, goal, from_index, held_blocked, route)
 
-    def _plan_far(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
-        route = self.coarse_route(at, goal)
-        inset = self.margin_m + 2.0 * self.window.coarse_m
-        inside = np.array([self._in_window(x, y, inset) for x, y in route])
-        j = int(np.argmin(inside)) if not inside.all() else len(route)
-        j = max(j, 1)
-        join = route[j - 1]
-        tail = np.column_stack([route[j:], np.full(len(route) - j, -goal[2])])
+    @property
+    def _join_inset_m(self) -> float:
+        """How far inside the window's edge the refined path joins the coarse route [m]."""
+        return self.margin_m + 2.0 * self.window.coarse_m
+
+    def _plan_far(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
+                  route: np.ndarray | None = None) -> Candidate:
+        if route is None:
+            route = self.coarse_route(at, goal)
+        dense = resample_polyline(route, 0.5 * self.window.coarse_m)
+        x0, y0, x1, y1 = self.vspec.grid.bounds
+        e = self._join_inset_m
+        inside = (dense[:, 0] >= x0 + e) & (dense[:, 0] < x1 - e) & (dense[:, 1] >= y0 + e) & (dense[:, 1] < y1 - e)
+        j = max(int(np.argmin(inside)) if not inside.all() else len(dense), 1)
+        join = dense[j - 1]
+        # the route on from there: its corners after the join (the same polyline)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+        arc_dense = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        after = route[arc > arc_dense[j - 1] + 1e-9]
+        tail = np.column_stack([after, np.full(len(after), -goal[2])])
         if len(tail):
             tail[-1, :2] = goal[0], goal[1]
         return self._plan_fine(at, (float(join[0]), float(join[1]), goal[2]), from_index, held_blocked, tail)
