@@ -25,12 +25,11 @@ def _pings(rng, track, n_points=300):
 
 def test_window_geometry_from_the_config():
     small = VoxelGridConfig(resolution_m=0.25, x_min=0, y_min=0, x_max=40, y_max=40, window_size_m=50)
-    assert small.window() is None and small.held_bounds() == (0, 0, 40, 40)
+    assert small.window() is None
     big = VoxelGridConfig(resolution_m=0.25, x_min=0, y_min=0, x_max=2000, y_max=2000, depth_max_m=100,
                           window_size_m=50, coarse_resolution_m=1.0)
     win = big.window()
     assert (win.ny, win.nx, win.step, win.world.nz) == (200, 200, 4, 400)
-    assert big.held_bounds() == (0, 0, 50, 50)
     assert win.corner(1000.3, 500.0) == (1900, 3900)                 # centred, on whole steps
     assert win.corner(1000.3 + 0.9, 500.0, (1900, 3900)) == (1900, 3900)   # within a step: kept
     assert win.corner(1.0, 1.0) == (0, 0) and win.corner(1999.0, 1999.0) == (7800, 7800)   # clamped

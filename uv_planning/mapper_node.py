@@ -247,7 +247,7 @@ class MapperNode(rc.GuardedNode):
             stamp = Header().stamp
             stamp.sec, stamp.nanosec = pub.stamp
             layers = pub.layers
-            grid = layers.grid if layers.grid is not None else self.mapping.map.grid
+            grid = layers.grid if layers.grid is not None else self.mapping.map.grid   # a window moves
             if self.points_pub is not None and layers.points is not None:
                 self.points_pub.publish(xyz_cloud(layers.points, stamp, 'map'))
             if layers.occupancy is not None:

@@ -62,11 +62,10 @@ from uv_planning.mapping import (
     LogOddsCells,
     MapLayers,
     MapperConfig,
-    VisitCounter,
     _union_box,
     moving_mask,
 )
-from uv_planning.tiles import shift_window, window_corner
+from uv_planning.tiles import window_corner
 
 _INF32 = np.float32(np.inf)
 
@@ -100,13 +99,6 @@ class VoxelGridConfig:
         """The voxel grid over the bounds and depths [0, ``depth_max_m``]."""
         return VoxelSpec.from_bounds(self.x_min, self.y_min, self.x_max, self.y_max, self.depth_max_m,
                                      self.resolution_m)
-
-    def held_bounds(self) -> tuple[float, float, float, float]:
-        """(x_min, y_min, x_max, y_max) [m] of the map a node holds: the window's extent when the
-        bounds are larger than ``window_size_m``, else the bounds (what the size check counts).
-        """
-        w = self.window_size_m if self.window_size_m > 0.0 else math.inf
-        return self.x_min, self.y_min, min(self.x_max, self.x_min + w), min(self.y_max, self.y_min + w)
 
     def window(self) -> VoxelWindow | None:
         """The rolling window over the voxel grid when the bounds are larger than ``window_size_m``
@@ -480,17 +472,6 @@ def squared_distance_voxels(occ: np.ndarray, cap_voxels: float) -> np.ndarray:
 # The voxel map
 # --------------------------------------------------------------------------------------------
 
-def _shift_flat(flat: np.ndarray, shape: tuple[int, ...], shift: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices into an array of ``shape`` after :func:`~uv_planning.tiles.shift_window` by
-    ``shift``: (mask of those kept, their new indices; sorted stays sorted).
-    """
-    if len(flat) == 0:
-        return np.zeros(0, bool), flat
-    idx = np.stack(np.unravel_index(flat, shape), axis=1) - np.asarray(shift, np.int64)
-    keep = np.all((idx >= 0) & (idx < np.asarray(shape)), axis=1)
-    return keep, np.ravel_multi_index(tuple(idx[keep].T), shape).astype(flat.dtype)
-
-
 class LogOddsVoxelMap(LogOddsCells):
     """Log-odds voxel map with a windowed 3-D distance field and visit counts (module docstring)."""
 
@@ -502,7 +483,7 @@ class LogOddsVoxelMap(LogOddsCells):
         self.corner = (0, 0)                    # the window's (row, col) in the world's grid
         if window is not None:
             spec = window.spec(self.corner)
-        super().__init__(spec.shape, spec.grid, config)
+        super().__init__(spec.shape, spec.grid, config, world=None if window is None else window.world.grid)
         self.spec = spec
         if window is not None:
             # 2 bytes where 4 are not needed in a window of up to 16 M voxels: the distance is
@@ -528,17 +509,10 @@ class LogOddsVoxelMap(LogOddsCells):
         if dr == 0 and dc == 0:
             return False
         shape = self.spec.shape
-        shift = (0, dr, dc)
         self.corner = corner
         self.spec = win.spec(corner)
-        self.log_odds = shift_window(self.log_odds, shift, 0.0)
-        self.occupied = shift_window(self.occupied, shift, False)
-        self.evidence = shift_window(self.evidence, shift, EVIDENCE_NONE)
-        self.distance_m = shift_window(self.distance_m, shift, self.max_distance_m)
-        keep, self.transient = _shift_flat(self.transient, shape, shift)
-        self.first_hit_s = self.first_hit_s[keep]
-        _, self._due = _shift_flat(self._due, shape, shift)
-        self._shift_visits(dr, dc)
+        self.shift_cells((0, dr, dc))          # log-odds, occupancy, distance, evidence, transients
+        self.visits.follow(corner, (shape[1], shape[2]))      # counts live on the bounds' cells
         self.shifts += 1
         nz, ny, nx = shape
         strips = []
@@ -552,21 +526,6 @@ class LogOddsVoxelMap(LogOddsCells):
             if near.any():                      # else the strip is free and far from anything: the cap
                 self._update_distance(k0, k1, r0, r1, c0, c1)
         return True
-
-    def _shift_visits(self, dr: int, dc: int) -> None:
-        """The visit counts on the new window's grid, shifted by whole visit cells (the window's
-        step is a whole number of them with the defaults; otherwise the nearest).
-        """
-        old = self.visits
-        new = VisitCounter(self.spec.grid, old.size, old.hysteresis)
-        vr = int(round(dr * self.spec.resolution / old.size))
-        vc = int(round(dc * self.spec.resolution / old.size))
-        if new.shape == old.counts.shape:
-            new.counts = shift_window(old.counts, (vr, vc), 0)
-        if old.current is not None:
-            r, c = old.current[0] - vr, old.current[1] - vc
-            new.current = (r, c) if 0 <= r < new.shape[0] and 0 <= c < new.shape[1] else None
-        self.visits = new
 
     @property
     def memory_bytes(self) -> int:
