@@ -23,3 +23,13 @@ def test_enclosed_goal_is_reported_unreachable():
     r = run_scenario(CONFIG / 'scenes' / '3d' / 'enclosed_goal.yaml', params_dir=CONFIG / '3d', timeout_s=150)
     assert not r.reached_goal and not r.collision
     assert r.end_reason.startswith('unreachable'), r.end_reason
+
+
+def test_long_transit_beyond_the_window_is_reached():
+    """A 130 m transit in a 145 m × 40 m scene: the voxel map and the planner's map are 50 m windows
+    that roll with the vehicle, the goal lies beyond the window (coarse route refined in it)."""
+    r = run_scenario(CONFIG.parent / 'test' / 'scenes' / 'transit_3d_long.yaml', params_dir=CONFIG / '3d',
+                     timeout_s=400)
+    assert r.reached_goal and not r.collision, r.end_reason
+    assert r.min_clearance_m >= PASSING_M - 0.1
+    assert r.min_depth_m >= MIN_DEPTH_M - 0.1
