@@ -383,7 +383,6 @@ class OccupancyMapper(LogOddsCells):
         super().__init__(spec.shape, spec, config, world=self.lattice)
         self.spec = spec
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
-        self._field = ObstacleDistance(spec)                 # exact, uncapped
         self.shifts = 0                                      # times the window moved
 
     def follow(self, x_m: float, y_m: float) -> bool:
@@ -396,8 +395,14 @@ class OccupancyMapper(LogOddsCells):
         shift = (new[0] - self.corner[0], new[1] - self.corner[1])
         self.corner, self.spec = new, self.rolling.window(new)
         self.shift_cells(shift)
-        rows = self._field.shift(shift[0], shift[1], self.spec)
-        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
+        h, w = self.spec.shape
+        k = self._cap_cells()
+        for axis, d in enumerate(shift):          # the cells within the cap of the edge that lost
+            n = (h, w)[axis]                      # cells, and the strip that entered
+            if d == 0:
+                continue
+            for a, b in ([(0, k), (n - d, n)] if d > 0 else [(n - k, n), (0, -d)]):
+                self._recompute(*((a, b, 0, w) if axis == 0 else (0, h, a, b)))
         self.visits.follow(new, self.spec.shape)
         self.shifts += 1
         return True
@@ -526,12 +531,31 @@ class OccupancyMapper(LogOddsCells):
         """Bring the distance field up to date after cells in rows [r0, r1) × cols [c0, c1) changed
         (or the cap ``max_distance_m`` did, in that box).
 
-        The exact field is kept incrementally (:class:`~uv_planning.grid.ObstacleDistance`: only
-        rows whose distances changed are recomputed); this one is it capped at ``max_distance_m``.
+        The field is the exact distance capped at ``max_distance_m``, so only cells within the cap of
+        the box can change: those are recomputed (:meth:`_recompute`).  The cost follows the box,
+        not the grid.
         """
-        rows = self._field.update(self.occupied)
-        rows[max(r0, 0):max(r1, 0)] = True
-        self.distance_m[rows] = np.minimum(self._field.distance_m[rows], self.max_distance_m)
+        k = self._cap_cells()
+        self._recompute(r0 - k, r1 + k, c0 - k, c1 + k)
+
+    def _cap_cells(self) -> int:
+        """The distance cap in whole cells, and one more."""
+        return int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
+
+    def _recompute(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """The capped distance of the cells in rows [r0, r1) × cols [c0, c1) (clipped to the grid),
+        from the occupied cells within the cap of them: an exact transform of that patch
+        (:class:`~uv_planning.grid.ObstacleDistance`, the same floats as over the whole grid).
+        """
+        h, w = self.spec.shape
+        a0, a1, b0, b1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        if a0 >= a1 or b0 >= b1:
+            return
+        k = self._cap_cells()
+        s0, s1, t0, t1 = max(a0 - k, 0), min(a1 + k, h), max(b0 - k, 0), min(b1 + k, w)
+        patch = ObstacleDistance(GridSpec(0.0, 0.0, self.spec.resolution, t1 - t0, s1 - s0))
+        near = patch.distances(self.occupied[s0:s1, t0:t1])[a0 - s0:a1 - s0, b0 - t0:b1 - t0]
+        self.distance_m[a0:a1, b0:b1] = np.minimum(near, self.max_distance_m)
 
     # ---- visits and outputs ------------------------------------------------------------------
 
