@@ -317,16 +317,20 @@ class VoxelPlanner:
         if self.coarse is not None:
             self._merge_coarse(occ)
         args = (self.passing_m, self.cfg3d.soft_cost_distance_m, self.cap_m)
-        if self.occupied3d is None or self.costmap3d is None:
+        if self.occupied3d is None or self.costmap3d is None or self.margin3d is None:
             self.costmap3d, self.distance3d = voxel_costmap(self.vspec, occ, *args)
             if self.window is not None:
                 self.distance3d = self.distance3d.astype(np.float16)    # capped at metres: 2 mm
+            self.margin3d = self.distance3d < self.margin_m
         else:
             box = changed_box(occ, self.occupied3d)
             if box is not None:
                 update_voxel_costmap(self.vspec, occ, self.costmap3d, self.distance3d, box, *args)
+                # the distance changed only there (update_voxel_costmap's region): the margin too
+                n = int(math.ceil(self.cap_m / self.vspec.resolution)) + 1
+                region = tuple(slice(max(a - n, 0), b + n) for a, b in zip(box[0::2], box[1::2]))
+                self.margin3d[region] = self.distance3d[region] < self.margin_m
         self.occupied3d = occ
-        self.margin3d = self.distance3d < self.margin_m
 
     # ---- the rolling window and the coarse layer (issue 26) ------------------------------------
 
@@ -390,6 +394,7 @@ class VoxelPlanner:
             self.costmap3d = shift_window(self.costmap3d, shift, 0)
             self.distance3d = shift_window(self.distance3d, shift, self.cap_m)
             self.occupied3d = shift_window(self.occupied3d, shift, False)
+            self.margin3d = shift_window(self.margin3d, shift, False)
             self._refresh()
         if len(self.cells):
             self.cells = self.cells - np.array(shift, np.int64)     # the same world voxels: the tree stays
@@ -399,7 +404,8 @@ class VoxelPlanner:
         """The route (M, 2) [m] from ``at`` to ``goal`` over the coarse layer, in plan view (2.5-D): a
         coarse column is blocked when one of its cells within the planning margin of the goal's
         depth is occupied, grown by the margin; unknown is free.  A* (octile) on the box of the
-        start and goal grown by a quarter of their distance (at least 20 m), clamped to the bounds.
+        start and goal grown by a tenth of their distance (at least 20 m; half of it, then the whole
+        bounds when that box holds no way), clamped to the bounds.
 
         Raises:
             NoPath, Timeout: as A* ends (a route blocked all round in the box).
@@ -411,10 +417,22 @@ class VoxelPlanner:
             return (min(max(int(math.floor((p[1] - w.origin_y) / cm)), 0), hc - 1),
                     min(max(int(math.floor((p[0] - w.origin_x) / cm)), 0), wc - 1))
         s, g = cell(at), cell(goal)
-        grow = max(int(math.ceil(20.0 / cm)), int(0.25 * math.hypot(g[0] - s[0], g[1] - s[1])))
+        span = math.hypot(g[0] - s[0], g[1] - s[1])
+        for fraction in (0.1, 0.5, math.inf):         # a box round start and goal; larger if it holds no way
+            grow = min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), max(hc, wc))
+            try:
+                return self._coarse_route_in(s, g, grow, goal[2], hc, wc)
+            except A2.NoPath:
+                if grow >= max(hc, wc):
+                    raise
+        raise AssertionError('unreachable')
+
+    def _coarse_route_in(self, s: tuple[int, int], g: tuple[int, int], grow: int, depth: float,
+                         hc: int, wc: int) -> np.ndarray:
+        """:meth:`coarse_route` in the box of ``s`` and ``g`` (coarse cells) grown by ``grow`` cells."""
+        w, cm = self.world, self.window.coarse_m
         r0, r1 = max(min(s[0], g[0]) - grow, 0), min(max(s[0], g[0]) + grow + 1, hc)
         c0, c1 = max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, wc)
-        depth = goal[2]
         k0 = max(int(math.floor((depth - self.margin_m - w.depth_min) / cm)), 0)
         k1 = max(int(math.floor((depth + self.margin_m - w.depth_min) / cm)) + 1, k0 + 1)
         blocked = self.coarse.read((k0, r0, c0), (k1 - k0, r1 - r0, c1 - c0)).any(axis=0)
