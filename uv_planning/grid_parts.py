@@ -196,9 +196,9 @@ class GridPlanner:
                 self.remembered[:] = False
             else:
                 self.remembered = shift_window(self.remembered, (moved[0] // k, moved[1] // k), True)
-        _, seen = self.coarse.blocks(values, spec)
-        self.remembered &= ~seen
-        written = self.coarse.write(values, spec, keep=self.remembered)
+        blocks = self.coarse.blocks(values, spec)
+        self.remembered &= ~blocks[1]
+        written = self.coarse.write(values, spec, keep=self.remembered, blocks=blocks)
         walls = self.remembered & (written == LETHAL)
         if not walls.any():
             return values
@@ -305,7 +305,8 @@ class GridPlanner:
             x, y = spec.cell_to_world(result.cells[:, 0], result.cells[:, 1])
             rest = p[j + 1:]
             pts = np.concatenate([np.stack([x, y], axis=1), rest])
-            rest_cost = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest])) / spec.resolution * STRAIGHT_COST
+            rest_m = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest]))
+            rest_cost = rest_m / spec.resolution * STRAIGHT_COST
             return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost + rest_cost,
                              held_cost=held, cells=GridPath(result.cells, rest_cost),
                              summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
