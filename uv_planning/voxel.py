@@ -39,6 +39,11 @@ the same :class:`~uv_planning.mapping.MapperConfig` (same steps and thresholds):
   count of the same horizontal loop, and a voxel counter would miscount the depth wobble.  A marked
   column is marked (98) at every depth.
 
+**Rolling window** (issue 26): with a :class:`VoxelWindow` the map is a window of the bounds' grid
+around the vehicle × the whole water column, moved by whole coarse cells (:meth:`LogOddsVoxelMap.follow`):
+every per-voxel array follows the shift, what enters is unknown, the entering strips' distances are
+recomputed; it holds what a fixed map over the bounds would on the voxels that stayed inside.
+
 :meth:`LogOddsVoxelMap.costmap` gives the 3-D costmap with the 2-D codes (100 sensed, 99 virtual,
 98 visited, 1–97 soft, 0 free, −1 unknown); :meth:`LogOddsVoxelMap.costmap_at_depth` and
 :meth:`LogOddsVoxelMap.occupancy_at_depth` slice it for the 2-D ``/costmap`` and ``/map``.

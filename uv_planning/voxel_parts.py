@@ -23,6 +23,11 @@ window samples at the depths its rollouts are expected to have.
   ``/local_plan`` carries the depth profile of the 3-D path (each point's z is the path's z at the
   nearest path point), or holds the first depth out of reach ahead.
 
+Long missions (issue 26): with a :class:`~uv_planning.voxel.VoxelWindow` (bounds larger than
+``window_size_m``) the planner's voxel grid is a window that follows the vehicle
+(:meth:`VoxelPlanner.follow`), a coarse layer in sparse tiles keeps what left it, and a goal beyond
+it is reached by the coarse route (:meth:`VoxelPlanner.coarse_route`, 2.5-D) refined in the window.
+
 The visited-cell marks of the 2-D costmap are not carried by ``/voxel_map`` (occupied centres only):
 the 3-D planner plans without them (a □ trap is left over the top).
 
