@@ -25,6 +25,7 @@ def test_enclosed_goal_is_reported_unreachable():
     assert r.end_reason.startswith('unreachable'), r.end_reason
 
 
+@pytest.mark.timeout(900)            # 150 s of sim time: ~100 s wall alone, ~450 s on a loaded machine
 def test_long_transit_beyond_the_window_is_reached():
     """A 130 m transit in a 145 m × 40 m scene: the voxel map and the planner's map are 50 m windows
     that roll with the vehicle, the goal lies beyond the window (coarse route refined in it)."""
