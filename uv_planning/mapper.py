@@ -359,7 +359,7 @@ def make_mapper(values: Mapping[str, Any], mounts: MountTable) -> Mapper:
     config = from_values(MapperConfig, values)
     dims = 3 if values['mode'] == '3d' else 2
     if dims == 3:
-        sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config)
+        sensor_map: SensorMap = LogOddsVoxelMap(geometry.voxels(), config, geometry.window())
     else:
         world = geometry.grid()
         sensor_map = OccupancyMapper(world, config, rolling_grid(world, geometry.window_size_m,
@@ -406,12 +406,12 @@ CONSTRAINTS = [
 
 
 def window_bounds(p: Mapping[str, Any]) -> tuple[float, float, float, float]:
-    """The bounds [m] of the grid the map holds: the scene's, or (2-D, a rolling window) a window of
+    """The bounds [m] of the grid the map holds: the scene's, or (a rolling window) a window of
     ``window_size_m`` within them (what :func:`~uv_planning.grid.grid_size_problem` must judge).
     """
     b = (p['x_min'], p['y_min'], p['x_max'], p['y_max'])
     side = p['window_size_m']
-    if p.get('mode', '2d') == '3d' or side <= 0.0:
+    if side <= 0.0:                       # 3-D: the voxel window (its layer is /map's and /costmap's grid)
         return b
     return b[0], b[1], min(b[2], b[0] + side), min(b[3], b[1] + side)
 

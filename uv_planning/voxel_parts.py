@@ -23,6 +23,11 @@ window samples at the depths its rollouts are expected to have.
   ``/local_plan`` carries the depth profile of the 3-D path (each point's z is the path's z at the
   nearest path point), or holds the first depth out of reach ahead.
 
+Long missions (issue 26): with a :class:`~uv_planning.voxel.VoxelWindow` (bounds larger than
+``window_size_m``) the planner's voxel grid is a window that follows the vehicle
+(:meth:`VoxelPlanner.follow`), a coarse layer in sparse tiles keeps what left it, and a goal beyond
+it is reached by the coarse route (:meth:`VoxelPlanner.coarse_route`, 2.5-D) refined in the window.
+
 The visited-cell marks of the 2-D costmap are not carried by ``/voxel_map`` (occupied centres only):
 the 3-D planner plans without them (a □ trap is left over the top).
 
@@ -39,6 +44,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from uv_common.config import setting
+from uv_planning import astar as A2
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
 from uv_planning.grid import layer_costmap
@@ -46,8 +52,9 @@ from uv_planning.grid_parts import outside_map
 from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
+from uv_planning.tiles import SparseTiles, shift_window
 from uv_planning.tracks import TrackSet
-from uv_planning.voxel import VoxelSpec, squared_distance_voxels
+from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,10 @@ class Nav3DConfig:
                                            'consecutive valid /altitude readings [readings]', 1, 100)
     altimeter_frame: str = setting('base_link', '3-D: frame of /altitude (the altimeter looks straight down '
                                    'from the vehicle); a reading in another frame is dropped')
+    coarse_replace_radius_m: float = setting(15.0, '3-D, rolling window: coarse cells within this horizontal '
+                                             'distance of the vehicle take what the window holds (the sonar '
+                                             'sees them); farther ones only gain its obstacles [m]', 0.0, 1e4)
+    window: VoxelWindow | None = None     # the rolling window over ``spec`` (None: the map is all of it)
     path_spacing_m: float = 0.25
     shortcut: bool = True
     depth_follow_m: float = 0.75
@@ -238,7 +249,17 @@ class VoxelPlanner:
 
     def __init__(self, cfg3d: Nav3DConfig) -> None:
         self.cfg3d = cfg3d
-        self.vspec = cfg3d.spec
+        self.world = cfg3d.spec                    # the whole bounds' grid (goals are judged on it)
+        self.window = cfg3d.window                 # None: the map is all of it, as for small scenes
+        self.corner = (0, 0)                       # the window's (row, col) in the world's grid
+        self.vspec = cfg3d.spec if cfg3d.window is None else cfg3d.window.spec(self.corner)
+        # The coarse layer over the whole mission (windowed only): occupied coarse cells, sparse.
+        self.coarse = None if cfg3d.window is None else SparseTiles(3, 16, np.bool_, False)
+        self.points = np.zeros((0, 3))             # the last /voxel_map's occupied centres [m]
+        self.at: Place | None = None               # where the vehicle was last seen (window centre)
+        self.tail_cost = 0.0                       # of the held plan's coarse part beyond the window
+        self._tail_of: tuple[int, float] = (0, 0.0)     # (id, tail cost) of the last far candidate
+        self.shifts = 0                            # times the window moved
         self.astar = cfg3d.astar
         self.workspace = A3.AStar3DWorkspace()
         self.deepest_seabed_m = -math.inf          # from the altimeter, confirmed: paths stay above it
@@ -286,19 +307,170 @@ class VoxelPlanner:
 
     def take_map(self, world_map: np.ndarray) -> bool:
         """Use this ``/voxel_map`` (occupied voxel centres (N, 3) [m] in ``map``): the 3-D costmap and
-        distance field, rebuilt where voxels changed.  The grid never changes: False.
+        distance field, rebuilt where voxels changed.  The grid never changes (a rolling window
+        moves in :meth:`follow`, the held path re-indexed): False.
         """
-        occ = occupied_from_centres(self.vspec, world_map)
+        self.points = np.asarray(world_map, float).reshape(-1, 3)
+        self._refresh()
+        return False
+
+    def _refresh(self) -> None:
+        """The window's occupancy from the points (and the coarse layer), costmap and distance
+        updated where it changed.
+        """
+        occ = occupied_from_centres(self.vspec, self.points)
+        if self.coarse is not None:
+            self._merge_coarse(occ)
         args = (self.passing_m, self.cfg3d.soft_cost_distance_m, self.cap_m)
-        if self.occupied3d is None or self.costmap3d is None:
+        if self.occupied3d is None or self.costmap3d is None or self.margin3d is None:
             self.costmap3d, self.distance3d = voxel_costmap(self.vspec, occ, *args)
+            if self.window is not None:
+                self.distance3d = self.distance3d.astype(np.float16)    # capped at metres: 2 mm
+            self.margin3d = self.distance3d < self.margin_m
         else:
             box = changed_box(occ, self.occupied3d)
             if box is not None:
                 update_voxel_costmap(self.vspec, occ, self.costmap3d, self.distance3d, box, *args)
+                # the distance changed only there (update_voxel_costmap's region): the margin too
+                n = int(math.ceil(self.cap_m / self.vspec.resolution)) + 1
+                region = tuple(slice(max(a - n, 0), b + n) for a, b in zip(box[0::2], box[1::2]))
+                self.margin3d[region] = self.distance3d[region] < self.margin_m
         self.occupied3d = occ
-        self.margin3d = self.distance3d < self.margin_m
-        return False
+
+    # ---- the rolling window and the coarse layer (issue 26) ------------------------------------
+
+    def _coarse_box(self) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+        """(lo, shape) of the window in the coarse layer's cells (k, row, col)."""
+        step = self.window.step
+        nz, ny, nx = self.vspec.shape
+        return ((0, self.corner[0] // step, self.corner[1] // step),
+                (-(-nz // step), -(-ny // step), -(-nx // step)))
+
+    def _merge_coarse(self, occ: np.ndarray) -> None:
+        """Write the window's sensed voxels ``occ`` into the coarse layer — coarse cells within
+        ``coarse_replace_radius_m`` of the vehicle take what the window holds, farther ones only
+        gain its obstacles — then mark occupied, in ``occ``, the fine voxels of the coarse cells
+        the layer holds occupied where the window holds nothing (unknown to the mapper's window:
+        an obstacle seen before it left the window).
+        """
+        step = self.window.step
+        lo, shape = self._coarse_box()
+        sensed = np.zeros(shape, bool)                  # block_reduce(occ, step, 'any'), from the points
+        if len(self.points):
+            k, r, c = self.vspec.world_to_voxel(self.points[:, 0], self.points[:, 1], self.points[:, 2])
+            ok = self.vspec.in_bounds(k, r, c)
+            sensed[k[ok] // step, r[ok] // step, c[ok] // step] = True
+        held = self.coarse.read(lo, shape)
+        merged = held | sensed
+        if self.at is not None:
+            w = self.world
+            cm = self.window.coarse_m
+            cx = w.origin_x + (lo[2] + np.arange(shape[2]) + 0.5) * cm
+            cy = w.origin_y + (lo[1] + np.arange(shape[1]) + 0.5) * cm
+            near = np.hypot(cx[None, :] - self.at[0], cy[:, None] - self.at[1]) <= self.cfg3d.coarse_replace_radius_m
+            merged = np.where(near[None], sensed, merged)
+        self.coarse.write(lo, merged, 'set')
+        need = np.argwhere(merged & ~sensed) * step
+        if len(need) > 4096:
+            fine = (merged & ~sensed).repeat(step, 0).repeat(step, 1).repeat(step, 2)
+            occ |= fine[:occ.shape[0], :occ.shape[1], :occ.shape[2]]
+        else:
+            for k, r, c in need.tolist():
+                occ[k:k + step, r:r + step, c:c + step] = True
+
+    def follow(self, at: Place) -> bool:
+        """Keep the rolling window (if any) centred on the vehicle at ``at`` (x, y, depth) [m]: it moves
+        by whole coarse cells; the costmap, distance field and occupancy follow the shift, the
+        entering strips are built from the last map's points and the coarse layer, the held path's
+        voxels are re-indexed (not dropped).  True when it moved.
+        """
+        self.at = at
+        if self.window is None:
+            return False
+        corner = self.window.corner(at[0], at[1], self.corner)
+        dr, dc = corner[0] - self.corner[0], corner[1] - self.corner[1]
+        if dr == 0 and dc == 0:
+            return False
+        self.corner = corner
+        self.vspec = self.window.spec(corner)
+        self.shifts += 1
+        shift = (0, dr, dc)
+        if self.costmap3d is not None:
+            self.costmap3d = shift_window(self.costmap3d, shift, 0)
+            self.distance3d = shift_window(self.distance3d, shift, self.cap_m)
+            self.occupied3d = shift_window(self.occupied3d, shift, False)
+            self.margin3d = shift_window(self.margin3d, shift, False)
+            self._refresh()
+        if len(self.cells):
+            self.cells = self.cells - np.array(shift, np.int64)     # the same world voxels: the tree stays
+        return True
+
+    def coarse_route(self, at: Place, goal: Place) -> np.ndarray:
+        """The route (M, 2) [m] from ``at`` to ``goal`` over the coarse layer, in plan view (2.5-D): a
+        coarse column is blocked when one of its cells within the planning margin of the goal's
+        depth is occupied, grown by the margin; unknown is free.  A* (octile) on the box of the
+        start and goal grown by a tenth of their distance (at least 20 m; half of it, then the whole
+        bounds when that box holds no way), clamped to the bounds.
+
+        Raises:
+            NoPath, Timeout: as A* ends (a route blocked all round in the box).
+        """
+        w, cm = self.world, self.window.coarse_m
+        hc, wc = -(-w.ny // self.window.step), -(-w.nx // self.window.step)
+
+        def cell(p: Place) -> tuple[int, int]:
+            return (min(max(int(math.floor((p[1] - w.origin_y) / cm)), 0), hc - 1),
+                    min(max(int(math.floor((p[0] - w.origin_x) / cm)), 0), wc - 1))
+        s, g = cell(at), cell(goal)
+        span = math.hypot(g[0] - s[0], g[1] - s[1])
+        for fraction in (0.1, 0.5, math.inf):         # a box round start and goal; larger if it holds no way
+            grow = min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), max(hc, wc))
+            try:
+                return self._coarse_route_in(s, g, grow, goal[2], hc, wc)
+            except A2.NoPath:
+                if grow >= max(hc, wc):
+                    raise
+        raise AssertionError('unreachable')
+
+    def _coarse_route_in(self, s: tuple[int, int], g: tuple[int, int], grow: int, depth: float,
+                         hc: int, wc: int) -> np.ndarray:
+        """:meth:`coarse_route` in the box of ``s`` and ``g`` (coarse cells) grown by ``grow`` cells."""
+        w, cm = self.world, self.window.coarse_m
+        r0, r1 = max(min(s[0], g[0]) - grow, 0), min(max(s[0], g[0]) + grow + 1, hc)
+        c0, c1 = max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, wc)
+        k0 = max(int(math.floor((depth - self.margin_m - w.depth_min) / cm)), 0)
+        k1 = max(int(math.floor((depth + self.margin_m - w.depth_min) / cm)) + 1, k0 + 1)
+        blocked = self.coarse.read((k0, r0, c0), (k1 - k0, r1 - r0, c1 - c0)).any(axis=0)
+        cells = np.argwhere(blocked)
+        if len(cells):                        # grown by the margin: a disk round each blocked cell
+            reach = self.margin_m / cm + 0.5
+            n = int(math.floor(reach))
+            dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
+            disk = np.column_stack([dr.ravel(), dc.ravel()])[(dr ** 2 + dc ** 2).ravel() < reach ** 2]
+            grown = (cells[:, None, :] + disk[None]).reshape(-1, 2)
+            h, wd = blocked.shape
+            ok = (grown[:, 0] >= 0) & (grown[:, 0] < h) & (grown[:, 1] >= 0) & (grown[:, 1] < wd)
+            blocked[grown[ok, 0], grown[ok, 1]] = True
+        free = int(math.ceil((self.margin_m + cm) / cm))
+        for p in (s, g):                      # the vehicle and the goal are the fine planner's to judge
+            a0, a1 = max(p[0] - r0 - free, 0), p[0] - r0 + free + 1
+            b0, b1 = max(p[1] - c0 - free, 0), p[1] - c0 + free + 1
+            rr, cc = np.ogrid[a0:a1, b0:b1]
+            near = (rr - (p[0] - r0)) ** 2 + (cc - (p[1] - c0)) ** 2 <= free ** 2
+            blocked[a0:a1, b0:b1] &= ~near[:blocked[a0:a1, b0:b1].shape[0], :blocked[a0:a1, b0:b1].shape[1]]
+        mult = np.where(blocked, np.float32(np.inf), np.float32(1.0))
+        res = A2.astar(mult, (s[0] - r0, s[1] - c0), (g[0] - r0, g[1] - c0), 'octile')
+        cells = res.cells + np.array([r0, c0])
+        turn = np.ones(len(cells), bool)                       # the corners only: the same polyline
+        if len(cells) > 2:
+            d = np.diff(cells, axis=0)
+            turn[1:-1] = np.any(d[1:] != d[:-1], axis=1)
+        cells = cells[turn]
+        return np.column_stack([w.origin_x + (cells[:, 1] + 0.5) * cm, w.origin_y + (cells[:, 0] + 0.5) * cm])
+
+    def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
+        x0, y0, x1, y1 = self.vspec.grid.bounds
+        return x0 + inset_m <= x < x1 - inset_m and y0 + inset_m <= y < y1 - inset_m
 
     def take_tracks(self, tracks: TrackSet) -> None:
         """The moving obstacles now: their bands' voxels (:func:`uv_planning.moving.band_voxels`) are a
@@ -339,7 +511,7 @@ class VoxelPlanner:
         """Off the voxel grid horizontally ("outside the map"), or its depth (when known) shallower than
         ``min_depth_m``, below the grid, or below the seabed bound, by more than the goal tolerance.
         """
-        problem = outside_map(self.vspec.grid.bounds, goal)
+        problem = outside_map(self.world.grid.bounds, goal)
         depth, tol = goal[2], self.astar.goal_tolerance_m
         if problem is not None or math.isnan(depth):
             return problem
@@ -358,7 +530,10 @@ class VoxelPlanner:
         return math.sqrt((goal[0] - at[0]) ** 2 + (goal[1] - at[1]) ** 2 + (0.0 if math.isnan(dz) else dz) ** 2)
 
     def progress(self, at: Place, route: Route | None) -> tuple[int, float]:
-        """The held voxel nearest to ``at``, and the horizontal distance [m] from the route."""
+        """The held voxel nearest to ``at``, and the horizontal distance [m] from the route (the
+        rolling window follows ``at`` first).
+        """
+        self.follow(at)
         i, deviation = 0, 0.0
         if route is not None:
             d, _ = route.reference.tree.query((at[0], at[1]))
@@ -369,15 +544,67 @@ class VoxelPlanner:
         return i, deviation
 
     def blocked(self, from_index: int) -> bool:
-        """:func:`uv_planning.replanning.path_blocked` on the held voxels."""
+        """:func:`uv_planning.replanning.path_blocked` on the held voxels; with a coarse part beyond
+        them (a goal beyond the window), also when the refined voxels left are fewer than a quarter
+        of the window's side: the next stretch is refined.
+        """
+        if self.tail_cost > 0.0 and len(self.cells):
+            left_m = A3.path_length3d_m(A3.cells_to_world(self.vspec, self.cells[from_index:]))
+            if left_m < 0.25 * self.window.nx * self.vspec.resolution:
+                return True
         return path_blocked(self.costmap3d, self.cells, self.planned_values, from_index)
 
     def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
         """A* from the vehicle's voxel to the goal's, shortcut, resampled, with the anticipated depth.
 
+        A goal beyond the rolling window: :meth:`coarse_route` to it, the voxel path to where the
+        route leaves the window (less the margin and two coarse cells), then the route on, at the
+        goal's depth.
+
         Raises:
             PlanningError: A*'s typed failures.
         """
+        self.follow(at)
+        if self.window is not None and not self._in_window(goal[0], goal[1]):
+            return self._plan_far(at, goal, from_index, held_blocked)
+        try:
+            return self._plan_fine(at, goal, from_index, held_blocked, None)
+        except (A3.NoPath, A3.GoalOccupied):
+            if self.window is None:
+                raise
+            # in the window, but the way may lead out of it (round a wall that leaves it)
+            route = self.coarse_route(at, goal)
+            if all(self._in_window(x, y, self._join_inset_m) for x, y in route):
+                raise
+            return self._plan_far(at, goal, from_index, held_blocked, route)
+
+    @property
+    def _join_inset_m(self) -> float:
+        """How far inside the window's edge the refined path joins the coarse route [m]."""
+        return self.margin_m + 2.0 * self.window.coarse_m
+
+    def _plan_far(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
+                  route: np.ndarray | None = None) -> Candidate:
+        if route is None:
+            route = self.coarse_route(at, goal)
+        dense = resample_polyline(route, 0.5 * self.window.coarse_m)
+        x0, y0, x1, y1 = self.vspec.grid.bounds
+        e = self._join_inset_m
+        inside = (dense[:, 0] >= x0 + e) & (dense[:, 0] < x1 - e) & (dense[:, 1] >= y0 + e) & (dense[:, 1] < y1 - e)
+        j = max(int(np.argmin(inside)) if not inside.all() else len(dense), 1)
+        join = dense[j - 1]
+        # the route on from there: its corners after the join (the same polyline)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+        arc_dense = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        after = route[arc > arc_dense[j - 1] + 1e-9]
+        tail = np.column_stack([after, np.full(len(after), -goal[2])])
+        if len(tail):
+            tail[-1, :2] = goal[0], goal[1]
+        return self._plan_fine(at, (float(join[0]), float(join[1]), goal[2]), from_index, held_blocked, tail)
+
+    def _plan_fine(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
+                   tail: np.ndarray | None) -> Candidate:
+        """A* in the window to ``goal``, then the coarse ``tail`` (K, 3) [m] when given."""
         spec = self.vspec
         start = tuple(int(v) for v in spec.world_to_voxel(at[0], at[1], -at[2]))
         goal_v = tuple(int(v) for v in spec.world_to_voxel(goal[0], goal[1], -goal[2]))
@@ -395,17 +622,26 @@ class VoxelPlanner:
         mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
             mult[self.margin3d] = A3.IMPASSABLE
-        held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight)
+        held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight) + self.tail_cost
                 if len(self.cells) and not held_blocked else math.inf)
         way = result.cells if result.escaped_start or not self.cfg3d.shortcut else A3.shortcut3d(mult, result.cells)
         pts = A3.cells_to_world(spec, way)
         if result.goal_cell == goal_v:
             pts[-1] = [goal[0], goal[1], -goal[2]]
+        tail_cost, note = 0.0, ''
         pts = self._anticipated(resample_polyline(pts, self.cfg3d.path_spacing_m), mult)
-        return Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]), cost=result.cost,
-                         held_cost=held, cells=result.cells,
-                         summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
-                                 f'{result.expansions} expansions')
+        if tail is not None and len(tail):
+            # at the goal's depth, as the refined part ends: its depth needs no anticipation
+            tail = np.vstack([pts[-1:], tail])
+            tail_cost = A3.path_length3d_m(tail) / spec.resolution          # in voxel edges
+            pts = np.vstack([pts, resample_polyline(tail, self.cfg3d.path_spacing_m)[1:]])
+            note = f', then {len(tail) - 1} route corners beyond the window'
+        found = Candidate(points=pts, route=Route(PathReference(pts[:, :2]), -pts[:, 2]),
+                          cost=result.cost + tail_cost, held_cost=held, cells=result.cells,
+                          summary=f'{len(result.cells)} voxels, {len(way)} waypoints, cost {result.cost:.1f}, '
+                                  f'{result.expansions} expansions' + note)
+        self._tail_of = (id(found), tail_cost)
+        return found
 
     def _anticipated(self, pts: np.ndarray, mult: np.ndarray) -> np.ndarray:
         """The path with :func:`anticipate_depth`'s profile (slope: 0.8 × the depth rate over the top
@@ -424,12 +660,14 @@ class VoxelPlanner:
     def adopt(self, candidate: Candidate) -> None:
         """Hold its voxels, their values now, and a tree of their centres."""
         cells = candidate.cells
+        self.tail_cost = self._tail_of[1] if self._tail_of[0] == id(candidate) else 0.0
         self.cells = cells
         self.planned_values = self.costmap3d[cells[:, 0], cells[:, 1], cells[:, 2]]
         self.cells_tree = cKDTree(A3.cells_to_world(self.vspec, cells))
 
     def drop(self) -> None:
         """Hold no path."""
+        self.tail_cost = 0.0
         self.cells = np.zeros((0, 3), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.cells_tree = None
