@@ -22,6 +22,10 @@
   <!-- /obstacles; not released for Jazzy: its definitions are in scripts/msgs/nav2_dynamic_msgs (a
        package colcon builds: copy it into the workspace's src), and make setup builds it. -->
   <exec_depend>nav2_dynamic_msgs</exec_depend>
+  <!-- /navigate_to_pose and /follow_waypoints: a Jazzy install has it from apt (ros-jazzy-nav2-msgs);
+       without a ROS install, make setup builds the part used (scripts/build_msgs.sh nav2_msgs). -->
+  <exec_depend>nav2_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

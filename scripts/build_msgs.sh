@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Build a ROS 2 message package from its interface definitions (scripts/msgs/PKG/: msg/*.msg,
-# package.xml, CMakeLists.txt: a plain ament_cmake package, which colcon also builds as it is) and install it into a Python venv, for machines with ROS 2 from the PyPI wheels only
-# (tf2_msgs, for /tf and /tf_static, and nav2_dynamic_msgs, for /obstacles, are not wheels).
+# Build a ROS 2 interface package from its definitions (scripts/msgs/PKG/: msg/*.msg and/or
+# action/*.action, package.xml, CMakeLists.txt: a plain ament_cmake package, which colcon also builds
+# as it is) and install it into a Python venv, for machines with ROS 2 from the PyPI wheels only
+# (tf2_msgs, for /tf and /tf_static, nav2_dynamic_msgs, for /obstacles, and nav2_msgs, for the
+# /navigate_to_pose and /follow_waypoints actions, are not wheels).
 #
-#   scripts/build_msgs.sh PKG [PYTHON]     # PKG: tf2_msgs | nav2_dynamic_msgs
+#   scripts/build_msgs.sh PKG [PYTHON]     # PKG: tf2_msgs | nav2_dynamic_msgs | nav2_msgs
 #                                          # PYTHON: the venv's interpreter (default: .venv/bin/python)
 #
 # Idempotent: does nothing when PYTHON can already import PKG with its type support (a venv where
@@ -12,7 +14,8 @@
 # support with cmake and gcc, and installs it under the venv's prefix (lib/, share/, site-packages),
 # so it imports with only the venv active. The definitions are the upstream ones (tf2_msgs: ROS 2
 # Jazzy's msg/TFMessage and msg/TF2Error, so their RIHS01 type hashes are the real ones; its
-# services and action are not built), and the hashes are computed from them by rosidl as on a ROS
+# services and action are not built; nav2_msgs: Nav2 Jazzy's action/NavigateToPose,
+# action/FollowWaypoints and the msg/WaypointStatus it uses, nothing else of it), and the hashes are computed from them by rosidl as on a ROS
 # install. Its dependencies are wheels.
 # cmake and a C/C++ compiler are apt-get installed when missing and running as root (as CI does on
 # a fresh machine).
@@ -21,14 +24,21 @@ set -euo pipefail
 PKG=${1:?usage: scripts/build_msgs.sh PKG [PYTHON]}
 PY=${2:-.venv/bin/python}
 DEF=$(cd "$(dirname "$0")" && pwd)/msgs/$PKG
-if [ ! -f "$DEF/package.xml" ] || [ ! -f "$DEF/CMakeLists.txt" ] || ! ls "$DEF"/msg/*.msg >/dev/null 2>&1; then
-    echo "build_msgs: no package $PKG in $DEF (package.xml, CMakeLists.txt, msg/*.msg)" >&2
+if [ ! -f "$DEF/package.xml" ] || [ ! -f "$DEF/CMakeLists.txt" ] \
+        || { ! compgen -G "$DEF/msg/*.msg" >/dev/null && ! compgen -G "$DEF/action/*.action" >/dev/null; }; then
+    echo "build_msgs: no package $PKG in $DEF (package.xml, CMakeLists.txt, msg/*.msg or action/*.action)" >&2
     exit 2
 fi
-FIRST=$(basename "$(cd "$DEF" && ls msg/*.msg | head -n 1)" .msg)
-CHECK="from $PKG.msg import $FIRST
-from rclpy.type_support import check_for_type_support
-check_for_type_support($FIRST)"
+# The check: every interface of the package imports with its type support (an action's too).
+CHECK="from rclpy.type_support import check_for_type_support"
+for f in "$DEF"/msg/*.msg "$DEF"/action/*.action; do
+    [ -f "$f" ] || continue
+    kind=$(basename "$(dirname "$f")")
+    name=$(basename "${f%.*}")
+    CHECK="$CHECK
+from $PKG.$kind import $name
+check_for_type_support($name)"
+done
 
 if "$PY" -c "$CHECK" >/dev/null 2>&1; then
     exit 0
@@ -85,7 +95,10 @@ WORK=$(mktemp -d "${TMPDIR:-/tmp}/${PKG}_build.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 SRC=$WORK/src/$PKG
 mkdir -p "$SRC" "$WORK/build"
-cp -r "$DEF/msg" "$DEF/package.xml" "$DEF/CMakeLists.txt" "$SRC/"
+cp -r "$DEF/package.xml" "$DEF/CMakeLists.txt" "$SRC/"
+for sub in msg action; do
+    if [ -d "$DEF/$sub" ]; then cp -r "$DEF/$sub" "$SRC/"; fi
+done
 
 # The wheels' exported targets need this interpreter's include directories (inserted before
 # ament_package() of the package's own CMakeLists.txt, which colcon builds as it is on a ROS install).
