@@ -151,6 +151,10 @@ class PlannerStatus(Status):
     dropped_obstacles: int = 0          # /obstacles messages malformed (the node's check)
     avoiding: int = -1                  # track id of the safe action (no rollout keeps the passing distance), -1
     predicted_clearance_m: float = -1.0  # the safe action's least predicted clearance to it [m], -1 none
+    waypoint_index: int = -1            # the mission's waypoint headed for (0-based; = total once all reached), -1 none
+    waypoints_total: int = 0            # the mission's waypoints (a goal alone: 1)
+    waypoints_reached: int = 0          # reached so far, in order
+    action: str = 'none'                # the action goal being served: navigate_to_pose, follow_waypoints, none
 
 
 # --------------------------------------------------------------------------------------------

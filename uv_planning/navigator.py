@@ -313,6 +313,8 @@ class Navigator:
         self.goal_keeps_depth = False          # the goal's z was 0: hold the depth it was sent at
         self.goal_s = 0.0                      # its stamp [s]: planned on the first map not older
         self.goal_changed = False
+        self.goal_tolerance_m: float | None = None   # the goal's own tolerance [m] (None: the configured one)
+        self.holding = False                   # a goal was cancelled: stop and hold depth until a new one
         self.depth_now_m: float | None = None  # the vehicle's, last seen [m]
         self.costmap_s = -math.inf             # stamp of the map planned on [s]
         self.costmap_received_s = -math.inf    # when it was taken (clock of now_s) [s]
@@ -333,6 +335,7 @@ class Navigator:
         self.replans = 0
         self.planning_ms: list[float] = []
         self.refused_goals = 0
+        self.recoveries = 0                    # recoveries started (turning in place), ever
         self.goal_refused = 'none'             # why the last goal was refused
         self.planner.configure(cfg)
         self.clearance.configure(cfg)
@@ -380,6 +383,45 @@ class Navigator:
     def has_map(self) -> bool:
         """A map was taken."""
         return self.planner.has_map
+
+    def distance_remaining_m(self, x: float, y: float) -> float:
+        """Horizontal distance [m] from (x, y) to the goal along the path held (from its point nearest
+        to (x, y)), the straight line without a path; NaN without a goal.
+        """
+        if self.goal is None:
+            return math.nan
+        ref = self.reference
+        if ref is None or len(ref.points) < 2:
+            return float(math.hypot(self.goal[0] - x, self.goal[1] - y))
+        i = ref.nearest_index(x, y)
+        to_path = math.hypot(ref.points[i][0] - x, ref.points[i][1] - y)
+        end = ref.points[-1]
+        return float(to_path + ref.arc[-1] - ref.arc[i] + math.hypot(self.goal[0] - end[0], self.goal[1] - end[1]))
+
+    @property
+    def tolerance_m(self) -> float:
+        """The goal's tolerance [m]: its own, else ``goal_tolerance_m``."""
+        return self.goal_tolerance_m if self.goal_tolerance_m is not None else self.cfg.goal_tolerance_m
+
+    def stop(self) -> NavOutput:
+        """Drop the goal (a cancelled action): no path, the vehicle stops and holds its depth
+        (an empty ``/plan``, and an empty ``/local_plan`` each control period); the state is ``waiting``
+        until a new goal.
+        """
+        out = NavOutput()
+        if self.goal is None:
+            return out
+        self.goal, self.route, self.failure, self.reached = None, None, None, False
+        self.goal_tolerance_m = None
+        self.holding = True
+        self.stuck_since = self.recovery_until = None
+        self.last_command = None
+        self.planner.drop()
+        out.plan = np.zeros((0, self.planner.point_columns))
+        out.local = self.clearance.with_vertical(STOP, None, None)
+        out.log('info', 'goal cancelled: stopping, holding depth')
+        out.diagnostics = True
+        return out
 
     @property
     def state(self) -> NavState:
@@ -443,9 +485,10 @@ class Navigator:
         return float(self.goal[0]), float(self.goal[1]), self.goal_depth_m
 
     def set_goal(self, x: float, y: float, stamp_s: float = 0.0, at: Sequence[float] | None = None,
-                 z: float = 0.0) -> NavOutput:
+                 z: float = 0.0, tolerance_m: float | None = None) -> NavOutput:
         """A goal (x, y, z) [m] in ``map`` stamped ``stamp_s`` [s]; the vehicle ``at`` (x, y[, depth])
         [m] if known.  ``z`` exactly 0 keeps the vehicle's depth (at ``at``, else when known).
+        ``tolerance_m``: the goal's own tolerance [m] (a mission's waypoint), None: ``goal_tolerance_m``.
 
         The same goal again (not yet reached) changes nothing.  A goal stamped after the newest
         map (by more than the map timeout: another clock) is planned at once, like one stamped 0
@@ -465,12 +508,15 @@ class Navigator:
             out.diagnostics = True
             return out
         if (self.goal is not None and not self.reached and (x, y) == tuple(self.goal)
-                and keeps == self.goal_keeps_depth and (keeps or depth == self.goal_depth_m)):
+                and keeps == self.goal_keeps_depth and (keeps or depth == self.goal_depth_m)
+                and tolerance_m == self.goal_tolerance_m):
             return out
         if stamp_s > self.costmap_s + self.cfg.costmap_timeout_s:
             stamp_s = 0.0
         self.goal = np.array([x, y])
         self.goal_depth_m, self.goal_keeps_depth = depth, keeps
+        self.goal_tolerance_m = tolerance_m
+        self.holding = False
         self.goal_s = stamp_s
         self.goal_changed = True
         self.reached = False
@@ -542,7 +588,7 @@ class Navigator:
         if self.goal is None or not self.planner.has_map or math.isnan(self.goal_depth_m):
             return
         goal = self._goal_place()
-        if self.planner.goal_distance_m(at, goal) <= self.cfg.goal_tolerance_m:
+        if self.planner.goal_distance_m(at, goal) <= self.tolerance_m:
             return
         if self.goal_changed and self.goal_s > now_s:
             return
@@ -637,6 +683,8 @@ class Navigator:
         if self.first_step_s is None:
             self.first_step_s = now_s
         if self.goal is None:
+            if self.holding:                                # a cancelled goal: stop, hold depth
+                out.local = STOP
             return out
         if pose is None:                                    # no odometry yet: stop after the timeout
             self._check_stale(now_s, pose, out)
@@ -648,7 +696,7 @@ class Navigator:
         top_mps = self.clearance.prepare(pose, self.route)
         x, y, yaw, v, w = pose.x, pose.y, pose.yaw, pose.v_mps, pose.w_radps
         previous, self.last_command = self.last_command, None   # kept only by a DWA step below
-        if not self.reached and self.planner.goal_distance_m(here, self._goal_place()) <= self.cfg.goal_tolerance_m \
+        if not self.reached and self.planner.goal_distance_m(here, self._goal_place()) <= self.tolerance_m \
                 and abs(v) < self.cfg.goal_settle_speed_mps:
             self.reached = True
             out.log('info', f'goal reached at ({x:.2f}, {y:.2f})')
@@ -693,6 +741,7 @@ class Navigator:
             elif now_s - self.stuck_since >= self.cfg.stuck_timeout_s:
                 self.stuck_since = None
                 self.recovery_until = now_s + self.cfg.recovery_duration_s
+                self.recoveries += 1
                 out.log('warning', f'stuck for {self.cfg.stuck_timeout_s:g} s: recovery, turning in place '
                                    f'for {self.cfg.recovery_duration_s:g} s to look around')
             return out

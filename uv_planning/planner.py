@@ -10,6 +10,13 @@ A map is planned on at the pose interpolated at its stamp (a map waits up to ``p
 odometry to reach its stamp; with no pose yet only the newest is kept), with the replanning clock
 read from those stamps: the plans are a function of the messages, not of when they arrive.
 
+The goal is a :class:`~uv_planning.mission.Mission`: waypoints in order (the ``waypoints``
+parameter, ``/follow_waypoints``), or one goal (``/goal_pose``, ``/navigate_to_pose``, ``goal_x``/
+``goal_y``).  Each control step first moves the mission on when the vehicle is within the tolerance
+of a waypoint that is not the last (the next one becomes the navigator's goal: a new plan); the last
+is reached as any goal is.  A waypoint the navigator refuses (off the map, not finite) ends the
+mission: the vehicle stops and holds its depth, :attr:`Planner.mission_failure` says why.
+
 An ``/altitude`` reading is checked as REP-117 has it for ``sensor_msgs/Range``
 (:func:`altitude_problem`): one that is not a distance to a seabed in range is dropped and counted
 (``dropped_altitudes``); the node warns with the reason.
@@ -27,6 +34,7 @@ from uv_common.frames import PlanarPoseHistory, SpatialPoseHistory
 from uv_common.odometry import OdomSample
 from uv_common.stamp_sync import StampQueue
 from uv_common.status import PlannerStatus
+from uv_planning.mission import Mission, Waypoint
 from uv_planning.navigator import NavOutput, Pose
 from uv_planning.planner_setup import build_navigator, navigator_config, part_configs
 from uv_planning.tracks import TrackSet
@@ -67,6 +75,8 @@ class Planner:
         self.positions = SpatialPoseHistory()        # the depth at a map's stamp
         self.pending: StampQueue[Any] = StampQueue(MAX_PENDING_MAPS, p['pose_wait_s'])
         self.dropped_altitudes = 0
+        self.mission: Mission | None = None
+        self.mission_failure: str | None = None      # why the mission's waypoint was refused (None: it was not)
 
     def configure(self, p: dict[str, Any]) -> None:
         """New parameter values (already validated)."""
@@ -82,9 +92,43 @@ class Planner:
         return self._take_maps(now_s)
 
     def goal(self, x: float, y: float, z: float, stamp_s: float) -> NavOutput:
-        """A goal (x, y, z) [m] in ``map`` (finite x, y) stamped ``stamp_s``."""
+        """A goal (x, y, z) [m] in ``map`` stamped ``stamp_s``: a mission of one waypoint (``z`` exactly 0:
+        keep the depth).  A goal the navigator refuses leaves the mission as it was.
+        """
         at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
-        return self.nav.set_goal(x, y, stamp_s, at, z=z)
+        refused = self.nav.refused_goals
+        out = self.nav.set_goal(x, y, stamp_s, at, z=z)
+        if self.nav.refused_goals == refused:
+            depth = None if z == 0.0 else -z
+            if self.mission is None or not self.mission.same_as([Waypoint(x, y, depth)]):
+                self.mission = Mission([Waypoint(x, y, depth)])
+            self.mission_failure = None
+        return out
+
+    def start_mission(self, waypoints: list[Waypoint], stamp_s: float = 0.0) -> NavOutput:
+        """A new mission (checked waypoints, at least one), replacing any other: its first waypoint
+        becomes the goal.  Refused by the navigator: the vehicle stops (:attr:`mission_failure`).
+        """
+        self.mission = Mission(waypoints)
+        self.mission_failure = None
+        return self._head_for(self.mission.waypoints[0], stamp_s)
+
+    def cancel(self) -> NavOutput:
+        """Drop the mission: the vehicle stops and holds its depth (:meth:`Navigator.stop`)."""
+        self.mission = None
+        return self.nav.stop()
+
+    def _head_for(self, w: Waypoint, stamp_s: float) -> NavOutput:
+        """The waypoint as the navigator's goal; refused, the mission ends with the vehicle stopped."""
+        at = (self.pose.x, self.pose.y, self.pose.depth_m) if self.pose is not None else None
+        refused = self.nav.refused_goals
+        out = self.nav.set_goal(w.x, w.y, stamp_s, at, z=w.z, tolerance_m=w.tolerance_m)
+        if self.nav.refused_goals != refused:
+            self.mission_failure = self.nav.goal_refused
+            stop = self.nav.stop()
+            out.events += stop.events
+            out.plan, out.local, out.diagnostics = stop.plan, stop.local, True
+        return out
 
     def altitude(self, range_m: float, min_range_m: float = 0.0, max_range_m: float = math.inf,
                  frame: str | None = None) -> str | None:
@@ -113,12 +157,38 @@ class Planner:
         return self.nav.take_tracks(tracks, now_s, at)
 
     def step(self, now_s: float) -> NavOutput:
-        """One control period of the navigator."""
-        return self.nav.step(now_s, self.pose)
+        """One control period: the mission moves on past a waypoint reached, then the navigator's step."""
+        first = None
+        m = self.mission
+        if m is not None and self.pose is not None and self.mission_failure is None:
+            nxt = m.passed(self.pose.x, self.pose.y, self.nav.cfg.goal_tolerance_m)
+            if nxt is not None:
+                first = self._head_for(nxt, 0.0)
+                first.log('info', f'waypoint {m.index - 1} reached: heading for waypoint {m.index} of {m.total}')
+        out = self.nav.step(now_s, self.pose)
+        if m is not None and m.on_last and self.nav.reached:
+            m.finish()
+        if first is None:
+            return out
+        first.events += out.events
+        first.plan = out.plan if out.plan is not None else first.plan
+        first.local = out.local if out.local is not None else first.local
+        first.diagnostics = True
+        return first
 
     def status(self) -> PlannerStatus:
-        """The navigator's status and the altitude readings dropped (the node adds its own counters)."""
-        return replace(self.nav.status(), dropped_altitudes=self.dropped_altitudes)
+        """The navigator's status, the mission's progress and the altitude readings dropped (the node
+        adds its own counters).
+        """
+        m = self.mission
+        st = replace(self.nav.status(), dropped_altitudes=self.dropped_altitudes,
+                     waypoint_index=m.index if m is not None else -1,
+                     waypoints_total=m.total if m is not None else 0,
+                     waypoints_reached=m.reached if m is not None else 0)
+        if self.mission_failure is not None:
+            where = m.index if m is not None else -1
+            st = replace(st, message=f'mission stopped: waypoint {where} refused: {self.mission_failure}')
+        return st
 
     def _take_maps(self, now_s: float) -> list[NavOutput]:
         """Plan on each queued map whose pose is known: interpolated at its stamp, or the latest one

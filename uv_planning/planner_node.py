@@ -32,6 +32,15 @@ resolution or origin is planned on anew.  Parameter changes are
 validated before they are accepted (an unknown heuristic is refused with the reason); ``goal_x``,
 ``goal_y`` are read-only (start-up only).
 
+Missions: the ``waypoints`` parameter (read at start-up; ``goal_x``, ``goal_y`` last if given) or
+Nav2's actions, served as Nav2 does (:mod:`uv_planning.actions` holds the behaviour):
+``/navigate_to_pose`` (``nav2_msgs/action/NavigateToPose``) and ``/follow_waypoints``
+(``nav2_msgs/action/FollowWaypoints``).  Goals are accepted; one that cannot be flown ends aborted
+with Nav2's error code and the reason; feedback at ``action_feedback_rate_hz``; a cancel stops the
+vehicle, which holds its depth; a new goal (either action, or ``/goal_pose``) preempts the one
+served, which ends aborted.  The execute callbacks are coroutines that wait on a future the
+control timer (or the cancel) completes: nothing blocks the node's timers.
+
 ``/goal_pose`` is subscribed twice: volatile (RViz's goal tool, any publisher) and transient local,
 so that a mission publisher that latches its goal gives a planner started — or restarted — after
 it the goal again.  Each goal comes in on both subscriptions from a latching publisher; the second
@@ -45,19 +54,35 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped
 from nav2_dynamic_msgs.msg import ObstacleArray
+from nav2_msgs.action import FollowWaypoints, NavigateToPose
+from nav2_msgs.msg import WaypointStatus
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2, Range
 from std_msgs.msg import Float64
 
 from uv_common import ros as rc
+from uv_common.config import from_values
 from uv_common.messages import path_bytes
 from uv_common.transforms import stamp_to_sec
+from uv_planning.actions import (
+    ActionConfig,
+    ActionKind,
+    Feedback,
+    GoalEnd,
+    MissionActions,
+    Outcome,
+    waypoint_from_pose,
+)
 from uv_planning.conversions import cloud_xyz, read_grid
 from uv_planning.grid_parts import GridMap
 from uv_planning.kernels import warm_kernels
+from uv_planning.mission import Waypoint, parse_waypoints
 from uv_planning.navigator import NavOutput
 from uv_planning.planner import Planner
 from uv_planning.planner_setup import PARAMS, check_parameters
@@ -95,9 +120,20 @@ class PlannerNode(rc.GuardedNode):
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
+        # Nav2's actions: the goal served and how it ends are MissionActions'; here only messages.
+        self.actions = MissionActions(self.planner, from_values(ActionConfig, self.p))
+        self.goal_handles: dict[bytes, tuple[Any, Future]] = {}
+        self.nav_server = ActionServer(self, NavigateToPose, '/navigate_to_pose', self.execute_navigate,
+                                       cancel_callback=self.on_cancel)
+        self.waypoints_server = ActionServer(self, FollowWaypoints, '/follow_waypoints', self.execute_waypoints,
+                                             cancel_callback=self.on_cancel)
+        self.feedback_timer = self.create_timer(1.0 / self.p['action_feedback_rate_hz'], self.publish_feedback)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
+        mission = parse_waypoints(self.p['waypoints'])      # a bad one: one line, exit 2 (spin_main)
         if not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y'])):   # NaN, NaN: no goal yet
-            self.publish(self.planner.nav.set_goal(self.p['goal_x'], self.p['goal_y']))
+            mission.append(Waypoint(self.p['goal_x'], self.p['goal_y']))
+        if mission:
+            self.publish(self.planner.start_mission(mission))
         self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
                                f'{self.p["passing_distance_m"]:g} m, replanning at '
                                f'{self.p["replan_rate_hz"]:g} Hz')
@@ -107,10 +143,14 @@ class PlannerNode(rc.GuardedNode):
         rate = self.p['control_rate_hz']
         self.p = rc.parameter_values(self, PARAMS)
         self.planner.configure(self.p)
+        self.actions.cfg = from_values(ActionConfig, self.p)
         self.speed_pub.publish(Float64(data=float(self.p['max_speed_mps'])))
         if self.p['control_rate_hz'] != rate:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.control)
+        if self.feedback_timer.timer_period_ns != int(1e9 / self.p['action_feedback_rate_hz']):
+            self.destroy_timer(self.feedback_timer)
+            self.feedback_timer = self.create_timer(1.0 / self.p['action_feedback_rate_hz'], self.publish_feedback)
 
     def now_s(self) -> float:
         """Node time [s] (sim time under use_sim_time)."""
@@ -138,6 +178,7 @@ class PlannerNode(rc.GuardedNode):
                                       throttle_duration_sec=5.0)
             return
         self.publish(self.planner.goal(p.x, p.y, p.z, stamp_to_sec(msg.header.stamp)))
+        self.end_goals(self.actions.tick(self.now_s()))        # an action goal it replaced: preempted
 
     def on_obstacles(self, msg: ObstacleArray) -> None:
         """The tracker's tracks of moving obstacles (``/obstacles``): predicted by the dynamic window,
@@ -203,9 +244,101 @@ class PlannerNode(rc.GuardedNode):
             self.publish(out)
 
     def control(self) -> None:
-        """Each control period: one navigator step → /local_plan."""
+        """Each control period: one navigator step → /local_plan; the action goal served ended?"""
         self.take_odom()
         self.publish(self.planner.step(self.now_s()))
+        self.end_goals(self.actions.tick(self.now_s()))
+
+    # ---- actions ----------------------------------------------------------------------------
+
+    async def execute_navigate(self, goal_handle: Any) -> NavigateToPose.Result:
+        """A ``/navigate_to_pose`` goal: a mission of one waypoint, until it ends."""
+        end = await self.serve(goal_handle, ActionKind.NAVIGATE_TO_POSE, [goal_handle.request.pose], 0)
+        return NavigateToPose.Result(error_code=end.error_code, error_msg=end.error_msg)
+
+    async def execute_waypoints(self, goal_handle: Any) -> FollowWaypoints.Result:
+        """A ``/follow_waypoints`` goal: its poses in order from ``goal_index``, until it ends."""
+        req = goal_handle.request
+        end = await self.serve(goal_handle, ActionKind.FOLLOW_WAYPOINTS, list(req.poses), int(req.goal_index))
+        missed = []
+        for m in end.missed:
+            st = WaypointStatus(waypoint_status=WaypointStatus.MISSED, waypoint_index=m.index,
+                                error_code=m.error_code, error_msg=m.error_msg)
+            st.waypoint_pose.header.frame_id = 'map'
+            st.waypoint_pose.pose.position.x, st.waypoint_pose.pose.position.y = m.x, m.y
+            st.waypoint_pose.pose.position.z = m.z
+            st.waypoint_pose.pose.orientation.w = 1.0
+            missed.append(st)
+        return FollowWaypoints.Result(missed_waypoints=missed, error_code=end.error_code, error_msg=end.error_msg)
+
+    async def serve(self, goal_handle: Any, kind: ActionKind, poses: list[PoseStamped], goal_index: int) -> GoalEnd:
+        """Start the goal (the one served before is preempted), wait for its end without blocking
+        the node, and put the goal handle in its terminal state.
+        """
+        key = bytes(goal_handle.goal_id.uuid)
+        done = Future()
+        self.goal_handles[key] = (goal_handle, done)
+        self.take_odom()
+        frames = sorted({ps.header.frame_id for ps in poses} - {'map'})
+        problem = f'pose frame "{frames[0]}" (want "map")' if frames else None
+        waypoints = [waypoint_from_pose(ps.pose.position.x, ps.pose.position.y, ps.pose.position.z) for ps in poses]
+        out, ended = self.actions.start(key, kind, waypoints, self.now_s(), goal_index, problem)
+        self.publish(out)
+        self.end_goals(ended)
+        self.get_logger().info(f'{kind} goal of {len(poses)} pose(s) accepted')
+        end: GoalEnd = await done
+        if end.outcome is Outcome.SUCCEEDED:
+            goal_handle.succeed()
+        elif end.outcome is Outcome.CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        if end.outcome is not Outcome.SUCCEEDED:
+            self.get_logger().info(f'{kind} goal {end.outcome}: {end.error_msg} (error code {end.error_code})')
+        return end
+
+    def on_cancel(self, goal_handle: Any) -> CancelResponse:
+        """A cancel request: the goal served stops the vehicle (it holds its depth) and ends canceled."""
+        self.take_odom()
+        out, ended = self.actions.cancel(bytes(goal_handle.goal_id.uuid))
+        self.publish(out)
+        self.end_goals(ended)
+        return CancelResponse.ACCEPT if ended else CancelResponse.REJECT
+
+    def end_goals(self, ended: list[tuple[Any, GoalEnd]]) -> None:
+        """Wake the execute callbacks of the goals that ended."""
+        for key, end in ended:
+            entry = self.goal_handles.pop(key, None)
+            if entry is not None and not entry[1].done():
+                entry[1].set_result(end)
+        if ended:
+            self.publish_diagnostics()
+
+    def publish_feedback(self) -> None:
+        """The feedback of the action goal served (:class:`uv_planning.actions.Feedback`)."""
+        fb = self.actions.feedback(self.now_s())
+        served = self.actions.served
+        if fb is None or served is None or served.key not in self.goal_handles:
+            return
+        handle = self.goal_handles[served.key][0]
+        if served.kind is ActionKind.FOLLOW_WAYPOINTS:
+            handle.publish_feedback(FollowWaypoints.Feedback(current_waypoint=fb.current_waypoint))
+            return
+        handle.publish_feedback(self.navigate_feedback(fb))
+
+    def navigate_feedback(self, fb: Feedback) -> NavigateToPose.Feedback:
+        """NavigateToPose's feedback message."""
+        msg = NavigateToPose.Feedback()
+        pose = msg.current_pose
+        pose.header.frame_id = 'map'
+        pose.header.stamp = self.get_clock().now().to_msg()
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = fb.x, fb.y, fb.z
+        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(fb.yaw / 2.0), math.cos(fb.yaw / 2.0)
+        msg.navigation_time = _duration(fb.navigation_time_s)
+        msg.estimated_time_remaining = _duration(fb.estimated_time_remaining_s)
+        msg.number_of_recoveries = min(fb.recoveries, 32767)
+        msg.distance_remaining = float(fb.distance_remaining_m) if math.isfinite(fb.distance_remaining_m) else 0.0
+        return msg
 
     # ---- outputs ----------------------------------------------------------------------------
 
@@ -242,8 +375,15 @@ class PlannerNode(rc.GuardedNode):
         """The navigator's state and statistics, and the inputs dropped."""
         st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
                      dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors,
-                     odom_queue_full=self.dropped['odom_full'], dropped_obstacles=self.dropped['obstacles'])
+                     odom_queue_full=self.dropped['odom_full'], dropped_obstacles=self.dropped['obstacles'],
+                     action=self.actions.kind)
         self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
+
+
+def _duration(seconds: float) -> Duration:
+    """A non-negative duration [s] as ``builtin_interfaces/Duration``."""
+    ns = int(max(seconds, 0.0) * 1e9) if math.isfinite(seconds) else 0
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 from uv_common.config import Param, from_values, param_rows, settings
 from uv_planning import astar as A
 from uv_planning import astar3d as A3
+from uv_planning.actions import ActionConfig
 from uv_planning.dwa import DwaConfig
 from uv_planning.grid_parts import FlatClearance, GridPlanner
 from uv_planning.moving import MovingConfig
@@ -87,6 +88,8 @@ NODE_PARAMS = [
              read_only=True),
     Param('goal_y', math.nan, 'goal at start-up, north [m] in map (NaN = wait for /goal_pose)',
              read_only=True),
+    Param('waypoints', '', 'mission at start-up, visited in order before goal_x, goal_y: "x y [depth '
+             '[tolerance_m]]; ..." [m] in map, nan = a default (empty = none)', read_only=True, allow_empty=True),
     Param('depth_m', 2.0, 'depth of the published paths [m], positive down', 0.0, 11000.0),
     Param('pose_wait_s', 1.0, 'a costmap stamped at most this far ahead of the odometry waits '
              'for it [s]', 0.0, 10.0),
@@ -99,6 +102,7 @@ PARAMS = [
     *param_rows(NavigatorConfig),
     *param_rows(DwaConfig),
     *param_rows(MovingConfig),
+    *param_rows(ActionConfig),
     *[Param(f'weight_{k}', w, 'DWA critic weight (0 = off)', 0.0, 100.0) for k, w in DwaConfig().weights.items()],
     *param_rows(A3.AStar3DConfig, skip=[n for n, _, _ in settings(A.AStarConfig)]),
     *param_rows(Nav3DConfig),

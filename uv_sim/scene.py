@@ -16,6 +16,11 @@ Three dimensions (``interfaces.md``, "Three dimensions"): an obstacle may carry 
 types ``box`` and ``sphere`` and a ``seabed`` are added.  :attr:`Scene.solids` holds them as 3-D solids
 (:mod:`uv_sim.solids`); :attr:`Scene.geometry` stays the 2-D footprint of every obstacle (for a 2-D
 scene exactly what it always was).  No rclpy here.
+
+Missions (``interfaces.md``, "Missions"): ``waypoints``, a list of ``{x, y, depth?, tolerance_m?}``
+visited in order, then ``goal`` last if given (a scene with waypoints may leave ``goal`` out: its goal
+is then the last waypoint).  :attr:`Scene.mission` is the whole list as
+:class:`uv_planning.mission.Waypoint` s, the one type the planner flies.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uv_planning.mission import Waypoint
 from uv_sim.motion import Motion, parse_motion, rotate_about, to_body, uses_depth
 from uv_sim.solids import Seabed, Solids, box_corners_xy, merge_solids, signed_distance
 
@@ -110,6 +116,8 @@ class Scene:
     solids: Solids = field(default_factory=Solids)
     obstacle_solids: list[Solids] = field(default_factory=list)
     motions: list[Motion | None] = field(default_factory=list)    # per obstacle; None: static
+    mission: list[Waypoint] = field(default_factory=list)     # the waypoints, then the goal (if given)
+    waypoints_given: bool = False                              # the file has waypoints (else the goal alone)
 
     @property
     def moving_indices(self) -> list[int]:
@@ -392,7 +400,10 @@ _OPTIONAL: dict[str, dict[str, str]] = {
     'box': {'orientation_deg': 'number'},
     'sphere': {},
 }
-_TOP_LEVEL = {'name', 'bounds', 'start', 'goal', 'obstacles', 'seabed'}
+_TOP_LEVEL = {'name', 'bounds', 'start', 'goal', 'obstacles', 'seabed', 'waypoints'}
+_WAYPOINT_FIELDS = ('x', 'y', 'depth', 'tolerance_m')
+#: Most waypoints in a scene.
+MAX_WAYPOINTS = 10_000
 _POSE_FIELDS = {'x', 'y', 'yaw', 'depth'}
 _BOUNDS_FIELDS = ('x_min', 'y_min', 'x_max', 'y_max')
 
@@ -605,7 +616,13 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
                        f'(about {w * h / 0.01 * 10 / 1e9:.3g} GB in the mapper); make the area at most '
                        f'{MAX_BOUNDS_AREA_M2:g} m², or coarsen the mapper resolution and split the scene')
     poses = {}
-    for key in ('start', 'goal'):
+    raw_wps = data.get('waypoints')
+    if raw_wps is not None and (not isinstance(raw_wps, list) or len(raw_wps) > MAX_WAYPOINTS):
+        raise chk.fail('waypoints', f'must be a list of at most {MAX_WAYPOINTS} waypoints '
+                       '{x, y, depth?, tolerance_m?}')
+    raw_wps = raw_wps or []
+    keys = ('start', 'goal') if 'goal' in data or not raw_wps else ('start',)
+    for key in keys:
         p = chk.mapping(data, key, 'scene')
         chk.known(p, _POSE_FIELDS, key)
         vals = {k: chk.number(p[k], f'{key}.{k}') if k in p else _missing(chk, key, k)
@@ -618,6 +635,13 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
         poses[key] = Pose2D(**vals)
         if not bounds.contains(vals['x'], vals['y']):
             raise chk.fail(key, f'({vals["x"]:g}, {vals["y"]:g}) lies outside the bounds')
+    waypoints = [_check_waypoint(chk, i, w, bounds) for i, w in enumerate(raw_wps)]
+    if 'goal' not in poses:                              # the last waypoint is the goal
+        last = waypoints[-1]
+        poses['goal'] = Pose2D(last.x, last.y, 0.0, last.depth_m if last.depth_m is not None else poses['start'].depth)
+    checked = dict(poses)
+    for i, w in enumerate(waypoints):
+        checked[f'waypoints[{i}]'] = Pose2D(w.x, w.y, 0.0, w.depth_m if w.depth_m is not None else poses['start'].depth)
     raw = data.get('obstacles', [])
     if raw is None:
         raw = []
@@ -632,8 +656,8 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
     parts = [obstacle_geometry(ob) for ob in obstacles]
     solid_parts = [obstacle_solids(ob, g) for ob, g in zip(obstacles, parts)]
     for i, (ob, g, sol) in enumerate(zip(obstacles, parts, solid_parts)):
-        for key in ('start', 'goal'):
-            p = poses[key]
+        for key in checked:
+            p = checked[key]
             if ob['type'] in ('box', 'sphere') or 'depth_range' in ob:
                 inside = signed_distance(sol, [p.x, p.y, -p.depth], False)[0] <= 0.0
             else:
@@ -643,8 +667,8 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
                                if 'depth_range' in ob or ob['type'] in ('box', 'sphere')
                                else f'contains the {key} ({p.x:g}, {p.y:g})')
     if seabed is not None:
-        for key in ('start', 'goal'):
-            p = poses[key]
+        for key in checked:
+            p = checked[key]
             floor = float(seabed.depth_at(p.x, p.y))
             if p.depth >= floor:
                 raise chk.fail(f'{key}.depth', f'{p.depth:g} m is not above the seabed there ({floor:.3g} m)')
@@ -654,12 +678,33 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
     scene = Scene(name=name, bounds=bounds, start=poses['start'], goal=poses['goal'],
                   obstacles=obstacles, geometry=merge(parts), obstacle_geometry=parts,
                   source=source, solids=merge_solids(solid_parts, seabed), obstacle_solids=solid_parts,
-                  motions=motions)
+                  motions=motions, waypoints_given=bool(waypoints))
     if scene.is_3d:
-        for key in ('start', 'goal'):
-            if poses[key].depth <= 0.0:
+        for key in checked:
+            if checked[key].depth <= 0.0:
                 raise chk.fail(f'{key}.depth', 'must be > 0 in a 3-D scene (below the surface)')
+    goal = poses['goal']
+    scene.mission = waypoints + ([Waypoint(goal.x, goal.y, goal.depth if scene.is_3d else None)]
+                                 if 'goal' in data or not waypoints else [])
     return scene
+
+
+def _check_waypoint(chk: _Checker, i: int, raw: Any, bounds: Bounds) -> Waypoint:
+    """A scene's ``waypoints[i]``: a mapping of x, y [m] (inside the bounds), depth [m] (>= 0,
+    positive down) and tolerance_m [m] (> 0), both optional.
+    """
+    where = f'waypoints[{i}]'
+    if not isinstance(raw, dict):
+        raise chk.fail(where, f'must be a mapping {{x, y, depth?, tolerance_m?}}, got {raw!r}')
+    chk.known(raw, _WAYPOINT_FIELDS, where)
+    x, y = (chk.number(raw[k], f'{where}.{k}') if k in raw else _missing(chk, where, k) for k in ('x', 'y'))
+    depth = chk.number(raw['depth'], f'{where}.depth') if 'depth' in raw else None
+    if depth is not None and depth < 0.0:
+        raise chk.fail(f'{where}.depth', f'must be >= 0 (positive down), got {depth:g}')
+    tol = chk.positive(raw['tolerance_m'], f'{where}.tolerance_m') if 'tolerance_m' in raw else None
+    if not bounds.contains(x, y):
+        raise chk.fail(where, f'({x:g}, {y:g}) lies outside the bounds')
+    return Waypoint(x, y, depth, tol)
 
 
 def check_start_clearance(scene: Scene, hull_radius_m: float) -> None:

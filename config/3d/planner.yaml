@@ -15,6 +15,7 @@ planner:
     planning_margin_m: 0.3              # A* also keeps this far beyond the passing distance from sensed obstacles [m] [0 .. 10]
     goal_x: .nan                        # goal at start-up, east [m] in map (NaN = wait for /goal_pose)
     goal_y: .nan                        # goal at start-up, north [m] in map (NaN = wait for /goal_pose)
+    waypoints: ''                       # mission at start-up, visited in order before goal_x, goal_y: "x y [depth [tolerance_m]]; ..." [m] in map, nan = a default (empty = none)
     depth_m: 2.0                        # depth of the published paths [m], positive down [0 .. 11000]
     replan_rate_hz: 1.0                 # periodic replanning at most this often [Hz]; 0 = off [0 .. 100]
     replan_deviation_m: 1.0             # replan when farther than this from the path [m] [0.01 .. 100]
@@ -23,6 +24,8 @@ planner:
     costmap_timeout_s: 2.0              # without a /costmap this long: stop if the mapper was publishing, else (a static map) replan on the control timer [s] [0.1 .. 3600]
     odom_timeout_s: 1.0                 # without /odom this long: stop [s] [0.01 .. 3600]
     control_rate_hz: 10.0               # /local_plan rate [Hz] [0.1 .. 100]
+    action_feedback_rate_hz: 5.0        # feedback of the action goal being served (/navigate_to_pose, /follow_waypoints) this often [Hz] [0.1 .. 100]
+    action_abort_after_s: 5.0           # an action goal whose plan fails this long ends aborted [s] [0 .. 3600]
     max_speed_mps: 1.0                  # the vehicle's speed limit [m/s]: the dynamic window's, and sent to the regulator on /speed_limit [0.01 .. 10]
     max_yaw_rate_radps: 0.8             # DWA yaw-rate limit [rad/s] [0.01 .. 10]
     accel_mps2: 0.5                     # DWA surge acceleration [m/s²] [0.01 .. 10]

@@ -5,6 +5,12 @@ The planner's state and goal tolerance come from its ``/diagnostics`` status rea
 failed; ``result``; ``replans``...), the collision flag from the simulator's
 :class:`uv_common.status.SimulatorStatus`; a status that does not parse is dropped and counted.
 The same monitor serves in-process and separate-process runs.
+
+A scene with ``waypoints`` is a mission the planner has from its ``waypoints`` parameter (no goal is
+sent); the monitor follows it against the truth: a waypoint counts as reached when the vehicle's true
+position is within its tolerance (its own, else the planner's ``goal_tolerance_m``; horizontally),
+in order; the last (the goal) as a goal is (within the tolerance, nearly still).  ``reached_goal``
+means every one of them was reached in order (``waypoints_reached`` = ``waypoints_total``).
 """
 
 from __future__ import annotations
@@ -43,6 +49,9 @@ class Monitor:
         self.goal_listeners = set(goal_listeners)     # the planner, and a recorder if any
         self.result = ScenarioResult(scene=scene.name)
         self._goal = tuple(float(v) for v in self.goal)
+        self.mission = list(scene.mission) if getattr(scene, 'waypoints_given', False) else []
+        self.wp_index = 0                          # the mission's waypoint the vehicle is going to
+        self.result.waypoints_total = max(len(self.mission), 1)
         self.last: tuple[float, ...] | None = None      # the vehicle's position [m] (x, y[, z]) at the last /odom
         self.speed = 0.0
         self.t = 0.0
@@ -72,7 +81,28 @@ class Monitor:
         self.speed = math.sqrt(tx ** 2 + ty ** 2 + tz ** 2) if self.is_3d else math.hypot(tx, ty)
         self.t = f.sec + f.nanosec * 1e-9
         self.result.trajectory.append((self.t, x, y, z, self.speed))
+        self._advance(x, y)
         self._check()
+
+    def _advance(self, x: float, y: float) -> None:
+        """The mission's waypoints (but the last) the vehicle at (x, y) [m] reaches now, in order."""
+        if self.tol is None:
+            return
+        while self.wp_index < len(self.mission) - 1:
+            w = self.mission[self.wp_index]
+            if math.hypot(x - w.x, y - w.y) > w.tolerance(self.tol):
+                return
+            self.wp_index += 1
+            self.result.waypoints_reached = self.wp_index
+
+    def _on_last(self) -> bool:
+        """Every waypoint before the goal reached (always, without a mission)."""
+        return self.wp_index >= len(self.mission) - 1
+
+    def _goal_reached(self) -> None:
+        r = self.result
+        r.reached_goal, r.time_to_goal_s = True, self.t
+        r.waypoints_reached = r.waypoints_total
 
     def watch(self, timeout_s: float, future: Any) -> None:
         """From now on each message checks :meth:`end_reason` itself and completes ``future``: with
@@ -117,8 +147,8 @@ class Monitor:
                 r.planning_ms = {'median': pl.planning_ms_median, 'max': pl.planning_ms_max}
                 self.tol = pl.goal_tolerance_m
                 self.planner_has_goal = pl.state is not NavState.WAITING
-                if pl.state is NavState.REACHED and not r.reached_goal:
-                    r.reached_goal, r.time_to_goal_s = True, self.t
+                if pl.state is NavState.REACHED and not r.reached_goal and self._on_last():
+                    self._goal_reached()
                 self.failure = pl.result if pl.state is NavState.FAILED else None
 
     def _read(self, cls: type[S], st: Any) -> S | None:
@@ -138,7 +168,7 @@ class Monitor:
     def send_goal(self) -> None:
         """(Re)send the goal until the planner reports it has one."""
         from geometry_msgs.msg import PoseStamped
-        if self.planner_has_goal or self.last is None or not self.listening():
+        if self.mission or self.planner_has_goal or self.last is None or not self.listening():
             return
         if self.goal_sent_at is not None and self.t - self.goal_sent_at < 2.0:
             return
@@ -160,10 +190,11 @@ class Monitor:
         r = self.result
         if r.collision:
             return 'collision'
-        if self.last is not None and self.tol is not None \
-                and math.dist(self._goal, self.last) <= self.tol \
+        tol = self.mission[-1].tolerance(self.tol) if self.mission and self.tol is not None else self.tol
+        if self.last is not None and tol is not None and self._on_last() \
+                and math.dist(self._goal, self.last) <= tol \
                 and self.speed < self.settle and not r.reached_goal:
-            r.reached_goal, r.time_to_goal_s = True, self.t
+            self._goal_reached()
         if r.reached_goal:
             return 'reached'
         if self.failure is not None:

@@ -24,6 +24,8 @@ class ScenarioResult:
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
     replans: int = 0
+    waypoints_reached: int = 0        # the mission's waypoints (the goal last) reached in order, by the truth
+    waypoints_total: int = 1          # a scene without waypoints: its goal alone
     planning_ms: dict[str, float] = field(default_factory=lambda: {'median': 0.0, 'max': 0.0})
     end_reason: str = ''
     final_speed_mps: float = 0.0

@@ -170,6 +170,9 @@ def scenario_parameters(scene: Any, scene_file: str | Path, real_time_factor: fl
         'planner': {'depth_m': scene.start.depth, 'use_sim_time': True},
         'regulator': {'depth_m': scene.start.depth, 'use_sim_time': True},
     }
+    if getattr(scene, 'waypoints_given', False):      # the mission: the planner's start-up parameter
+        from uv_planning.mission import format_waypoints
+        params['planner']['waypoints'] = format_waypoints(scene.mission)
     if getattr(scene, 'is_3d', False):
         grid3d = {'x_min': b.x_min, 'y_min': b.y_min, 'x_max': b.x_max, 'y_max': b.y_max,
                   'depth_max_m': voxel_depth_max_m(scene)}
@@ -182,10 +185,11 @@ def scenario_parameters(scene: Any, scene_file: str | Path, real_time_factor: fl
 
 def voxel_depth_max_m(scene: Scene) -> float:
     """Depth [m] the 3-D grid must reach: the deepest seabed within the bounds plus 1 m (so the seabed
-    is in the map), and at least 5 m below the start and the goal.
+    is in the map), and at least 5 m below the start, the goal and the waypoints.
     """
     b = scene.bounds
-    deepest = max(scene.start.depth, scene.goal.depth) + 5.0
+    depths = [w.depth_m for w in getattr(scene, 'mission', []) if w.depth_m is not None]
+    deepest = max(scene.start.depth, scene.goal.depth, *depths) + 5.0
     if scene.seabed is not None:
         import numpy as np
         x, y = np.meshgrid(np.linspace(b.x_min, b.x_max, 64), np.linspace(b.y_min, b.y_max, 64))
