@@ -639,7 +639,7 @@ def parse_scene(data: Any, source: str = '<memory>') -> Scene:
     if 'goal' not in poses:                              # the last waypoint is the goal
         last = waypoints[-1]
         poses['goal'] = Pose2D(last.x, last.y, 0.0, last.depth_m if last.depth_m is not None else poses['start'].depth)
-    checked = dict(poses)
+    checked = dict(poses) if 'goal' in data or not waypoints else {'start': poses['start']}
     for i, w in enumerate(waypoints):
         checked[f'waypoints[{i}]'] = Pose2D(w.x, w.y, 0.0, w.depth_m if w.depth_m is not None else poses['start'].depth)
     raw = data.get('obstacles', [])
