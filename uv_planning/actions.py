@@ -184,7 +184,8 @@ class MissionActions:
         try:
             out = self.planner.start_mission(list(waypoints[goal_index:]))
         except MissionError as exc:
-            ended.append((key, self._failed(kind, GOAL_OUTSIDE_MAP, str(exc), waypoints, goal_index)))
+            reason = str(exc).split(': ', 1)[-1] if exc.index is not None else str(exc)
+            ended.append((key, self._failed(kind, GOAL_OUTSIDE_MAP, reason, waypoints, goal_index, exc.index or 0)))
             return out, ended
         if self.planner.mission_failure is not None:
             ended.append((key, self._failed(kind, GOAL_OUTSIDE_MAP, f'goal refused: {self.planner.mission_failure}',

@@ -20,7 +20,11 @@ from dataclasses import dataclass
 
 
 class MissionError(ValueError):
-    """A mission that cannot be flown (names the waypoint and the field)."""
+    """A mission that cannot be flown (names the waypoint and the field); ``index``: the waypoint's."""
+
+    def __init__(self, message: str, index: int | None = None) -> None:
+        super().__init__(message)
+        self.index = index
 
 
 @dataclass(frozen=True)
@@ -49,11 +53,12 @@ def check_waypoint(w: Waypoint, index: int) -> Waypoint:
     for name in ('x', 'y'):
         v = getattr(w, name)
         if not math.isfinite(v):
-            raise MissionError(f'waypoint {index}: {name} {v:g} is not finite')
+            raise MissionError(f'waypoint {index}: {name} {v:g} is not finite', index)
     if w.depth_m is not None and not (math.isfinite(w.depth_m) and w.depth_m >= 0.0):
-        raise MissionError(f'waypoint {index}: depth_m {w.depth_m:g} must be a finite depth >= 0 (positive down)')
+        raise MissionError(f'waypoint {index}: depth_m {w.depth_m:g} must be a finite depth >= 0 (positive down)',
+                           index)
     if w.tolerance_m is not None and not (math.isfinite(w.tolerance_m) and w.tolerance_m > 0.0):
-        raise MissionError(f'waypoint {index}: tolerance_m {w.tolerance_m:g} must be > 0')
+        raise MissionError(f'waypoint {index}: tolerance_m {w.tolerance_m:g} must be > 0', index)
     return w
 
 

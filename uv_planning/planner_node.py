@@ -69,6 +69,7 @@ from std_msgs.msg import Float64
 from uv_common import ros as rc
 from uv_common.config import from_values
 from uv_common.messages import path_bytes
+from uv_common.status import PlannerStatus
 from uv_common.transforms import stamp_to_sec
 from uv_planning.actions import (
     ActionConfig,
@@ -373,11 +374,14 @@ class PlannerNode(rc.GuardedNode):
 
     def publish_diagnostics(self) -> None:
         """The navigator's state and statistics, and the inputs dropped."""
-        st = replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
+        self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, self.planner_status())]))
+
+    def planner_status(self) -> PlannerStatus:
+        """The status ``/diagnostics`` carries: the planner's, the node's counters, the action served."""
+        return replace(self.planner.status(), dropped_costmaps=self.dropped['costmap'],
                      dropped_goals=self.dropped['goal'], callback_errors=self.callback_errors,
                      odom_queue_full=self.dropped['odom_full'], dropped_obstacles=self.dropped['obstacles'],
                      action=self.actions.kind)
-        self.diag_pub.publish(rc.diagnostic_array(self, [rc.typed_status(self, st)]))
 
 
 def _duration(seconds: float) -> Duration:

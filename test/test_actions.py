@@ -1,0 +1,173 @@
+"""The planner node's Nav2 actions through rclpy's ActionClient in a private Context:
+``/navigate_to_pose`` and ``/follow_waypoints`` accept goals, send feedback, stop the vehicle on a
+cancel, let a new goal preempt the old one, and fail with Nav2's error codes.
+
+Truth: the vehicle's pose the test publishes (the feedback's pose, the waypoint it is at), the
+straight-line distance on a free grid (the distance remaining), the grid's extent (off the map),
+Nav2 Jazzy's error codes; an empty ``/local_plan`` is the stop-and-hold-depth command.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+WAIT_S = 20.0
+
+
+@pytest.fixture
+def rig(ros):
+    """The planner on a free 10 m x 10 m costmap, the vehicle where ``rig.pose`` says (published at
+    20 Hz), the action clients, and what the planner publishes.
+    """
+    from action_msgs.msg import GoalStatus  # noqa: F401 - the fixture's users compare with it
+    from nav2_msgs.action import FollowWaypoints, NavigateToPose
+    from nav_msgs.msg import OccupancyGrid, Odometry, Path
+    from rclpy.action import ActionClient
+
+    from uv_common.ros import LATCHED, RELIABLE_1, RELIABLE_10
+    from uv_planning.conversions import grid_to_msg
+    from uv_planning.grid import GridSpec
+    from uv_planning.planner_node import PlannerNode
+
+    class Rig:
+        pass
+
+    r = Rig()
+    r.ros = ros
+    r.planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=[
+        Parameter('action_feedback_rate_hz', value=10.0), Parameter('action_abort_after_s', value=1.0)]))
+    h = r.h = ros.node('mission_client')
+    r.pose = [1.0, 1.0]
+    odom_pub = h.create_publisher(Odometry, '/odom', RELIABLE_10)
+    cost_pub = h.create_publisher(OccupancyGrid, '/costmap', LATCHED)
+    r.local = []
+    h.create_subscription(Path, '/local_plan', r.local.append, RELIABLE_1)
+
+    def publish_odom():
+        m = Odometry()
+        m.header.frame_id, m.child_frame_id = 'map', 'base_link'
+        m.header.stamp = h.get_clock().now().to_msg()
+        m.pose.pose.position.x, m.pose.pose.position.y = r.pose
+        m.pose.pose.position.z = -2.0
+        m.pose.pose.orientation.w = 1.0
+        odom_pub.publish(m)
+
+    h.create_timer(0.05, publish_odom)
+    spec = GridSpec.from_bounds(0, 0, 10, 10, 0.1)
+    assert ros.spin_until(lambda: odom_pub.get_subscription_count() and cost_pub.get_subscription_count(), 5)
+    assert ros.spin_until(lambda: r.planner.planner.pose is not None, 5)
+    cost_pub.publish(grid_to_msg(np.zeros(spec.shape, np.int8), spec, 'map', h.get_clock().now().to_msg()))
+    assert ros.spin_until(lambda: r.planner.planner.nav.has_map, 5)
+    r.nav = ActionClient(h, NavigateToPose, '/navigate_to_pose')
+    r.wps = ActionClient(h, FollowWaypoints, '/follow_waypoints')
+    assert ros.spin_until(lambda: r.nav.server_is_ready() and r.wps.server_is_ready(), 5)
+    return r
+
+
+def pose_stamped(x: float, y: float, frame: str = 'map'):
+    from geometry_msgs.msg import PoseStamped
+    p = PoseStamped()
+    p.header.frame_id = frame
+    p.pose.position.x, p.pose.position.y = x, y
+    p.pose.orientation.w = 1.0
+    return p
+
+
+def send(rig, client, goal, feedback: list):
+    """Send ``goal``; the accepted goal handle (the feedback goes into ``feedback``)."""
+    fut = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback))
+    assert rig.ros.spin_until(fut.done, WAIT_S)
+    handle = fut.result()
+    assert handle.accepted
+    return handle
+
+
+def result_of(rig, handle):
+    fut = handle.get_result_async()
+    assert rig.ros.spin_until(fut.done, WAIT_S)
+    return fut.result()
+
+
+def navigate_goal(x: float, y: float, frame: str = 'map'):
+    from nav2_msgs.action import NavigateToPose
+    return NavigateToPose.Goal(pose=pose_stamped(x, y, frame))
+
+
+def waypoints_goal(points, goal_index: int = 0):
+    from nav2_msgs.action import FollowWaypoints
+    return FollowWaypoints.Goal(poses=[pose_stamped(x, y) for x, y in points], goal_index=goal_index)
+
+
+def test_feedback_arrives_a_new_goal_preempts_and_a_cancel_stops_the_vehicle(rig):
+    from action_msgs.msg import GoalStatus
+
+    from uv_common.status import NavState
+    fb1: list = []
+    first = send(rig, rig.nav, navigate_goal(8.0, 8.0), fb1)
+    assert rig.ros.spin_until(lambda: len(fb1) >= 3, WAIT_S)
+    f = fb1[-1]
+    p = f.current_pose
+    assert p.header.frame_id == 'map' and (p.pose.position.x, p.pose.position.y, p.pose.position.z) == (1.0, 1.0, -2.0)
+    assert f.distance_remaining == pytest.approx(7.0 * math.sqrt(2.0), rel=0.03)      # the free diagonal
+    times = [x.navigation_time.sec + x.navigation_time.nanosec * 1e-9 for x in fb1]
+    assert times == sorted(times) and times[-1] > 0.0
+    assert rig.planner.planner_status().action == 'navigate_to_pose'
+    # A FollowWaypoints goal preempts it: the first ends aborted, as Nav2 ends a preempted goal.
+    fb2: list = []
+    second = send(rig, rig.wps, waypoints_goal([(2.0, 8.0), (8.0, 2.0)]), fb2)
+    assert result_of(rig, first).status == GoalStatus.STATUS_ABORTED
+    assert rig.ros.spin_until(lambda: fb2 and fb2[-1].current_waypoint == 0, WAIT_S)
+    rig.pose[:] = [2.1, 7.9]                                       # at waypoint 0: on to waypoint 1
+    assert rig.ros.spin_until(lambda: fb2[-1].current_waypoint == 1, WAIT_S)
+    st = rig.planner.planner.status()
+    assert (st.waypoint_index, st.waypoints_total, st.waypoints_reached) == (1, 2, 1)
+    assert rig.ros.spin_until(lambda: rig.local and len(rig.local[-1].poses) > 0, WAIT_S)   # driving
+    cancel = second.cancel_goal_async()
+    assert rig.ros.spin_until(cancel.done, WAIT_S) and len(cancel.result().goals_canceling) == 1
+    assert result_of(rig, second).status == GoalStatus.STATUS_CANCELED
+    n = len(rig.local)
+    assert rig.ros.spin_until(lambda: len(rig.local) >= n + 3, WAIT_S)
+    assert all(len(m.poses) == 0 for m in rig.local[n:])          # stop and hold depth, every period
+    assert rig.planner.planner.nav.state is NavState.WAITING and rig.planner.planner_status().action == 'none'
+
+
+def test_goals_that_cannot_be_flown_end_aborted_with_nav2s_error_codes(rig):
+    from action_msgs.msg import GoalStatus
+    res = result_of(rig, send(rig, rig.nav, navigate_goal(40.0, 5.0), []))
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.error_code == 204     # GOAL_OUTSIDE_MAP
+    assert 'outside the map' in res.result.error_msg
+    res = result_of(rig, send(rig, rig.nav, navigate_goal(5.0, 5.0, frame='odom'), []))
+    assert res.result.error_code == 202 and 'frame "odom"' in res.result.error_msg     # TF_ERROR
+    res = result_of(rig, send(rig, rig.wps, waypoints_goal([]), []))
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.error_code == 602    # NO_VALID_WAYPOINTS
+    res = result_of(rig, send(rig, rig.wps, waypoints_goal([(5.0, 5.0), (math.nan, 2.0)]), []))
+    assert res.result.error_code == 603                                                 # STOP_ON_MISSED_WAYPOINT
+    (missed,) = res.result.missed_waypoints
+    assert missed.waypoint_index == 1 and missed.error_code == 204 and 'not finite' in missed.error_msg
+    assert rig.planner.planner.nav.goal is None                  # nothing left to drive to
+
+
+def test_follow_waypoints_succeeds_once_each_is_reached_in_order_and_goal_pose_preempts(rig):
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import PoseStamped
+
+    from uv_common.ros import RELIABLE_1
+    fb: list = []
+    handle = send(rig, rig.wps, waypoints_goal([(9.0, 9.0), (5.0, 5.0), (2.0, 8.0)], goal_index=1), fb)
+    for k, place in enumerate([(5.0, 5.2), (2.0, 8.0)], start=1):
+        assert rig.ros.spin_until(lambda k=k: fb and fb[-1].current_waypoint == k, WAIT_S)
+        rig.pose[:] = place
+    res = result_of(rig, handle)
+    assert res.status == GoalStatus.STATUS_SUCCEEDED and res.result.error_code == 0
+    assert len(res.result.missed_waypoints) == 0
+    # /goal_pose keeps working, and preempts an action goal.
+    handle = send(rig, rig.nav, navigate_goal(8.0, 2.0), [])
+    pub = rig.h.create_publisher(PoseStamped, '/goal_pose', RELIABLE_1)
+    assert rig.ros.spin_until(lambda: pub.get_subscription_count() > 0, 5)
+    pub.publish(pose_stamped(8.0, 8.0))
+    assert result_of(rig, handle).status == GoalStatus.STATUS_ABORTED
+    assert tuple(rig.planner.planner.nav.goal) == (8.0, 8.0)
