@@ -10,6 +10,11 @@ Nav2 Jazzy's error codes; an empty ``/local_plan`` is the stop-and-hold-depth co
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -171,3 +176,42 @@ def test_follow_waypoints_succeeds_once_each_is_reached_in_order_and_goal_pose_p
     pub.publish(pose_stamped(8.0, 8.0))
     assert result_of(rig, handle).status == GoalStatus.STATUS_ABORTED
     assert tuple(rig.planner.planner.nav.goal) == (8.0, 8.0)
+
+
+CLIENT = [sys.executable, str(Path(__file__).resolve().parents[1] / 'scripts' / 'mission_client.py')]
+
+
+@pytest.mark.parametrize('args', [['1,x'], ['1'], ['1,2', '--timeout-s', '-1'], ['nan,2']])
+def test_the_example_client_refuses_bad_input_with_one_line(args):
+    p = subprocess.run(CLIENT + args, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert p.stderr.startswith('mission_client: ') or 'usage' in p.stderr
+
+
+def test_the_example_client_flies_a_mission_and_cancels_it_on_ctrl_c(rig):
+    def run(points, interrupt_at=None):
+        proc = subprocess.Popen(CLIENT + points + ['--server-wait-s', '20'], stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        try:
+            deadline = time.monotonic() + 60.0
+            while proc.poll() is None and time.monotonic() < deadline:
+                rig.ros.executor.spin_once(timeout_sec=0.05)
+                m = rig.planner.planner.mission
+                if m is not None and m.current is not None and rig.planner.actions.served is not None:
+                    if interrupt_at is not None and m.index == interrupt_at:
+                        proc.send_signal(signal.SIGINT)
+                        interrupt_at = None
+                    elif interrupt_at is None or m.index < interrupt_at:
+                        rig.pose[:] = [m.current.x, m.current.y]            # the vehicle gets there
+            assert proc.poll() is not None, 'the client did not end'
+            return proc.returncode, proc.stdout.read()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+    code, out = run(['5,5', '8,2'])
+    assert code == 0 and 'heading for waypoint 1 of 2' in out and 'mission succeeded' in out, out
+    code, out = run(['2,8', '8,8', '8,2'], interrupt_at=1)
+    assert code == 1 and 'canceling the mission' in out and 'canceled' in out, out
+    assert rig.planner.planner.nav.goal is None and rig.planner.planner.nav.holding      # stopped, holding depth
