@@ -23,7 +23,8 @@ NODES = {
     'vehicle_sim': ('uv_sim.vehicle_sim_node', 'VehicleSimNode', {'scene_file': str(SCENES / 'fig3d.yaml')}),
 }
 #: Strings whose parameter declares no choices: another value that is valid.
-OTHER_STRING = {'stop': 'continue', 'continue': 'stop', 'octile': 'euclidean', 'radar_link': 'laser'}
+OTHER_STRING = {'stop': 'continue', 'continue': 'stop', 'octile': 'euclidean', 'radar_link': 'laser',
+                '': '1 1'}          # the planner's waypoints: none, then a mission of one
 
 
 def changed_value(desc, value):

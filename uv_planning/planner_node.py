@@ -131,10 +131,13 @@ class PlannerNode(rc.GuardedNode):
         self.feedback_timer = self.create_timer(1.0 / self.p['action_feedback_rate_hz'], self.publish_feedback)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
         mission = parse_waypoints(self.p['waypoints'])      # a bad one: one line, exit 2 (spin_main)
-        if not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y'])):   # NaN, NaN: no goal yet
-            mission.append(Waypoint(self.p['goal_x'], self.p['goal_y']))
+        goal_given = not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y']))   # NaN, NaN: none yet
         if mission:
+            if goal_given:
+                mission.append(Waypoint(self.p['goal_x'], self.p['goal_y']))
             self.publish(self.planner.start_mission(mission))
+        elif goal_given:                                    # a goal alone (one not finite: refused, a warning)
+            self.publish(self.planner.goal(self.p['goal_x'], self.p['goal_y'], 0.0, 0.0))
         self.get_logger().info(f'A* heuristic {self.p["heuristic"]}, passing distance '
                                f'{self.p["passing_distance_m"]:g} m, replanning at '
                                f'{self.p["replan_rate_hz"]:g} Hz')

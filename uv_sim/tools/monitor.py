@@ -51,6 +51,7 @@ class Monitor:
         self._goal = tuple(float(v) for v in self.goal)
         self.mission = list(scene.mission) if getattr(scene, 'waypoints_given', False) else []
         self.wp_index = 0                          # the mission's waypoint the vehicle is going to
+        self.planner_waypoint = (-1, 0)            # (waypoint_index, waypoints_total) the planner reports
         self.result.waypoints_total = max(len(self.mission), 1)
         self.last: tuple[float, ...] | None = None      # the vehicle's position [m] (x, y[, z]) at the last /odom
         self.speed = 0.0
@@ -146,6 +147,7 @@ class Monitor:
                 r.replans = pl.replans
                 r.planning_ms = {'median': pl.planning_ms_median, 'max': pl.planning_ms_max}
                 self.tol = pl.goal_tolerance_m
+                self.planner_waypoint = (pl.waypoint_index, pl.waypoints_total)   # the planner's view, for the log
                 self.planner_has_goal = pl.state is not NavState.WAITING
                 if pl.state is NavState.REACHED and not r.reached_goal and self._on_last():
                     self._goal_reached()
@@ -209,8 +211,10 @@ class Monitor:
 
     def progress_line(self) -> str:
         d = math.dist(self._goal, self.last) if self.last is not None else math.inf
+        i, n = self.planner_waypoint
+        where = f'  waypoint {i}/{n}' if n > 1 else ''
         return (f'[{self.scene.name}] t={self.t:6.1f} s  to goal {d:5.2f} m  speed {self.speed:4.2f} m/s'
-                f'  replans {self.result.replans}')
+                f'  replans {self.result.replans}{where}')
 
     def finish(self, reason: str, wall_s: float) -> ScenarioResult:
         r = self.result
