@@ -68,6 +68,13 @@ def test_node_exits_2_with_one_line_on_a_bad_params_file(tmp_path, name, bad):
     assert must_name.format(param=PARAM[name]) in ours[0], err
 
 
+def test_planner_exits_2_with_one_line_on_a_bad_mission():
+    code, err = finish(start('planner', '-p', 'waypoints:=10 0; 20 x'))
+    assert code == 2 and 'Traceback' not in err, err
+    ours = [ln for ln in err.splitlines() if ln.strip() and '[rcl]' not in ln]
+    assert len(ours) == 1 and '[FATAL]' in ours[0] and 'waypoint 1' in ours[0], err
+
+
 @pytest.mark.parametrize('name', NODES)
 def test_start_up_error_is_logged_under_the_node_name(tmp_path, name):
     f = tmp_path / 'bad.yaml'

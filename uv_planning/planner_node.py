@@ -99,6 +99,7 @@ class PlannerNode(rc.GuardedNode):
         super().__init__('planner', **kwargs)
         rc.declare_parameters(self, PARAMS, [rc.builds(check_parameters)])
         self.p = rc.parameter_values(self, PARAMS)
+        mission = parse_waypoints(self.p['waypoints'])      # a bad one: one line, exit 2 (spin_main)
         warm_kernels(self.p['mode'] == '3d')    # compiled (or loaded) now, not at the first plan
         self.planner = Planner(self.p)
         self.dropped = {'costmap': 0, 'goal': 0, 'odom_full': 0, 'obstacles': 0}
@@ -130,7 +131,6 @@ class PlannerNode(rc.GuardedNode):
                                              cancel_callback=self.on_cancel)
         self.feedback_timer = self.create_timer(1.0 / self.p['action_feedback_rate_hz'], self.publish_feedback)
         self.add_post_set_parameters_callback(lambda _: self.apply_parameters())
-        mission = parse_waypoints(self.p['waypoints'])      # a bad one: one line, exit 2 (spin_main)
         goal_given = not (math.isnan(self.p['goal_x']) and math.isnan(self.p['goal_y']))   # NaN, NaN: none yet
         if mission:
             if goal_given:
