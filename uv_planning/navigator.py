@@ -403,8 +403,8 @@ class Navigator:
         """The goal's tolerance [m]: its own, else ``goal_tolerance_m``."""
         return self.goal_tolerance_m if self.goal_tolerance_m is not None else self.cfg.goal_tolerance_m
 
-    def stop(self) -> NavOutput:
-        """Drop the goal (a cancelled action): no path, the vehicle stops and holds its depth
+    def stop(self, reason: str = 'goal cancelled') -> NavOutput:
+        """Drop the goal (a cancelled action, ``reason`` for the log): no path, the vehicle stops and holds its depth
         (an empty ``/plan``, and an empty ``/local_plan`` each control period); the state is ``waiting``
         until a new goal.
         """
@@ -419,7 +419,7 @@ class Navigator:
         self.planner.drop()
         out.plan = np.zeros((0, self.planner.point_columns))
         out.local = self.clearance.with_vertical(STOP, None, None)
-        out.log('info', 'goal cancelled: stopping, holding depth')
+        out.log('info', f'{reason}: stopping, holding depth')
         out.diagnostics = True
         return out
 

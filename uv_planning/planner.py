@@ -125,7 +125,7 @@ class Planner:
         out = self.nav.set_goal(w.x, w.y, stamp_s, at, z=w.z, tolerance_m=w.tolerance_m)
         if self.nav.refused_goals != refused:
             self.mission_failure = self.nav.goal_refused
-            stop = self.nav.stop()
+            stop = self.nav.stop('mission stopped: a waypoint refused')
             out.events += stop.events
             out.plan, out.local, out.diagnostics = stop.plan, stop.local, True
         return out
