@@ -1,6 +1,7 @@
 """The planner node's Nav2 actions through rclpy's ActionClient in a private Context:
 ``/navigate_to_pose`` and ``/follow_waypoints`` accept goals, send feedback, stop the vehicle on a
-cancel, let a new goal preempt the old one, and fail with Nav2's error codes.
+cancel (and, with the whole system in one process, the true vehicle comes to rest at its depth),
+let a new goal preempt the old one, and fail with Nav2's error codes; the example client.
 
 Truth: the vehicle's pose the test publishes (the feedback's pose, the waypoint it is at), the
 straight-line distance on a free grid (the distance remaining), the grid's extent (off the map),
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CONFIG, SCENES
 from rclpy.parameter import Parameter
 
 WAIT_S = 20.0
@@ -82,18 +84,18 @@ def pose_stamped(x: float, y: float, frame: str = 'map'):
     return p
 
 
-def send(rig, client, goal, feedback: list):
+def send(ros, client, goal, feedback: list):
     """Send ``goal``; the accepted goal handle (the feedback goes into ``feedback``)."""
     fut = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback))
-    assert rig.ros.spin_until(fut.done, WAIT_S)
+    assert ros.spin_until(fut.done, WAIT_S)
     handle = fut.result()
     assert handle.accepted
     return handle
 
 
-def result_of(rig, handle):
+def result_of(ros, handle):
     fut = handle.get_result_async()
-    assert rig.ros.spin_until(fut.done, WAIT_S)
+    assert ros.spin_until(fut.done, WAIT_S)
     return fut.result()
 
 
@@ -112,7 +114,7 @@ def test_feedback_arrives_a_new_goal_preempts_and_a_cancel_stops_the_vehicle(rig
 
     from uv_common.status import NavState
     fb1: list = []
-    first = send(rig, rig.nav, navigate_goal(8.0, 8.0), fb1)
+    first = send(rig.ros, rig.nav, navigate_goal(8.0, 8.0), fb1)
     assert rig.ros.spin_until(lambda: len(fb1) >= 3, WAIT_S)
     f = fb1[-1]
     p = f.current_pose
@@ -123,8 +125,8 @@ def test_feedback_arrives_a_new_goal_preempts_and_a_cancel_stops_the_vehicle(rig
     assert rig.planner.planner_status().action == 'navigate_to_pose'
     # A FollowWaypoints goal preempts it: the first ends aborted, as Nav2 ends a preempted goal.
     fb2: list = []
-    second = send(rig, rig.wps, waypoints_goal([(2.0, 8.0), (8.0, 2.0)]), fb2)
-    assert result_of(rig, first).status == GoalStatus.STATUS_ABORTED
+    second = send(rig.ros, rig.wps, waypoints_goal([(2.0, 8.0), (8.0, 2.0)]), fb2)
+    assert result_of(rig.ros, first).status == GoalStatus.STATUS_ABORTED
     assert rig.ros.spin_until(lambda: fb2 and fb2[-1].current_waypoint == 0, WAIT_S)
     rig.pose[:] = [2.1, 7.9]                                       # at waypoint 0: on to waypoint 1
     assert rig.ros.spin_until(lambda: fb2[-1].current_waypoint == 1, WAIT_S)
@@ -133,7 +135,7 @@ def test_feedback_arrives_a_new_goal_preempts_and_a_cancel_stops_the_vehicle(rig
     assert rig.ros.spin_until(lambda: rig.local and len(rig.local[-1].poses) > 0, WAIT_S)   # driving
     cancel = second.cancel_goal_async()
     assert rig.ros.spin_until(cancel.done, WAIT_S) and len(cancel.result().goals_canceling) == 1
-    assert result_of(rig, second).status == GoalStatus.STATUS_CANCELED
+    assert result_of(rig.ros, second).status == GoalStatus.STATUS_CANCELED
     n = len(rig.local)
     assert rig.ros.spin_until(lambda: len(rig.local) >= n + 3, WAIT_S)
     assert all(len(m.poses) == 0 for m in rig.local[n:])          # stop and hold depth, every period
@@ -142,14 +144,14 @@ def test_feedback_arrives_a_new_goal_preempts_and_a_cancel_stops_the_vehicle(rig
 
 def test_goals_that_cannot_be_flown_end_aborted_with_nav2s_error_codes(rig):
     from action_msgs.msg import GoalStatus
-    res = result_of(rig, send(rig, rig.nav, navigate_goal(40.0, 5.0), []))
+    res = result_of(rig.ros, send(rig.ros, rig.nav, navigate_goal(40.0, 5.0), []))
     assert res.status == GoalStatus.STATUS_ABORTED and res.result.error_code == 204     # GOAL_OUTSIDE_MAP
     assert 'outside the map' in res.result.error_msg
-    res = result_of(rig, send(rig, rig.nav, navigate_goal(5.0, 5.0, frame='odom'), []))
+    res = result_of(rig.ros, send(rig.ros, rig.nav, navigate_goal(5.0, 5.0, frame='odom'), []))
     assert res.result.error_code == 202 and 'frame "odom"' in res.result.error_msg     # TF_ERROR
-    res = result_of(rig, send(rig, rig.wps, waypoints_goal([]), []))
+    res = result_of(rig.ros, send(rig.ros, rig.wps, waypoints_goal([]), []))
     assert res.status == GoalStatus.STATUS_ABORTED and res.result.error_code == 602    # NO_VALID_WAYPOINTS
-    res = result_of(rig, send(rig, rig.wps, waypoints_goal([(5.0, 5.0), (math.nan, 2.0)]), []))
+    res = result_of(rig.ros, send(rig.ros, rig.wps, waypoints_goal([(5.0, 5.0), (math.nan, 2.0)]), []))
     assert res.result.error_code == 603                                                 # STOP_ON_MISSED_WAYPOINT
     (missed,) = res.result.missed_waypoints
     assert missed.waypoint_index == 1 and missed.error_code == 204 and 'not finite' in missed.error_msg
@@ -162,19 +164,19 @@ def test_follow_waypoints_succeeds_once_each_is_reached_in_order_and_goal_pose_p
 
     from uv_common.ros import RELIABLE_1
     fb: list = []
-    handle = send(rig, rig.wps, waypoints_goal([(9.0, 9.0), (5.0, 5.0), (2.0, 8.0)], goal_index=1), fb)
+    handle = send(rig.ros, rig.wps, waypoints_goal([(9.0, 9.0), (5.0, 5.0), (2.0, 8.0)], goal_index=1), fb)
     for k, place in enumerate([(5.0, 5.2), (2.0, 8.0)], start=1):
         assert rig.ros.spin_until(lambda k=k: fb and fb[-1].current_waypoint == k, WAIT_S)
         rig.pose[:] = place
-    res = result_of(rig, handle)
+    res = result_of(rig.ros, handle)
     assert res.status == GoalStatus.STATUS_SUCCEEDED and res.result.error_code == 0
     assert len(res.result.missed_waypoints) == 0
     # /goal_pose keeps working, and preempts an action goal.
-    handle = send(rig, rig.nav, navigate_goal(8.0, 2.0), [])
+    handle = send(rig.ros, rig.nav, navigate_goal(8.0, 2.0), [])
     pub = rig.h.create_publisher(PoseStamped, '/goal_pose', RELIABLE_1)
     assert rig.ros.spin_until(lambda: pub.get_subscription_count() > 0, 5)
     pub.publish(pose_stamped(8.0, 8.0))
-    assert result_of(rig, handle).status == GoalStatus.STATUS_ABORTED
+    assert result_of(rig.ros, handle).status == GoalStatus.STATUS_ABORTED
     assert tuple(rig.planner.planner.nav.goal) == (8.0, 8.0)
 
 
@@ -215,3 +217,55 @@ def test_the_example_client_flies_a_mission_and_cancels_it_on_ctrl_c(rig):
     code, out = run(['2,8', '8,8', '8,2'], interrupt_at=1)
     assert code == 1 and 'canceling the mission' in out and 'canceled' in out, out
     assert rig.planner.planner.nav.goal is None and rig.planner.planner.nav.holding      # stopped, holding depth
+
+
+def test_a_cancel_stops_the_simulated_vehicle_which_holds_its_depth(ros):
+    """The whole system in one process (as run_scenario builds it), a NavigateToPose goal across
+    fig3a, cancelled at full speed: the true vehicle comes to rest at its depth and stays there.
+    """
+    from action_msgs.msg import GoalStatus
+    from nav2_msgs.action import NavigateToPose
+    from rclpy.action import ActionClient
+
+    from uv_common import cdr
+    from uv_control.regulator_node import RegulatorNode
+    from uv_planning.mapper_node import MapperNode
+    from uv_planning.planner_node import PlannerNode
+    from uv_sim.tools.run_config import load_scene_input, scenario_parameters
+    from uv_sim.tools.runner import wire_in_process
+    from uv_sim.tools.warmup import warm_kernels
+    from uv_sim.vehicle_sim_node import VehicleSimNode
+    scene_file = SCENES / 'fig3a.yaml'
+    scene = load_scene_input(scene_file)
+    params = scenario_parameters(scene, scene_file, 0.0, None)
+    warm_kernels(False, scene)
+    nodes = []
+    for name, cls in (('vehicle_sim', VehicleSimNode), ('mapper', MapperNode), ('planner', PlannerNode),
+                      ('regulator', RegulatorNode)):
+        nodes.append(ros.add(cls(context=ros.context, cli_args=['--ros-args', '--params-file',
+                                                                  str(CONFIG / f'{name}.yaml')],
+                                 parameter_overrides=[Parameter(k, value=v) for k, v in params[name].items()])))
+    wire_in_process(nodes)
+    truth = []                                           # (t [s], x, y, depth [m], speed [m/s])
+
+    def on_odom(data: bytes) -> None:
+        f = cdr.read_odometry(data)
+        truth.append((f.sec + f.nanosec * 1e-9, f.pose[0], f.pose[1], -f.pose[2], math.hypot(*f.twist[:2])))
+
+    nodes[0].odom_taps.append(on_odom)
+    client = ActionClient(ros.node('mission_client'), NavigateToPose, '/navigate_to_pose')
+    assert ros.spin_until(lambda: client.server_is_ready() and truth, WAIT_S)
+    handle = send(ros, client, navigate_goal(scene.goal.x, scene.goal.y), [])
+    assert ros.spin_until(lambda: truth[-1][4] > 0.8, 60.0), truth[-1]          # at about full speed
+    t_cancel = truth[-1][0]
+    cancel = handle.cancel_goal_async()
+    assert ros.spin_until(cancel.done, WAIT_S) and len(cancel.result().goals_canceling) == 1
+    assert ros.spin_until(lambda: truth[-1][0] > t_cancel + 20.0, 60.0)
+    assert result_of(ros, handle).status == GoalStatus.STATUS_CANCELED
+    after = [s for s in truth if s[0] >= t_cancel]
+    rest = [s for s in after if s[0] >= t_cancel + 10.0]
+    assert max(s[4] for s in rest) < 0.1, max(s[4] for s in rest)                 # at rest ...
+    assert math.dist(rest[0][1:3], rest[-1][1:3]) < 0.5                           # ... and staying there
+    assert max(abs(s[3] - scene.start.depth) for s in after) < 0.3                # at its depth
+    assert math.dist(after[0][1:3], (scene.goal.x, scene.goal.y)) > 5.0            # far from the goal
+
