@@ -48,3 +48,16 @@ def test_a_mission_of_three_waypoints_is_flown_in_order_with_clearance():
     # Waypoint 1 (tolerance 1.5 m) is passed through, not stopped at: no stop before the goal.
     moving = [v for t, *_xyz, v in r.trajectory if times[0] <= t <= times[1] + 2.0]
     assert min(moving) > 0.3, min(moving)
+
+
+def test_the_replay_of_a_mission_makes_the_same_plans(tmp_path):
+    from uv_sim.tools.replay import replay_planning
+    no_tracks = {'mapper': {'track_moving_obstacles': False}}     # as test_bags: plans a function of the stamps
+    r = run_scenario(SCENE, timeout_s=200.0, bag_dir=tmp_path / 'bag', overrides=no_tracks)
+    assert r.reached_goal and r.waypoints_reached == 3, r.to_json()
+    report = replay_planning(tmp_path / 'bag', timeout_s=300.0, scene_file=SCENE, overrides=no_tracks)
+    assert report.plans_recorded >= 3                              # one per waypoint at least
+    if report.inputs_complete:
+        assert report.plans_equal == report.plans_recorded <= report.plans_replayed, report.first_plan_difference
+    else:
+        assert report.recorder_missed and report.explanation()

@@ -83,8 +83,9 @@ def grid_planner() -> Planner:
     return planner
 
 
-def at(planner: Planner, x: float, y: float, t_s: float) -> None:
-    planner.odometry(odom(x, y, 2.0, t_s), t_s)
+def at(planner: Planner, x: float, y: float, t_s: float) -> list:
+    """The vehicle at (x, y) at ``t_s``: the planner's outputs for that odometry."""
+    return planner.odometry(odom(x, y, 2.0, t_s), t_s)
 
 
 def test_the_planner_moves_on_past_each_waypoint_and_reports_it():
@@ -96,8 +97,7 @@ def test_the_planner_moves_on_past_each_waypoint_and_reports_it():
     at(planner, 1.0, 10.0, 0.1)                              # at the goal before the others: nothing
     planner.step(0.1)
     assert tuple(planner.nav.goal) == (10.0, 1.0)
-    at(planner, 9.7, 1.0, 0.2)                               # 0.3 m short of waypoint 0
-    out = planner.step(0.2)
+    (out,) = at(planner, 9.7, 1.0, 0.2)                      # 0.3 m short of waypoint 0: moved on at once
     assert tuple(planner.nav.goal) == (10.0, 10.0) and planner.nav.tolerance_m == 2.0
     assert out.plan is not None and len(out.plan) and np.allclose(out.plan[-1], [10.0, 10.0])   # a new plan
     assert any('waypoint 0 reached' in e.text for e in out.events) and out.diagnostics
@@ -114,8 +114,7 @@ def test_the_planner_moves_on_past_each_waypoint_and_reports_it():
 def test_a_waypoint_off_the_map_stops_the_mission_and_the_vehicle():
     planner = grid_planner()
     planner.start_mission([Waypoint(5.0, 5.0), Waypoint(40.0, 5.0)])
-    at(planner, 5.0, 5.0, 0.1)
-    out = planner.step(0.1)
+    (out,) = at(planner, 5.0, 5.0, 0.1)
     assert planner.mission_failure.startswith('(40, 5) m is outside the map')
     assert planner.nav.goal is None and len(out.plan) == 0 and len(out.local) == 0        # stop, hold depth
     assert len(planner.step(0.2).local) == 0                                               # and it stays so

@@ -12,10 +12,11 @@ read from those stamps: the plans are a function of the messages, not of when th
 
 The goal is a :class:`~uv_planning.mission.Mission`: waypoints in order (the ``waypoints``
 parameter, ``/follow_waypoints``), or one goal (``/goal_pose``, ``/navigate_to_pose``, ``goal_x``/
-``goal_y``).  Each control step first moves the mission on when the vehicle is within the tolerance
-of a waypoint that is not the last (the next one becomes the navigator's goal: a new plan); the last
-is reached as any goal is.  A waypoint the navigator refuses (off the map, not finite) ends the
-mission: the vehicle stops and holds its depth, :attr:`Planner.mission_failure` says why.
+``goal_y``).  Each odometry sample moves the mission on when the vehicle is within the tolerance of
+a waypoint that is not the last (the next one becomes the navigator's goal: a new plan, a function
+of the messages, so a replay makes the same); the last is reached as any goal is.  A waypoint the
+navigator refuses (off the map, not finite) ends the mission: the vehicle stops and holds its depth,
+:attr:`Planner.mission_failure` says why.
 
 An ``/altitude`` reading is checked as REP-117 has it for ``sensor_msgs/Range``
 (:func:`altitude_problem`): one that is not a distance to a seabed in range is dropped and counted
@@ -85,11 +86,29 @@ class Planner:
         self.pending.max_wait_s = p['pose_wait_s']
 
     def odometry(self, o: OdomSample, now_s: float) -> list[NavOutput]:
-        """A validated ``/odom`` sample taken at ``now_s``; the maps waiting for it are planned on."""
+        """A validated ``/odom`` sample taken at ``now_s``: the mission moves on past a waypoint
+        reached (the next one planned at once), then the maps waiting for it are planned on.
+        """
         self.pose = Pose(o.x, o.y, o.yaw, o.surge_mps, o.yaw_rate_radps, now_s, depth_m=-o.z)
         self.poses.add(o.t_s, o.x, o.y, o.yaw)
         self.positions.add(o.t_s, np.array([o.x, o.y, o.z]), _IDENTITY)
-        return self._take_maps(now_s)
+        passed = self._advance()
+        return ([passed] if passed is not None else []) + self._take_maps(now_s)
+
+    def _advance(self) -> NavOutput | None:
+        """The vehicle within the tolerance of the waypoint headed for (not the last): the next one is
+        the goal (a new plan); None when the mission does not move on.
+        """
+        m = self.mission
+        if m is None or self.pose is None or self.mission_failure is not None:
+            return None
+        nxt = m.passed(self.pose.x, self.pose.y, self.nav.cfg.goal_tolerance_m)
+        if nxt is None:
+            return None
+        out = self._head_for(nxt, 0.0)
+        out.log('info', f'waypoint {m.index - 1} reached: heading for waypoint {m.index} of {m.total}')
+        out.diagnostics = True
+        return out
 
     def goal(self, x: float, y: float, z: float, stamp_s: float) -> NavOutput:
         """A goal (x, y, z) [m] in ``map`` stamped ``stamp_s``: a mission of one waypoint (``z`` exactly 0:
@@ -157,24 +176,12 @@ class Planner:
         return self.nav.take_tracks(tracks, now_s, at)
 
     def step(self, now_s: float) -> NavOutput:
-        """One control period: the mission moves on past a waypoint reached, then the navigator's step."""
-        first = None
-        m = self.mission
-        if m is not None and self.pose is not None and self.mission_failure is None:
-            nxt = m.passed(self.pose.x, self.pose.y, self.nav.cfg.goal_tolerance_m)
-            if nxt is not None:
-                first = self._head_for(nxt, 0.0)
-                first.log('info', f'waypoint {m.index - 1} reached: heading for waypoint {m.index} of {m.total}')
+        """One control period of the navigator; the mission is done once its goal is reached."""
         out = self.nav.step(now_s, self.pose)
+        m = self.mission
         if m is not None and m.on_last and self.nav.reached:
             m.finish()
-        if first is None:
-            return out
-        first.events += out.events
-        first.plan = out.plan if out.plan is not None else first.plan
-        first.local = out.local if out.local is not None else first.local
-        first.diagnostics = True
-        return first
+        return out
 
     def status(self) -> PlannerStatus:
         """The navigator's status, the mission's progress and the altitude readings dropped (the node

@@ -266,11 +266,18 @@ class PlannerReplay:
     """
 
     def __init__(self, values: dict[str, Any]) -> None:
+        from uv_planning.mission import Waypoint, parse_waypoints
         from uv_planning.planner import Planner
         self.p = values
         self.planner = Planner(values)
         self.plans: list[np.ndarray] = []
-        if np.isfinite(values['goal_x']) and np.isfinite(values['goal_y']):
+        mission = parse_waypoints(values.get('waypoints', ''))      # the start-up mission, as the node
+        goal_given = np.isfinite(values['goal_x']) and np.isfinite(values['goal_y'])
+        if mission:
+            if goal_given:
+                mission.append(Waypoint(values['goal_x'], values['goal_y']))
+            self._publish(self.planner.start_mission(mission))
+        elif goal_given:
             self._publish(self.planner.nav.set_goal(values['goal_x'], values['goal_y']))
 
     def odometry(self, o: Any, now_s: float) -> None:
@@ -331,7 +338,8 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     ``timeout_s`` bounds the wall time (``rate`` is not used: nothing is played in real time).  A bag
     with ``/voxel_map`` is a 3-D run: its clouds go into a 3-D mapper and navigator, with
     ``params_dir``'s files and what ``scene_file`` implies (bounds, depth); a 2-D bag uses the nodes'
-    defaults, and ``params_dir``'s files when given.
+    defaults, ``params_dir``'s files when given, and what ``scene_file`` implies when given (bounds,
+    depth, a mission's ``waypoints``).
 
     ``overrides`` (node → name → value): parameters the live run was given on top of its files.
 
@@ -354,6 +362,9 @@ def replay_planning(bag_dir: str | Path, rate: float = 0.0, timeout_s: float = 6
     if three_d:
         if scene_file is None or params_dir is None:
             raise ValueError('a 3-D replay needs the scene file and the 3-D parameter folder')
+        from uv_sim.tools.run_config import load_scene_input, scenario_parameters
+        implied = scenario_parameters(load_scene_input(scene_file), scene_file, 0.0, None)
+    elif scene_file is not None:                        # 2-D: the scene's bounds and mission, as the live run had
         from uv_sim.tools.run_config import load_scene_input, scenario_parameters
         implied = scenario_parameters(load_scene_input(scene_file), scene_file, 0.0, None)
     folder = Path(params_dir) if params_dir is not None else None
