@@ -77,9 +77,13 @@ def main(argv: list[str] | None = None) -> int:
                 x, y, _ = points[min(last[0], len(points) - 1)]
                 print(f'heading for waypoint {last[0]} of {len(points)}: ({x:g}, {y:g})', flush=True)
 
-        sent = client.send_goal_async(goal, feedback_callback=on_feedback)
-        rclpy.spin_until_future_complete(node, sent, timeout_sec=args.server_wait_s)
-        handle = sent.result() if sent.done() else None
+        # Sent again while unanswered: a response can be lost while the server's side of the services
+        # is still being matched (DDS discovery); a second goal, if both arrive, preempts the first.
+        deadline = time.monotonic() + args.server_wait_s
+        while handle is None and time.monotonic() < deadline:
+            sent = client.send_goal_async(goal, feedback_callback=on_feedback)
+            rclpy.spin_until_future_complete(node, sent, timeout_sec=3.0)
+            handle = sent.result() if sent.done() else None
         if handle is None or not handle.accepted:
             print('mission_client: the goal was not accepted', file=sys.stderr)
             return 1
