@@ -12,14 +12,16 @@ it always was (:meth:`Radar.scan`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from uv_sim.scene import Geometry, Scene, distance
-from uv_sim.solids import Solids
+from uv_sim.scene import Geometry, Scene, distance, merge, moved_geometry, moved_solids
+from uv_sim.solids import Solids, merge_solids, signed_distance
 from uv_sim.sonar import cast_rays_3d
+from uv_sim.spatial import LocalGeometry, LocalSolids
 
 
 def cast_rays(geometry: Geometry, origin_xy: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
@@ -32,7 +34,8 @@ def cast_rays(geometry: Geometry, origin_xy: np.ndarray, angles_rad: np.ndarray)
     if len(geometry.circles):
         c = geometry.circles
         oc = o[None, :] - c[:, :2]                                           # (C, 2)
-        b = d @ oc.T                                                         # (B, C)
+        b = d[:, 0:1] * oc[None, :, 0] + d[:, 1:2] * oc[None, :, 1]         # (B, C), elementwise: the
+        # same bits whatever the number of circles (a matrix product's blocking would not be)
         cc = np.einsum('ij,ij->i', oc, oc) - c[:, 2] ** 2                    # (C,)
         disc = b ** 2 - cc[None, :]
         with np.errstate(invalid='ignore'):
@@ -109,6 +112,13 @@ class Radar:
         self.body_angles_rad = self.angle_min_rad + self.angle_increment_rad * np.arange(n)
 
     @property
+    def reach_m(self) -> float:
+        """Farthest a true range can be and still be measured in range [m] (the noise bounded at 6 σ):
+        obstacles farther away need not be cast against.
+        """
+        return self.config.range_max_m + 6.0 * self.config.noise_sigma_m + 1.0
+
+    @property
     def angle_max_rad(self) -> float:
         """Angle of the last beam [rad] in the radar's frame."""
         return float(self.body_angles_rad[-1])
@@ -121,8 +131,7 @@ class Radar:
         """Ranges [m] of one horizontal sweep at ENU (x, y, z = −depth) against 3-D solids."""
         a = self.body_angles_rad + yaw_rad
         dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
-        reach = self.config.range_max_m + 6.0 * self.config.noise_sigma_m + 1.0   # beyond: +inf anyway
-        return self.measure(cast_rays_3d(solids, np.array([x_m, y_m, z_m]), dirs, reach))
+        return self.measure(cast_rays_3d(solids, np.array([x_m, y_m, z_m]), dirs, self.reach_m))
 
     def fan_dirs(self, rotation: np.ndarray) -> np.ndarray:
         """(B, 3) unit beam directions in ``map`` of a fan whose frame has ``rotation`` (sensor → map)."""
@@ -145,8 +154,8 @@ class Radar:
         """Ranges [m] of one sweep of a fan with any orientation (``rotation``: sensor → map) from an
         ENU origin against 3-D solids.
         """
-        reach = self.config.range_max_m + 6.0 * self.config.noise_sigma_m + 1.0
-        return self.measure(cast_rays_3d(solids, np.asarray(origin_xyz, float), self.fan_dirs(rotation), reach))
+        return self.measure(cast_rays_3d(solids, np.asarray(origin_xyz, float), self.fan_dirs(rotation),
+                                         self.reach_m))
 
     def measure(self, r: np.ndarray) -> np.ndarray:
         """True ranges [m] to measured ones: seeded noise, then REP-117 coding."""
@@ -160,71 +169,163 @@ class Radar:
 class PlanarWorld:
     """A 2-D scene as the simulator's hull and radar meet it: the obstacles are vertical prisms, so
     only x, y [m] count (the fan is cast as it always was).
+
+    The obstacles that stand still are indexed (``local``, :class:`uv_sim.spatial.LocalGeometry`): a
+    sweep is cast against those within the radar's reach and the clearance looks only near the hull,
+    so their cost follows what is near, not the size of the scene; ``moving`` (the moving obstacles
+    where they are now) always counts.  The answers are those of the whole geometry.  ``whole``
+    gives the scene as it stands now (built only when asked for).
     """
 
-    def __init__(self, geometry: Geometry, solids: Solids | None = None) -> None:
-        self.geometry = geometry
-        self.solids = solids if solids is not None else Solids()     # the prisms, for a sonar
+    def __init__(self, local: LocalGeometry, moving: Geometry | None, whole: Callable[[], Scene],
+                 local_solids: LocalSolids | None = None) -> None:
+        self.local = local
+        self.moving = moving if moving is not None and not moving.is_empty() else None
+        self._whole = whole
+        self._local_solids = local_solids
+
+    @property
+    def geometry(self) -> Geometry:
+        """Every obstacle where it is now."""
+        return self._whole().geometry
+
+    @property
+    def solids(self) -> Solids:
+        """Every obstacle as a prism, where it is now."""
+        return self._whole().solids
 
     def point(self, pos_xyz: np.ndarray) -> np.ndarray:
         """The coordinates the clearance depends on: x, y [m]."""
         return pos_xyz[:2]
 
+    def near(self, x_m: float, y_m: float, reach_m: float) -> Geometry:
+        """The obstacles with a point within ``reach_m`` [m] of (x, y) [m] (and perhaps a few more)."""
+        near = self.local.near(x_m, y_m, reach_m)
+        return near if self.moving is None else merge([near, self.moving])
+
+    def solids_near(self, x_m: float, y_m: float, reach_m: float) -> Solids:
+        """The prisms near (x, y) [m] (a sonar in a 2-D scene), as :meth:`near`."""
+        if self.moving is not None:
+            return self.solids
+        if self._local_solids is None:
+            self._local_solids = LocalSolids(self.solids)
+        return self._local_solids.near(x_m, y_m, reach_m)
+
     def clearance_m(self, pos_xyz: np.ndarray) -> float:
         """Distance [m] from an ENU position to the nearest obstacle."""
-        return float(distance(self.geometry, pos_xyz[:2])[0])
+        d = float(self.local.distance(pos_xyz[:2])[0])
+        return d if self.moving is None else min(d, float(distance(self.moving, pos_xyz[:2])[0]))
 
     def level_fan(self, radar: Radar, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> np.ndarray:
         """A level sweep from the sensor's pose (x, y, z [m] ENU, yaw [rad])."""
-        return radar.scan(self.geometry, x_m, y_m, yaw_rad)
+        return radar.scan(self.near(x_m, y_m, radar.reach_m), x_m, y_m, yaw_rad)
 
     def rotated_fan(self, radar: Radar, origin_xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """A sweep of a fan with any orientation (``rotation``: sensor → map)."""
-        return radar.scan_rotated(self.geometry, origin_xyz[:2], rotation)
+        near = self.near(float(origin_xyz[0]), float(origin_xyz[1]), radar.reach_m)
+        return radar.scan_rotated(near, origin_xyz[:2], rotation)
 
 
 class SolidWorld:
-    """A 3-D scene as the simulator's hull and radar meet it: solids and seabed, x, y, z [m] count."""
+    """A 3-D scene as the simulator's hull and radar meet it: solids and seabed, x, y, z [m] count.
 
-    def __init__(self, scene: Scene) -> None:
-        self.scene = scene
-        self.solids = scene.solids
+    As :class:`PlanarWorld`: the solids that stand still (and the seabed) are indexed (``local``,
+    :class:`uv_sim.spatial.LocalSolids`), ``moving`` ones always count.
+    """
+
+    def __init__(self, local: LocalSolids, moving: Solids | None, whole: Callable[[], Scene]) -> None:
+        self.local = local
+        self.moving = moving if moving is not None and moving.count() else None
+        self._whole = whole
+
+    @property
+    def scene(self) -> Scene:
+        """The scene as it stands now."""
+        return self._whole()
+
+    @property
+    def solids(self) -> Solids:
+        """Every solid where it is now, and the seabed."""
+        return self._whole().solids
 
     def point(self, pos_xyz: np.ndarray) -> np.ndarray:
         """The coordinates the clearance depends on: x, y, z [m]."""
         return pos_xyz
 
+    def solids_near(self, x_m: float, y_m: float, reach_m: float) -> Solids:
+        """The solids with a point within ``reach_m`` [m] of (x, y) [m] horizontally, and the seabed with
+        the hills that matter there.
+        """
+        near = self.local.near(x_m, y_m, reach_m)
+        return near if self.moving is None else merge_solids([near, self.moving], near.seabed)
+
     def clearance_m(self, pos_xyz: np.ndarray) -> float:
         """Distance [m] from an ENU position to the nearest solid or the seabed."""
-        return float(self.scene.distance_3d(pos_xyz)[0])
+        d = float(self.local.distance(pos_xyz)[0])
+        return d if self.moving is None else min(d, float(signed_distance(self.moving, pos_xyz, False)[0]))
 
     def level_fan(self, radar: Radar, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> np.ndarray:
         """A horizontal sweep at the sensor's pose (x, y, z [m] ENU, yaw [rad])."""
-        return radar.scan_3d(self.scene.solids, x_m, y_m, z_m, yaw_rad)
+        return radar.scan_3d(self.solids_near(x_m, y_m, radar.reach_m), x_m, y_m, z_m, yaw_rad)
 
     def rotated_fan(self, radar: Radar, origin_xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """A sweep of a fan with any orientation (``rotation``: sensor → map)."""
-        return radar.scan_3d_rotated(self.scene.solids, origin_xyz, rotation)
+        near = self.solids_near(float(origin_xyz[0]), float(origin_xyz[1]), radar.reach_m)
+        return radar.scan_3d_rotated(near, origin_xyz, rotation)
 
 
 def world_of(scene: Scene) -> PlanarWorld | SolidWorld:
-    """What the simulator's hull and radar meet in ``scene``: the dimension chosen here, once."""
-    return SolidWorld(scene) if scene.is_3d else PlanarWorld(scene.geometry, scene.solids)
+    """What the simulator's hull and radar meet in ``scene`` (as it stands: its moving obstacles
+    indexed where they are): the dimension chosen here, once.
+    """
+    if scene.is_3d:
+        return SolidWorld(LocalSolids(scene.solids), None, lambda: scene)
+    return PlanarWorld(LocalGeometry(scene.geometry), None, lambda: scene)
 
 
 class Worlds:
     """The world at each instant: one world for a scene where nothing moves (built once, never
-    rebuilt), else the obstacles where their motions put them at the time asked (built once per
-    distinct time, so a tick's collision check and the sweeps due on it share one).
+    rebuilt), else the obstacles that stand still (indexed once) with the moving ones where their
+    motions put them at the time asked (built once per distinct time, so a tick's collision check
+    and the sweeps due on it share one; the whole scene at that time only when asked for).
     """
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
         self.moving = scene.has_moving
-        self._at: tuple[float, PlanarWorld | SolidWorld] = (0.0, world_of(scene.at(0.0)))
+        if not self.moving:
+            self._at: tuple[float, PlanarWorld | SolidWorld] = (0.0, world_of(scene))
+            return
+        self._local = LocalSolids(scene.static_solids) if scene.is_3d else LocalGeometry(scene.static_geometry)
+        self._at = (0.0, self._build(0.0))
+
+    def _build(self, t_s: float) -> PlanarWorld | SolidWorld:
+        s = self.scene
+        moved = []
+        for i in s.moving_indices:
+            m = s.motions[i]
+            off = m.offsets(t_s)[0]
+            moved.append(moved_solids(s.obstacle_solids[i], m.origin, off) if s.is_3d
+                         else moved_geometry(s.obstacle_geometry[i], m.origin, off))
+        whole = _Once(lambda: s.at(t_s))
+        if s.is_3d:
+            return SolidWorld(self._local, merge_solids(moved), whole)
+        return PlanarWorld(self._local, merge(moved), whole)
 
     def at(self, t_s: float) -> PlanarWorld | SolidWorld:
         """The world at sim time ``t_s`` [s]."""
         if self.moving and t_s != self._at[0]:
-            self._at = (t_s, world_of(self.scene.at(t_s)))
+            self._at = (t_s, self._build(t_s))
         return self._at[1]
+
+
+class _Once:
+    """A value computed on the first call, then kept."""
+
+    def __init__(self, make: Callable[[], Scene]) -> None:
+        self._make, self._value = make, None
+
+    def __call__(self) -> Scene:
+        if self._value is None:
+            self._value = self._make()
+        return self._value

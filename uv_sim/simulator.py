@@ -22,7 +22,9 @@ from uv_common.status import Level, SimulatorStatus
 from uv_sim.dynamics import VehicleModel
 from uv_sim.radar import PlanarWorld, Radar, SolidWorld, Worlds
 from uv_sim.scene import Scene
+from uv_sim.solids import Solids
 from uv_sim.sonar import Sonar, altitude
+from uv_sim.spatial import LocalSolids
 
 DIAGNOSTICS_PERIOD_S = 1.0      # the status, once a simulated second
 
@@ -85,6 +87,7 @@ class Simulator:
                  radar_mount: Mount, sonar: Sonar | None = None, sonar_mount: Mount | None = None) -> None:
         self.scene, self.model, self.radar, self.sonar, self.cfg = scene, model, radar, sonar, cfg
         self.worlds = Worlds(scene)                    # 2-D or 3-D, chosen once; moving obstacles at each time
+        self._seabed = LocalSolids(Solids(seabed=scene.seabed))    # the altimeter's
         self.radar_mount = radar_mount
         self.sonar_mount = sonar_mount if sonar_mount is not None else Mount('base_link', 'sonar_link')
         self.time_s = 0.0
@@ -178,12 +181,16 @@ class Simulator:
         pos, rpy = self.model.pose_enu()
         m = self.sonar_mount
         mount = None if m.is_identity() else (m.translation(), m.rotation_matrix())
-        return self.sonar.points(self.world.solids, pos, rpy, mount)
+        reach = self.sonar.config.range_max_m + float(np.linalg.norm(m.translation()))   # from the vehicle's centre
+        near = self.world.solids_near(float(pos[0]), float(pos[1]), reach)
+        return self.sonar.points(near, pos, rpy, mount)
 
     def altitude_m(self) -> float:
         """Altimeter: straight down to the seabed [m], ``+inf`` without one in range."""
         pos, rpy = self.model.pose_enu()
-        return altitude(self.scene.solids, pos, rpy, self.cfg.altimeter_range_max_m)   # the seabed alone
+        reach = self.cfg.altimeter_range_max_m
+        seabed = self._seabed.near(float(pos[0]), float(pos[1]), reach)        # the hills that matter here
+        return altitude(seabed, pos, rpy, reach)   # the seabed alone
 
     def status(self, cmd: np.ndarray, callback_errors: int = 0) -> SimulatorStatus:
         """Collision and thruster saturation (of the command ``cmd`` [rev/min])."""

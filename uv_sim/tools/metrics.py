@@ -8,6 +8,7 @@ import numpy as np
 
 from uv_sim.scene import Geometry, Scene, distance
 from uv_sim.solids import seabed_distance
+from uv_sim.spatial import LocalGeometry, LocalSolids
 
 
 @dataclass
@@ -85,7 +86,7 @@ def scene_trajectory_metrics(traj: np.ndarray, scene: Scene, goal: np.ndarray, g
     """
     traj = np.asarray(traj, float).reshape(-1, 5)
     pts = traj[:, 1:4] if scene.is_3d else traj[:, 1:3]
-    static, moving = scene.clearances(traj[:, 0], pts)
+    static, moving = local_clearances(scene, traj[:, 0], pts)
     d = np.minimum(static, moving)
     if scene.is_3d:
         m = trajectory_metrics_3d(traj, scene, goal, goal_tolerance_m, settle_speed_mps, d)
@@ -95,3 +96,20 @@ def scene_trajectory_metrics(traj: np.ndarray, scene: Scene, goal: np.ndarray, g
         m.min_clearance_static_m = float(static.min()) if scene.has_static else None
         m.min_clearance_moving_m = float(moving.min()) if scene.has_moving else None
     return m
+
+
+def local_clearances(scene: Scene, t_s: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`uv_sim.scene.Scene.clearances`, the static part found near each point
+    (:mod:`uv_sim.spatial`): a long run's metrics cost what its trajectory passes, not the whole scene
+    times every point.
+    """
+    pts = np.atleast_2d(np.asarray(points, float))
+    t = np.broadcast_to(np.asarray(t_s, float), (len(pts),))
+    if scene.is_3d:
+        static = LocalSolids(scene.static_solids).distance(pts)
+    else:
+        static = LocalGeometry(scene.static_geometry).distance(pts[:, :2])
+    moving = np.full(len(pts), np.inf)
+    for i in scene.moving_indices:
+        moving = np.minimum(moving, scene.obstacle_clearance(i, t, pts))
+    return static, moving

@@ -1,0 +1,272 @@
+"""What of a scene lies near a point: a uniform hash grid over the obstacles' primitives (no rclpy).
+
+A sensor sweep, the hull's clearance and a run's clearance metrics need only the obstacles within
+reach of where they are evaluated.  Every primitive of a scene (a circle or a polygon in 2-D; a
+prism, box or sphere in 3-D) gets a bounding circle in x, y; :class:`PrimitiveIndex` files each
+circle in the cells of a uniform grid its bounding box overlaps (a dict of cells: a 2 km × 2 km
+scene with a few hundred obstacles costs a few thousand entries), and gives back the primitives
+whose bounding circle comes within a distance of a point or a box.
+
+The subsets built from it give the same answers as the whole scene:
+
+* a ray cast to ``reach`` [m] meets only primitives whose bounding circle comes within ``reach``
+  of its origin, so :meth:`LocalGeometry.near` / :meth:`LocalSolids.near` of that reach give the
+  same first hit for every hit closer than ``reach`` (farther ones are out of range either way);
+* the nearest obstacle is found by widening the search until the nearest primitive found is no
+  farther than the search radius (every primitive left out is farther):
+  :meth:`LocalGeometry.distance`, :meth:`LocalSolids.distance` equal :func:`uv_sim.scene.distance`
+  and :func:`uv_sim.solids.signed_distance` exactly;
+* a seabed hill adds ``h·exp(−ρ²/2r²)`` everywhere; within a region only the hills that add more
+  than :data:`HILL_TOLERANCE_M` there are kept (:func:`seabed_near`), so the depth there differs
+  from the whole seabed's by less than that times the number of hills (1e-12 m each).
+
+Subsets are cached by the set of primitives they hold: as the vehicle moves the set changes only
+when a primitive enters or leaves the reach, and the arrays the kernels read are built then.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import replace
+from typing import TypeVar
+
+import numpy as np
+
+from uv_sim.scene import Geometry, distance
+from uv_sim.solids import Seabed, Solids, signed_distance
+
+#: Side of the index's cells [m]: about half a sensor's reach (radar 10 m, sonar 20 m).
+CELL_M = 10.0
+#: A hill adding less than this [m] anywhere in a region is left out there.
+HILL_TOLERANCE_M = 1e-12
+#: First search radius [m] of a nearest-obstacle query; it grows ×4 until the answer is exact.
+FIRST_RADIUS_M = 8.0
+#: Subsets kept per index (the vehicle's sensors ask for a few different reaches).
+CACHE_SIZE = 8
+#: A primitive whose bounding box would cover more cells than this is checked on every query instead.
+MAX_CELLS_PER_PRIMITIVE = 1024
+
+
+class PrimitiveIndex:
+    """Bounding circles (centres (N, 2) [m], radii (N,) [m]) in a uniform grid of ``cell_m`` [m]."""
+
+    def __init__(self, centers: np.ndarray, radii: np.ndarray, cell_m: float = CELL_M) -> None:
+        self.centers = np.asarray(centers, float).reshape(-1, 2)
+        self.radii = np.asarray(radii, float).reshape(-1)
+        self.cell_m = float(cell_m)
+        cells: dict[tuple[int, int], list[int]] = {}
+        always: list[int] = []
+        lo = np.floor((self.centers - self.radii[:, None]) / self.cell_m).astype(np.int64)
+        hi = np.floor((self.centers + self.radii[:, None]) / self.cell_m).astype(np.int64)
+        for k in range(len(self.radii)):
+            (i0, j0), (i1, j1) = lo[k], hi[k]
+            if (i1 - i0 + 1) * (j1 - j0 + 1) > MAX_CELLS_PER_PRIMITIVE:
+                always.append(k)
+                continue
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    cells.setdefault((i, j), []).append(k)
+        self.cells = {key: np.array(v, np.int64) for key, v in cells.items()}
+        self.always = np.array(always, np.int64)
+
+    def __len__(self) -> int:
+        return len(self.radii)
+
+    def near_box(self, x0: float, y0: float, x1: float, y1: float, reach_m: float) -> np.ndarray:
+        """Sorted indices of the primitives whose bounding circle comes within ``reach_m`` [m] of the
+        box [x0, x1] × [y0, y1] [m] (a point when x0 = x1, y0 = y1).
+        """
+        if not len(self.radii):
+            return np.zeros(0, np.int64)
+        c = self.cell_m
+        i0, i1 = math.floor((x0 - reach_m) / c), math.floor((x1 + reach_m) / c)
+        j0, j1 = math.floor((y0 - reach_m) / c), math.floor((y1 + reach_m) / c)
+        if (i1 - i0 + 1) * (j1 - j0 + 1) > len(self.cells):           # a wide query: scan what exists
+            parts = [v for (i, j), v in self.cells.items() if i0 <= i <= i1 and j0 <= j <= j1]
+        else:
+            parts = [v for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)
+                     if (v := self.cells.get((i, j))) is not None]
+        parts.append(self.always)
+        cand = np.unique(np.concatenate(parts)) if len(parts) > 1 else parts[0]
+        if not len(cand):
+            return cand
+        p = self.centers[cand]
+        dx = np.maximum(np.maximum(x0 - p[:, 0], p[:, 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - p[:, 1], p[:, 1] - y1), 0.0)
+        return cand[np.hypot(dx, dy) - self.radii[cand] <= reach_m]
+
+    def near(self, x: float, y: float, reach_m: float) -> np.ndarray:
+        """Sorted indices of the primitives whose bounding circle comes within ``reach_m`` of (x, y) [m]."""
+        return self.near_box(x, y, x, y, reach_m)
+
+
+def polygon_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """A circle (centre [m], radius [m]) holding the polygon: its bounding box's centre."""
+    p = np.asarray(points, float)
+    c = (p.min(axis=0) + p.max(axis=0)) / 2.0
+    return c, float(np.max(np.hypot(*(p - c).T)))
+
+
+T = TypeVar('T')
+
+
+class _Subsets:
+    """A small LRU of subsets keyed by the indices they hold."""
+
+    def __init__(self) -> None:
+        self._cache: OrderedDict[bytes, object] = OrderedDict()
+
+    def get(self, key: bytes, build: Callable[[], T]) -> T:
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._cache[key] = build()
+            if len(self._cache) > CACHE_SIZE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+        return hit
+
+
+def _groups(points_xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
+    """Indices of the points, grouped by the grid cell they fall in."""
+    if not len(points_xy):
+        return []
+    cell = np.floor(points_xy / cell_m).astype(np.int64)
+    _, inverse = np.unique(cell, axis=0, return_inverse=True)
+    order = np.argsort(inverse.ravel(), kind='stable')
+    bounds = np.flatnonzero(np.diff(inverse.ravel()[order])) + 1
+    return np.split(order, bounds)
+
+
+def _widening(points: np.ndarray, index: PrimitiveIndex, dist_of) -> np.ndarray:
+    """Exact nearest distances [m] of ``points`` (N, ≥ 2; x, y first), by cells of the index:
+    ``dist_of(indices, pts)`` gives the distances to those primitives (and whatever else always
+    counts, e.g. a seabed); the search widens until the answer is within its radius.
+    """
+    out = np.full(len(points), np.inf)
+    everything = np.arange(len(index), dtype=np.int64)
+    for group in _groups(points[:, :2], index.cell_m):
+        todo = group
+        radius = FIRST_RADIUS_M
+        while len(todo):
+            p = points[todo]
+            lo, hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
+            idx = index.near_box(lo[0], lo[1], hi[0], hi[1], radius)
+            last = len(idx) == len(index)
+            d = dist_of(everything if last else idx, p)
+            done = last | (d <= radius)
+            out[todo[done]] = d[done]
+            todo = todo[~done]
+            radius *= 4.0
+    return out
+
+
+class LocalGeometry:
+    """A 2-D :class:`~uv_sim.scene.Geometry` indexed: its primitives near a point, exact distances."""
+
+    def __init__(self, geometry: Geometry, cell_m: float = CELL_M) -> None:
+        self.geometry = geometry
+        self.n_circles = len(geometry.circles)
+        circles = [polygon_circle(p) for p in geometry.polygons]
+        centers = np.concatenate([geometry.circles[:, :2].reshape(-1, 2),
+                                  np.array([c for c, _ in circles]).reshape(-1, 2)])
+        radii = np.concatenate([geometry.circles[:, 2].reshape(-1), np.array([r for _, r in circles])])
+        self.index = PrimitiveIndex(centers, radii, cell_m)
+        self._subsets = _Subsets()
+
+    def subset(self, idx: np.ndarray) -> Geometry:
+        """The geometry holding the primitives ``idx`` (cached)."""
+        def build() -> Geometry:
+            ci, pi = idx[idx < self.n_circles], idx[idx >= self.n_circles] - self.n_circles
+            return Geometry(circles=self.geometry.circles[ci],
+                            polygons=[self.geometry.polygons[k] for k in pi])
+        return self._subsets.get(idx.tobytes(), build)
+
+    def near(self, x_m: float, y_m: float, reach_m: float) -> Geometry:
+        """Every primitive that has a point within ``reach_m`` [m] of (x, y) [m] (and perhaps a few more)."""
+        return self.subset(self.index.near(x_m, y_m, reach_m))
+
+    def distance(self, points_xy: np.ndarray) -> np.ndarray:
+        """:func:`uv_sim.scene.distance` of (N, 2) points [m], looking only near each."""
+        pts = np.atleast_2d(np.asarray(points_xy, float))[:, :2]
+        return _widening(pts, self.index, lambda idx, p: distance(self.subset(idx), p))
+
+
+def seabed_near(seabed: Seabed | None, x0: float, y0: float, x1: float, y1: float) -> Seabed | None:
+    """The seabed with only the hills that add more than :data:`HILL_TOLERANCE_M` [m] somewhere in the
+    box [x0, x1] × [y0, y1] [m]; the same object when every hill counts.
+    """
+    if seabed is None or not len(seabed.hills):
+        return seabed
+    h = np.asarray(seabed.hills, float)
+    dx = np.maximum(np.maximum(x0 - h[:, 0], h[:, 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - h[:, 1], h[:, 1] - y1), 0.0)
+    rho2 = dx * dx + dy * dy
+    with np.errstate(divide='ignore'):
+        keep = np.log(np.abs(h[:, 2]) / HILL_TOLERANCE_M) > rho2 / (2.0 * h[:, 3] ** 2)
+    return seabed if keep.all() else replace(seabed, hills=h[keep])
+
+
+class LocalSolids:
+    """3-D :class:`~uv_sim.solids.Solids` indexed by their footprints: the solids near a point (with
+    the seabed's hills that matter there), exact signed distances.
+    """
+
+    def __init__(self, solids: Solids, cell_m: float = CELL_M) -> None:
+        self.solids = solids
+        s = solids
+        poly = [polygon_circle(p) for p in s.polygons]
+        centers = [s.circles[:, :2].reshape(-1, 2), np.array([c for c, _ in poly]).reshape(-1, 2),
+                   s.boxes[:, :2].reshape(-1, 2), s.spheres[:, :2].reshape(-1, 2)]
+        radii = [s.circles[:, 2].reshape(-1), np.array([r for _, r in poly]),
+                 np.hypot(s.boxes[:, 3], s.boxes[:, 4]).reshape(-1), s.spheres[:, 3].reshape(-1)]
+        self.kinds = np.cumsum([0] + [len(r) for r in radii])        # where circles, polygons, boxes, spheres start
+        self.index = PrimitiveIndex(np.concatenate(centers), np.concatenate(radii), cell_m)
+        self._subsets = _Subsets()
+
+    @property
+    def seabed(self) -> Seabed | None:
+        return self.solids.seabed
+
+    def subset(self, idx: np.ndarray, seabed: Seabed | None) -> Solids:
+        """The solids ``idx`` and ``seabed`` (cached by both)."""
+        k = self.kinds
+        hills = b'' if seabed is None else np.ascontiguousarray(seabed.hills).tobytes()
+        key = np.concatenate([idx, [-1]]).tobytes() + hills
+
+        def build() -> Solids:
+            s = self.solids
+            part = [idx[(idx >= k[j]) & (idx < k[j + 1])] - k[j] for j in range(4)]
+            return Solids(circles=s.circles[part[0]], polygons=[s.polygons[i] for i in part[1]],
+                          polygon_depths=s.polygon_depths[part[1]].reshape(-1, 2), boxes=s.boxes[part[2]],
+                          spheres=s.spheres[part[3]], seabed=seabed)
+        return self._subsets.get(key, build)
+
+    def near(self, x_m: float, y_m: float, reach_m: float) -> Solids:
+        """Every solid with a point within ``reach_m`` [m] of (x, y) [m] horizontally, and the seabed with
+        the hills that matter within that reach.
+        """
+        sb = seabed_near(self.seabed, x_m - reach_m, y_m - reach_m, x_m + reach_m, y_m + reach_m)
+        return self.subset(self.index.near(x_m, y_m, reach_m), sb)
+
+    def distance(self, points_xyz: np.ndarray, with_seabed: bool = True) -> np.ndarray:
+        """:func:`uv_sim.solids.signed_distance` of (N, 3) ENU points [m], looking only near each.
+
+        The seabed's distance is searched within the vertical gap of each point (horizontally, see
+        :func:`uv_sim.solids.seabed_distance_kernel`), so its hills are taken within twice that gap.
+        """
+        pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points_xyz, float)).reshape(-1, 3))
+        use_sb = with_seabed and self.seabed is not None
+
+        def dist_of(idx: np.ndarray, p: np.ndarray) -> np.ndarray:
+            sb = None
+            if use_sb:
+                # the seabed search and Newton steps stay within |gap| of each point: 2 |gap| + 1 m covers them
+                g = 2.0 * float(np.max(np.abs(self.seabed.depth_at(p[:, 0], p[:, 1]) + p[:, 2]))) + 1.0 \
+                    if len(self.seabed.hills) else 0.0
+                lo, hi = p[:, :2].min(axis=0) - g, p[:, :2].max(axis=0) + g
+                sb = seabed_near(self.seabed, lo[0], lo[1], hi[0], hi[1])
+            return signed_distance(self.subset(idx, sb), p, use_sb)
+        return _widening(pts, self.index, dist_of)
