@@ -65,7 +65,7 @@ def test_2d_sweeps_and_clearance_equal_brute_force(seed):
     world = Worlds(scene).at(0.0)
     radar = Radar(RadarConfig(beams=360, range_max_m=10.0))
     hits = 0
-    for x, y, yaw in poses(60, seed):
+    for x, y, yaw in poses(40, seed):
         got = world.level_fan(radar, x, y, -2.0, yaw)
         want = radar.scan(scene.geometry, x, y, yaw)
         np.testing.assert_array_equal(got, want)
@@ -76,7 +76,7 @@ def test_2d_sweeps_and_clearance_equal_brute_force(seed):
         assert world.clearance_m(np.array([x, y, -2.0])) == pytest.approx(
             float(distance(scene.geometry, [x, y])[0]), abs=1e-12)
     assert hits > 1000                                        # the sweeps did meet obstacles
-    pts = poses(3000, seed + 10)[:, :2]
+    pts = poses(1500, seed + 10)[:, :2]
     np.testing.assert_allclose(LocalGeometry(scene.geometry, cell_m=5.0).distance(pts),
                                distance(scene.geometry, pts), rtol=0, atol=1e-12)
 

@@ -34,8 +34,10 @@ from typing import TypeVar
 
 import numpy as np
 
-from uv_sim.scene import Geometry, distance
-from uv_sim.solids import Seabed, Solids, signed_distance
+from numba import njit
+
+from uv_sim.scene import Geometry
+from uv_sim.solids import Seabed, Solids, polygon_signed_distance_2d, signed_distance
 
 #: Side of the index's cells [m]: about half a sensor's reach (radar 10 m, sonar 20 m).
 CELL_M = 10.0
@@ -131,8 +133,8 @@ class _Subsets:
 
 def _groups(points_xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
     """Indices of the points, grouped by the grid cell they fall in."""
-    if not len(points_xy):
-        return []
+    if len(points_xy) <= 1:
+        return [np.arange(len(points_xy))] if len(points_xy) else []
     cell = np.floor(points_xy / cell_m).astype(np.int64)
     _, inverse = np.unique(cell, axis=0, return_inverse=True)
     order = np.argsort(inverse.ravel(), kind='stable')
@@ -175,13 +177,24 @@ class LocalGeometry:
         radii = np.concatenate([geometry.circles[:, 2].reshape(-1), np.array([r for _, r in circles])])
         self.index = PrimitiveIndex(centers, radii, cell_m)
         self._subsets = _Subsets()
+        self._edges = geometry.polygon_edges
 
     def subset(self, idx: np.ndarray) -> Geometry:
         """The geometry holding the primitives ``idx`` (cached)."""
-        def build() -> Geometry:
+        return self._subset(idx)[0]
+
+    def _subset(self, idx: np.ndarray) -> tuple[Geometry, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The geometry of the primitives ``idx`` and its arrays for :func:`planar_distance_kernel`."""
+        def build() -> tuple[Geometry, tuple[np.ndarray, np.ndarray, np.ndarray]]:
             ci, pi = idx[idx < self.n_circles], idx[idx >= self.n_circles] - self.n_circles
-            return Geometry(circles=self.geometry.circles[ci],
-                            polygons=[self.geometry.polygons[k] for k in pi])
+            g = Geometry(circles=self.geometry.circles[ci], polygons=[self.geometry.polygons[k] for k in pi])
+            edges = [self._edges[k] for k in pi]
+            g.__dict__['polygon_edges'] = edges          # the cached property, from the edges found once
+            counts = np.array([len(e) for e in edges], np.int64)
+            index = np.stack([np.cumsum(counts) - counts, counts], axis=1) if len(counts) \
+                else np.zeros((0, 2), np.int64)
+            flat = np.ascontiguousarray(np.concatenate(edges) if edges else np.zeros((0, 4)))
+            return g, (np.ascontiguousarray(g.circles.reshape(-1, 3)), flat, index)
         return self._subsets.get(idx.tobytes(), build)
 
     def near(self, x_m: float, y_m: float, reach_m: float) -> Geometry:
@@ -189,9 +202,29 @@ class LocalGeometry:
         return self.subset(self.index.near(x_m, y_m, reach_m))
 
     def distance(self, points_xy: np.ndarray) -> np.ndarray:
-        """:func:`uv_sim.scene.distance` of (N, 2) points [m], looking only near each."""
-        pts = np.atleast_2d(np.asarray(points_xy, float))[:, :2]
-        return _widening(pts, self.index, lambda idx, p: distance(self.subset(idx), p))
+        """:func:`uv_sim.scene.distance` of (N, 2) points [m] (to rounding), looking only near each."""
+        pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points_xy, float))[:, :2])
+        return _widening(pts, self.index,
+                         lambda idx, p: planar_distance_kernel(*self._subset(idx)[1], np.ascontiguousarray(p)))
+
+
+@njit(cache=True)
+def planar_distance_kernel(circles: np.ndarray, edges: np.ndarray, poly_index: np.ndarray,
+                           pts: np.ndarray) -> np.ndarray:
+    """(N,) signed distances [m] from points (N, 2) to circles (C, 3) and polygons (edges (E, 4),
+    ``poly_index`` (P, 2) = first edge, count); ``+inf`` for none: :func:`uv_sim.scene.distance` in
+    one loop.
+    """
+    out = np.empty(pts.shape[0])
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        best = math.inf
+        for k in range(circles.shape[0]):
+            best = min(best, math.hypot(x - circles[k, 0], y - circles[k, 1]) - circles[k, 2])
+        for p in range(poly_index.shape[0]):
+            best = min(best, polygon_signed_distance_2d(edges, poly_index[p, 0], poly_index[p, 1], x, y))
+        out[i] = best
+    return out
 
 
 def seabed_near(seabed: Seabed | None, x0: float, y0: float, x1: float, y1: float) -> Seabed | None:
