@@ -18,7 +18,7 @@ export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
 setup: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml requirements.txt scripts/build_msgs.sh $(wildcard scripts/msgs/*/package.xml scripts/msgs/*/msg/*.msg uv_*/*.py uv_*/*/*.py config/*.yaml config/*.rviz config/3d/*.yaml config/scenes/*.yaml config/scenes/3d/*.yaml config/scenes/moving/*.yaml doc/*.md resource/*)
+$(STAMP): setup.py setup.cfg package.xml requirements.txt scripts/build_msgs.sh $(wildcard scripts/msgs/*/package.xml scripts/msgs/*/msg/*.msg uv_*/*.py uv_*/*/*.py config/*.yaml config/*.rviz config/3d/*.yaml config/scenes/*.yaml config/scenes/3d/*.yaml config/scenes/moving/*.yaml config/scenes/long/*.yaml doc/*.md resource/*)
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip 'setuptools<80' wheel
 	$(PIP) install -q -r requirements.txt

@@ -19,6 +19,7 @@ setup(
         (f'share/{PACKAGE}/config/3d', glob('config/3d/*.yaml')),
         (f'share/{PACKAGE}/config/scenes/3d', glob('config/scenes/3d/*.yaml')),
         (f'share/{PACKAGE}/config/scenes/moving', glob('config/scenes/moving/*.yaml')),
+        (f'share/{PACKAGE}/config/scenes/long', glob('config/scenes/long/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'rosbags', 'matplotlib',
                       'mcap'],  # bag_reindex reads killed recordings with mcap's StreamReader

@@ -32,8 +32,9 @@ import yaml
 from uv_sim.motion import Motion, parse_motion, rotate_about, to_body, uses_depth
 from uv_sim.solids import Seabed, Solids, box_corners_xy, merge_solids, signed_distance
 
-#: Largest area [m²] of the bounds: 1 km² is 1e8 cells of the mapper's 0.1 m grid (about 1 GB).
-MAX_BOUNDS_AREA_M2 = 1.0e6
+#: Largest area [m²] of the bounds: 2 km × 2 km (interfaces.md, "Missions"); the simulator's cost does
+#: not grow with it (uv_sim.spatial), a mapper with a fixed grid refuses what it cannot hold.
+MAX_BOUNDS_AREA_M2 = 4.0e6
 #: Largest scene file [bytes]: 10 000 obstacles written out take under 1 MB.
 MAX_FILE_BYTES = 8 * 1024 * 1024
 #: Most YAML nodes a scene may hold once its aliases are expanded (a "billion laughs" file is refused).

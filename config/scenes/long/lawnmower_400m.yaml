@@ -1,0 +1,101 @@
+# Why: issue 26's lawnmower survey (2-D). 400 m x 400 m in nine lanes 50 m apart, waypoints at
+# the lane ends (east, north, west, north...), five obstacles on each lane (posts, walls across it)
+# and 30 between: every lane must be left and rejoined, and walls seen on one lane lie near the next.
+# Route check: feasible with 2 m clearance on a 0.25 m grid, shortest route 4067 m.
+name: lawnmower2
+bounds: {x_min: -20.0, y_min: -20.0, x_max: 420.0, y_max: 420.0}
+start: {x: 0.0, y: 0.0, yaw: 0.0, depth: 2.0}
+goal: {x: 400.0, y: 400.0}
+waypoints:
+  - {x: 400.0, y: 0.0}
+  - {x: 400.0, y: 50.0}
+  - {x: 0.0, y: 50.0}
+  - {x: 0.0, y: 100.0}
+  - {x: 400.0, y: 100.0}
+  - {x: 400.0, y: 150.0}
+  - {x: 0.0, y: 150.0}
+  - {x: 0.0, y: 200.0}
+  - {x: 400.0, y: 200.0}
+  - {x: 400.0, y: 250.0}
+  - {x: 0.0, y: 250.0}
+  - {x: 0.0, y: 300.0}
+  - {x: 400.0, y: 300.0}
+  - {x: 400.0, y: 350.0}
+  - {x: 0.0, y: 350.0}
+  - {x: 0.0, y: 400.0}
+obstacles:
+  - {type: circle, center: [116.564, 0.628], radius: 1.276}
+  - {type: polyline, points: [[235.035, -4.519], [235.035, 1.736]], thickness: 0.5}
+  - {type: polyline, points: [[121.239, -7.254], [121.239, 3.493]], thickness: 0.5}
+  - {type: polyline, points: [[176.421, -3.932], [176.421, 5.141]], thickness: 0.5}
+  - {type: polyline, points: [[363.603, -5.71], [363.603, 2.989]], thickness: 0.5}
+  - {type: polyline, points: [[146.086, 44.677], [146.086, 59.372]], thickness: 0.5}
+  - {type: polyline, points: [[136.351, 46.11], [136.351, 55.76]], thickness: 0.5}
+  - {type: circle, center: [62.523, 49.404], radius: 3.653}
+  - {type: polyline, points: [[262.934, 43.585], [262.934, 55.318]], thickness: 0.5}
+  - {type: polyline, points: [[205.802, 42.384], [205.802, 56.729]], thickness: 0.5}
+  - {type: polyline, points: [[337.284, 93.01], [337.284, 106.963]], thickness: 0.5}
+  - {type: circle, center: [267.381, 100.046], radius: 1.649}
+  - {type: circle, center: [60.246, 100.404], radius: 2.369}
+  - {type: polyline, points: [[339.207, 97.731], [339.207, 106.352]], thickness: 0.5}
+  - {type: polyline, points: [[232.222, 94.207], [232.222, 103.093]], thickness: 0.5}
+  - {type: circle, center: [85.122, 150.208], radius: 1.338}
+  - {type: polyline, points: [[31.969, 147.275], [31.969, 152.468]], thickness: 0.5}
+  - {type: polyline, points: [[195.975, 147.173], [195.975, 157.221]], thickness: 0.5}
+  - {type: polyline, points: [[287.639, 144.334], [287.639, 155.741]], thickness: 0.5}
+  - {type: circle, center: [362.667, 150.378], radius: 2.665}
+  - {type: circle, center: [39.704, 200.854], radius: 3.354}
+  - {type: circle, center: [29.491, 199.02], radius: 3.482}
+  - {type: circle, center: [63.629, 200.964], radius: 2.338}
+  - {type: circle, center: [136.438, 199.779], radius: 2.098}
+  - {type: circle, center: [208.218, 199.296], radius: 1.63}
+  - {type: circle, center: [179.177, 250.227], radius: 1.856}
+  - {type: polyline, points: [[343.372, 246.958], [343.372, 251.671]], thickness: 0.5}
+  - {type: polyline, points: [[222.058, 246.864], [222.058, 251.633]], thickness: 0.5}
+  - {type: polyline, points: [[184.852, 245.303], [184.852, 260.143]], thickness: 0.5}
+  - {type: circle, center: [302.814, 250.953], radius: 2.844}
+  - {type: circle, center: [55.141, 300.242], radius: 2.157}
+  - {type: polyline, points: [[181.311, 293.381], [181.311, 307.269]], thickness: 0.5}
+  - {type: circle, center: [302.358, 300.949], radius: 2.815}
+  - {type: circle, center: [363.694, 300.765], radius: 2.678}
+  - {type: circle, center: [274.774, 300.097], radius: 1.868}
+  - {type: circle, center: [61.918, 350.814], radius: 3.013}
+  - {type: circle, center: [96.758, 349.931], radius: 3.455}
+  - {type: polyline, points: [[66.169, 340.38], [66.169, 355.707]], thickness: 0.5}
+  - {type: circle, center: [249.274, 350.395], radius: 1.261}
+  - {type: polyline, points: [[189.488, 345.351], [189.488, 356.869]], thickness: 0.5}
+  - {type: circle, center: [336.983, 399.306], radius: 2.172}
+  - {type: polyline, points: [[224.09, 395.23], [224.09, 407.756]], thickness: 0.5}
+  - {type: circle, center: [365.451, 399.519], radius: 2.268}
+  - {type: polyline, points: [[128.397, 389.618], [128.397, 405.039]], thickness: 0.5}
+  - {type: polyline, points: [[206.282, 397.093], [206.282, 407.011]], thickness: 0.5}
+  - {type: circle, center: [290.021, 345.227], radius: 0.962}
+  - {type: polyline, points: [[325.141, 375.871], [324.15, 368.801]], thickness: 0.5}
+  - {type: circle, center: [112.746, 281.615], radius: 2.542}
+  - {type: circle, center: [26.041, 275.846], radius: 2.965}
+  - {type: circle, center: [102.495, 187.963], radius: 2.139}
+  - {type: circle, center: [79.02, 313.623], radius: 3.961}
+  - {type: circle, center: [141.205, 265.078], radius: 1.336}
+  - {type: circle, center: [349.194, 373.438], radius: 1.764}
+  - {type: half_rectangle, center: [237.076, 385.813], width: 7.849, depth: 4.229, orientation_deg: 88.405, thickness: 0.5}
+  - {type: circle, center: [97.933, 34.843], radius: 1.057}
+  - {type: circle, center: [67.281, 26.968], radius: 1.909}
+  - {type: half_rectangle, center: [210.013, 171.29], width: 6.824, depth: 3.034, orientation_deg: 127.185, thickness: 0.5}
+  - {type: circle, center: [367.162, 244.723], radius: 1.192}
+  - {type: circle, center: [78.071, 126.584], radius: 2.252}
+  - {type: circle, center: [169.249, 111.611], radius: 2.178}
+  - {type: circle, center: [132.834, 78.977], radius: 2.218}
+  - {type: polyline, points: [[31.461, 297.123], [32.188, 300.606]], thickness: 0.5}
+  - {type: circle, center: [132.519, 306.044], radius: 4.101}
+  - {type: circle, center: [29.133, 208.404], radius: 1.431}
+  - {type: circle, center: [349.555, 124.826], radius: 2.922}
+  - {type: circle, center: [178.509, 279.585], radius: 1.175}
+  - {type: circle, center: [128.192, 285.494], radius: 1.288}
+  - {type: polyline, points: [[72.884, 56.1], [67.008, 61.656]], thickness: 0.5}
+  - {type: half_rectangle, center: [286.814, 239.503], width: 7.947, depth: 4.439, orientation_deg: 173.583, thickness: 0.5}
+  - {type: polyline, points: [[127.909, 182.335], [122.188, 176.056]], thickness: 0.5}
+  - {type: corner, vertex: [372.132, 305.055], leg_length: 4.108, orientation_deg: 330.328, thickness: 0.5}
+  - {type: circle, center: [140.381, 149.805], radius: 1.959}
+  - {type: corner, vertex: [333.182, 302.148], leg_length: 4.067, orientation_deg: 237.281, thickness: 0.5}
+  - {type: circle, center: [315.199, 149.658], radius: 1.722}
+  - {type: circle, center: [287.361, 50.906], radius: 3.956}

@@ -1,0 +1,163 @@
+# Why: issue 26's 1 km transit through an obstacle field (2-D). 1 km east along a 60 m corridor of
+# 150 obstacles (posts, walls, corners, open rectangles) with three waypoints on the way: a route a
+# fixed grid over the bounds holds badly and a rolling window must follow.
+# Route check: feasible with 2 m clearance on a 0.25 m grid, shortest route 1042 m.
+name: transit1
+bounds: {x_min: -15.0, y_min: -35.0, x_max: 1015.0, y_max: 35.0}
+start: {x: 0.0, y: 0.0, yaw: 0.001, depth: 2.0}
+goal: {x: 1000.0, y: 0.0}
+waypoints:
+  - {x: 250.0, y: 0.355}
+  - {x: 500.0, y: 13.514}
+  - {x: 750.0, y: -10.675}
+obstacles:
+  - {type: corner, vertex: [935.19, -10.537], leg_length: 3.529, orientation_deg: 147.312, thickness: 0.5}
+  - {type: circle, center: [41.732, 14.197], radius: 2.621}
+  - {type: circle, center: [309.099, -2.604], radius: 1.003}
+  - {type: circle, center: [269.444, 14.02], radius: 2.526}
+  - {type: circle, center: [947.807, 12.588], radius: 1.271}
+  - {type: polyline, points: [[955.828, 0.9], [956.657, -3.998]], thickness: 0.5}
+  - {type: circle, center: [904.779, -25.783], radius: 1.051}
+  - {type: circle, center: [637.088, 19.747], radius: 2.829}
+  - {type: circle, center: [509.211, 0.61], radius: 3.063}
+  - {type: corner, vertex: [677.788, 16.077], leg_length: 2.062, orientation_deg: 68.877, thickness: 0.5}
+  - {type: circle, center: [844.57, 20.232], radius: 1.846}
+  - {type: corner, vertex: [21.879, 8.16], leg_length: 3.344, orientation_deg: 101.476, thickness: 0.5}
+  - {type: circle, center: [635.151, 17.083], radius: 2.504}
+  - {type: circle, center: [882.874, -4.328], radius: 2.452}
+  - {type: polyline, points: [[906.516, 18.302], [906.783, 27.866]], thickness: 0.5}
+  - {type: corner, vertex: [220.325, 18.551], leg_length: 2.338, orientation_deg: 59.223, thickness: 0.5}
+  - {type: circle, center: [322.236, 10.715], radius: 0.717}
+  - {type: polyline, points: [[269.62, -4.413], [265.659, -0.714]], thickness: 0.5}
+  - {type: polyline, points: [[649.25, -3.851], [651.575, -9.693]], thickness: 0.5}
+  - {type: circle, center: [542.359, -17.007], radius: 1.916}
+  - {type: polyline, points: [[85.994, -13.563], [90.262, -9.094]], thickness: 0.5}
+  - {type: polyline, points: [[423.294, 9.239], [427.109, 3.201]], thickness: 0.5}
+  - {type: circle, center: [369.057, -2.89], radius: 1.21}
+  - {type: polyline, points: [[290.292, -10.409], [296.881, -11.593]], thickness: 0.5}
+  - {type: half_rectangle, center: [782.4, 14.519], width: 4.792, depth: 2.064, orientation_deg: 248.267, thickness: 0.5}
+  - {type: circle, center: [488.796, -16.081], radius: 1.925}
+  - {type: circle, center: [301.156, 15.051], radius: 2.976}
+  - {type: circle, center: [404.587, -11.467], radius: 3.005}
+  - {type: corner, vertex: [197.19, -6.02], leg_length: 3.892, orientation_deg: 140.427, thickness: 0.5}
+  - {type: circle, center: [621.504, 10.843], radius: 1.756}
+  - {type: polyline, points: [[927.706, -16.733], [921.929, -9.73]], thickness: 0.5}
+  - {type: circle, center: [384.552, -6.636], radius: 1.941}
+  - {type: circle, center: [957.45, -12.014], radius: 1.561}
+  - {type: half_rectangle, center: [892.852, -27.058], width: 4.82, depth: 2.512, orientation_deg: 94.373, thickness: 0.5}
+  - {type: polyline, points: [[796.855, 7.298], [801.944, 8.153]], thickness: 0.5}
+  - {type: circle, center: [375.699, -1.284], radius: 1.564}
+  - {type: corner, vertex: [391.136, 16.333], leg_length: 4.114, orientation_deg: 263.65, thickness: 0.5}
+  - {type: circle, center: [293.987, 15.835], radius: 2.437}
+  - {type: polyline, points: [[538.811, 15.338], [542.917, 16.226]], thickness: 0.5}
+  - {type: half_rectangle, center: [669.449, 3.952], width: 3.5, depth: 1.59, orientation_deg: 55.567, thickness: 0.5}
+  - {type: circle, center: [710.851, -12.526], radius: 0.958}
+  - {type: half_rectangle, center: [201.045, 2.07], width: 5.214, depth: 2.911, orientation_deg: 343.494, thickness: 0.5}
+  - {type: circle, center: [834.672, 24.57], radius: 1.129}
+  - {type: circle, center: [105.779, 5.573], radius: 1.265}
+  - {type: polyline, points: [[109.784, 13.493], [115.781, 14.796]], thickness: 0.5}
+  - {type: circle, center: [679.647, -19.245], radius: 0.99}
+  - {type: corner, vertex: [224.96, -4.78], leg_length: 2.391, orientation_deg: 113.997, thickness: 0.5}
+  - {type: half_rectangle, center: [816.437, -24.537], width: 2.925, depth: 1.485, orientation_deg: 271.212, thickness: 0.5}
+  - {type: circle, center: [390.129, -9.005], radius: 1.34}
+  - {type: circle, center: [914.001, 6.85], radius: 1.398}
+  - {type: circle, center: [104.326, 7.378], radius: 2.797}
+  - {type: polyline, points: [[778.191, 23.257], [779.996, 26.256]], thickness: 0.5}
+  - {type: half_rectangle, center: [78.596, 26.01], width: 5.777, depth: 2.104, orientation_deg: 125.778, thickness: 0.5}
+  - {type: polyline, points: [[176.219, -12.481], [170.486, -12.444]], thickness: 0.5}
+  - {type: corner, vertex: [573.434, 26.133], leg_length: 3.232, orientation_deg: 20.114, thickness: 0.5}
+  - {type: circle, center: [558.682, 6.738], radius: 2.407}
+  - {type: circle, center: [644.385, 4.758], radius: 0.954}
+  - {type: circle, center: [148.688, 27.09], radius: 0.684}
+  - {type: circle, center: [635.81, -25.394], radius: 1.048}
+  - {type: circle, center: [574.067, 17.105], radius: 2.223}
+  - {type: corner, vertex: [738.57, -20.898], leg_length: 4.702, orientation_deg: 64.017, thickness: 0.5}
+  - {type: circle, center: [205.841, -14.364], radius: 1.898}
+  - {type: circle, center: [539.907, -16.063], radius: 3.34}
+  - {type: circle, center: [514.701, -10.994], radius: 1.323}
+  - {type: corner, vertex: [619.401, -0.086], leg_length: 3.032, orientation_deg: 18.603, thickness: 0.5}
+  - {type: circle, center: [803.367, 23.743], radius: 2.028}
+  - {type: polyline, points: [[441.25, 7.411], [442.596, 11.929]], thickness: 0.5}
+  - {type: half_rectangle, center: [542.014, -4.052], width: 4.115, depth: 1.829, orientation_deg: 248.866, thickness: 0.5}
+  - {type: circle, center: [931.549, 17.497], radius: 2.51}
+  - {type: circle, center: [389.274, 6.378], radius: 1.584}
+  - {type: circle, center: [635.288, -6.495], radius: 2.027}
+  - {type: circle, center: [804.481, -1.865], radius: 2.452}
+  - {type: polyline, points: [[947.885, 8.189], [948.756, 12.303]], thickness: 0.5}
+  - {type: half_rectangle, center: [540.484, -5.536], width: 4.361, depth: 1.684, orientation_deg: 61.274, thickness: 0.5}
+  - {type: polyline, points: [[103.963, -16.24], [106.92, -19.468]], thickness: 0.5}
+  - {type: polyline, points: [[675.995, -3.364], [673.938, 1.997]], thickness: 0.5}
+  - {type: circle, center: [267.903, -6.081], radius: 1.513}
+  - {type: polyline, points: [[422.794, -1.526], [413.681, -5.3]], thickness: 0.5}
+  - {type: circle, center: [206.428, -22.171], radius: 1.921}
+  - {type: polyline, points: [[571.434, -20.631], [562.816, -16.115]], thickness: 0.5}
+  - {type: half_rectangle, center: [845.235, -15.626], width: 4.1, depth: 1.837, orientation_deg: 56.611, thickness: 0.5}
+  - {type: circle, center: [365.35, 3.009], radius: 1.593}
+  - {type: half_rectangle, center: [713.605, -5.91], width: 4.415, depth: 3.035, orientation_deg: 95.05, thickness: 0.5}
+  - {type: corner, vertex: [754.883, 11.727], leg_length: 4.485, orientation_deg: 97.637, thickness: 0.5}
+  - {type: half_rectangle, center: [793.799, 21.741], width: 5.246, depth: 3.331, orientation_deg: 35.148, thickness: 0.5}
+  - {type: circle, center: [879.935, -4.522], radius: 1.27}
+  - {type: circle, center: [772.302, -26.87], radius: 1.567}
+  - {type: polyline, points: [[367.152, 21.428], [368.353, 14.628]], thickness: 0.5}
+  - {type: polyline, points: [[862.276, -20.411], [858.957, -18.629]], thickness: 0.5}
+  - {type: circle, center: [177.942, 13.97], radius: 1.038}
+  - {type: circle, center: [738.718, -7.893], radius: 1.15}
+  - {type: circle, center: [710.511, -10.073], radius: 3.121}
+  - {type: circle, center: [726.364, -5.157], radius: 2.703}
+  - {type: circle, center: [148.895, -4.243], radius: 2.206}
+  - {type: circle, center: [498.878, -4.833], radius: 2.445}
+  - {type: half_rectangle, center: [721.702, -20.684], width: 5.286, depth: 1.659, orientation_deg: 347.768, thickness: 0.5}
+  - {type: polyline, points: [[816.714, 24.375], [812.533, 16.092]], thickness: 0.5}
+  - {type: circle, center: [572.639, 16.152], radius: 1.1}
+  - {type: corner, vertex: [896.008, 14.273], leg_length: 3.081, orientation_deg: 108.125, thickness: 0.5}
+  - {type: circle, center: [360.468, -16.007], radius: 0.828}
+  - {type: circle, center: [82.018, -22.965], radius: 1.431}
+  - {type: circle, center: [524.245, 2.387], radius: 1.808}
+  - {type: half_rectangle, center: [859.731, -6.511], width: 5.19, depth: 2.678, orientation_deg: 83.809, thickness: 0.5}
+  - {type: circle, center: [778.747, -7.858], radius: 2.796}
+  - {type: polyline, points: [[902.373, 7.382], [907.723, -2.289]], thickness: 0.5}
+  - {type: circle, center: [278.749, 27.254], radius: 1.185}
+  - {type: circle, center: [811.834, -9.134], radius: 1.845}
+  - {type: polyline, points: [[387.717, -14.749], [390.579, -15.672]], thickness: 0.5}
+  - {type: polyline, points: [[172.772, -8.534], [169.652, -5.151]], thickness: 0.5}
+  - {type: half_rectangle, center: [893.674, 20.248], width: 5.774, depth: 2.393, orientation_deg: 212.335, thickness: 0.5}
+  - {type: circle, center: [114.368, 1.34], radius: 1.123}
+  - {type: circle, center: [220.934, 14.558], radius: 1.158}
+  - {type: polyline, points: [[606.005, 18.839], [601.479, 17.977]], thickness: 0.5}
+  - {type: circle, center: [578.008, 17.591], radius: 0.897}
+  - {type: circle, center: [512.84, 16.296], radius: 2.029}
+  - {type: circle, center: [577.118, -7.182], radius: 1.92}
+  - {type: circle, center: [879.393, 26.774], radius: 1.033}
+  - {type: corner, vertex: [438.145, 17.194], leg_length: 2.372, orientation_deg: 256.225, thickness: 0.5}
+  - {type: circle, center: [627.799, 17.903], radius: 3.384}
+  - {type: half_rectangle, center: [767.574, -14.352], width: 3.337, depth: 2.672, orientation_deg: 130.326, thickness: 0.5}
+  - {type: circle, center: [143.919, -0.943], radius: 1.962}
+  - {type: corner, vertex: [635.904, -3.786], leg_length: 4.365, orientation_deg: 336.009, thickness: 0.5}
+  - {type: polyline, points: [[723.183, -3.881], [729.475, -6.102]], thickness: 0.5}
+  - {type: polyline, points: [[291.646, -15.226], [294.645, -18.688]], thickness: 0.5}
+  - {type: circle, center: [850.829, -3.773], radius: 2.535}
+  - {type: polyline, points: [[942.351, -23.31], [945.101, -22.69]], thickness: 0.5}
+  - {type: circle, center: [58.544, 20.633], radius: 2.282}
+  - {type: circle, center: [324.009, 13.352], radius: 1.564}
+  - {type: corner, vertex: [177.996, -23.799], leg_length: 5.055, orientation_deg: 165.896, thickness: 0.5}
+  - {type: polyline, points: [[851.77, -6.119], [855.624, -4.061]], thickness: 0.5}
+  - {type: corner, vertex: [742.82, 11.516], leg_length: 2.527, orientation_deg: 288.324, thickness: 0.5}
+  - {type: circle, center: [345.074, -21.808], radius: 1.967}
+  - {type: polyline, points: [[620.846, 4.589], [620.884, 1.838]], thickness: 0.5}
+  - {type: half_rectangle, center: [592.224, 17.867], width: 4.086, depth: 2.681, orientation_deg: 349.889, thickness: 0.5}
+  - {type: circle, center: [278.629, 9.238], radius: 3.369}
+  - {type: corner, vertex: [244.815, 16.862], leg_length: 3.811, orientation_deg: 144.358, thickness: 0.5}
+  - {type: half_rectangle, center: [911.568, -24.011], width: 2.652, depth: 2.738, orientation_deg: 328.77, thickness: 0.5}
+  - {type: circle, center: [272.492, 21.958], radius: 1.169}
+  - {type: circle, center: [332.185, 24.146], radius: 3.227}
+  - {type: half_rectangle, center: [313.335, -8.545], width: 3.482, depth: 1.806, orientation_deg: 289.307, thickness: 0.5}
+  - {type: circle, center: [952.0, -5.778], radius: 1.945}
+  - {type: polyline, points: [[762.564, -21.897], [772.182, -17.913]], thickness: 0.5}
+  - {type: circle, center: [957.747, 18.914], radius: 1.439}
+  - {type: half_rectangle, center: [876.359, 0.155], width: 3.202, depth: 1.362, orientation_deg: 342.625, thickness: 0.5}
+  - {type: circle, center: [828.724, 13.534], radius: 2.385}
+  - {type: circle, center: [290.288, -21.969], radius: 1.136}
+  - {type: circle, center: [144.618, 17.136], radius: 2.528}
+  - {type: circle, center: [141.493, 9.699], radius: 2.178}
+  - {type: corner, vertex: [719.526, 14.478], leg_length: 5.245, orientation_deg: 272.235, thickness: 0.5}
+  - {type: circle, center: [417.363, -26.087], radius: 0.778}

@@ -1,0 +1,211 @@
+# Why: issue 26's memory figure. 2 km x 2 km with 200 obstacles up to 40 m across, corner to corner
+# through the centre (2.7 km): a node whose memory follows the bounds (a fixed 0.1 m grid would be
+# 4e8 cells) shows it here; within 1.2x of its fig3d figure is the target.
+# Route check: feasible with 2 m clearance on a 1 m grid, shortest route 2714 m.
+name: wide4
+bounds: {x_min: 0.0, y_min: 0.0, x_max: 2000.0, y_max: 2000.0}
+start: {x: 50.0, y: 50.0, yaw: 0.785, depth: 2.0}
+goal: {x: 1950.0, y: 1950.0}
+waypoints:
+  - {x: 1000.0, y: 1000.0}
+obstacles:
+  - {type: circle, center: [1868.39, 1022.202], radius: 14.331}
+  - {type: corner, vertex: [757.914, 1591.726], leg_length: 17.874, orientation_deg: 195.819, thickness: 0.5}
+  - {type: half_rectangle, center: [955.221, 863.773], width: 35.223, depth: 20.706, orientation_deg: 133.101, thickness: 0.5}
+  - {type: half_rectangle, center: [368.277, 1213.349], width: 19.323, depth: 15.322, orientation_deg: 239.637, thickness: 0.5}
+  - {type: polyline, points: [[1043.291, 1276.695], [1037.09, 1331.797]], thickness: 0.5}
+  - {type: circle, center: [983.782, 1344.57], radius: 11.584}
+  - {type: circle, center: [1530.436, 393.945], radius: 6.125}
+  - {type: circle, center: [453.849, 1906.515], radius: 15.406}
+  - {type: corner, vertex: [102.257, 1813.512], leg_length: 16.923, orientation_deg: 99.338, thickness: 0.5}
+  - {type: circle, center: [702.166, 1925.982], radius: 13.854}
+  - {type: corner, vertex: [1790.263, 794.221], leg_length: 14.561, orientation_deg: 38.69, thickness: 0.5}
+  - {type: circle, center: [1737.81, 1818.579], radius: 10.502}
+  - {type: circle, center: [1238.685, 485.509], radius: 11.897}
+  - {type: polyline, points: [[1052.382, 1401.11], [1037.461, 1416.932]], thickness: 0.5}
+  - {type: polyline, points: [[677.546, 1262.81], [698.51, 1271.629]], thickness: 0.5}
+  - {type: circle, center: [160.933, 771.264], radius: 11.364}
+  - {type: half_rectangle, center: [975.219, 1000.646], width: 17.468, depth: 10.989, orientation_deg: 211.991, thickness: 0.5}
+  - {type: circle, center: [1380.031, 652.33], radius: 9.931}
+  - {type: circle, center: [1469.319, 378.642], radius: 7.59}
+  - {type: polyline, points: [[1797.943, 1612.578], [1826.545, 1614.055]], thickness: 0.5}
+  - {type: polyline, points: [[1003.527, 1780.971], [1016.846, 1762.282]], thickness: 0.5}
+  - {type: polyline, points: [[1486.227, 1186.253], [1467.612, 1188.03]], thickness: 0.5}
+  - {type: circle, center: [1777.935, 1920.676], radius: 13.634}
+  - {type: circle, center: [1530.696, 142.005], radius: 17.141}
+  - {type: circle, center: [493.265, 1907.759], radius: 10.867}
+  - {type: circle, center: [1955.583, 1403.166], radius: 15.146}
+  - {type: circle, center: [773.904, 1842.499], radius: 15.056}
+  - {type: circle, center: [150.363, 1833.15], radius: 12.747}
+  - {type: circle, center: [1557.181, 1251.497], radius: 9.886}
+  - {type: polyline, points: [[747.069, 572.204], [770.699, 548.446]], thickness: 0.5}
+  - {type: circle, center: [1560.078, 1921.339], radius: 12.247}
+  - {type: circle, center: [58.852, 1348.228], radius: 19.047}
+  - {type: corner, vertex: [58.382, 1911.676], leg_length: 13.023, orientation_deg: 107.385, thickness: 0.5}
+  - {type: polyline, points: [[279.831, 93.368], [307.908, 120.922]], thickness: 0.5}
+  - {type: polyline, points: [[524.827, 1777.533], [542.956, 1762.495]], thickness: 0.5}
+  - {type: corner, vertex: [1334.883, 1608.338], leg_length: 26.085, orientation_deg: 80.585, thickness: 0.5}
+  - {type: polyline, points: [[1007.364, 1814.487], [1026.975, 1808.247]], thickness: 0.5}
+  - {type: circle, center: [1726.093, 593.032], radius: 11.438}
+  - {type: circle, center: [292.881, 1598.474], radius: 11.075}
+  - {type: half_rectangle, center: [747.865, 1755.374], width: 30.114, depth: 15.522, orientation_deg: 277.725, thickness: 0.5}
+  - {type: half_rectangle, center: [632.906, 1059.028], width: 24.371, depth: 14.584, orientation_deg: 90.22, thickness: 0.5}
+  - {type: circle, center: [1245.977, 401.129], radius: 15.117}
+  - {type: circle, center: [502.767, 1835.946], radius: 5.503}
+  - {type: half_rectangle, center: [1619.662, 353.77], width: 20.547, depth: 11.593, orientation_deg: 150.1, thickness: 0.5}
+  - {type: circle, center: [938.633, 1778.91], radius: 6.384}
+  - {type: circle, center: [1362.124, 1447.717], radius: 4.686}
+  - {type: half_rectangle, center: [674.624, 1524.753], width: 24.729, depth: 11.935, orientation_deg: 144.636, thickness: 0.5}
+  - {type: polyline, points: [[1774.175, 1780.97], [1804.97, 1752.803]], thickness: 0.5}
+  - {type: polyline, points: [[1665.138, 659.198], [1630.469, 627.358]], thickness: 0.5}
+  - {type: circle, center: [1345.313, 508.339], radius: 4.592}
+  - {type: half_rectangle, center: [1794.099, 1064.942], width: 32.283, depth: 16.197, orientation_deg: 284.626, thickness: 0.5}
+  - {type: polyline, points: [[1507.467, 1893.53], [1527.888, 1887.311]], thickness: 0.5}
+  - {type: circle, center: [161.238, 962.284], radius: 8.401}
+  - {type: circle, center: [1950.628, 943.84], radius: 8.642}
+  - {type: half_rectangle, center: [1938.56, 870.068], width: 30.08, depth: 12.187, orientation_deg: 0.864, thickness: 0.5}
+  - {type: polyline, points: [[1016.961, 1692.611], [1010.3, 1721.648]], thickness: 0.5}
+  - {type: polyline, points: [[1455.205, 1078.901], [1469.435, 1095.66]], thickness: 0.5}
+  - {type: polyline, points: [[1561.518, 1002.014], [1574.184, 994.564]], thickness: 0.5}
+  - {type: polyline, points: [[1820.548, 28.705], [1819.225, 54.645]], thickness: 0.5}
+  - {type: circle, center: [876.657, 866.822], radius: 5.434}
+  - {type: circle, center: [506.773, 304.382], radius: 13.952}
+  - {type: circle, center: [193.245, 1300.03], radius: 11.818}
+  - {type: polyline, points: [[627.726, 1383.647], [590.768, 1357.004]], thickness: 0.5}
+  - {type: circle, center: [1769.271, 69.27], radius: 18.465}
+  - {type: polyline, points: [[133.329, 575.958], [156.947, 566.571]], thickness: 0.5}
+  - {type: half_rectangle, center: [487.352, 1263.364], width: 11.667, depth: 11.347, orientation_deg: 83.803, thickness: 0.5}
+  - {type: circle, center: [464.811, 1812.395], radius: 7.957}
+  - {type: circle, center: [994.066, 138.51], radius: 5.025}
+  - {type: circle, center: [1796.89, 530.272], radius: 9.689}
+  - {type: circle, center: [1699.815, 1479.032], radius: 12.688}
+  - {type: polyline, points: [[1462.38, 509.257], [1423.142, 503.884]], thickness: 0.5}
+  - {type: circle, center: [70.256, 758.449], radius: 12.525}
+  - {type: circle, center: [1865.207, 136.432], radius: 11.984}
+  - {type: circle, center: [1929.157, 301.011], radius: 11.044}
+  - {type: circle, center: [1615.245, 108.746], radius: 11.739}
+  - {type: circle, center: [1513.552, 1248.971], radius: 16.93}
+  - {type: corner, vertex: [508.556, 530.845], leg_length: 17.773, orientation_deg: 224.803, thickness: 0.5}
+  - {type: circle, center: [636.043, 1833.556], radius: 6.742}
+  - {type: circle, center: [1175.694, 1708.102], radius: 12.463}
+  - {type: circle, center: [628.738, 544.97], radius: 14.27}
+  - {type: polyline, points: [[907.75, 1285.608], [921.887, 1275.469]], thickness: 0.5}
+  - {type: circle, center: [1772.334, 1788.366], radius: 8.457}
+  - {type: circle, center: [1343.785, 412.132], radius: 10.987}
+  - {type: polyline, points: [[1195.107, 1388.932], [1165.903, 1401.251]], thickness: 0.5}
+  - {type: corner, vertex: [229.754, 1973.066], leg_length: 16.38, orientation_deg: 228.423, thickness: 0.5}
+  - {type: circle, center: [1058.344, 1100.044], radius: 9.941}
+  - {type: half_rectangle, center: [1224.775, 668.337], width: 28.073, depth: 13.993, orientation_deg: 131.954, thickness: 0.5}
+  - {type: half_rectangle, center: [1432.932, 400.508], width: 24.963, depth: 12.329, orientation_deg: 55.271, thickness: 0.5}
+  - {type: polyline, points: [[408.676, 1607.465], [390.242, 1625.418]], thickness: 0.5}
+  - {type: circle, center: [235.659, 270.556], radius: 5.175}
+  - {type: circle, center: [390.457, 973.103], radius: 8.027}
+  - {type: circle, center: [197.745, 834.052], radius: 11.115}
+  - {type: circle, center: [405.275, 1570.983], radius: 12.604}
+  - {type: half_rectangle, center: [1826.923, 1566.19], width: 16.828, depth: 7.98, orientation_deg: 243.64, thickness: 0.5}
+  - {type: polyline, points: [[1057.557, 175.391], [1057.531, 150.137]], thickness: 0.5}
+  - {type: circle, center: [901.598, 1660.379], radius: 15.161}
+  - {type: polyline, points: [[1603.813, 1207.327], [1643.252, 1214.315]], thickness: 0.5}
+  - {type: circle, center: [1071.738, 1167.367], radius: 8.457}
+  - {type: corner, vertex: [506.09, 344.035], leg_length: 13.708, orientation_deg: 350.133, thickness: 0.5}
+  - {type: circle, center: [617.891, 805.808], radius: 10.4}
+  - {type: circle, center: [1547.879, 555.261], radius: 10.174}
+  - {type: circle, center: [1971.076, 452.897], radius: 13.562}
+  - {type: circle, center: [258.419, 445.354], radius: 11.784}
+  - {type: circle, center: [690.137, 1961.823], radius: 17.433}
+  - {type: corner, vertex: [1266.146, 326.932], leg_length: 10.656, orientation_deg: 345.065, thickness: 0.5}
+  - {type: circle, center: [1141.32, 408.386], radius: 13.973}
+  - {type: polyline, points: [[1073.26, 1267.171], [1081.812, 1252.458]], thickness: 0.5}
+  - {type: polyline, points: [[687.276, 409.787], [656.148, 430.715]], thickness: 0.5}
+  - {type: circle, center: [42.415, 338.143], radius: 8.216}
+  - {type: circle, center: [1363.582, 725.824], radius: 12.126}
+  - {type: polyline, points: [[98.763, 694.691], [83.953, 670.122]], thickness: 0.5}
+  - {type: circle, center: [1743.056, 1094.483], radius: 8.54}
+  - {type: circle, center: [1365.618, 1400.239], radius: 8.884}
+  - {type: corner, vertex: [181.987, 1019.622], leg_length: 20.025, orientation_deg: 31.912, thickness: 0.5}
+  - {type: polyline, points: [[675.879, 1353.963], [676.022, 1326.241]], thickness: 0.5}
+  - {type: polyline, points: [[1525.897, 1221.611], [1551.667, 1245.9]], thickness: 0.5}
+  - {type: circle, center: [310.562, 938.807], radius: 6.617}
+  - {type: polyline, points: [[1439.521, 1271.252], [1417.231, 1289.748]], thickness: 0.5}
+  - {type: corner, vertex: [846.061, 1501.772], leg_length: 11.29, orientation_deg: 3.826, thickness: 0.5}
+  - {type: circle, center: [1926.334, 462.516], radius: 12.095}
+  - {type: circle, center: [367.433, 788.739], radius: 9.255}
+  - {type: polyline, points: [[726.34, 1865.905], [764.784, 1872.6]], thickness: 0.5}
+  - {type: circle, center: [1181.572, 607.303], radius: 6.334}
+  - {type: polyline, points: [[1410.393, 935.154], [1457.965, 915.936]], thickness: 0.5}
+  - {type: circle, center: [255.65, 1678.346], radius: 6.777}
+  - {type: circle, center: [619.067, 1604.78], radius: 9.036}
+  - {type: half_rectangle, center: [1256.932, 871.957], width: 11.073, depth: 7.668, orientation_deg: 206.029, thickness: 0.5}
+  - {type: circle, center: [1866.024, 1899.068], radius: 9.173}
+  - {type: circle, center: [676.723, 999.411], radius: 15.876}
+  - {type: circle, center: [439.87, 193.493], radius: 13.438}
+  - {type: corner, vertex: [380.214, 1102.351], leg_length: 17.779, orientation_deg: 86.602, thickness: 0.5}
+  - {type: half_rectangle, center: [469.042, 1175.151], width: 22.803, depth: 16.302, orientation_deg: 131.075, thickness: 0.5}
+  - {type: circle, center: [215.989, 1007.964], radius: 7.392}
+  - {type: circle, center: [1190.094, 1639.401], radius: 8.411}
+  - {type: polyline, points: [[45.98, 800.956], [37.787, 774.962]], thickness: 0.5}
+  - {type: polyline, points: [[445.013, 1963.814], [465.734, 1916.004]], thickness: 0.5}
+  - {type: circle, center: [723.488, 1588.586], radius: 14.268}
+  - {type: polyline, points: [[326.604, 1027.351], [287.418, 1052.978]], thickness: 0.5}
+  - {type: circle, center: [512.562, 1061.333], radius: 6.639}
+  - {type: circle, center: [1726.655, 263.983], radius: 19.549}
+  - {type: circle, center: [1453.753, 1012.504], radius: 13.274}
+  - {type: circle, center: [1475.91, 1474.469], radius: 12.907}
+  - {type: circle, center: [1837.392, 666.75], radius: 9.377}
+  - {type: polyline, points: [[1959.578, 260.002], [1980.425, 218.681]], thickness: 0.5}
+  - {type: circle, center: [186.038, 1464.122], radius: 8.288}
+  - {type: circle, center: [1708.168, 753.37], radius: 10.392}
+  - {type: circle, center: [1949.987, 458.468], radius: 18.102}
+  - {type: polyline, points: [[1287.034, 715.512], [1330.25, 707.665]], thickness: 0.5}
+  - {type: polyline, points: [[1563.418, 798.772], [1535.414, 797.606]], thickness: 0.5}
+  - {type: circle, center: [1953.122, 970.625], radius: 9.648}
+  - {type: corner, vertex: [439.459, 1500.458], leg_length: 15.05, orientation_deg: 130.454, thickness: 0.5}
+  - {type: circle, center: [693.401, 533.517], radius: 15.009}
+  - {type: half_rectangle, center: [739.995, 306.796], width: 20.439, depth: 17.182, orientation_deg: 203.571, thickness: 0.5}
+  - {type: circle, center: [427.524, 729.724], radius: 9.59}
+  - {type: polyline, points: [[1051.05, 547.548], [1036.464, 517.827]], thickness: 0.5}
+  - {type: circle, center: [1242.634, 436.585], radius: 4.439}
+  - {type: circle, center: [1641.1, 92.614], radius: 11.079}
+  - {type: circle, center: [1571.437, 1129.377], radius: 6.339}
+  - {type: polyline, points: [[139.052, 537.032], [154.864, 516.503]], thickness: 0.5}
+  - {type: circle, center: [545.772, 842.211], radius: 8.741}
+  - {type: circle, center: [1389.841, 996.781], radius: 11.908}
+  - {type: circle, center: [645.403, 849.513], radius: 14.557}
+  - {type: circle, center: [645.278, 1511.515], radius: 5.063}
+  - {type: corner, vertex: [934.581, 1496.199], leg_length: 12.458, orientation_deg: 70.666, thickness: 0.5}
+  - {type: polyline, points: [[261.955, 329.353], [302.707, 343.655]], thickness: 0.5}
+  - {type: circle, center: [1099.472, 1122.113], radius: 14.609}
+  - {type: circle, center: [1732.518, 241.093], radius: 7.831}
+  - {type: half_rectangle, center: [881.714, 1875.602], width: 19.47, depth: 17.64, orientation_deg: 305.812, thickness: 0.5}
+  - {type: polyline, points: [[1195.48, 303.123], [1220.952, 338.392]], thickness: 0.5}
+  - {type: circle, center: [1884.575, 1973.468], radius: 4.272}
+  - {type: polyline, points: [[286.785, 1198.822], [290.944, 1172.419]], thickness: 0.5}
+  - {type: circle, center: [1656.485, 1713.222], radius: 10.703}
+  - {type: corner, vertex: [1870.14, 1722.092], leg_length: 17.646, orientation_deg: 334.102, thickness: 0.5}
+  - {type: polyline, points: [[252.931, 1460.973], [230.575, 1448.671]], thickness: 0.5}
+  - {type: circle, center: [610.654, 954.105], radius: 7.836}
+  - {type: circle, center: [1385.581, 1360.619], radius: 10.734}
+  - {type: circle, center: [1309.919, 210.372], radius: 12.558}
+  - {type: circle, center: [1694.767, 720.985], radius: 8.346}
+  - {type: corner, vertex: [764.007, 934.859], leg_length: 13.588, orientation_deg: 92.733, thickness: 0.5}
+  - {type: circle, center: [1713.92, 1173.107], radius: 11.55}
+  - {type: circle, center: [1671.998, 448.719], radius: 10.334}
+  - {type: circle, center: [689.569, 697.471], radius: 9.803}
+  - {type: circle, center: [243.428, 689.311], radius: 4.048}
+  - {type: polyline, points: [[1168.058, 398.144], [1175.819, 456.216]], thickness: 0.5}
+  - {type: corner, vertex: [1668.514, 260.477], leg_length: 14.962, orientation_deg: 1.325, thickness: 0.5}
+  - {type: circle, center: [393.63, 1245.854], radius: 6.125}
+  - {type: circle, center: [203.003, 854.815], radius: 12.231}
+  - {type: polyline, points: [[1019.08, 738.263], [1043.384, 726.603]], thickness: 0.5}
+  - {type: polyline, points: [[1610.794, 1474.713], [1586.134, 1452.153]], thickness: 0.5}
+  - {type: polyline, points: [[272.787, 1290.071], [272.383, 1316.947]], thickness: 0.5}
+  - {type: half_rectangle, center: [1187.268, 765.186], width: 26.575, depth: 16.048, orientation_deg: 201.631, thickness: 0.5}
+  - {type: circle, center: [72.99, 491.649], radius: 8.776}
+  - {type: circle, center: [1911.412, 1978.194], radius: 12.345}
+  - {type: circle, center: [1933.003, 999.607], radius: 15.508}
+  - {type: polyline, points: [[40.163, 1888.08], [25.834, 1864.177]], thickness: 0.5}
+  - {type: half_rectangle, center: [767.496, 528.938], width: 18.929, depth: 15.892, orientation_deg: 302.406, thickness: 0.5}
+  - {type: circle, center: [1698.964, 383.886], radius: 10.817}
+  - {type: corner, vertex: [244.452, 1020.599], leg_length: 21.78, orientation_deg: 236.846, thickness: 0.5}
+  - {type: polyline, points: [[839.582, 1208.565], [867.556, 1201.41]], thickness: 0.5}
+  - {type: polyline, points: [[1462.757, 1004.56], [1483.462, 995.063]], thickness: 0.5}
