@@ -26,6 +26,8 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
     warm_control()
     VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
     _edge_hits(np.full(1, np.inf), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2)))     # the 2-D radar
+    from uv_sim.spatial import planar_distance_kernel                                     # the 2-D hull check
+    planar_distance_kernel(np.ones((1, 3)), np.ones((1, 4)), np.zeros((1, 2), np.int64), np.ones((1, 2)))
     if scene is not None and scene.is_3d:
         warm_sim_kernels3d(scene)
 
