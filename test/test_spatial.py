@@ -45,6 +45,17 @@ def poses(n: int, seed: int) -> np.ndarray:
     return np.column_stack([rng.uniform(-5.0, SIZE_M + 5.0, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 
 
+def test_a_small_scene_is_not_indexed():
+    """fig3d-sized scenes are cast and measured against everything, as before the index."""
+    scene = parse_scene(random_scene(1, GenOptions(size_m=30.0, obstacles=(5, 8))))
+    world = Worlds(scene).at(0.0)
+    radar = Radar(RadarConfig())
+    assert world.near(3.0, 4.0, radar.reach_m) is scene.geometry
+    for x, y, yaw in poses(10, 1) * [0.15, 0.15, 1.0]:
+        np.testing.assert_array_equal(world.level_fan(radar, x, y, -2.0, yaw), radar.scan(scene.geometry, x, y, yaw))
+        assert world.clearance_m(np.array([x, y, 0.0])) == float(distance(scene.geometry, [x, y])[0])
+
+
 def test_index_finds_exactly_the_circles_within_reach():
     rng = np.random.default_rng(0)
     centers, radii = rng.uniform(-500, 500, (400, 2)), rng.uniform(0.1, 30.0, 400)
@@ -68,11 +79,11 @@ def test_2d_sweeps_and_clearance_equal_brute_force(seed):
     for x, y, yaw in poses(40, seed):
         got = world.level_fan(radar, x, y, -2.0, yaw)
         want = radar.scan(scene.geometry, x, y, yaw)
-        np.testing.assert_array_equal(got, want)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)      # a matrix product's rounding
         hits += int(np.isfinite(got).sum())
         rot = rotation_matrix_from_rpy(0.3, -0.2, yaw)
-        np.testing.assert_array_equal(world.rotated_fan(radar, np.array([x, y, -2.0]), rot),
-                                      radar.scan_rotated(scene.geometry, np.array([x, y]), rot))
+        np.testing.assert_allclose(world.rotated_fan(radar, np.array([x, y, -2.0]), rot),
+                                   radar.scan_rotated(scene.geometry, np.array([x, y]), rot), rtol=0, atol=1e-12)
         assert world.clearance_m(np.array([x, y, -2.0])) == pytest.approx(
             float(distance(scene.geometry, [x, y])[0]), abs=1e-12)
     assert hits > 1000                                        # the sweeps did meet obstacles
@@ -120,7 +131,8 @@ def test_moving_obstacles_are_cast_where_they_are():
     for t, (x, y, yaw) in zip(np.linspace(0.0, 60.0, 25), poses(25, 5)):
         whole = scene.at(float(t))
         world = worlds.at(float(t))
-        np.testing.assert_array_equal(world.level_fan(radar, x, y, -2.0, yaw), radar.scan(whole.geometry, x, y, yaw))
+        np.testing.assert_allclose(world.level_fan(radar, x, y, -2.0, yaw), radar.scan(whole.geometry, x, y, yaw),
+                                   rtol=0, atol=1e-12)
         assert world.clearance_m(np.array([x, y, 0.0])) == pytest.approx(
             float(distance(whole.geometry, [x, y])[0]), abs=1e-12)
 

@@ -34,8 +34,7 @@ def cast_rays(geometry: Geometry, origin_xy: np.ndarray, angles_rad: np.ndarray)
     if len(geometry.circles):
         c = geometry.circles
         oc = o[None, :] - c[:, :2]                                           # (C, 2)
-        b = d[:, 0:1] * oc[None, :, 0] + d[:, 1:2] * oc[None, :, 1]         # (B, C), elementwise: the
-        # same bits whatever the number of circles (a matrix product's blocking would not be)
+        b = d @ oc.T                                                         # (B, C)
         cc = np.einsum('ij,ij->i', oc, oc) - c[:, 2] ** 2                    # (C,)
         disc = b ** 2 - cc[None, :]
         with np.errstate(invalid='ignore'):

@@ -20,8 +20,10 @@ The subsets built from it give the same answers as the whole scene:
   than :data:`HILL_TOLERANCE_M` there are kept (:func:`seabed_near`), so the depth there differs
   from the whole seabed's by less than that times the number of hills (1e-12 m each).
 
-Subsets are cached by the set of primitives they hold: as the vehicle moves the set changes only
-when a primitive enters or leaves the reach, and the arrays the kernels read are built then.
+A query is answered for the whole grid cell its point lies in (what is within reach of any point
+of the cell: a superset, so the answers stay exact), and the subsets are cached by cell and reach:
+as the vehicle moves a lookup is a dict access, and the arrays the kernels read are built when it
+enters a cell.  A scene of at most :data:`SMALL_SCENE` primitives is not indexed at all.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import numpy as np
 
 from numba import njit
 
-from uv_sim.scene import Geometry
+from uv_sim.scene import Geometry, distance
 from uv_sim.solids import Seabed, Solids, polygon_signed_distance_2d, signed_distance
 
 #: Side of the index's cells [m]: about half a sensor's reach (radar 10 m, sonar 20 m).
@@ -49,6 +51,13 @@ FIRST_RADIUS_M = 8.0
 CACHE_SIZE = 8
 #: A primitive whose bounding box would cover more cells than this is checked on every query instead.
 MAX_CELLS_PER_PRIMITIVE = 1024
+#: A scene of at most this many primitives is not indexed: every query gets all of them, computed
+#: as before the index existed (fig3d, the 3-D scenes: the same bits, no lookup).
+SMALL_SCENE = 48
+#: Around a cell, the seabed's hills that matter for a clearance are taken this far [m]: the
+#: distance search stays within twice the vertical gap (water up to 100 m deep, interfaces.md); a
+#: deeper gap takes the whole seabed.
+SEABED_MARGIN_M = 250.0
 
 
 class PrimitiveIndex:
@@ -115,12 +124,12 @@ T = TypeVar('T')
 
 
 class _Subsets:
-    """A small LRU of subsets keyed by the indices they hold."""
+    """A small LRU of subsets keyed by (cell, reach)."""
 
     def __init__(self) -> None:
-        self._cache: OrderedDict[bytes, object] = OrderedDict()
+        self._cache: OrderedDict[tuple, object] = OrderedDict()
 
-    def get(self, key: bytes, build: Callable[[], T]) -> T:
+    def get(self, key: tuple, build: Callable[[], T]) -> T:
         hit = self._cache.get(key)
         if hit is None:
             hit = self._cache[key] = build()
@@ -131,41 +140,66 @@ class _Subsets:
         return hit
 
 
-def _groups(points_xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
-    """Indices of the points, grouped by the grid cell they fall in."""
-    if len(points_xy) <= 1:
-        return [np.arange(len(points_xy))] if len(points_xy) else []
-    cell = np.floor(points_xy / cell_m).astype(np.int64)
-    _, inverse = np.unique(cell, axis=0, return_inverse=True)
+def _groups(cells: np.ndarray) -> list[np.ndarray]:
+    """Indices of the points, grouped by their grid cells (N, 2)."""
+    if len(cells) <= 1:
+        return [np.arange(len(cells))] if len(cells) else []
+    _, inverse = np.unique(cells, axis=0, return_inverse=True)
     order = np.argsort(inverse.ravel(), kind='stable')
     bounds = np.flatnonzero(np.diff(inverse.ravel()[order])) + 1
     return np.split(order, bounds)
 
 
-def _widening(points: np.ndarray, index: PrimitiveIndex, dist_of) -> np.ndarray:
-    """Exact nearest distances [m] of ``points`` (N, ≥ 2; x, y first), by cells of the index:
-    ``dist_of(indices, pts)`` gives the distances to those primitives (and whatever else always
-    counts, e.g. a seabed); the search widens until the answer is within its radius.
+class _Indexed:
+    """What :class:`LocalGeometry` and :class:`LocalSolids` share: the index, the cell-keyed subsets,
+    the widening nearest-distance search.
     """
-    out = np.full(len(points), np.inf)
-    everything = np.arange(len(index), dtype=np.int64)
-    for group in _groups(points[:, :2], index.cell_m):
-        todo = group
-        radius = FIRST_RADIUS_M
-        while len(todo):
-            p = points[todo]
-            lo, hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
-            idx = index.near_box(lo[0], lo[1], hi[0], hi[1], radius)
-            last = len(idx) == len(index)
-            d = dist_of(everything if last else idx, p)
-            done = last | (d <= radius)
-            out[todo[done]] = d[done]
-            todo = todo[~done]
-            radius *= 4.0
-    return out
+
+    index: PrimitiveIndex
+
+    def _init_index(self, centers: np.ndarray, radii: np.ndarray, cell_m: float) -> None:
+        self.index = PrimitiveIndex(centers, radii, cell_m)
+        self.small = len(radii) <= SMALL_SCENE
+        self._everything = np.arange(len(radii), dtype=np.int64)
+        self._subsets = _Subsets()
+
+    def _cell(self, x_m: float, y_m: float) -> tuple[int, int]:
+        c = self.index.cell_m
+        return math.floor(x_m / c), math.floor(y_m / c)
+
+    def _near_cell(self, cell: tuple[int, int], reach_m: float) -> np.ndarray:
+        """Indices of the primitives within ``reach_m`` of any point of ``cell``."""
+        if self.small:
+            return self._everything
+        c = self.index.cell_m
+        i, j = cell
+        return self.index.near_box(i * c, j * c, (i + 1) * c, (j + 1) * c, reach_m)
+
+    def _widening(self, points: np.ndarray, dist_of: Callable[[tuple[int, int], float, np.ndarray], np.ndarray]
+                  ) -> np.ndarray:
+        """Exact nearest distances [m] of ``points`` (N, ≥ 2; x, y first), cell by cell:
+        ``dist_of(cell, radius, pts)`` gives the distances to the primitives within ``radius`` of the
+        cell (and whatever else always counts, e.g. a seabed); the search widens until the answer
+        is within its radius (or holds every primitive).
+        """
+        out = np.full(len(points), np.inf)
+        cells = np.floor(points[:, :2] / self.index.cell_m).astype(np.int64)
+        for group in _groups(cells):
+            cell = (int(cells[group[0], 0]), int(cells[group[0], 1]))
+            todo = group
+            radius = math.inf if self.small else FIRST_RADIUS_M
+            while len(todo):
+                d = dist_of(cell, radius, points[todo])
+                done = d <= radius
+                if math.isinf(radius) or len(self._near_cell(cell, radius)) == len(self.index):
+                    done[:] = True
+                out[todo[done]] = d[done]
+                todo = todo[~done]
+                radius *= 4.0
+        return out
 
 
-class LocalGeometry:
+class LocalGeometry(_Indexed):
     """A 2-D :class:`~uv_sim.scene.Geometry` indexed: its primitives near a point, exact distances."""
 
     def __init__(self, geometry: Geometry, cell_m: float = CELL_M) -> None:
@@ -175,37 +209,45 @@ class LocalGeometry:
         centers = np.concatenate([geometry.circles[:, :2].reshape(-1, 2),
                                   np.array([c for c, _ in circles]).reshape(-1, 2)])
         radii = np.concatenate([geometry.circles[:, 2].reshape(-1), np.array([r for _, r in circles])])
-        self.index = PrimitiveIndex(centers, radii, cell_m)
-        self._subsets = _Subsets()
+        self._init_index(centers, radii, cell_m)
         self._edges = geometry.polygon_edges
 
     def subset(self, idx: np.ndarray) -> Geometry:
-        """The geometry holding the primitives ``idx`` (cached)."""
-        return self._subset(idx)[0]
+        """The geometry holding the primitives ``idx``."""
+        return self._packed(idx)[0]
 
-    def _subset(self, idx: np.ndarray) -> tuple[Geometry, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    def _packed(self, idx: np.ndarray) -> tuple[Geometry, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The geometry of the primitives ``idx`` and its arrays for :func:`planar_distance_kernel`."""
-        def build() -> tuple[Geometry, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        if len(idx) == len(self.index):
+            g = self.geometry
+        else:
             ci, pi = idx[idx < self.n_circles], idx[idx >= self.n_circles] - self.n_circles
             g = Geometry(circles=self.geometry.circles[ci], polygons=[self.geometry.polygons[k] for k in pi])
-            edges = [self._edges[k] for k in pi]
-            g.__dict__['polygon_edges'] = edges          # the cached property, from the edges found once
-            counts = np.array([len(e) for e in edges], np.int64)
-            index = np.stack([np.cumsum(counts) - counts, counts], axis=1) if len(counts) \
-                else np.zeros((0, 2), np.int64)
-            flat = np.ascontiguousarray(np.concatenate(edges) if edges else np.zeros((0, 4)))
-            return g, (np.ascontiguousarray(g.circles.reshape(-1, 3)), flat, index)
-        return self._subsets.get(idx.tobytes(), build)
+            g.__dict__['polygon_edges'] = [self._edges[k] for k in pi]    # the cached property, found once
+        edges = g.polygon_edges
+        counts = np.array([len(e) for e in edges], np.int64)
+        index = np.stack([np.cumsum(counts) - counts, counts], axis=1) if len(counts) else np.zeros((0, 2), np.int64)
+        flat = np.ascontiguousarray(np.concatenate(edges) if edges else np.zeros((0, 4)))
+        return g, (np.ascontiguousarray(g.circles.reshape(-1, 3)), flat, index)
+
+    def _at(self, cell: tuple[int, int], reach_m: float) -> tuple[Geometry, tuple]:
+        return self._subsets.get((cell, reach_m), lambda: self._packed(self._near_cell(cell, reach_m)))
 
     def near(self, x_m: float, y_m: float, reach_m: float) -> Geometry:
-        """Every primitive that has a point within ``reach_m`` [m] of (x, y) [m] (and perhaps a few more)."""
-        return self.subset(self.index.near(x_m, y_m, reach_m))
+        """Every primitive with a point within ``reach_m`` [m] of (x, y) [m] (and perhaps a few more)."""
+        if self.small:
+            return self.geometry
+        return self._at(self._cell(x_m, y_m), reach_m)[0]
 
     def distance(self, points_xy: np.ndarray) -> np.ndarray:
-        """:func:`uv_sim.scene.distance` of (N, 2) points [m] (to rounding), looking only near each."""
+        """:func:`uv_sim.scene.distance` of (N, 2) points [m] (to rounding), looking only near each;
+        a small scene's exactly (the same function).
+        """
         pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points_xy, float))[:, :2])
-        return _widening(pts, self.index,
-                         lambda idx, p: planar_distance_kernel(*self._subset(idx)[1], np.ascontiguousarray(p)))
+        if self.small:
+            return distance(self.geometry, pts)
+        return self._widening(pts, lambda cell, r, p: planar_distance_kernel(*self._at(cell, r)[1],
+                                                                             np.ascontiguousarray(p)))
 
 
 @njit(cache=True)
@@ -242,7 +284,7 @@ def seabed_near(seabed: Seabed | None, x0: float, y0: float, x1: float, y1: floa
     return seabed if keep.all() else replace(seabed, hills=h[keep])
 
 
-class LocalSolids:
+class LocalSolids(_Indexed):
     """3-D :class:`~uv_sim.solids.Solids` indexed by their footprints: the solids near a point (with
     the seabed's hills that matter there), exact signed distances.
     """
@@ -256,50 +298,61 @@ class LocalSolids:
         radii = [s.circles[:, 2].reshape(-1), np.array([r for _, r in poly]),
                  np.hypot(s.boxes[:, 3], s.boxes[:, 4]).reshape(-1), s.spheres[:, 3].reshape(-1)]
         self.kinds = np.cumsum([0] + [len(r) for r in radii])        # where circles, polygons, boxes, spheres start
-        self.index = PrimitiveIndex(np.concatenate(centers), np.concatenate(radii), cell_m)
-        self._subsets = _Subsets()
+        self._init_index(np.concatenate(centers), np.concatenate(radii), cell_m)
+        self.small = self.small and (s.seabed is None or len(s.seabed.hills) <= SMALL_SCENE)
 
     @property
     def seabed(self) -> Seabed | None:
         return self.solids.seabed
 
     def subset(self, idx: np.ndarray, seabed: Seabed | None) -> Solids:
-        """The solids ``idx`` and ``seabed`` (cached by both)."""
-        k = self.kinds
-        hills = b'' if seabed is None else np.ascontiguousarray(seabed.hills).tobytes()
-        key = np.concatenate([idx, [-1]]).tobytes() + hills
+        """The solids ``idx`` and ``seabed``."""
+        if len(idx) == len(self.index) and seabed is self.seabed:
+            return self.solids
+        k, s = self.kinds, self.solids
+        part = [idx[(idx >= k[j]) & (idx < k[j + 1])] - k[j] for j in range(4)]
+        return Solids(circles=s.circles[part[0]], polygons=[s.polygons[i] for i in part[1]],
+                      polygon_depths=s.polygon_depths[part[1]].reshape(-1, 2), boxes=s.boxes[part[2]],
+                      spheres=s.spheres[part[3]], seabed=seabed)
 
-        def build() -> Solids:
-            s = self.solids
-            part = [idx[(idx >= k[j]) & (idx < k[j + 1])] - k[j] for j in range(4)]
-            return Solids(circles=s.circles[part[0]], polygons=[s.polygons[i] for i in part[1]],
-                          polygon_depths=s.polygon_depths[part[1]].reshape(-1, 2), boxes=s.boxes[part[2]],
-                          spheres=s.spheres[part[3]], seabed=seabed)
-        return self._subsets.get(key, build)
+    def _seabed_of(self, cell: tuple[int, int], margin_m: float) -> Seabed | None:
+        c = self.index.cell_m
+        i, j = cell
+        return seabed_near(self.seabed, i * c - margin_m, j * c - margin_m, (i + 1) * c + margin_m,
+                           (j + 1) * c + margin_m)
+
+    def _at(self, cell: tuple[int, int], reach_m: float, margin_m: float) -> Solids:
+        return self._subsets.get((cell, reach_m, margin_m), lambda: self.subset(
+            self._near_cell(cell, reach_m), self._seabed_of(cell, margin_m)))
 
     def near(self, x_m: float, y_m: float, reach_m: float) -> Solids:
         """Every solid with a point within ``reach_m`` [m] of (x, y) [m] horizontally, and the seabed with
         the hills that matter within that reach.
         """
-        sb = seabed_near(self.seabed, x_m - reach_m, y_m - reach_m, x_m + reach_m, y_m + reach_m)
-        return self.subset(self.index.near(x_m, y_m, reach_m), sb)
+        if self.small:
+            return self.solids
+        return self._at(self._cell(x_m, y_m), reach_m, reach_m)
 
     def distance(self, points_xyz: np.ndarray, with_seabed: bool = True) -> np.ndarray:
-        """:func:`uv_sim.solids.signed_distance` of (N, 3) ENU points [m], looking only near each.
+        """:func:`uv_sim.solids.signed_distance` of (N, 3) ENU points [m], looking only near each; a small
+        scene's exactly (the same function).
 
-        The seabed's distance is searched within the vertical gap of each point (horizontally, see
-        :func:`uv_sim.solids.seabed_distance_kernel`), so its hills are taken within twice that gap.
+        The seabed's distance is searched within twice the vertical gap of each point (horizontally,
+        see :func:`uv_sim.solids.seabed_distance_kernel`), so its hills are taken within
+        :data:`SEABED_MARGIN_M` of the cell (the whole seabed for a deeper gap).
         """
         pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points_xyz, float)).reshape(-1, 3))
+        if self.small:
+            return signed_distance(self.solids, pts, with_seabed)
         use_sb = with_seabed and self.seabed is not None
+        deep = use_sb and float(np.max(self.seabed.depth_m + np.abs(self.seabed.slope_x) * np.abs(pts[:, 0])
+                                       + np.abs(self.seabed.slope_y) * np.abs(pts[:, 1]) + pts[:, 2])) \
+            > SEABED_MARGIN_M / 2.0 - 1.0                              # a gap the margin does not cover
 
-        def dist_of(idx: np.ndarray, p: np.ndarray) -> np.ndarray:
-            sb = None
-            if use_sb:
-                # the seabed search and Newton steps stay within |gap| of each point: 2 |gap| + 1 m covers them
-                g = 2.0 * float(np.max(np.abs(self.seabed.depth_at(p[:, 0], p[:, 1]) + p[:, 2]))) + 1.0 \
-                    if len(self.seabed.hills) else 0.0
-                lo, hi = p[:, :2].min(axis=0) - g, p[:, :2].max(axis=0) + g
-                sb = seabed_near(self.seabed, lo[0], lo[1], hi[0], hi[1])
-            return signed_distance(self.subset(idx, sb), p, use_sb)
-        return _widening(pts, self.index, dist_of)
+        def dist_of(cell: tuple[int, int], radius: float, p: np.ndarray) -> np.ndarray:
+            if not use_sb:
+                return signed_distance(self._at(cell, radius, 0.0), p, False)
+            if deep:
+                return signed_distance(self.subset(self._near_cell(cell, radius), self.seabed), p, True)
+            return signed_distance(self._at(cell, radius, SEABED_MARGIN_M), p, True)
+        return self._widening(pts, dist_of)
