@@ -34,11 +34,14 @@ class Seabed:
     slope_x: float = 0.0
     slope_y: float = 0.0
     hills: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    #: A bound of |∇depth| valid where this seabed is used (``uv_sim.spatial.seabed_near``: a region
+    #: around a sensor), < 0 for none (then :func:`lipschitz`'s, valid everywhere).
+    gradient_bound: float = -1.0
 
     @property
     def params(self) -> np.ndarray:
-        """[depth, slope_x, slope_y] for the kernels."""
-        return np.array([self.depth_m, self.slope_x, self.slope_y], float)
+        """[depth, slope_x, slope_y, gradient bound (< 0: none)] for the kernels."""
+        return np.array([self.depth_m, self.slope_x, self.slope_y, self.gradient_bound], float)
 
     def depth_at(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """Seabed depth [m] (positive down) at map positions x, y [m] (any matching shapes)."""
@@ -118,7 +121,7 @@ def pack(s: Solids) -> tuple:
             index, np.ascontiguousarray(s.polygon_depths, float).reshape(-1, 2),
             np.ascontiguousarray(s.boxes, float).reshape(-1, 7),
             np.ascontiguousarray(s.spheres, float).reshape(-1, 4),
-            sb.params if sb is not None else np.zeros(3),
+            sb.params if sb is not None else np.array([0.0, 0.0, 0.0, -1.0]),
             np.ascontiguousarray(sb.hills, float).reshape(-1, 4) if sb is not None else np.zeros((0, 4)),
             sb is not None)
 
@@ -156,7 +159,11 @@ def _seabed_derivatives(params: np.ndarray, hills: np.ndarray, x: float, y: floa
 
 @njit(cache=True)
 def lipschitz(params: np.ndarray, hills: np.ndarray) -> float:
-    """Upper bound of |∇ seabed depth|: |slope| + Σ height·e^{−1/2}/radius."""
+    """Upper bound of |∇ seabed depth|: the regional bound ``params[3]`` when given (>= 0), else
+    |slope| + Σ height·e^{−1/2}/radius.
+    """
+    if params.shape[0] > 3 and params[3] >= 0.0:
+        return params[3]
     g = math.hypot(params[1], params[2])
     for k in range(hills.shape[0]):
         g += abs(hills[k, 2]) * math.exp(-0.5) / hills[k, 3]

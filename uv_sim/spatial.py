@@ -271,7 +271,8 @@ def planar_distance_kernel(circles: np.ndarray, edges: np.ndarray, poly_index: n
 
 def seabed_near(seabed: Seabed | None, x0: float, y0: float, x1: float, y1: float) -> Seabed | None:
     """The seabed with only the hills that add more than :data:`HILL_TOLERANCE_M` [m] somewhere in the
-    box [x0, x1] × [y0, y1] [m]; the same object when every hill counts.
+    box [x0, x1] × [y0, y1] [m], and the bound of its gradient over the box (the ray march's steps
+    there: far hills no longer shorten them).  Valid inside the box only.
     """
     if seabed is None or not len(seabed.hills):
         return seabed
@@ -281,7 +282,15 @@ def seabed_near(seabed: Seabed | None, x0: float, y0: float, x1: float, y1: floa
     rho2 = dx * dx + dy * dy
     with np.errstate(divide='ignore'):
         keep = np.log(np.abs(h[:, 2]) / HILL_TOLERANCE_M) > rho2 / (2.0 * h[:, 3] ** 2)
-    return seabed if keep.all() else replace(seabed, hills=h[keep])
+    # |∇ of a hill| = |h|/r · g(ρ/r), g(u) = u·exp(−u²/2), at most g(1); over the box ρ lies in
+    # [ρ_min, ρ_max], so g is at most its value at the end nearest u = 1 (or g(1) inside)
+    fx = np.maximum(np.abs(x0 - h[:, 0]), np.abs(x1 - h[:, 0]))
+    fy = np.maximum(np.abs(y0 - h[:, 1]), np.abs(y1 - h[:, 1]))
+    u0, u1 = np.sqrt(rho2) / h[:, 3], np.hypot(fx, fy) / h[:, 3]
+    u = np.clip(1.0, u0, u1)
+    bound = math.hypot(seabed.slope_x, seabed.slope_y) + float(np.sum(np.abs(h[:, 2]) / h[:, 3] * u
+                                                                      * np.exp(-u * u / 2.0)))
+    return replace(seabed, hills=h[keep], gradient_bound=bound)
 
 
 class LocalSolids(_Indexed):
