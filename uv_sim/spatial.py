@@ -35,7 +35,6 @@ from dataclasses import replace
 from typing import TypeVar
 
 import numpy as np
-
 from numba import njit
 
 from uv_sim.scene import Geometry, distance

@@ -536,7 +536,8 @@ def main(argv: list[str] | None = None) -> None:
     comment += (f'\nRoute check: feasible with {check.passing_m:g} m clearance on a {check.resolution_m:g} m grid'
                 + (f', shortest route {check.length_m:.0f} m' if check.length_m else '') + '.')
     Path(args.out).write_text(scene_text(data, comment), encoding='utf-8')
-    print(f'{args.out}: {data["name"]}, {len(data["obstacles"])} obstacles, {len(data.get("waypoints", []))} waypoints; '
+    n_wp = len(data.get('waypoints', []))
+    print(f'{args.out}: {data["name"]}, {len(data["obstacles"])} obstacles, {n_wp} waypoints; '
           f'{comment.splitlines()[-1]}')
 
 

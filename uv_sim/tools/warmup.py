@@ -22,12 +22,12 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
     from uv_planning.kernels import warm_kernels as warm_planning
     from uv_sim.dynamics import VehicleModel, VehicleParams
     from uv_sim.radar import _edge_hits
+    from uv_sim.spatial import planar_distance_kernel
     warm_planning(three_d)
     warm_control()
     VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
     _edge_hits(np.full(1, np.inf), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2)))     # the 2-D radar
-    from uv_sim.spatial import planar_distance_kernel                                     # the 2-D hull check
-    planar_distance_kernel(np.ones((1, 3)), np.ones((1, 4)), np.zeros((1, 2), np.int64), np.ones((1, 2)))
+    planar_distance_kernel(np.ones((1, 3)), np.ones((1, 4)), np.zeros((1, 2), np.int64), np.ones((1, 2)))   # hull
     if scene is not None and scene.is_3d:
         warm_sim_kernels3d(scene)
 
