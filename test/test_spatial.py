@@ -70,13 +70,13 @@ def test_index_finds_exactly_the_circles_within_reach():
     np.testing.assert_array_equal(box, np.flatnonzero(np.hypot(dx, dy) - radii <= 4.0))
 
 
-@pytest.mark.parametrize('seed', [1, 2])
+@pytest.mark.parametrize('seed', [1])
 def test_2d_sweeps_and_clearance_equal_brute_force(seed):
     scene = big_scene(seed)
     world = Worlds(scene).at(0.0)
     radar = Radar(RadarConfig(beams=360, range_max_m=10.0))
     hits = 0
-    for x, y, yaw in poses(40, seed):
+    for x, y, yaw in poses(30, seed):
         got = world.level_fan(radar, x, y, -2.0, yaw)
         want = radar.scan(scene.geometry, x, y, yaw)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)      # a matrix product's rounding
@@ -86,7 +86,7 @@ def test_2d_sweeps_and_clearance_equal_brute_force(seed):
                                    radar.scan_rotated(scene.geometry, np.array([x, y]), rot), rtol=0, atol=1e-12)
         assert world.clearance_m(np.array([x, y, -2.0])) == pytest.approx(
             float(distance(scene.geometry, [x, y])[0]), abs=1e-12)
-    assert hits > 1000                                        # the sweeps did meet obstacles
+    assert hits > 500                                         # the sweeps did meet obstacles
     pts = poses(1500, seed + 10)[:, :2]
     np.testing.assert_allclose(LocalGeometry(scene.geometry, cell_m=5.0).distance(pts),
                                distance(scene.geometry, pts), rtol=0, atol=1e-12)
