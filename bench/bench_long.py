@@ -1,7 +1,7 @@
 """The long-mission bench (issue 26): speed, CPU and memory on long scenes against fig3d, in one run.
 
     python bench/bench_long.py                     # every long scene, full runs (minutes each)
-    python bench/bench_long.py --short             # 40 s of simulated time per run, 12 s CPU windows
+    python bench/bench_long.py --short             # 15 s of simulated time per run, 12 s CPU windows
     python bench/bench_long.py --scenes long/transit_1km --no-processes
     python bench/bench_long.py --sim-only          # bench_world_scale's simulator figures alone
 
@@ -182,7 +182,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--scenes', nargs='+', default=LONG_SCENES,
                     help='long scenes (names under config/scenes, or files); fig3d is always measured too')
-    ap.add_argument('--short', action='store_true', help='40 s simulated per in-process run, 12 s CPU windows')
+    ap.add_argument('--short', action='store_true', help='15 s simulated per in-process run, 12 s CPU windows')
     ap.add_argument('--timeout-s', type=float, default=3600.0, help='simulated-time limit of a full run [s]')
     ap.add_argument('--window-s', type=float, default=25.0, help='CPU window of the four-process runs [s wall]')
     ap.add_argument('--settle-s', type=float, default=4.0, help='driving before the window [s]')
@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--logs', help='folder for the node processes\' output (default: a temporary one)')
     ap.add_argument('--json', help='also write the figures to this file')
     args = ap.parse_args(argv)
-    timeout_s = 40.0 if args.short else args.timeout_s
+    timeout_s = 15.0 if args.short else args.timeout_s
     window_s = 12.0 if args.short else args.window_s
     env = dict(os.environ)
     env['PYTHONPATH'] = str(ROOT) + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
