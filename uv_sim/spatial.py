@@ -15,7 +15,8 @@ The subsets built from it give the same answers as the whole scene:
 * the nearest obstacle is found by widening the search until the nearest primitive found is no
   farther than the search radius (every primitive left out is farther):
   :meth:`LocalGeometry.distance`, :meth:`LocalSolids.distance` equal :func:`uv_sim.scene.distance`
-  and :func:`uv_sim.solids.signed_distance` exactly;
+  and :func:`uv_sim.solids.signed_distance` (to rounding: the 2-D one is a numba loop over the
+  same formulas);
 * a seabed hill adds ``h·exp(−ρ²/2r²)`` everywhere; within a region only the hills that add more
   than :data:`HILL_TOLERANCE_M` there are kept (:func:`seabed_near`), so the depth there differs
   from the whole seabed's by less than that times the number of hills (1e-12 m each).
@@ -46,8 +47,9 @@ CELL_M = 10.0
 HILL_TOLERANCE_M = 1e-12
 #: First search radius [m] of a nearest-obstacle query; it grows ×4 until the answer is exact.
 FIRST_RADIUS_M = 8.0
-#: Subsets kept per index (the vehicle's sensors ask for a few different reaches).
-CACHE_SIZE = 8
+#: Subsets kept per index (the sensors and the clearance ask for a few reaches, near a cell border
+#: for two or four cells).
+CACHE_SIZE = 32
 #: A primitive whose bounding box would cover more cells than this is checked on every query instead.
 MAX_CELLS_PER_PRIMITIVE = 1024
 #: A scene of at most this many primitives is not indexed: every query gets all of them, computed
