@@ -81,4 +81,6 @@ bench: $(STAMP)
 	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
 	  $(PY) bench/bench_decay.py; \
 	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
-	  $(PY) bench/bench_tracker.py; } >> bench/README.md
+	  $(PY) bench/bench_tracker.py; \
+	  printf '\n## Long missions (issue 26): the simulator alone, and the whole system on long scenes against fig3d\n\n```\n'; \
+	  $(PY) bench/bench_long.py --short; printf '```\n'; } >> bench/README.md
