@@ -40,10 +40,10 @@ from uv_sim.radar import Radar, RadarConfig, Worlds  # noqa: E402
 from uv_sim.scene import distance  # noqa: E402
 from uv_sim.simulator import Output, SimConfig, Simulator  # noqa: E402
 from uv_sim.sonar import Sonar, SonarConfig  # noqa: E402
-from uv_sim.tools.long_scenes import load_mission  # noqa: E402
+from uv_sim.tools.long_scenes import load_mission, parse_mission, seabed_transit  # noqa: E402
 
 SCENES = ['fig3d', 'long/field_56x140', 'long/transit_1km', 'long/lawnmower_400m', 'long/wide_2km',
-          '3d/box_trap', 'long/seabed_transit_3d']
+          '3d/box_trap', 'long/seabed_transit_3d', 'gen/seabed_transit_1km']
 TICK_S = 0.02
 
 
@@ -137,8 +137,21 @@ def sim_alone(scene, mission, worlds, sim_s: float, three_d: bool) -> float:
     return per * len(starts) * TICK_S / wall
 
 
+#: Generated scenes: the 3-D long scene's kind at twice its length with the same density of hills and
+#: solids (what the sensors see along it is alike: its figures over the 500 m one's say what length costs).
+GENERATED = {'gen/seabed_transit_1km': lambda: {**seabed_transit(3, length_m=1000.0, hills=60, obstacles=120),
+                                                'name': 'seabed_transit3_1km'}}
+
+
+def mission_of(name: str):
+    """The mission of a scene name, file or generated scene (:data:`GENERATED`)."""
+    if name in GENERATED:
+        return parse_mission(GENERATED[name](), name)
+    return load_mission(scene_path(name))
+
+
 def measure(name: str, n: int, sim_s: float) -> dict:
-    mission = load_mission(scene_path(name))
+    mission = mission_of(name)
     scene = mission.scene
     three_d = scene.is_3d
     poses = route_poses(mission, n)
@@ -186,12 +199,14 @@ def print_table(rows: list[dict]) -> None:
               f'{r["scan_whole_ms"]:.2f} | {r["clear_near_ms"]:.3f} / {r["clear_whole_ms"]:.3f} | {ping} | '
               f'{r["sim_near_x"]:.0f} / {r["sim_whole_x"]:.0f} | {r["differ"]} |')
     print()
-    print('Ratios to the reference scene of the same dimension (fig3d in 2-D, box_trap in 3-D), same run:')
+    print('Ratios to the reference scene of the same dimension (fig3d in 2-D, box_trap in 3-D; the 1 km 3-D '
+          'scene to the 500 m one of the same density), same run:')
     print('| scene | scan near | scan whole | sim alone near | sim alone whole |')
     print('| --- | --- | --- | --- | --- |')
     refs = {r['dim']: r for r in rows if r['scene'] in ('fig3d', 'box_trap')}
+    half = next((r for r in rows if r['scene'] == 'seabed_transit3'), None)
     for r in rows:
-        ref = refs.get(r['dim'])
+        ref = half if half is not None and r['scene'] == 'seabed_transit3_1km' else refs.get(r['dim'])
         if ref is None:
             continue
         print(f'| {r["scene"]} | {r["scan_near_ms"] / ref["scan_near_ms"]:.2f} | '
