@@ -18,7 +18,7 @@ export NUMBA_CACHE_DIR ?= $(abspath $(VENV))/numba_cache
 
 setup: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml requirements.txt scripts/build_msgs.sh $(wildcard scripts/msgs/*/package.xml scripts/msgs/*/msg/*.msg scripts/msgs/*/action/*.action uv_*/*.py uv_*/*/*.py config/*.yaml config/*.rviz config/3d/*.yaml config/scenes/*.yaml config/scenes/3d/*.yaml config/scenes/moving/*.yaml doc/*.md resource/*)
+$(STAMP): setup.py setup.cfg package.xml requirements.txt scripts/build_msgs.sh $(wildcard scripts/msgs/*/package.xml scripts/msgs/*/msg/*.msg scripts/msgs/*/action/*.action uv_*/*.py uv_*/*/*.py config/*.yaml config/*.rviz config/3d/*.yaml config/scenes/*.yaml config/scenes/3d/*.yaml config/scenes/moving/*.yaml config/scenes/long/*.yaml doc/*.md resource/*)
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip 'setuptools<80' wheel
 	$(PIP) install -q -r requirements.txt
@@ -82,4 +82,6 @@ bench: $(STAMP)
 	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
 	  $(PY) bench/bench_decay.py; \
 	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
-	  $(PY) bench/bench_tracker.py; } >> bench/README.md
+	  $(PY) bench/bench_tracker.py; \
+	  printf '\n## Long missions (issue 26): the simulator alone, and the whole system on long scenes against fig3d\n\n```\n'; \
+	  $(PY) bench/bench_long.py --short; printf '```\n'; } >> bench/README.md
