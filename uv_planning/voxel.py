@@ -530,23 +530,15 @@ class LogOddsVoxelMap(LogOddsCells):
         """Recompute the distance field where voxels in the half-open box changed.
 
         Distances below the cap depend only on occupied voxels closer than the cap, so the field is
-        exact in the box grown by the cap when computed on the box grown by twice the cap (as 2-D).
+        exact in the box grown by the cap when computed on the box grown by twice the cap (as 2-D);
+        each pass of the transform only where the next one reads it (:mod:`uv_planning.voxel_edt`).
         """
-        spec = self.spec
-        res = spec.resolution
-        cap_vox = self.max_distance_m / res
-        n = int(math.ceil(cap_vox)) + 1
-        lo_o = (max(k0 - n, 0), max(r0 - n, 0), max(c0 - n, 0))
-        hi_o = (min(k1 + n, spec.nz), min(r1 + n, spec.ny), min(c1 + n, spec.nx))
-        lo_i = (max(k0 - 2 * n, 0), max(r0 - 2 * n, 0), max(c0 - 2 * n, 0))
-        hi_i = (min(k1 + 2 * n, spec.nz), min(r1 + 2 * n, spec.ny), min(c1 + 2 * n, spec.nx))
-        occ = self.occupied[lo_i[0]:hi_i[0], lo_i[1]:hi_i[1], lo_i[2]:hi_i[2]]
-        d2 = squared_distance_voxels(np.ascontiguousarray(occ), cap_vox)
-        sub = d2[lo_o[0] - lo_i[0]:hi_o[0] - lo_i[0], lo_o[1] - lo_i[1]:hi_o[1] - lo_i[1],
-                 lo_o[2] - lo_i[2]:hi_o[2] - lo_i[2]]
+        from uv_planning.voxel_edt import squared_distance_in_box   # it builds on this module's kernels
+        res = self.spec.resolution
+        out, sub = squared_distance_in_box(self.occupied, (k0, k1, r0, r1, c0, c1), self.max_distance_m / res)
         d = np.sqrt(sub) * np.float32(res)
         np.minimum(d, np.float32(self.max_distance_m), out=d)
-        self.distance_m[lo_o[0]:hi_o[0], lo_o[1]:hi_o[1], lo_o[2]:hi_o[2]] = d
+        self.distance_m[out] = d
 
     # ---- visits ------------------------------------------------------------------------------
 

@@ -48,6 +48,7 @@ from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.tracks import TrackSet
 from uv_planning.voxel import VoxelSpec, squared_distance_voxels
+from uv_planning.voxel_edt import squared_distance_in_box
 
 
 @dataclass(frozen=True)
@@ -103,21 +104,15 @@ def update_voxel_costmap(spec: VoxelSpec, occupied: np.ndarray, cost: np.ndarray
                          box: tuple[int, int, int, int, int, int], passing_distance_m: float,
                          soft_cost_distance_m: float, cap_m: float) -> None:
     """:func:`voxel_costmap` in place where the voxels of the half-open box (k0, k1, r0, r1, c0, c1)
-    changed: exact in the box grown by the cap when computed on the box grown by twice the cap.
+    changed: exact in the box grown by the cap, from the box grown by twice the cap
+    (:func:`uv_planning.voxel_edt.squared_distance_in_box`: each pass only where the next reads it).
     """
     res = spec.resolution
-    n = int(math.ceil(cap_m / res)) + 1
-    lo = [max(a - n, 0) for a in box[0::2]]
-    hi = [min(b + n, m) for b, m in zip(box[1::2], spec.shape)]
-    lo_i = [max(a - 2 * n, 0) for a in box[0::2]]
-    hi_i = [min(b + 2 * n, m) for b, m in zip(box[1::2], spec.shape)]
-    inner = tuple(slice(a, b) for a, b in zip(lo_i, hi_i))
-    sub_spec = VoxelSpec(0.0, 0.0, 0.0, res, hi_i[2] - lo_i[2], hi_i[1] - lo_i[1], hi_i[0] - lo_i[0])
-    c, d = voxel_costmap(sub_spec, occupied[inner], passing_distance_m, soft_cost_distance_m, cap_m)
-    out = tuple(slice(a, b) for a, b in zip(lo, hi))
-    rel = tuple(slice(a - ai, b - ai) for a, b, ai in zip(lo, hi, lo_i))
-    cost[out] = c[rel]
-    dist[out] = d[rel]
+    cap_m = max(cap_m, passing_distance_m + soft_cost_distance_m)
+    out, d2 = squared_distance_in_box(occupied, box, cap_m / res)
+    d = np.minimum(np.sqrt(d2) * np.float32(res), np.float32(cap_m))
+    cost[out] = layer_costmap(d, occupied[out], passing_distance_m, soft_cost_distance_m)
+    dist[out] = d
 
 
 def changed_box(a: np.ndarray, b: np.ndarray) -> tuple[int, int, int, int, int, int] | None:
