@@ -181,6 +181,18 @@ def rk4_step(x: np.ndarray, rpm_cmd: np.ndarray, tau_dist: np.ndarray, dt_s: flo
     return y
 
 
+@njit(cache=True)
+def rk4_steps(x: np.ndarray, rpm_cmd: np.ndarray, tau_dist: np.ndarray, dt_s: float,
+              m_rb: np.ndarray, m_a: np.ndarray, m_inv: np.ndarray, d_lin: np.ndarray,
+              d_quad: np.ndarray, current_ned: np.ndarray, r_g: np.ndarray, r_b: np.ndarray,
+              scalars: np.ndarray) -> np.ndarray:
+    """One :func:`rk4_step` per row of ``tau_dist`` (steps, 6), the same command: one call for a tick."""
+    for i in range(tau_dist.shape[0]):
+        x = rk4_step(x, rpm_cmd, tau_dist[i], dt_s, m_rb, m_a, m_inv, d_lin, d_quad, current_ned, r_g, r_b,
+                     scalars)
+    return x
+
+
 @dataclass
 class VehicleState:
     """The one place the simulated state lives: η (NED), ν (FRD), thruster speeds [rpm]."""
@@ -233,19 +245,16 @@ class VehicleModel:
 
     def step_many(self, rpm_cmd: np.ndarray, dt_s: float, steps: int) -> None:
         """``steps`` calls of :meth:`step` with the same command (the same floats, the noise drawn
-        in the same order), with the state kept as one vector between them.
+        in the same order), in one compiled call (:func:`rk4_steps`).
         """
+        if steps <= 0:
+            return
         cmd = np.clip(np.asarray(rpm_cmd, float), -self.params.max_rpm, self.params.max_rpm)
-        x = self.state.vector()
-        zero = np.zeros(6)
-        for _ in range(steps):
-            tau_dist = zero
-            if self.force_noise_sigma_n > 0.0:
-                tau_dist = np.zeros(6)
-                tau_dist[:3] = self._rng.normal(0.0, self.force_noise_sigma_n, 3)
-            x = rk4_step(x, cmd, tau_dist, dt_s, *self._args)
-        if steps > 0:
-            self.state = VehicleState(eta=x[:6], nu=x[6:12], rpm=x[12:15])
+        tau_dist = np.zeros((steps, 6))
+        if self.force_noise_sigma_n > 0.0:       # drawn in one call: the same stream as 3 per step
+            tau_dist[:, :3] = self._rng.normal(0.0, self.force_noise_sigma_n, (steps, 3))
+        x = rk4_steps(self.state.vector(), cmd, tau_dist, dt_s, *self._args)
+        self.state = VehicleState(eta=x[:6], nu=x[6:12], rpm=x[12:15])
 
     def kinetic_energy_j(self) -> float:
         """½ νᵀ (M_RB + M_A) ν [J] (no current)."""

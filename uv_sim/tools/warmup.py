@@ -25,6 +25,7 @@ def warm_kernels(three_d: bool = False, scene: Any = None) -> None:
     warm_planning(three_d)
     warm_control()
     VehicleModel(VehicleParams()).step(np.zeros(3), 0.01)
+    VehicleModel(VehicleParams()).step_many(np.zeros(3), 0.01, 2)
     _edge_hits(np.full(1, np.inf), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2)))     # the 2-D radar
     if scene is not None and scene.is_3d:
         warm_sim_kernels3d(scene)
