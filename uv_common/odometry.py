@@ -30,12 +30,32 @@ class OdomSample:
     quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)   # x, y, z, w, unit
 
 
+class OdometryBytes(bytes):
+    """The CDR bytes of an ``/odom`` handed to several readers in one process (``run_scenario``):
+    :func:`read_odometry` reads them once and hands the next reader the same sample (it is frozen).
+    """
+
+    sample: OdomSample | None
+
+
 def read_odometry(log: Any, msg: Any) -> OdomSample | None:
     """Validate an Odometry — a message, or the bytes of a ``raw=True`` subscription, read by
     :mod:`uv_common.cdr` (2 µs instead of rclpy's 40–80 µs) —: frame ``map``, all finite, a usable
     orientation (an unnormalised quaternion is normalised, with a warning); None, with a
     throttled warning on ``log`` (an rclpy logger, or anything with its ``warning``), if not.
+    :class:`OdometryBytes` are read once, the first reader warns.
     """
+    if type(msg) is OdometryBytes:
+        try:
+            return msg.sample
+        except AttributeError:
+            msg.sample = _read_odometry(log, msg)
+            return msg.sample
+    return _read_odometry(log, msg)
+
+
+def _read_odometry(log: Any, msg: Any) -> OdomSample | None:
+    """:func:`read_odometry` of a message or plain bytes."""
     if isinstance(msg, (bytes, memoryview)):
         try:
             f = cdr.read_odometry(msg)

@@ -42,6 +42,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from uv_common import cdr
 from uv_common import ros as rc
 from uv_common.frames import Mount
+from uv_common.odometry import OdometryBytes
 from uv_common.vehicle import ThrusterConfig
 from uv_sim.dynamics import VehicleModel, VehicleParams
 from uv_sim.radar import Radar, RadarConfig
@@ -233,8 +234,10 @@ class VehicleSimNode(rc.GuardedNode):
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.sim.cmd)]))
         odom = cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist)
         self.odom_pub.publish(odom)
-        for tap in self.odom_taps:
-            tap(odom)
+        if self.odom_taps:
+            shared = OdometryBytes(odom)      # read once by the first of the nodes that take it
+            for tap in self.odom_taps:
+                tap(shared)
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():    # volatile: none missed
             self.tf_pub.publish(cdr.tf_message_bytes(
                 (cdr.TransformFields(sec, nanosec, 'map', 'base_link', step.pose[:3], step.pose[3:]),)))
