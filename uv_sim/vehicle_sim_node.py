@@ -233,7 +233,8 @@ class VehicleSimNode(rc.GuardedNode):
                 ('stopped' if self.p['collision_behavior'] == 'stop' else 'continues'))
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(self.sim.cmd)]))
         odom = cdr.odometry_bytes(sec, nanosec, 'map', 'base_link', step.pose, step.twist)
-        self.odom_pub.publish(odom)
+        if not self.odom_taps or self.odom_pub.get_subscription_count():   # in one process: often none
+            self.odom_pub.publish(odom)
         if self.odom_taps:
             shared = OdometryBytes(odom)      # read once by the first of the nodes that take it
             for tap in self.odom_taps:
