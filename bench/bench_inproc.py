@@ -17,7 +17,9 @@ code of this package, so a change here never moves it), timed before and after t
 those).  ``× ref`` = real-time factor × reference time [s]: the sim seconds the loop covers in the
 time this machine takes for one reference workload; on a machine twice as fast both the factor and
 1 / reference time double, and ``× ref`` stays (on quiet machines: under heavy load the short
-reference gets the CPU in bursts the long loop does not, and it moved 3×).  ``--against REV``
+reference gets the CPU in bursts the long loop does not, and it moved 3×).  ``CPU × ref`` is the
+same in CPU time on both sides (sim / loop CPU × the reference's CPU time): what another process
+takes of the cores moves it less.  ``--against REV``
 runs the same scenes with the code of git revision ``REV`` (``git archive``) in turn with this
 tree's, so that the speed-up is measured under the same load.
 """
@@ -71,12 +73,17 @@ print(json.dumps({'reached': bool(r.reached_goal), 'end_reason': r.end_reason, '
 
 
 def reference_workload() -> float:
-    """A fixed numpy + Python workload; its wall time [s] (about 0.2 s on this VM when idle)."""
+    """A fixed numpy + Python workload; its wall time [s] (70–90 ms on this VM)."""
+    return reference_workload_times()[0]
+
+
+def reference_workload_times() -> tuple[float, float]:
+    """(wall [s], CPU [s]) of the fixed numpy + Python workload."""
     rng = np.random.default_rng(0)
     pts = rng.uniform(-10.0, 10.0, (64, 2))
     pose = struct.Struct('<7d')
     acc = 0.0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(2000):
         d = np.hypot(pts[:, 0] - (i % 10), pts[:, 1] + 0.5)
         j = int(np.argmin(d))
@@ -85,12 +92,12 @@ def reference_workload() -> float:
         acc += sum(pose.unpack(data)) * 1e-6
         info = {'i': i, 'j': j, 'v': [acc, float(i), 0.5]}
         acc += len(sorted(info, key=str)) * 1e-9 + max(info['v']) * 1e-12
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def reference_s(n: int = 5) -> list[float]:
-    """``n`` timings [s] of :func:`reference_workload`."""
-    return [reference_workload() for _ in range(n)]
+def reference_s(n: int = 5) -> list[tuple[float, float]]:
+    """``n`` timings (wall [s], CPU [s]) of :func:`reference_workload_times`."""
+    return [reference_workload_times() for _ in range(n)]
 
 
 def scene_path(tree: Path, name: str) -> Path:
@@ -137,14 +144,18 @@ def main(argv: list[str] | None = None) -> None:
                 for label, tree in trees.items():
                     runs.setdefault((scene, label), []).append(run_once(tree, scene))
         refs += reference_s()
-    ref = statistics.median(refs)
+    ref = statistics.median(w for w, _ in refs)
+    ref_cpu = statistics.median(c for _, c in refs)
     print(f'Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, '
           f'load {os.getloadavg()[0]:.1f}, {time.strftime("%Y-%m-%d")}')
+    walls = [w for w, _ in refs]
     print(f'machine reference (fixed numpy + Python workload): median {ref * 1e3:.0f} ms, '
-          f'min {min(refs) * 1e3:.0f} ms, max {max(refs) * 1e3:.0f} ms ({len(refs)} timings)')
+          f'min {min(walls) * 1e3:.0f} ms, max {max(walls) * 1e3:.0f} ms ({len(refs)} timings); '
+          f'CPU time median {ref_cpu * 1e3:.0f} ms')
     print()
-    print('| scene | code | reached | sim [s] | wall [s] | × real time | loop CPU [s] | sim / CPU | × ref | target |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    print('| scene | code | reached | sim [s] | wall [s] | × real time | loop CPU [s] | sim / CPU | × ref '
+          '| CPU × ref | target |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for (scene, label), rs in runs.items():
         rtf = [r['rtf'] for r in rs]
         med = statistics.median(rtf)
@@ -155,7 +166,8 @@ def main(argv: list[str] | None = None) -> None:
               f'| {statistics.median(r["sim_s"] for r in rs):.1f} | {statistics.median(r["wall_s"] for r in rs):.2f} '
               f'| {med:.1f} ({min(rtf):.1f}–{max(rtf):.1f}) '
               f'| {statistics.median(r["loop_cpu_s"] for r in rs):.2f} '
-              f'| {statistics.median(r["rtf_cpu"] for r in rs):.1f} | {med * ref:.2f} | {mark} |')
+              f'| {statistics.median(r["rtf_cpu"] for r in rs):.1f} | {med * ref:.2f} '
+              f'| {statistics.median(r["rtf_cpu"] for r in rs) * ref_cpu:.2f} | {mark} |')
     if args.against:
         print()
         for scene in args.scenes:
