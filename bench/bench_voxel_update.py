@@ -60,11 +60,10 @@ def main() -> None:
             assert np.array_equal(old_update(o, b, cap), squared_distance_in_box(o, b, cap)[1])
         times: dict[str, list[float]] = {'old': [], 'new': []}
         for _ in range(3):
-            for name, fn in (('old', lambda o, b: old_update(o, b, cap)),
-                             ('new', lambda o, b: squared_distance_in_box(o, b, cap))):
+            for name, fn in (('old', old_update), ('new', squared_distance_in_box)):
                 c = time.process_time()
                 for o, b in updates:
-                    fn(o, b)
+                    fn(o, b, cap)
                 times[name].append((time.process_time() - c) / len(updates))
         old, new = statistics.median(times['old']), statistics.median(times['new'])
         print(f'| {cap:g} | full transform of the box grown by 2 caps, cropped | {old * 1e3:.1f} | |')

@@ -533,7 +533,8 @@ class LogOddsVoxelMap(LogOddsCells):
         exact in the box grown by the cap when computed on the box grown by twice the cap (as 2-D);
         each pass of the transform only where the next one reads it (:mod:`uv_planning.voxel_edt`).
         """
-        from uv_planning.voxel_edt import squared_distance_in_box   # it builds on this module's kernels
+        from uv_planning.voxel_edt import squared_distance_in_box  # it builds on this module's kernels
+
         res = self.spec.resolution
         out, sub = squared_distance_in_box(self.occupied, (k0, k1, r0, r1, c0, c1), self.max_distance_m / res)
         d = np.sqrt(sub) * np.float32(res)
