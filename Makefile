@@ -78,6 +78,8 @@ bench: $(STAMP)
 	  $(PY) bench/bench_campaign.py; \
 	  printf '\n## One closed-loop run in one process, next to a machine reference (issue 27)\n\n'; \
 	  $(PY) bench/bench_inproc.py --against adfe315; \
+	  printf '\n## 3-D distance update: the transform in a window against the cropped full transform (issue 27)\n\n'; \
+	  $(PY) bench/bench_voxel_update.py; \
 	  printf '\n## Clearing and decay of the maps (issue 25): per-reading cost against the maps before it\n\n'; \
 	  $(PY) bench/bench_decay.py; \
 	  printf '\n## Tracker of moving obstacles: step per reading against the map update, mapper CPU with tracking on and off\n\n'; \
