@@ -197,3 +197,19 @@ def test_refined_part_reaches_the_window_edge_on_an_open_route():
     assert x1 - 6.0 < x_end < x1 and x0 < start[0] < x1
     assert np.all(np.abs(found.points[:, 1] - 40.0) < 1.0)
     assert planner.blocked(len(planner.cells) - 5)              # the refined part used up: replan
+
+
+def test_a_goal_walled_off_beyond_the_window_is_no_path():
+    """Every box the coarse route tries, the whole world last, is closed by a wall across the world:
+    A*'s typed failure, whatever the box (the widest one is the world's)."""
+    from uv_planning import astar as A2
+    planner = _planner(WORLD)
+    wall = _box_points(100.0, 101.0, 0.0, 80.0, 0.0, 10.0)
+    for y in (15.0, 40.0, 65.0):                                # the window (40 m) sees all of it in turn
+        planner.progress((90.0, y, 5.0), None)
+        planner.take_map(wall)
+    start = (40.0, 40.0, 5.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    with pytest.raises(A2.PlanningError):
+        planner.coarse_route(start, (180.0, 40.0, 5.0))

@@ -418,12 +418,13 @@ class VoxelPlanner:
                     min(max(int(math.floor((p[0] - w.origin_x) / cm)), 0), wc - 1))
         s, g = cell(at), cell(goal)
         span = math.hypot(g[0] - s[0], g[1] - s[1])
-        for fraction in (0.1, 0.5, math.inf):         # a box round start and goal; larger if it holds no way
-            grow = min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), max(hc, wc))
+        whole = max(hc, wc)
+        for fraction in (0.1, 0.5, None):             # a box round start and goal; larger if it holds no way
+            grow = whole if fraction is None else min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), whole)
             try:
                 return self._coarse_route_in(s, g, grow, goal[2], hc, wc)
             except A2.NoPath:
-                if grow >= max(hc, wc):
+                if grow >= whole:
                     raise
         raise AssertionError('unreachable')
 
