@@ -47,5 +47,8 @@ planner:
     predicted_saturation_m: 4.0         # the predicted-clearance critic stops rewarding beyond the passing distance plus this [m] [0.1 .. 100]
     colregs: true                       # prefer altering to starboard in head-on and crossing-from-starboard encounters (pass port to port)
     weight_colregs: 0.5                 # DWA critic weight of the COLREGs preference (with colregs) [0 .. 100]
+    avoid_depth_m: 3.0                  # 3-D: to pass a track the vehicle may climb or dive up to this far from the path's depth (walls, seabed and avoid_min_depth_m allowing) [m]; 0 = it only turns or stops [0 .. 100]
+    avoid_min_depth_m: 1.0              # 3-D: a depth change to pass a track goes no shallower than this [m] [0 .. 11000]
+    avoid_horizon_s: 12.0               # 3-D: the depth change is judged over this look-ahead, the vehicle going on along its heading [s] [0.5 .. 120]
     stuck_timeout_s: 3.0                # no admissible rollout this long starts a recovery [s] [0.1 .. 600]
     recovery_duration_s: 6.0            # turn in place this long, then replan [s] [0.1 .. 600]

@@ -349,3 +349,77 @@ def test_colregs_critic_prefers_turning_to_starboard_head_on():
     ro = rollout(0.0, 0.0, 0.0, np.full(3, 1.0), np.array([-0.2, 0.0, 0.2]), 3.0, 0.1)
     cost = ColregsCritic(1.0, moving, 0.8, 8.0).score(context(ro))
     assert cost[0] < cost[1] < cost[2]                          # right turn cheapest
+
+
+class OpenColumn:
+    """A 3-D static field of open water between the surface and a seabed at ``seabed_m`` [m] (the
+    distance to it, capped at 5 m), depth rate 0.4 m/s (:class:`uv_planning.moving.DepthField`).
+    """
+
+    rate_mps = 0.4
+
+    def __init__(self, seabed_m=40.0):
+        self.seabed_m = seabed_m
+
+    def at(self, x, y, depth_m):
+        d = np.asarray(depth_m, float)
+        return np.where((d < 0.0) | (d > self.seabed_m), 0.0, np.minimum(self.seabed_m - d, 5.0))
+
+
+def ramp_depths(depth_now_m, target_m, rate_mps, dt_s):
+    """Rollout depths (S, K) heading from depth_now to target at rate_mps (as the 3-D field gives them)."""
+    class Depths:
+        def rollout_depths(self, x, y):
+            reach = rate_mps * dt_s * np.arange(1, np.shape(x)[1] + 1)
+            return np.broadcast_to(np.clip(target_m, depth_now_m - reach, depth_now_m + reach), np.shape(x))
+    return Depths()
+
+
+def best_least_clearance(track, depth_now_m, target_m, cfg=CFG):
+    """The largest least predicted clearance [m] over the window's rollouts (turning, slowing) at
+    rollout depths heading to ``target_m``: what turning alone (target = now) can do, or with a depth change.
+    """
+    vs = np.linspace(1.0 - cfg.accel_mps2 * cfg.control_period_s, 1.0, cfg.v_samples)
+    ws = np.linspace(-cfg.yaw_accel_radps2 * cfg.control_period_s, cfg.yaw_accel_radps2 * cfg.control_period_s,
+                     cfg.w_samples)
+    vv, ww = (a.ravel() for a in np.meshgrid(vs, ws, indexing='ij'))
+    ctx = context(rollout(0.0, 0.0, 0.0, vv, ww, cfg.predict_time_s, cfg.rollout_dt_s))
+    m = moving_with(TrackSet.of(0.0, [track]), at=(0.0, 0.0, depth_now_m), vertical=True,
+                    depths=ramp_depths(depth_now_m, target_m, 0.4, cfg.rollout_dt_s))
+    m.depth_target_m, m.depth_rate_mps = target_m, 0.4        # beyond the rollouts the depth goes on
+    return float(m.long_least(ctx).max())
+
+
+def test_3d_a_faster_vehicle_head_on_at_the_same_depth_is_passed_by_a_depth_change():
+    # Another vehicle at 6 m, 14 m ahead, coming at 1.5 m/s (faster than ours, 1 m/s): the safe
+    # action changes depth (away from it, within the column), and the depth change gives more
+    # predicted clearance than any turn of the window at the same depth.
+    track = Track(3, 0.0, (14.0, 0.0, -6.0), (-1.5, 0.0, 0.0), 0.8)
+    m = moving_with(TrackSet.of(0.0, [track]), at=(0.0, 0.0, 6.0), vertical=True)
+    shift = m.choose_depth_shift(0.0, 0.0, 0.0, 0.0, 1.0, 6.0, 6.0, OpenColumn())
+    assert abs(shift) >= 0.5 * m.cfg.avoid_depth_m
+    turning_alone = best_least_clearance(track, 6.0, 6.0)
+    with_depth = best_least_clearance(track, 6.0, 6.0 + shift)
+    assert turning_alone < PASSING_M                       # no turn of the window keeps the passing distance
+    assert with_depth > turning_alone + 0.5
+    # Held while the encounter lasts, back to the path's depth once the vehicle has passed.
+    later = Track(3, 2.0, (11.0, 0.0, -6.0), (-1.5, 0.0, 0.0), 0.8)
+    assert m.take(TrackSet.of(2.0, [later]), 2.0)
+    assert m.choose_depth_shift(2.0, 2.0, 0.0, 0.0, 1.0, 6.0 + 0.8 * np.sign(shift), 6.0, OpenColumn()) == shift
+    passed = Track(3, 12.0, (-10.0, 0.0, -6.0), (-1.5, 0.0, 0.0), 0.8)
+    assert m.take(TrackSet.of(12.0, [passed]), 12.0)
+    assert m.choose_depth_shift(12.0, 12.0, 0.0, 0.0, 1.0, 6.0 + shift, 6.0, OpenColumn()) == 0.0
+
+
+def test_3d_the_depth_change_keeps_within_the_water_column():
+    # Near the surface (1.5 m, avoid_min_depth_m 1 m) the change is a dive; over a seabed 8 m
+    # down at 6 m (the static clearance would fall below the passing distance), a climb.
+    track_shallow = Track(4, 0.0, (14.0, 0.0, -1.5), (-1.5, 0.0, 0.0), 0.8)
+    m = moving_with(TrackSet.of(0.0, [track_shallow]), at=(0.0, 0.0, 1.5), vertical=True)
+    assert m.choose_depth_shift(0.0, 0.0, 0.0, 0.0, 1.0, 1.5, 1.5, OpenColumn()) > 0.0
+    track_deep = Track(5, 0.0, (14.0, 0.0, -6.0), (-1.5, 0.0, 0.0), 0.8)
+    m = moving_with(TrackSet.of(0.0, [track_deep]), at=(0.0, 0.0, 6.0), vertical=True)
+    assert m.choose_depth_shift(0.0, 0.0, 0.0, 0.0, 1.0, 6.0, 6.0, OpenColumn(seabed_m=8.0)) < 0.0
+    # In 2-D, or with avoid_depth_m 0, never.
+    m2 = moving_with(TrackSet.of(0.0, [track_deep]), at=(0.0, 0.0, 6.0), vertical=False)
+    assert m2.choose_depth_shift(0.0, 0.0, 0.0, 0.0, 1.0, 6.0, 6.0, OpenColumn()) == 0.0

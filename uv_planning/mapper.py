@@ -112,6 +112,11 @@ class SensorMap(Protocol):
         static occupied (hit, unflagged, over ``static_confirm_s``; it does not decay).
         """
 
+    def observed_free(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell the map holds as free (beams
+        passed it): a return there is a thing that moved into space seen empty.
+        """
+
     def update_pose(self, x_m: float, y_m: float) -> bool:
         """Count an entry of the vehicle at (x, y) [m]; True when a count changed."""
 
@@ -316,7 +321,8 @@ class Mapper:
         if self.tracker is not None:
             t0 = time.perf_counter()
             points, index = self.map.returns_xyz(reading, pose, mount)
-            step = self.tracker.step(points, self.map.static_occupied(points), pose.position, t_s)
+            step = self.tracker.step(points, self.map.static_occupied(points), pose.position, t_s,
+                                     self.map.observed_free)
             moving = np.zeros(reading.beam_count, bool)
             moving[index[step.moving]] = True
             out.tracks.append(TrackPublication(reading.stamp, step.tracks))

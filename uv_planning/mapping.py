@@ -532,6 +532,18 @@ class OccupancyMapper(LogOddsCells):
         out[ok] = self.occupied[row[ok], col[ok]] & (self.evidence[row[ok], col[ok]] == EVIDENCE_STATIC)
         return out
 
+    def observed_free(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell the map holds as free (beams
+        passed it: log-odds below ``free_threshold``).
+        """
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        row, col = self.spec.world_to_cell(p[:, 0], p[:, 1])
+        row, col = np.asarray(row, np.int64), np.asarray(col, np.int64)
+        ok = np.asarray(self.spec.in_bounds(row, col), bool)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.log_odds[row[ok], col[ok]] < self.config.free_threshold
+        return out
+
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the costmap, the occupancy if asked for; no points."""
         return MapLayers(self.costmap(), self.occupancy() if occupancy else None)

@@ -68,6 +68,13 @@ class MovingConfig:
                             'encounters (pass port to port)')
     weight_colregs: float = setting(0.5, 'DWA critic weight of the COLREGs preference (with colregs)',
                                     0.0, 100.0)
+    avoid_depth_m: float = setting(3.0, '3-D: to pass a track the vehicle may climb or dive up to this far from '
+                                   'the path\'s depth (walls, seabed and avoid_min_depth_m allowing) [m]; '
+                                   '0 = it only turns or stops', 0.0, 100.0)
+    avoid_min_depth_m: float = setting(1.0, '3-D: a depth change to pass a track goes no shallower than this [m]',
+                                       0.0, 11000.0)
+    avoid_horizon_s: float = setting(12.0, '3-D: the depth change is judged over this look-ahead, the vehicle '
+                                     'going on along its heading [s]', 0.5, 120.0)
 
 
 @dataclass(frozen=True)
@@ -86,6 +93,41 @@ class RolloutDepths(Protocol):
     def rollout_depths(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(S, K) expected depth [m] of rollout points."""
         ...
+
+
+class DepthField(Protocol):
+    """The 3-D static clearance and depth rate the depth change is judged with
+    (:class:`uv_planning.voxel_parts.DepthProfileField`)."""
+
+    rate_mps: float
+
+    def at(self, x: np.ndarray, y: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
+        """Distance [m] to the nearest sensed obstacle at ``map`` points (depth positive down); 0 off the grid."""
+        ...
+
+
+#: Depth changes tried, as fractions of ``avoid_depth_m`` (climb negative, dive positive).
+DEPTH_STEPS = (0.0, -0.5, 0.5, -1.0, 1.0)
+HOLD_MARGIN_M = 0.5       # a depth (back to the path's, or the one held) is kept while it passes this clear
+AVOID_DT_S = 0.25         # time step of the depth change's look-ahead [s]
+
+
+def depth_change_clearance(tracks: TrackSet, t_s: np.ndarray, x: np.ndarray, y: np.ndarray, depth_now_m: float,
+                           target_m: np.ndarray, rate_mps: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the vehicle at horizontal points (K,) [m] at sim times ``t_s`` (K,) [s] (from the tracks'
+    stamp) heading from ``depth_now_m`` [m] toward each target depth (M,) [m] at most ``rate_mps``
+    [m/s] (from the first point's time): its depths (M, K) [m] and its least predicted 3-D clearance
+    (M,) [m] to the tracks (less their radii and ``margin_m``).
+    """
+    reach = rate_mps * (t_s - t_s[0] + AVOID_DT_S)
+    depth = np.clip(np.asarray(target_m, float)[:, None], depth_now_m - reach[None, :], depth_now_m + reach[None, :])
+    if not len(tracks):
+        return depth, np.full(len(target_m), np.inf)
+    pred = tracks.predict(t_s)                                       # (n, K, 3)
+    dxy2 = (x[None, :] - pred[:, :, 0]) ** 2 + (y[None, :] - pred[:, :, 1]) ** 2    # (n, K)
+    dz = -depth[None, :, :] - pred[:, None, :, 2]                    # (n, M, K)
+    d = np.sqrt(dxy2[:, None, :] + dz ** 2) - (tracks.radii_m + margin_m)[:, None, None]
+    return depth, d.min(axis=(0, 2))
 
 
 @njit(cache=True)
@@ -144,6 +186,9 @@ class MovingObstacles:
         self._cache: tuple[int, np.ndarray, np.ndarray] | None = None
         self._long: tuple[int, np.ndarray] | None = None
         self.here_clearance_m = math.inf       # the vehicle's predicted clearance now [m]
+        self.depth_shift_m = 0.0               # 3-D: the depth change held to pass a track [m] (+ deeper)
+        self.depth_target_m: float | None = None   # 3-D: the depth the vehicle heads for [m] (None: unknown)
+        self.depth_rate_mps = 0.0              # 3-D: how fast its depth changes [m/s]
 
     def configure(self, cfg: MovingConfig, passing_distance_m: float) -> None:
         """New parameters."""
@@ -220,8 +265,11 @@ class MovingObstacles:
             x = np.ascontiguousarray(ro.x[:, -1:] + step * np.cos(ro.yaw[:, -1:]))
             y = np.ascontiguousarray(ro.y[:, -1:] + step * np.sin(ro.yaw[:, -1:]))
             if self.depths is not None:
-                d_last = self.depths.rollout_depths(ro.x, ro.y)[:, -1:]
-                z, use_z = -np.ascontiguousarray(np.broadcast_to(d_last, x.shape), float), True
+                d_last = np.broadcast_to(self.depths.rollout_depths(ro.x, ro.y)[:, -1:], x.shape)
+                if self.depth_target_m is not None:            # the depth goes on toward its target
+                    reach = self.depth_rate_mps * extra[None, :]
+                    d_last = np.clip(self.depth_target_m, d_last - reach, d_last + reach)
+                z, use_z = -np.ascontiguousarray(d_last, float), True
             else:
                 z, use_z = np.zeros((1, 1)), False
             t = self.now_s - tracks.stamp_s + horizon + extra
@@ -250,6 +298,50 @@ class MovingObstacles:
         if not self.vertical:
             d[:, 2] = 0.0
         return float((np.linalg.norm(d, axis=1) - tracks.radii_m - self.cfg.track_margin_m).min())
+
+    def choose_depth_shift(self, now_s: float, x: float, y: float, yaw: float, speed_mps: float,
+                           depth_now_m: float, path_depth_m: float, field: DepthField) -> float:
+        """3-D: the depth change [m] (positive deeper) from the path's depth ``path_depth_m`` [m] to
+        hold in this period, so as to pass the fresh tracks by depth as well as by turning.
+
+        The vehicle is taken on along its heading ``yaw`` at ``speed_mps`` for ``avoid_horizon_s``,
+        its depth moving from ``depth_now_m`` toward the path's plus each change of
+        :data:`DEPTH_STEPS` × ``avoid_depth_m`` at ``field.rate_mps``; a change is possible when no
+        shallower than ``avoid_min_depth_m`` and the static clearance (``field.at``) along it keeps
+        the passing distance.  The path's depth is taken while it passes the tracks
+        :data:`HOLD_MARGIN_M` beyond the passing distance, else the change held if it still does,
+        else the possible change of the largest least predicted clearance (ties: the smaller one).
+        """
+        cfg = self.cfg
+        tracks = self.current(now_s)
+        self.depth_rate_mps = field.rate_mps
+        if not self.vertical or not len(tracks) or cfg.avoid_depth_m <= 0.0:
+            self.depth_shift_m = 0.0
+            self.depth_target_m = path_depth_m
+            return 0.0
+        t = np.arange(1, int(math.ceil(cfg.avoid_horizon_s / AVOID_DT_S)) + 1) * AVOID_DT_S
+        px = x + max(speed_mps, 0.0) * t * math.cos(yaw)
+        py = y + max(speed_mps, 0.0) * t * math.sin(yaw)
+        shifts = np.unique(np.append(np.asarray(DEPTH_STEPS) * cfg.avoid_depth_m, self.depth_shift_m))
+        shifts = shifts[np.argsort(np.abs(shifts), kind='stable')]
+        depth, least = depth_change_clearance(tracks, now_s + t, px, py, depth_now_m,
+                                              path_depth_m + shifts, field.rate_mps, cfg.track_margin_m)
+        static = np.asarray(field.at(np.broadcast_to(px, depth.shape), np.broadcast_to(py, depth.shape), depth))
+        possible = (depth.min(axis=1) >= cfg.avoid_min_depth_m - 1e-9) & (static.min(axis=1) >= self.passing_m)
+        possible[shifts == 0.0] = True                                # the path's own depth: A* chose it
+        keep = self.passing_m + HOLD_MARGIN_M
+        zero = int(np.flatnonzero(shifts == 0.0)[0])
+        held = int(np.flatnonzero(shifts == self.depth_shift_m)[0])
+        if least[zero] >= keep:
+            choice = zero
+        elif possible[held] and least[held] >= keep:
+            choice = held
+        else:
+            score = np.where(possible, least, -np.inf)
+            choice = int(np.argmax(score))                           # first of the largest: the smaller change
+        self.depth_shift_m = float(shifts[choice])
+        self.depth_target_m = path_depth_m + self.depth_shift_m
+        return self.depth_shift_m
 
     def track_id(self, index: int) -> int:
         """The id of the fresh track of this index."""

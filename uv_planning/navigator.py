@@ -54,7 +54,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -629,8 +629,29 @@ class Navigator:
         """
         out = self._step(now_s, pose)
         if out.local is not None:
-            out.local = self.clearance.with_vertical(out.local, pose, self.route)
+            out.local = self.clearance.with_vertical(out.local, pose, self._at_depth(self.route))
         return out
+
+    def _at_depth(self, route: Route | None) -> Route | None:
+        """``route`` with the depth change held to pass a track (3-D) added to its depths."""
+        shift = self.moving.depth_shift_m
+        return route if route is None or shift == 0.0 else replace(route, depth_m=route.depth_m + shift)
+
+    def _choose_depth(self, now_s: float, pose: Pose, out: NavOutput) -> None:
+        """3-D: the depth change to hold in this period to pass a track
+        (:meth:`uv_planning.moving.MovingObstacles.choose_depth_shift`).
+        """
+        route = self.route
+        if not self.moving.vertical or route is None or not len(route.depth_m) or self.critics is None:
+            self.moving.depth_shift_m = 0.0
+            return
+        before = self.moving.depth_shift_m
+        i = route.reference.nearest_index(pose.x, pose.y)
+        shift = self.moving.choose_depth_shift(now_s, pose.x, pose.y, pose.yaw, pose.v_mps, pose.depth_m,
+                                               float(route.depth_m[i]), self.critics.field)
+        if shift != before:
+            out.log('info', f'depth {shift:+.1f} m from the path\'s to pass a track' if shift else
+                    'back to the path\'s depth')
 
     def _step(self, now_s: float, pose: Pose | None) -> NavOutput:
         out = NavOutput()
@@ -645,7 +666,8 @@ class Navigator:
         here = self._place((pose.x, pose.y, pose.depth_m))
         if self.critics is None:
             return out
-        top_mps = self.clearance.prepare(pose, self.route)
+        self._choose_depth(now_s, pose, out)
+        top_mps = self.clearance.prepare(pose, self._at_depth(self.route))
         x, y, yaw, v, w = pose.x, pose.y, pose.yaw, pose.v_mps, pose.w_radps
         previous, self.last_command = self.last_command, None   # kept only by a DWA step below
         if not self.reached and self.planner.goal_distance_m(here, self._goal_place()) <= self.cfg.goal_tolerance_m \
@@ -713,5 +735,5 @@ class Navigator:
             # local plan is the rollout alone, so the regulator slows toward its end.
             out.local = res.trajectory[:, :2]
         else:
-            out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self.route, self.goal)
+            out.local = self.clearance.local_plan(res.trajectory[:, :2], pose, self._at_depth(self.route), self.goal)
         return out

@@ -22,16 +22,32 @@ a confirmed static occupied cell, the sensor's position and the reading's stamp,
    unassociated clusters start tentative tracks; a track seen ``confirm_hits`` times is confirmed;
    one unseen for ``max_coast_s`` (tentative: ``tentative_coast_s``) ends.
 
+**Motion evidence.**  A static surface seen for the first time from a moving sensor looks like a
+moving thing: its cells are not static yet, and the part in view slides along it.  What it cannot
+give is a return where the map saw empty space: a thing that moved there.  So, with ``free_at``
+(the map's free cells, before the reading), a track is *seen moving* (latched) once the running
+share (weight :data:`EVIDENCE_SMOOTHING` per reading) of its returns whose cell, and the cell
+``free_depth_m`` beyond it along the beam, the map held free (not the surface's own cells, which
+range noise flips) reaches ``motion_evidence``; for a thing going away from the sensor, whose
+returns come from inside where it was, the share of its returns of ``vacated_after_s`` ago that
+the map now holds free (to the same depth) counts too.  Only a track seen moving can be moving;
+one not seen moving keeps its returns out of the static map for ``unproven_flag_s`` from its
+start and then lets them confirm static like any wall's, so that a wall's cells become static and
+its clusters stop being tracked.
+
 Its output (:class:`TrackerOutput`): the confirmed moving tracks (speed above ``min_speed_mps``,
 with hysteresis) as a :class:`uv_planning.tracks.TrackSet`, and per return whether it belongs to a
 moving thing (a confirmed moving track, or a tentative one not yet known to stand still), so that
-the map does not mark it as static occupancy (no trail).  Everything is a function of the stamps
+the map does not mark it as static occupancy (no trail), or a track not seen moving for its first
+``unproven_flag_s``.  Everything is a function of the stamps
 and returns given, so a replay rebuilds the same tracks.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +64,9 @@ NEAR_SIDE_DEPTH = {2: math.pi / 4.0, 3: 2.0 / 3.0}
 #: round thing seen from any side shows about half its circumference; a flat face fits a huge circle).
 ROUND_RATIO = 1.25
 UNGATED = 1e9                     # cost of a pair outside the gate
+EVIDENCE_SMOOTHING = 0.3          # weight of a reading in a track's running motion evidence
+#: What tells whether ``map`` points (k, 3) [m] lie in cells the map holds as free: (k,) bool.
+FreeAt = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -78,6 +97,16 @@ class TrackerConfig:
                                          'fit, not its centroid (which lies on the side the sensor sees)')
     fit_tolerance_m: float = setting(0.05, 'RMS residual up to which a circle (sphere) fit is the cluster\'s '
                                      'centre [m]', 0.0, 10.0)
+    motion_evidence: float = setting(0.15, 'a track may be moving only once the running share of its returns '
+                                     'that came into space the map held free (or of its old returns now '
+                                     'vacated) reaches this; 0 = every track may', 0.0, 1.0)
+    free_depth_m: float = setting(0.25, 'such a return\'s cell and the one this far beyond it along the beam '
+                                  'were free (a surface\'s own cells and noise are not) [m]', 0.0, 10.0)
+    vacated_after_s: float = setting(1.5, 'a track\'s returns this old count as vacated when the map now holds '
+                                     'them (to free_depth_m) free [s]', 0.05, 60.0)
+    unproven_flag_s: float = setting(3.0, 'a track not yet seen moving keeps its returns out of the static map '
+                                     'this long from its start, then they confirm static like any wall\'s [s]',
+                                     0.0, 600.0)
 
 
 def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarray | None = None,
@@ -137,6 +166,7 @@ class Cluster:
     size_m: np.ndarray
     sight: np.ndarray
     fit: tuple[np.ndarray, float] | None
+    fresh: int = 0                  # returns that came into space the map held free (Tracker._free_deep)
 
     @property
     def centre_m(self) -> np.ndarray:
@@ -204,6 +234,10 @@ class _TrackState:
     radius_m: float = 0.0
     size_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     moving: bool = False            # latched with hysteresis (TrackerConfig.min_speed_mps)
+    was_moving: bool = False        # published as moving at least once
+    history: deque = field(default_factory=deque)    # (stamp [s], its cluster's points) back to vacated_after_s
+    evidence: float = 0.0           # running share of returns in free space or vacated (motion evidence)
+    proven: bool = False            # the evidence reached motion_evidence once: it may be moving
     roundness: float = 0.0          # running share of its clusters a circle (sphere) fitted
     round_radius_m: float = 0.0     # the fitted radius, running mean [m]
 
@@ -227,6 +261,7 @@ class Tracker:
         self.tracks: list[_TrackState] = []
         self.next_id = 1
         self.last_s = -math.inf
+        self.moving_started = 0         # tracks published as moving, since the start (a statistic)
         self._axes = np.diag([1.0, 1.0, 1.0 if dims == 3 else 0.0])
 
     def configure(self, config: TrackerConfig) -> None:
@@ -299,7 +334,7 @@ class Tracker:
         """
         cfg = self.config
         speed = float(np.linalg.norm(tr.x[3:]))
-        if tr.hits < cfg.confirm_hits:
+        if tr.hits < cfg.confirm_hits or not tr.proven:
             return False
         if tr.moving:
             return speed >= 0.5 * cfg.min_speed_mps
@@ -308,8 +343,11 @@ class Tracker:
 
     # ---- one reading ---------------------------------------------------------------------------
 
-    def clusters(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray) -> list[Cluster]:
-        """The trackable clusters of a reading's returns (module docstring, steps 1 and 2)."""
+    def clusters(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray,
+                 fresh: np.ndarray | None = None) -> list[Cluster]:
+        """The trackable clusters of a reading's returns (module docstring, steps 1 and 2);
+        ``fresh`` (n,): whether each return came into space the map held free (None: all did).
+        """
         cfg = self.config
         ranges = np.linalg.norm(points_xyz - sensor_xyz, axis=1)
         count, labels = cluster_points(points_xyz, cfg.cluster_distance_m, ranges, math.radians(cfg.cluster_angle_deg))
@@ -334,14 +372,17 @@ class Tracker:
             sight /= max(float(np.linalg.norm(sight)), 1e-9)
             fit = round_fit(pts, sensor_xyz, self.dims, 0.5 * cfg.max_size_m, cfg.fit_tolerance_m) \
                 if cfg.near_side_correction else None
-            out.append(Cluster(pts, free, centroid, size, sight, fit))
+            n_fresh = len(idx) if fresh is None else int(np.count_nonzero(fresh[idx]))
+            out.append(Cluster(pts, free, centroid, size, sight, fit, n_fresh))
         return out
 
     def step(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray,
-             t_s: float) -> TrackerOutput:
+             t_s: float, free_at: FreeAt | None = None) -> TrackerOutput:
         """One reading: returns (n, 3) [m] in ``map``, ``static`` (n,) whether each is in a confirmed
-        static occupied cell, the sensor's position (3,) [m], the stamp [s].  A reading older than
-        the last one only reads the tracks (no filter runs backwards).
+        static occupied cell, the sensor's position (3,) [m], the stamp [s]; ``free_at``: whether
+        ``map`` points lie in cells the map holds as free, before this reading (the motion evidence;
+        None: every track counts as seen moving).  A reading older than the last one only reads the
+        tracks (no filter runs backwards).
         """
         cfg = self.config
         pts = np.asarray(points_xyz, float).reshape(-1, 3)
@@ -350,7 +391,9 @@ class Tracker:
         if t_s < self.last_s:
             return TrackerOutput(self.track_set(self.last_s), moving)
         self.last_s = t_s
-        found = self.clusters(pts, static, np.asarray(sensor_xyz, float).reshape(3))
+        sensor = np.asarray(sensor_xyz, float).reshape(3)
+        fresh = None if free_at is None else self._free_deep(pts, sensor, free_at)
+        found = self.clusters(pts, static, sensor, fresh)
         # association: Hungarian on distance to each track's prediction, gated
         assigned: dict[int, int] = {}
         if self.tracks and found:
@@ -376,12 +419,44 @@ class Tracker:
             else:
                 tr = self.tracks[i]
                 self._update(tr, t_s, c)
+            self._evidence(tr, c, t_s, sensor, free_at)
             tr.moving = self._speed_state(tr)
-            if tr.moving or tr.hits < cfg.confirm_hits:
+            if tr.moving and not tr.was_moving:
+                tr.was_moving = True
+                self.moving_started += 1
+            if tr.moving or tr.hits < cfg.confirm_hits or (not tr.proven and t_s - tr.first_s < cfg.unproven_flag_s):
                 moving[c.members] = True
         self.tracks = [tr for tr in self.tracks if t_s - tr.last_seen_s <=
                        (cfg.max_coast_s if tr.hits >= cfg.confirm_hits else cfg.tentative_coast_s)]
         return TrackerOutput(self.track_set(t_s), moving)
+
+    def _free_deep(self, points_xyz: np.ndarray, sensor_xyz: np.ndarray, free_at: FreeAt) -> np.ndarray:
+        """Whether each point (k, 3) [m] and the point ``free_depth_m`` beyond it along the line from
+        the sensor lie in cells the map holds as free (module docstring, "Motion evidence").
+        """
+        u = points_xyz - sensor_xyz
+        if self.dims == 2:
+            u[:, 2] = 0.0
+        u /= np.maximum(np.linalg.norm(u, axis=1), 1e-9)[:, None]
+        deep = points_xyz + self.config.free_depth_m * u
+        return np.asarray(free_at(points_xyz), bool) & np.asarray(free_at(deep), bool)
+
+    def _evidence(self, tr: _TrackState, c: Cluster, t_s: float, sensor_xyz: np.ndarray,
+                  free_at: FreeAt | None) -> None:
+        """Update the track's motion evidence with its cluster of this reading (module docstring)."""
+        cfg = self.config
+        tr.history.append((t_s, c.points))
+        while len(tr.history) > 1 and t_s - tr.history[1][0] >= cfg.vacated_after_s:
+            tr.history.popleft()
+        if free_at is None or cfg.motion_evidence <= 0.0:
+            tr.proven = True
+            return
+        share = c.fresh / max(len(c.points), 1)
+        then_s, then = tr.history[0]
+        if t_s - then_s >= cfg.vacated_after_s:
+            share = max(share, float(np.mean(self._free_deep(then, sensor_xyz, free_at))))
+        tr.evidence = (1.0 - EVIDENCE_SMOOTHING) * tr.evidence + EVIDENCE_SMOOTHING * share
+        tr.proven = tr.proven or tr.evidence >= cfg.motion_evidence
 
     def track_set(self, t_s: float) -> TrackSet:
         """The confirmed moving tracks predicted to ``t_s`` [s]."""

@@ -652,6 +652,17 @@ class LogOddsVoxelMap(LogOddsCells):
         out[ok] = self.occupied[k[ok], r[ok], c[ok]] & (self.evidence[k[ok], r[ok], c[ok]] == EVIDENCE_STATIC)
         return out
 
+    def observed_free(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a voxel the map holds as free (beams
+        passed it: log-odds below ``free_threshold``).
+        """
+        p = np.asarray(points_xyz, float).reshape(-1, 3)
+        k, r, c = self.spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
+        ok = np.asarray(self.spec.in_bounds(k, r, c), bool)
+        out = np.zeros(len(p), bool)
+        out[ok] = self.log_odds[k[ok], r[ok], c[ok]] < self.config.free_threshold
+        return out
+
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
         """What is published: the layer at the vehicle's depth (costmap, occupancy if asked for)
         and the occupied voxel centres.

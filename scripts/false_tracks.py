@@ -1,0 +1,71 @@
+"""False moving tracks in the static scenes, closed loop in one process: every track the mapper's
+tracker published as moving is false there (no obstacle of these scenes moves).
+
+    python scripts/false_tracks.py                 # 2-D fig3a-fig3d and test scenes, 3-D scenes
+    python scripts/false_tracks.py fig3c box_trap  # some of them (by file stem)
+    python scripts/false_tracks.py --set mapper.track_moving_obstacles=false   # an override
+
+One line per scene: reached, time to goal [s], replans, least clearance [m], and the tracks the
+tracker published as moving (``Tracker.moving_started``).
+"""
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import uv_planning.mapper as mapper_module  # noqa: E402
+from uv_planning.tracker import Tracker  # noqa: E402
+from uv_sim.tools.runner import run_scenario  # noqa: E402
+
+TRACKERS: list[Tracker] = []
+
+
+class CountedTracker(Tracker):
+    """The tracker, remembered so that its statistics can be read after the run."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        TRACKERS.append(self)
+
+
+def scenes() -> list[tuple[Path, Path | None]]:
+    """(scene file, parameter folder) of every static scene."""
+    out: list[tuple[Path, Path | None]] = [(ROOT / 'config' / 'scenes' / f'fig3{c}.yaml', None) for c in 'abcd']
+    out += [(f, None) for f in sorted((ROOT / 'test' / 'scenes').glob('*.yaml'))]
+    out += [(f, ROOT / 'config' / '3d') for f in sorted((ROOT / 'config' / 'scenes' / '3d').glob('*.yaml'))]
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('names', nargs='*', help='scene file stems (default: all)')
+    ap.add_argument('--set', action='append', default=[], metavar='NODE.NAME=VALUE', help='a parameter override')
+    args = ap.parse_args()
+    overrides: dict[str, dict] = {}
+    for item in args.set:
+        key, _, value = item.partition('=')
+        node, _, name = key.partition('.')
+        overrides.setdefault(node, {})[name] = yaml.safe_load(value)
+    mapper_module.Tracker = CountedTracker
+    print('| scene | reached | time to goal [s] | replans | min clearance [m] | moving tracks |')
+    print('| --- | --- | --- | --- | --- | --- |')
+    for f, params in scenes():
+        if args.names and f.stem not in args.names:
+            continue
+        TRACKERS.clear()
+        r = run_scenario(f, params_dir=params, overrides=overrides, timeout_s=300)
+        started = sum(t.moving_started for t in TRACKERS) if TRACKERS else '—'
+        t = f'{r.time_to_goal_s:.1f}' if r.time_to_goal_s is not None else '—'
+        print(f'| {f.stem} | {"yes" if r.reached_goal else "no (" + r.end_reason + ")"} | {t} | {r.replans} '
+              f'| {r.min_clearance_m:.2f} | {started} |', flush=True)
+
+
+if __name__ == '__main__':
+    main()
