@@ -12,16 +12,13 @@ from conftest import SCENES
 from uv_sim.tools.bag import BagWriter, deserialize, read_messages, read_topics
 from uv_sim.tools.runner import run_scenario
 
-NO_TRACKS = {'mapper': {'track_moving_obstacles': False}}
-
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
     """A closed-loop run of fig3d recorded into an MCAP bag."""
     bag = tmp_path_factory.mktemp('bags') / 'fig3d'
-    # Without the tracker: in a static scene it makes false moving tracks (a known defect, README
-    # "Moving obstacles"), and the plans made on their bands are not a function of the stamps alone.
-    result = run_scenario(SCENES / 'fig3d.yaml', timeout_s=200.0, bag_dir=bag, overrides=NO_TRACKS)
+    # With the tracker on (the default): the replayed mapper rebuilds the same tracks from the stamps.
+    result = run_scenario(SCENES / 'fig3d.yaml', timeout_s=200.0, bag_dir=bag)
     assert result.reached_goal
     return bag, result
 
@@ -94,7 +91,7 @@ def test_sigint_mid_record_keeps_every_message(ros, tmp_path):
 def test_replay_into_fresh_mapper_and_planner_reproduces_the_plans(recorded):
     from uv_sim.tools.replay import replay_planning
     bag, _ = recorded
-    report = replay_planning(bag, timeout_s=300.0, overrides=NO_TRACKS)
+    report = replay_planning(bag, timeout_s=300.0)
     print(report.summary())
     assert report.costmaps_recorded > 50 and report.plans_recorded >= 2
     assert report.live_diagnostics > 0 and report.scans_in_bag > 100
@@ -136,7 +133,7 @@ def test_replay_skips_the_scans_the_live_mapper_did_not_integrate(recorded, tmp_
             w.write(m.topic, m.stamp_ns, bytes(typestore().serialize_cdr(scan, m.msgtype)))
             extra_done = True
     w.close()
-    report = replay_planning(out, timeout_s=300.0, overrides=NO_TRACKS)
+    report = replay_planning(out, timeout_s=300.0)
     assert extra_done and len(report.live_skipped) == 1 and report.scans_in_bag == report.live_integrated + 1
     assert report.replay_missed == 0
     if report.inputs_complete:
@@ -183,10 +180,9 @@ def test_replay_of_a_3d_bag_rebuilds_the_voxel_maps_and_plans(tmp_path):
 
     from uv_sim.tools.replay import replay_planning
     scene, bag = SCENES / '3d' / 'wall_over.yaml', tmp_path / 'bag3d'
-    result = run_scenario(scene, params_dir=CONFIG / '3d', timeout_s=120.0, bag_dir=bag, overrides=NO_TRACKS)
+    result = run_scenario(scene, params_dir=CONFIG / '3d', timeout_s=120.0, bag_dir=bag)
     assert result.reached_goal and not result.collision, result.to_json()
-    report = replay_planning(bag, rate=2.0, timeout_s=300.0, scene_file=scene, params_dir=CONFIG / '3d',
-                             overrides=NO_TRACKS)
+    report = replay_planning(bag, rate=2.0, timeout_s=300.0, scene_file=scene, params_dir=CONFIG / '3d')
     print(report.summary())
     assert report.map_topic == '/voxel_map' and report.costmaps_recorded > 50 and report.plans_recorded >= 2
     assert report.live_record and report.replay_missed == 0     # exactly the clouds the live mapper integrated

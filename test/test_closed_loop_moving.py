@@ -18,3 +18,28 @@ def test_moving_obstacle_is_avoided_with_the_passing_distance(scene):
     assert r.reached_goal and not r.collision, r.end_reason
     assert r.min_clearance_moving_m is not None and r.min_clearance_moving_m >= PASSING_M - 0.1
     assert r.min_clearance_m >= PASSING_M - 0.1
+
+
+@pytest.mark.parametrize('scene, params', [('fig3d', None), ('3d/box_trap', '3d')])
+def test_no_moving_track_is_confirmed_in_a_static_scene(scene, params, monkeypatch):
+    # The truth: nothing in these scenes moves, so every track the tracker would publish as moving
+    # is false. Walls seen for the first time (not static yet, their visible part sliding along
+    # them as the vehicle moves) gave 4 (fig3d) and 5 (box_trap) before the motion evidence.
+    import uv_planning.mapper as mapper_module
+    from uv_planning.tracker import Tracker
+    from uv_sim.scene import load_scene
+
+    trackers = []
+
+    class Counted(Tracker):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            trackers.append(self)
+
+    monkeypatch.setattr(mapper_module, 'Tracker', Counted)
+    scene_file = CONFIG / 'scenes' / f'{scene}.yaml'
+    assert not load_scene(scene_file).moving_indices
+    r = run_scenario(scene_file, params_dir=CONFIG / params if params else None, timeout_s=150)
+    assert r.reached_goal and not r.collision, r.end_reason
+    assert len(trackers) == 1 and trackers[0].last_s > 0.0        # the mapper tracked all along
+    assert trackers[0].moving_started == 0

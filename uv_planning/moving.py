@@ -97,7 +97,8 @@ class RolloutDepths(Protocol):
 
 class DepthField(Protocol):
     """The 3-D static clearance and depth rate the depth change is judged with
-    (:class:`uv_planning.voxel_parts.DepthProfileField`)."""
+    (:class:`uv_planning.voxel_parts.DepthProfileField`).
+    """
 
     rate_mps: float
 

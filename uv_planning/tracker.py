@@ -37,9 +37,9 @@ its clusters stop being tracked.
 
 Its output (:class:`TrackerOutput`): the confirmed moving tracks (speed above ``min_speed_mps``,
 with hysteresis) as a :class:`uv_planning.tracks.TrackSet`, and per return whether it belongs to a
-moving thing (a confirmed moving track, or a tentative one not yet known to stand still), so that
-the map does not mark it as static occupancy (no trail), or a track not seen moving for its first
-``unproven_flag_s``.  Everything is a function of the stamps
+moving thing (a confirmed moving track, a tentative one not yet known to stand still, or a track
+not seen moving in its first ``unproven_flag_s``), so that the map does not mark it as static
+occupancy (no trail).  Everything is a function of the stamps
 and returns given, so a replay rebuilds the same tracks.
 """
 
