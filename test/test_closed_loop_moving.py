@@ -12,9 +12,13 @@ from uv_sim.tools.runner import run_scenario
 PASSING_M = 2.0
 
 
-@pytest.mark.parametrize('scene', ['head_on', 'crossing_starboard'])
-def test_moving_obstacle_is_avoided_with_the_passing_distance(scene):
-    r = run_scenario(CONFIG / 'scenes' / 'moving' / f'{scene}.yaml', timeout_s=150)
+@pytest.mark.parametrize('scene, mapper', [('head_on', {}), ('crossing_starboard', {}),
+                                           ('head_on', {'log_odds_hit_moving': 0.0})])
+def test_moving_obstacle_is_avoided_with_the_passing_distance(scene, mapper):
+    # log_odds_hit_moving 0: a moving track's present cells mark nothing in the costmap (only the
+    # planner's prediction and soft band keep the vehicle away): head-on still passes.
+    r = run_scenario(CONFIG / 'scenes' / 'moving' / f'{scene}.yaml', timeout_s=150,
+                     overrides={'mapper': mapper} if mapper else None)
     assert r.reached_goal and not r.collision, r.end_reason
     assert r.min_clearance_moving_m is not None and r.min_clearance_moving_m >= PASSING_M - 0.1
     assert r.min_clearance_m >= PASSING_M - 0.1

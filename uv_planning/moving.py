@@ -109,7 +109,9 @@ class DepthField(Protocol):
 
 #: Depth changes tried, as fractions of ``avoid_depth_m`` (climb negative, dive positive).
 DEPTH_STEPS = (0.0, -0.5, 0.5, -1.0, 1.0)
-HOLD_MARGIN_M = 0.5       # a depth (back to the path's, or the one held) is kept while it passes this clear
+HOLD_MARGIN_M = 0.5       # the path's depth is kept while it passes the tracks this far beyond the passing distance [m]
+RETURN_MARGIN_M = 1.0     # back to the path's depth from a change once that passes this far beyond [m]
+TIE_M = 0.25              # a change held is kept over another that is at most this much clearer [m]
 AVOID_DT_S = 0.25         # time step of the depth change's look-ahead [s]
 
 
@@ -310,8 +312,10 @@ class MovingObstacles:
         :data:`DEPTH_STEPS` × ``avoid_depth_m`` at ``field.rate_mps``; a change is possible when no
         shallower than ``avoid_min_depth_m`` and the static clearance (``field.at``) along it keeps
         the passing distance.  The path's depth is taken while it passes the tracks
-        :data:`HOLD_MARGIN_M` beyond the passing distance, else the change held if it still does,
-        else the possible change of the largest least predicted clearance (ties: the smaller one).
+        :data:`HOLD_MARGIN_M` beyond the passing distance (:data:`RETURN_MARGIN_M` to come back to it
+        from a change), else the possible change of the largest least predicted clearance (ties: the
+        smaller one) on the side (climb or dive) of the change held, if any there is possible; the
+        change held is kept against one at most :data:`TIE_M` clearer.
         """
         cfg = self.cfg
         tracks = self.current(now_s)
@@ -330,16 +334,18 @@ class MovingObstacles:
         static = np.asarray(field.at(np.broadcast_to(px, depth.shape), np.broadcast_to(py, depth.shape), depth))
         possible = (depth.min(axis=1) >= cfg.avoid_min_depth_m - 1e-9) & (static.min(axis=1) >= self.passing_m)
         possible[shifts == 0.0] = True                                # the path's own depth: A* chose it
-        keep = self.passing_m + HOLD_MARGIN_M
         zero = int(np.flatnonzero(shifts == 0.0)[0])
         held = int(np.flatnonzero(shifts == self.depth_shift_m)[0])
-        if least[zero] >= keep:
+        back = self.passing_m + (RETURN_MARGIN_M if held != zero else HOLD_MARGIN_M)
+        if least[zero] >= back:
             choice = zero
-        elif possible[held] and least[held] >= keep:
-            choice = held
         else:
-            score = np.where(possible, least, -np.inf)
+            # never from a climb straight to a dive (or back): the other side only if this one is impossible
+            side = possible & ((np.sign(shifts) == np.sign(shifts[held])) | (shifts == 0.0))
+            score = np.where(side if side[shifts != 0.0].any() else possible, least, -np.inf)
             choice = int(np.argmax(score))                           # first of the largest: the smaller change
+            if held != zero and possible[held] and least[held] >= least[choice] - TIE_M:
+                choice = held
         self.depth_shift_m = float(shifts[choice])
         self.depth_target_m = path_depth_m + self.depth_shift_m
         return self.depth_shift_m
