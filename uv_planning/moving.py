@@ -112,6 +112,8 @@ DEPTH_STEPS = (0.0, -0.5, 0.5, -1.0, 1.0)
 HOLD_MARGIN_M = 0.5       # the path's depth is kept while it passes the tracks this far beyond the passing distance [m]
 RETURN_MARGIN_M = 1.0     # back to the path's depth from a change once that passes this far beyond [m]
 TIE_M = 0.25              # a change held is kept over another that is at most this much clearer [m]
+DEPTH_HOLD_S = 5.0        # a change is held at least this long (while possible), through a track's gaps [s]
+SIDE_MEMORY_S = 10.0      # a new change goes the way (climb or dive) of the last one held this recently [s]
 AVOID_DT_S = 0.25         # time step of the depth change's look-ahead [s]
 
 
@@ -192,6 +194,8 @@ class MovingObstacles:
         self.depth_shift_m = 0.0               # 3-D: the depth change held to pass a track [m] (+ deeper)
         self.depth_target_m: float | None = None   # 3-D: the depth the vehicle heads for [m] (None: unknown)
         self.depth_rate_mps = 0.0              # 3-D: how fast its depth changes [m/s]
+        self._shift_since_s = -math.inf        # when the change held was chosen [s]
+        self._side, self._side_s = 0.0, -math.inf   # the last change's sign (−1 climb, +1 dive), when held [s]
 
     def configure(self, cfg: MovingConfig, passing_distance_m: float) -> None:
         """New parameters."""
@@ -311,19 +315,22 @@ class MovingObstacles:
         its depth moving from ``depth_now_m`` toward the path's plus each change of
         :data:`DEPTH_STEPS` × ``avoid_depth_m`` at ``field.rate_mps``; a change is possible when no
         shallower than ``avoid_min_depth_m`` and the static clearance (``field.at``) along it keeps
-        the passing distance.  The path's depth is taken while it passes the tracks
+        the passing distance.  A change is held at least :data:`DEPTH_HOLD_S` while possible (the
+        tracks lost for a moment too).  Then the path's depth is taken while it passes the tracks
         :data:`HOLD_MARGIN_M` beyond the passing distance (:data:`RETURN_MARGIN_M` to come back to it
         from a change), else the possible change of the largest least predicted clearance (ties: the
-        smaller one) on the side (climb or dive) of the change held, if any there is possible; the
-        change held is kept against one at most :data:`TIE_M` clearer.
+        smaller one) on the side (climb or dive) of the last change held within
+        :data:`SIDE_MEMORY_S`, if one there is possible; the change held is kept against one at most
+        :data:`TIE_M` clearer.
         """
         cfg = self.cfg
         tracks = self.current(now_s)
         self.depth_rate_mps = field.rate_mps
-        if not self.vertical or not len(tracks) or cfg.avoid_depth_m <= 0.0:
-            self.depth_shift_m = 0.0
-            self.depth_target_m = path_depth_m
-            return 0.0
+        held_for = now_s - self._shift_since_s
+        if not self.vertical or cfg.avoid_depth_m <= 0.0:
+            return self._set_shift(now_s, 0.0, path_depth_m)
+        if not len(tracks):                             # the track lost for a moment: the change stays a while
+            return self._set_shift(now_s, self.depth_shift_m if held_for < DEPTH_HOLD_S else 0.0, path_depth_m)
         t = np.arange(1, int(math.ceil(cfg.avoid_horizon_s / AVOID_DT_S)) + 1) * AVOID_DT_S
         px = x + max(speed_mps, 0.0) * t * math.cos(yaw)
         py = y + max(speed_mps, 0.0) * t * math.sin(yaw)
@@ -336,19 +343,29 @@ class MovingObstacles:
         possible[shifts == 0.0] = True                                # the path's own depth: A* chose it
         zero = int(np.flatnonzero(shifts == 0.0)[0])
         held = int(np.flatnonzero(shifts == self.depth_shift_m)[0])
+        if held != zero and possible[held] and held_for < DEPTH_HOLD_S:
+            return self._set_shift(now_s, float(shifts[held]), path_depth_m)
         back = self.passing_m + (RETURN_MARGIN_M if held != zero else HOLD_MARGIN_M)
         if least[zero] >= back:
-            choice = zero
-        else:
-            # never from a climb straight to a dive (or back): the other side only if this one is impossible
-            side = possible & ((np.sign(shifts) == np.sign(shifts[held])) | (shifts == 0.0))
-            score = np.where(side if side[shifts != 0.0].any() else possible, least, -np.inf)
-            choice = int(np.argmax(score))                           # first of the largest: the smaller change
-            if held != zero and possible[held] and least[held] >= least[choice] - TIE_M:
-                choice = held
-        self.depth_shift_m = float(shifts[choice])
-        self.depth_target_m = path_depth_m + self.depth_shift_m
-        return self.depth_shift_m
+            return self._set_shift(now_s, 0.0, path_depth_m)
+        # Never from a climb to a dive (or back) while the other is possible, nor soon after coming back.
+        side = self._side if now_s - self._side_s < SIDE_MEMORY_S else 0.0
+        same = possible & (np.sign(shifts) == side) if side else np.zeros(len(shifts), bool)
+        score = np.where(same if same.any() else possible, least, -np.inf)
+        choice = int(np.argmax(score))                                # first of the largest: the smaller change
+        if held != zero and possible[held] and least[held] >= least[choice] - TIE_M:
+            choice = held
+        return self._set_shift(now_s, float(shifts[choice]), path_depth_m)
+
+    def _set_shift(self, now_s: float, shift_m: float, path_depth_m: float) -> float:
+        """Hold the depth change ``shift_m`` [m] from ``now_s`` [s] (its start and side remembered)."""
+        if shift_m != self.depth_shift_m:
+            self._shift_since_s = now_s
+        if shift_m != 0.0:
+            self._side, self._side_s = math.copysign(1.0, shift_m), now_s
+        self.depth_shift_m = shift_m
+        self.depth_target_m = path_depth_m + shift_m
+        return shift_m
 
     def track_id(self, index: int) -> int:
         """The id of the fresh track of this index."""
