@@ -5,6 +5,7 @@ and the mapper node's /obstacles.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -225,3 +226,14 @@ def test_mapper_node_publishes_obstacles_with_the_moving_track(ros):
     assert v_err < VELOCITY_BOUND_MPS
     assert np.linalg.norm(np.asarray(tr.position_m[:2]) - true_centre(scene, 0, t_truth)[:2]) < 0.6   # near side
     assert len(tracks_from_msg(got[0])) == 0                 # published before there is a track too
+
+
+def test_walls_seen_for_the_first_time_make_no_moving_track_with_the_motion_evidence():
+    # fig3d (the U trap) driven open loop: nothing moves, so every track is false. Without the
+    # motion evidence (motion_evidence 0) the walls coming into view give moving tracks; with it
+    # none, since no return of theirs comes into space the map held free.
+    fig3d = Path(__file__).resolve().parent.parent / 'config' / 'scenes' / 'fig3d.yaml'
+    off = track_scene(fig3d, duration_s=40.0, speed_mps=1.0, overrides={'motion_evidence': 0.0})
+    on = track_scene(fig3d, duration_s=40.0, speed_mps=1.0)
+    assert off.false_tracks > 0
+    assert on.false_tracks == 0 and on.samples == 0
