@@ -318,7 +318,8 @@ class MovingObstacles:
         the passing distance.  A change is held at least :data:`DEPTH_HOLD_S` while possible (the
         tracks lost for a moment too).  Then the path's depth is taken while it passes the tracks
         :data:`HOLD_MARGIN_M` beyond the passing distance (:data:`RETURN_MARGIN_M` to come back to it
-        from a change), else the possible change of the largest least predicted clearance (ties: the
+        from a change, and only with every track farther than the passing distance plus
+        ``predicted_saturation_m`` now), else the possible change of the largest least predicted clearance (ties: the
         smaller one) on the side (climb or dive) of the last change held within
         :data:`SIDE_MEMORY_S`, if one there is possible; the change held is kept against one at most
         :data:`TIE_M` clearer.
@@ -346,8 +347,10 @@ class MovingObstacles:
         if held != zero and possible[held] and held_for < DEPTH_HOLD_S:
             return self._set_shift(now_s, float(shifts[held]), path_depth_m)
         back = self.passing_m + (RETURN_MARGIN_M if held != zero else HOLD_MARGIN_M)
-        if least[zero] >= back:
-            return self._set_shift(now_s, 0.0, path_depth_m)
+        near = tracks.predict(np.array([now_s]))[:, 0, :] - np.array([x, y, -depth_now_m])
+        now_m = float((np.linalg.norm(near, axis=1) - tracks.radii_m - cfg.track_margin_m).min())
+        if least[zero] >= back and (held == zero or now_m >= self.passing_m + cfg.predicted_saturation_m):
+            return self._set_shift(now_s, 0.0, path_depth_m)       # back only once the track is well away
         # Never from a climb to a dive (or back) while the other is possible, nor soon after coming back.
         side = self._side if now_s - self._side_s < SIDE_MEMORY_S else 0.0
         same = possible & (np.sign(shifts) == side) if side else np.zeros(len(shifts), bool)
