@@ -44,9 +44,9 @@ mapper:
     min_speed_mps: 0.15                 # a confirmed track faster than this (and than twice its speed σ) is moving; one below half of it stands still [m/s] [0 .. 100]
     near_side_correction: false         # measure a round cluster's centre by a circle (3-D: sphere) fit, not its centroid (which lies on the side the sensor sees)
     fit_tolerance_m: 0.05               # RMS residual up to which a circle (sphere) fit is the cluster's centre [m] [0 .. 10]
-    # 3-D: the return's own voxel only (0.25 m voxels; the sparse sonar seldom passes the voxel behind a surface),
-    # and a larger share (the sonar's beams graze surface voxels: static seabeds and solids gave shares to 0.4).
-    motion_evidence: 0.5                # a track may be moving only once the running share of its returns that came into space the map held free (or of its old returns now vacated) reaches this; 0 = every track may [0 .. 1]
+    # 3-D: the return's own voxel only (0.25 m voxels; the sparse sonar seldom passes the voxel behind a surface).
+    # A share of 0.5 left fewer false tracks on round solids and seabeds but proved the same-depth vehicle too late.
+    motion_evidence: 0.15               # a track may be moving only once the running share of its returns that came into space the map held free (or of its old returns now vacated) reaches this; 0 = every track may [0 .. 1]
     free_depth_m: 0.0                   # such a return's cell and the one this far beyond it along the beam were free (a surface's own cells and noise are not) [m] [0 .. 10]
     vacated_after_s: 1.5                # a track's returns this old count as vacated when the map now holds them (to free_depth_m) free [s] [0.05 .. 60]
     unproven_flag_s: 3.0                # a track not yet seen moving keeps its returns out of the static map this long from its start, then they confirm static like any wall's [s] [0 .. 600]
