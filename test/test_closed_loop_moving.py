@@ -24,11 +24,11 @@ def test_moving_obstacle_is_avoided_with_the_passing_distance(scene, mapper):
     assert r.min_clearance_m >= PASSING_M - 0.1
 
 
-@pytest.mark.parametrize('scene, params', [('fig3d', None), ('3d/box_trap', '3d')])
+@pytest.mark.parametrize('scene, params', [('fig3d', None), ('3d/wall_over', '3d')])
 def test_no_moving_track_is_confirmed_in_a_static_scene(scene, params, monkeypatch):
     # The truth: nothing in these scenes moves, so every track the tracker would publish as moving
     # is false. Walls seen for the first time (not static yet, their visible part sliding along
-    # them as the vehicle moves) gave 4 (fig3d) and 5 (box_trap) before the motion evidence.
+    # them as the vehicle moves) gave 4 (fig3d) and 6 (wall_over) before the motion evidence.
     import uv_planning.mapper as mapper_module
     from uv_planning.tracker import Tracker
     from uv_sim.scene import load_scene
