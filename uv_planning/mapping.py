@@ -647,13 +647,17 @@ class OccupancyMapper(LogOddsCells):
         pts = np.stack([x + r[index] * np.cos(a), y + r[index] * np.sin(a), np.zeros(len(index))], axis=1)
         return pts, index
 
-    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
-        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell held as confirmed static occupied."""
+    def _cells_of(self, points_xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, on the window) of ``map`` points (n, 3) [m], on the scene's lattice."""
         p = np.asarray(points_xyz, float).reshape(-1, 3)
         row, col = self.lattice.world_to_cell(p[:, 0], p[:, 1])
         row, col = np.asarray(row, np.int64) - self.corner[0], np.asarray(col, np.int64) - self.corner[1]
-        ok = np.asarray(self.spec.in_bounds(row, col), bool)
-        out = np.zeros(len(p), bool)
+        return row, col, np.asarray(self.spec.in_bounds(row, col), bool)
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a cell held as confirmed static occupied."""
+        row, col, ok = self._cells_of(points_xyz)
+        out = np.zeros(len(ok), bool)
         out[ok] = self.occupied[row[ok], col[ok]] & (self.evidence[row[ok], col[ok]] == EVIDENCE_STATIC)
         return out
 
@@ -661,11 +665,8 @@ class OccupancyMapper(LogOddsCells):
         """True (n,) where a ``map`` point (n, 3) [m] lies in a cell the map holds as free (beams
         passed it: log-odds below ``free_threshold``).
         """
-        p = np.asarray(points_xyz, float).reshape(-1, 3)
-        row, col = self.spec.world_to_cell(p[:, 0], p[:, 1])
-        row, col = np.asarray(row, np.int64), np.asarray(col, np.int64)
-        ok = np.asarray(self.spec.in_bounds(row, col), bool)
-        out = np.zeros(len(p), bool)
+        row, col, ok = self._cells_of(points_xyz)
+        out = np.zeros(len(ok), bool)
         out[ok] = self.log_odds[row[ok], col[ok]] < self.config.free_threshold
         return out
 

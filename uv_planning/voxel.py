@@ -747,24 +747,27 @@ class LogOddsVoxelMap(LogOddsCells):
         index = np.flatnonzero(ok)
         return world[index], index
 
-    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
-        """True (n,) where a ``map`` point (n, 3) [m] lies in a voxel held as confirmed static occupied."""
+    def _voxels_of(self, points_xyz: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """((k, rows, cols), on the map) of ``map`` points (n, 3) [m]."""
         p = np.asarray(points_xyz, float).reshape(-1, 3)
         k, r, c = self.spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
-        ok = np.asarray(self.spec.in_bounds(k, r, c), bool)
-        out = np.zeros(len(p), bool)
-        out[ok] = self.occupied[k[ok], r[ok], c[ok]] & (self.evidence[k[ok], r[ok], c[ok]] == EVIDENCE_STATIC)
+        return (k, r, c), np.asarray(self.spec.in_bounds(k, r, c), bool)
+
+    def static_occupied(self, points_xyz: np.ndarray) -> np.ndarray:
+        """True (n,) where a ``map`` point (n, 3) [m] lies in a voxel held as confirmed static occupied."""
+        idx, ok = self._voxels_of(points_xyz)
+        at = tuple(i[ok] for i in idx)
+        out = np.zeros(len(ok), bool)
+        out[ok] = self.occupied[at] & (self.evidence[at] == EVIDENCE_STATIC)
         return out
 
     def observed_free(self, points_xyz: np.ndarray) -> np.ndarray:
         """True (n,) where a ``map`` point (n, 3) [m] lies in a voxel the map holds as free (beams
         passed it: log-odds below ``free_threshold``).
         """
-        p = np.asarray(points_xyz, float).reshape(-1, 3)
-        k, r, c = self.spec.world_to_voxel(p[:, 0], p[:, 1], p[:, 2])
-        ok = np.asarray(self.spec.in_bounds(k, r, c), bool)
-        out = np.zeros(len(p), bool)
-        out[ok] = self.log_odds[k[ok], r[ok], c[ok]] < self.config.free_threshold
+        idx, ok = self._voxels_of(points_xyz)
+        out = np.zeros(len(ok), bool)
+        out[ok] = self.log_odds[tuple(i[ok] for i in idx)] < self.config.free_threshold
         return out
 
     def layers(self, pose: Pose, occupancy: bool) -> MapLayers:
