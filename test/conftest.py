@@ -55,7 +55,9 @@ class RosHarness:
     def close(self) -> None:
         import rclpy
         self.executor.shutdown()
+        from uv_common.ros import destroy_actions
         for n in self.nodes:
+            destroy_actions(n)
             n.destroy_node()
         rclpy.try_shutdown(context=self.context)
 

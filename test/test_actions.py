@@ -194,6 +194,7 @@ def test_the_example_client_flies_a_mission_and_cancels_it_on_ctrl_c(rig):
     def run(points, interrupt_at=None):
         proc = subprocess.Popen(CLIENT + points + ['--server-wait-s', '20'], stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
+        interrupted = False
         try:
             deadline = time.monotonic() + 60.0
             while proc.poll() is None and time.monotonic() < deadline:
@@ -201,8 +202,9 @@ def test_the_example_client_flies_a_mission_and_cancels_it_on_ctrl_c(rig):
                 m = rig.planner.planner.mission
                 if m is not None and m.current is not None and rig.planner.actions.served is not None:
                     if interrupt_at is not None and m.index == interrupt_at:
-                        proc.send_signal(signal.SIGINT)
-                        interrupt_at = None
+                        if not interrupted:
+                            proc.send_signal(signal.SIGINT)
+                            interrupted = True          # the vehicle stays where it is from now on
                     elif interrupt_at is None or m.index < interrupt_at:
                         rig.pose[:] = [m.current.x, m.current.y]            # the vehicle gets there
             assert proc.poll() is not None, 'the client did not end'

@@ -486,7 +486,8 @@ def test_mapper_applies_an_integer_passing_distance_at_runtime(ros):
     (MAPPER, {'occupied_threshold': 5.0}, 'occupied_threshold <= log_odds_max'),
     (MAPPER, {'free_threshold': -3.0}, 'log_odds_min <= free_threshold'),
     (MAPPER, {'x_min': 30.0}, 'empty'),
-    (MAPPER, {'resolution_m': 0.01, 'x_min': -1e5, 'x_max': 1e5}, 'raise resolution_m'),   # grid too large
+    (MAPPER, {'resolution_m': 0.01, 'x_min': -1e5, 'x_max': 1e5, 'window_size_m': 0.0},   # one grid over
+         'raise resolution_m'),                                          # the bounds: too large
     (MAPPER, {'log_odds_hit': -1.0}, 'log_odds_hit'),
     (PLANNER, {'heuristic': ''}, 'heuristic'),
     (PLANNER, {'heuristic': 'bogus'}, 'heuristic'),

@@ -197,8 +197,12 @@ def ctrl_c_round(ros, when: str, twice: frozenset[str], after_s: float = 0.5) ->
     ROS graph, its constructor still running; 'running': ``after_s`` after all four logged their
     start-up line, the regulator, planner and mapper first and the simulator last, 0.2 s apart, so
     no node outlives its clock to say so)."""
-    procs = {name: Proc(name) for name in NODES}
     probe = ros.node(f'probe_{when}_{time.monotonic_ns() % 10**6}')
+    # the names in the graph must be the processes' own (a node an earlier test left alive, e.g.
+    # one whose action servers held it, would be taken for them)
+    ros.spin_until(lambda: not set(NODES) & set(probe.get_node_names()), 30.0)
+    assert not set(NODES) & set(probe.get_node_names()), probe.get_node_names()
+    procs = {name: Proc(name) for name in NODES}
     deadline = time.monotonic() + 60.0
     try:
         if when == 'starting':

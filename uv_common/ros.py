@@ -348,6 +348,15 @@ class PolledInput:
         self.source.destroy()
 
 
+def destroy_actions(node: Node) -> None:
+    """Destroy the node's action servers and clients: ``Node.destroy_node`` leaves them, and while
+    they hold the node's handle the node stays alive (and in the ROS graph) after it.
+    """
+    from rclpy.action import ActionClient, ActionServer
+    for w in [w for w in node.waitables if isinstance(w, (ActionClient, ActionServer))]:
+        w.destroy()
+
+
 class GuardedNode(Node):
     """A Node whose callbacks cannot take the process down.
 
@@ -401,9 +410,10 @@ class GuardedNode(Node):
         return clock.now().nanoseconds if clock.ros_time_is_active else None
 
     def destroy_node(self) -> None:
-        """As Node's, polled inputs too."""
+        """As Node's, polled inputs and action servers and clients too."""
         while self.polled_inputs:
             self.polled_inputs.pop().destroy()
+        destroy_actions(self)
         super().destroy_node()
 
     def guard(self, callback: Callable[..., Any]) -> Callable[..., Any]:
