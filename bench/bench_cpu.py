@@ -178,10 +178,34 @@ def floor_name(kind: str, sim: bool, events: bool) -> str:
     return f'floor {kind} ({"sim" if sim else "wall"} time{", events" if events else ""})'
 
 
+def peak_rss_mib(pid: int) -> float:
+    """VmHWM [MiB] of a live process (nan once it has gone)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            for line in f:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return math.nan
+
+
+class NoDriving(RuntimeError):
+    """The vehicle did not drive before the deadline, or a node exited first: ``exit_codes`` of
+    the processes that had ended and every process's ``rss_mib`` then."""
+
+    def __init__(self, message: str, exit_codes: dict[str, int], rss_mib: dict[str, float]) -> None:
+        super().__init__(message)
+        self.exit_codes, self.rss_mib = exit_codes, rss_mib
+
+
 def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tuple[str, bool, bool]],
             env: dict[str, str], log_dir: Path | None,
-            profile_dir: Path | None = None, sim_time: bool = True) -> tuple[dict[str, float], dict]:
-    """% of one core of each process over the window, and what the run did meanwhile."""
+            profile_dir: Path | None = None, sim_time: bool = True,
+            start_wait_s: float = 120.0) -> tuple[dict[str, float], dict]:
+    """% of one core of each process over the window, and what the run did meanwhile (with each
+    process's peak RSS [MiB] at the window's end, ``info['rss_mib']``).  :class:`NoDriving` when the
+    vehicle does not drive within ``start_wait_s`` [s wall] or a process exits first."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -199,16 +223,18 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
     procs = start_processes(scene_file, floors, env, log_dir, sim_time)
     info: dict = {}
     try:
-        deadline = time.monotonic() + 120.0
+        deadline = time.monotonic() + start_wait_s
         t0 = None                                        # the first /odom stamp (wall clock: not 0)
         while t0 is None or monitor.t - t0 < settle_s:   # start-up, goal, first plans
             if t0 is None and monitor.last is not None:
                 t0 = monitor.t
             executor.spin_once(timeout_sec=0.05)
             monitor.end_reason(math.inf)
-            if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
-                raise RuntimeError(f'no driving after 120 s (t {monitor.t - (t0 or 0.0):.1f} s); exit codes '
-                                   f'{ {n: p.poll() for n, p in procs.items()} }')
+            dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
+            if time.monotonic() > deadline or dead:
+                raise NoDriving(f'a node exited (exit codes {dead})' if dead else
+                                f'no driving after {start_wait_s:g} s (t {monitor.t - (t0 or 0.0):.1f} s)',
+                                dead, {n: peak_rss_mib(p.pid) for n, p in procs.items()})
         spies = profile(procs, window_s, profile_dir) if profile_dir else []
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         thr0 = {n: thread_cpu_seconds(p.pid) for n, p in procs.items()}
@@ -224,6 +250,7 @@ def measure(scene_file: Path, window_s: float, settle_s: float, floors: list[tup
             spy.wait(timeout=30)
         info = {'window_wall_s': wall, 'window_sim_s': monitor.t - sim0, 'ended': reason,
                 'replans': monitor.result.replans,
+                'rss_mib': {n: peak_rss_mib(p.pid) for n, p in procs.items()},
                 'threads_percent': {n: {t: round(100.0 * (v - thr0[n].get(t, 0.0)) / wall, 2)
                                         for t, v in thr1[n].items() if v - thr0[n].get(t, 0.0) > 0}
                                     for n in procs}}

@@ -33,7 +33,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import yaml
@@ -99,18 +98,6 @@ def in_process(scene_file: Path, timeout_s: float, env: dict[str, str]) -> dict:
     return r
 
 
-def peak_rss_mib(pid: int) -> float:
-    """VmHWM [MiB] of a live process (nan once it has gone)."""
-    try:
-        with open(f'/proc/{pid}/status') as f:
-            for line in f:
-                if line.startswith('VmHWM:'):
-                    return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return math.nan
-
-
 def last_line(log: Path) -> str:
     try:
         lines = [ln for ln in log.read_text(errors='replace').splitlines() if ln.strip()]
@@ -121,57 +108,18 @@ def last_line(log: Path) -> str:
 
 def four_processes(scene_file: Path, window_s: float, settle_s: float, env: dict[str, str],
                    log_dir: Path) -> dict:
-    """The four nodes at real time: % of one core of each over a window once the vehicle drives (by
-    ``/odom`` stamps), each one's peak RSS [MiB] at its end; a node that exits is reported as such.
+    """The four nodes at real time (``bench_cpu.measure``): % of one core of each over a window once
+    the vehicle drives (by ``/odom`` stamps), each one's peak RSS [MiB] at its end; a node that exits
+    is reported as such, with its last log line.
     """
-    import rclpy
-    from bench_cpu import NODES, cpu_seconds, start_processes
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
-    from uv_sim.tools.monitor import Monitor
-    from uv_sim.tools.run_config import load_scene_input
-    from uv_sim.tools.runner import stop_processes
-    scene = load_scene_input(scene_file)
-    ctx = Context()
-    rclpy.init(context=ctx, args=[])
-    node = rclpy.create_node('bench_long_monitor', context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    monitor = Monitor(node, scene)
-    procs = start_processes(scene_file, [], env, log_dir, True)
-    out: dict = {'cpu': {}, 'rss_mib': {}, 'exited': {}}
+    from bench_cpu import NODES, NoDriving, measure
     try:
-        deadline = time.monotonic() + 150.0
-        t0 = None
-        while t0 is None or monitor.t - t0 < settle_s:
-            if t0 is None and monitor.last is not None:
-                t0 = monitor.t
-            executor.spin_once(timeout_sec=0.05)
-            monitor.end_reason(math.inf)
-            dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
-            if dead or time.monotonic() > deadline:
-                out['exited'] = {n: f'exit {c}: {last_line(log_dir / f"{n}.log")}' for n, c in dead.items()}
-                out['error'] = 'a node exited' if dead else 'no driving after 150 s'
-                out['rss_mib'] = {n: peak_rss_mib(p.pid) for n, p in procs.items()}
-                return out
-        cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
-        wall0, sim0 = time.monotonic(), monitor.t
-        reason = None
-        while time.monotonic() - wall0 < window_s and reason is None:
-            executor.spin_once(timeout_sec=0.05)
-            reason = monitor.end_reason(math.inf)
-        wall = time.monotonic() - wall0
-        out['cpu'] = {n: 100.0 * (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
-        out['rss_mib'] = {n: peak_rss_mib(p.pid) for n, p in procs.items()}
-        out['window'] = {'wall_s': wall, 'sim_s': monitor.t - sim0, 'ended': reason}
-        out['nodes'] = list(NODES)
-        return out
-    finally:
-        stop_processes(list(procs.values()))
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        cpu, info = measure(scene_file, window_s, settle_s, [], env, log_dir, start_wait_s=150.0)
+    except NoDriving as e:
+        return {'cpu': {}, 'rss_mib': e.rss_mib, 'error': 'a node exited' if e.exit_codes else 'no driving after 150 s',
+                'exited': {n: f'exit {c}: {last_line(log_dir / f"{n}.log")}' for n, c in e.exit_codes.items()}}
+    return {'cpu': cpu, 'rss_mib': info['rss_mib'], 'exited': {}, 'nodes': list(NODES),
+            'window': {'wall_s': info['window_wall_s'], 'sim_s': info['window_sim_s'], 'ended': info['ended']}}
 
 
 def fmt(v: float, spec: str = '.1f') -> str:

@@ -26,7 +26,7 @@ pytest.importorskip('distributed')
 pytest.importorskip('pyarrow')
 
 from uv_sim.tools import campaign  # noqa: E402
-from uv_sim.tools.campaign_run import RESULT_COLUMNS  # noqa: E402
+from uv_sim.tools.campaign_run import RESULT_COLUMNS, domain_lease  # noqa: E402
 from uv_sim.tools.campaign_table import wilson_interval  # noqa: E402
 from uv_sim.tools.run_config import BadInput  # noqa: E402
 from uv_sim.tools.scene_gen import GenOptions, generate  # noqa: E402
@@ -218,8 +218,10 @@ def test_a_campaign_run_equals_the_same_run_alone(three_runs):
     row = next(r for r in rows(out) if r['seed'] == '1')
     cmd = shlex.split(row['command'])
     assert cmd[0] == 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST' and cmd[1] == 'run_scenario'
-    alone = subprocess.run([sys.executable, '-m', 'uv_sim.tools.scenario', *cmd[2:]], cwd=ROOT,
-                           env=dict(env(), ROS_DOMAIN_ID='151'), capture_output=True, text=True, timeout=180)
+    with domain_lease(range(150, 200)) as domain:   # one no campaign run on this machine holds meanwhile
+        alone = subprocess.run([sys.executable, '-m', 'uv_sim.tools.scenario', *cmd[2:]], cwd=ROOT,
+                               env=dict(env(), ROS_DOMAIN_ID=str(domain)), capture_output=True, text=True,
+                               timeout=180)
     result = json.loads(alone.stdout.strip().splitlines()[-1])
     for k in DETERMINISTIC:
         want = result[k]

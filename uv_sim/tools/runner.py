@@ -230,16 +230,26 @@ class FaultPlan:
     (sim time [s], speed [m/s]) at every look, so a test can see what the vehicle did meanwhile.
     """
 
-    def __init__(self, faults: Sequence[Fault], start: Callable[[str], Any], procs: dict[str, Any]) -> None:
+    def __init__(self, faults: Sequence[Fault], start: Callable[[str], Any], procs: dict[str, Any],
+                 after_mps: float = 0.0) -> None:
         self.todo = sorted(faults, key=lambda f: f.at_s)
         self.start, self.procs = start, procs
+        self.after_mps = after_mps
+        self.t0_s: float | None = 0.0 if after_mps <= 0.0 else None
         self.trace: list[tuple[float, float]] = []
         self.done: list[tuple[float, Fault]] = []
 
     def tick(self, t_s: float, speed_mps: float) -> None:
-        """At each look of the watch loop: the faults now due."""
+        """At each look of the watch loop: the faults now due (their ``at_s`` counted from
+        :attr:`t0_s`, the first look at which the vehicle went at ``after_mps`` or faster, or
+        from the start when ``after_mps`` is 0).
+        """
         self.trace.append((t_s, speed_mps))
-        while self.todo and self.todo[0].at_s <= t_s:
+        if self.t0_s is None:
+            if speed_mps < self.after_mps:
+                return
+            self.t0_s = t_s
+        while self.todo and self.t0_s + self.todo[0].at_s <= t_s:
             f = self.todo.pop(0)
             proc = self.procs[f.node]
             if f.action == 'restart':
@@ -257,10 +267,11 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
                      wall_timeout_s: float = 600.0, quiet: bool = True,
                      log_dir: str | Path | None = None, bag_dir: str | Path | None = None,
                      faults: Sequence[Fault] = (), fault_plan: list[FaultPlan] | None = None,
-                     truth_tracks: bool = False) -> ScenarioResult:
+                     truth_tracks: bool = False, faults_after_mps: float = 0.0) -> ScenarioResult:
     """The deployment shape: each node its own OS process, as ``ros2 run uv_navigation <node>
     --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.  ``faults``
-    are done to the processes on the way (the :class:`FaultPlan` is appended to ``fault_plan``).
+    are done to the processes on the way (the :class:`FaultPlan` is appended to ``fault_plan``), their
+    times counted from when the vehicle first goes at ``faults_after_mps`` [m/s] (0: from the start).
     ``truth_tracks``: one more process publishes ``/obstacles`` from the scene's truth.
     """
     import shutil
@@ -315,7 +326,7 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
             return proc
 
         running = {name: start(name) for name, _ in commands}
-        plan = FaultPlan(faults, start, running) if faults else None
+        plan = FaultPlan(faults, start, running, faults_after_mps) if faults else None
         if plan is not None and fault_plan is not None:
             fault_plan.append(plan)
         listeners = ('planner', 'bag_record') if bag_dir is not None else ('planner',)
