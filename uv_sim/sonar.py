@@ -3,8 +3,8 @@
 Every beam is a ray from the sensor; its range is the distance to the first solid surface or the
 seabed, ``+inf`` when nothing is hit within the range limit or before the ray leaves the water
 through the surface (depth 0).  The casts are exact for prisms (side faces and depth caps), boxes
-(slabs) and spheres; against the seabed the ray is marched with steps the height field's Lipschitz
-bound makes safe, then the crossing is bisected to 1e-6 m.  One numba loop over beams.
+(slabs) and spheres; against the seabed the ray is marched with steps a bound of the height field's slope
+near the ray makes safe, then the crossing is refined to 1e-7 m.  One numba loop over beams.
 """
 
 from __future__ import annotations
@@ -19,6 +19,11 @@ from uv_common.frames import rotation_matrix_from_rpy
 from uv_sim.solids import Solids, lipschitz, polygon_signed_distance_2d, seabed_depth_kernel
 
 _EPS = 1e-12
+#: Side [m] of the cells over which a fan's seabed depth is bounded (:func:`seabed_floor_cells`).
+FLOOR_CELL_M = 2.0
+#: Fans of at least this many beams, reaching at most this far [m], use the cells.
+FLOOR_CELLS_MIN_BEAMS = 16
+FLOOR_CELLS_MAX_REACH_M = 100.0
 
 
 @njit(cache=True)
@@ -112,37 +117,174 @@ def _ray_sphere(ox, oy, od, dx, dy, dd, sp) -> float:
 
 
 @njit(cache=True)
-def _ray_seabed(ox, oy, od, dx, dy, dd, params, hills, lip, t_max) -> float:
-    """First distance ≤ t_max at which the ray reaches the seabed; inf if none.
+def _march_seabed(ox, oy, od, dx, dy, dd, params, hills, lip, t0, gap0, t1) -> tuple:
+    """(first crossing in [t0, t1] or inf, the gap at t1) of the ray, the gap at t0 being ``gap0`` > 0.
 
-    ``gap(t) = seabed depth − ray depth`` changes at most at ``lip·|d_xy| + |d_depth|`` per metre,
-    so a step of gap / rate cannot pass the surface (with a 2 cm floor; then bisection).
+    ``gap(t) = seabed depth − ray depth`` falls at most at ``lip·|d_xy| + d_depth`` per metre, so a
+    step of gap / rate cannot pass the surface (with a 2 cm floor); the crossing is then refined.
     """
+    rate = lip * math.sqrt(dx * dx + dy * dy) + dd
+    t, gap = t0, gap0
+    for _ in range(100000):
+        if t >= t1:
+            break
+        t_new = min(t + max(gap / rate, 0.02), t1) if rate > _EPS else t1
+        g_new = seabed_depth_kernel(params, hills, ox + t_new * dx, oy + t_new * dy) - (od + t_new * dd)
+        if g_new <= 0.0:
+            return _refine_crossing(ox, oy, od, dx, dy, dd, params, hills, t, gap, t_new, g_new), g_new
+        t, gap = t_new, g_new
+    return math.inf, gap
+
+
+@njit(cache=True)
+def _refine_crossing(ox, oy, od, dx, dy, dd, params, hills, lo, g_lo, hi, g_hi) -> float:
+    """The crossing in [lo, hi] (gap > 0 at lo, ≤ 0 at hi) to 1e-7 m (false position, Illinois)."""
+    side = 0
+    for _k in range(100):
+        if hi - lo < 1e-7 or g_hi == 0.0:
+            break
+        m = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        if not lo < m < hi:
+            m = 0.5 * (lo + hi)
+        gm = seabed_depth_kernel(params, hills, ox + m * dx, oy + m * dy) - (od + m * dd)
+        if abs(gm) < 1e-10:
+            return m
+        if gm > 0.0:
+            lo, g_lo = m, gm
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        else:
+            hi, g_hi = m, gm
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+    return hi
+
+
+@njit(cache=True)
+def _ray_seabed(ox, oy, od, dx, dy, dd, params, hills, lip, t_max) -> float:
+    """First distance ≤ t_max at which the ray reaches the seabed; inf if none (:func:`_march_seabed`)."""
     gap = seabed_depth_kernel(params, hills, ox, oy) - od
     if gap <= 0.0:
         return 0.0
-    rate = lip * math.sqrt(dx * dx + dy * dy) + abs(dd)
-    if rate <= _EPS:
-        return math.inf
-    t = 0.0
-    for _ in range(100000):
-        if t >= t_max:
-            return math.inf
-        t_new = min(t + max(gap / rate, 0.02), t_max)
-        g_new = seabed_depth_kernel(params, hills, ox + t_new * dx, oy + t_new * dy) - (od + t_new * dd)
-        if g_new <= 0.0:
-            lo, hi = t, t_new
-            for _k in range(60):
-                mid = 0.5 * (lo + hi)
-                gm = seabed_depth_kernel(params, hills, ox + mid * dx, oy + mid * dy) - (od + mid * dd)
-                if gm > 0.0:
-                    lo = mid
+    return _march_seabed(ox, oy, od, dx, dy, dd, params, hills, lip, 0.0, gap, t_max)[0]
+
+
+@njit(cache=True)
+def seabed_floor_cells(params, hills, x0, y0, cell_m, n) -> np.ndarray:
+    """(n, n, 2) per square cell [x0 + i·c, x0 + (i+1)·c] × [y0 + j·c, …] (index [i, j]): a lower
+    bound [m] of the seabed's depth over it and a bound G of |∇depth| over it (the slope plus each
+    hill's |h|/r·u·exp(−u²/2) at the u = ρ/r of the cell nearest 1, where it peaks).  The depth
+    bound is the larger of two: the plane's least there less each hill's most (its height at the
+    cell's point nearest its centre; a pit's, h < 0, least, at the farthest corner), and Taylor's at
+    the centre, ``depth − |∇depth|·ρ − K·ρ²/2`` (ρ half the diagonal, K a bound of the Hessian's
+    norm over the cell); G is also at most ``|∇depth| + K·ρ``.  Each Gaussian factor is separable in x and y:
+    per hill, n exponentials per axis, not n².
+    """
+    out = np.empty((n, n, 2))
+    slope = math.hypot(params[1], params[2])
+    h_count = hills.shape[0]
+    # every term is separable in x and y: per hill and column (row), the nearest and farthest
+    # offsets and their Gaussian factors
+    near_x, far_x, gn_x, gf_x, gc_x = np.empty((h_count, n)), np.empty((h_count, n)), np.empty((h_count, n)), \
+        np.empty((h_count, n)), np.empty((h_count, n))
+    near_y, far_y, gn_y, gf_y, gc_y = np.empty((h_count, n)), np.empty((h_count, n)), np.empty((h_count, n)), \
+        np.empty((h_count, n)), np.empty((h_count, n))
+    for k in range(h_count):
+        cx, cy, r = hills[k, 0], hills[k, 1], hills[k, 3]
+        w = -0.5 / (r * r)
+        for i in range(n):
+            a, b = x0 + i * cell_m - cx, x0 + (i + 1) * cell_m - cx
+            near_x[k, i], far_x[k, i] = max(a, -b, 0.0), max(abs(a), abs(b))
+            gn_x[k, i], gf_x[k, i] = math.exp(w * near_x[k, i] ** 2), math.exp(w * far_x[k, i] ** 2)
+            gc_x[k, i] = math.exp(w * (0.5 * (a + b)) ** 2)
+            a, b = y0 + i * cell_m - cy, y0 + (i + 1) * cell_m - cy
+            near_y[k, i], far_y[k, i] = max(a, -b, 0.0), max(abs(a), abs(b))
+            gn_y[k, i], gf_y[k, i] = math.exp(w * near_y[k, i] ** 2), math.exp(w * far_y[k, i] ** 2)
+            gc_y[k, i] = math.exp(w * (0.5 * (a + b)) ** 2)
+    half_diagonal = cell_m * math.sqrt(0.5)
+    for i in range(n):
+        xa = x0 + i * cell_m
+        xb = xa + cell_m
+        for j in range(n):
+            ya = y0 + j * cell_m
+            yb = ya + cell_m
+            d = params[0] + min(params[1] * xa, params[1] * xb) + min(params[2] * ya, params[2] * yb)
+            xc, yc = 0.5 * (xa + xb), 0.5 * (ya + yb)
+            centre = params[0] + params[1] * xc + params[2] * yc
+            gcx, gcy = params[1], params[2]              # the gradient at the centre
+            g = slope
+            curv = 0.0                                   # a bound of the Hessian's norm over the cell
+            for k in range(h_count):
+                h, r = hills[k, 2], hills[k, 3]
+                e0, e1 = gn_x[k, i] * gn_y[k, j], gf_x[k, i] * gf_y[k, j]
+                d -= h * (e0 if h > 0.0 else e1)
+                ec = h * gc_x[k, i] * gc_y[k, j]
+                centre -= ec
+                gcx += ec * (xc - hills[k, 0]) / (r * r)
+                gcy += ec * (yc - hills[k, 1]) / (r * r)
+                u0 = math.sqrt(near_x[k, i] ** 2 + near_y[k, j] ** 2) / r
+                if u0 >= 1.0:
+                    g += abs(h) / r * u0 * e0
                 else:
-                    hi = mid
-                if hi - lo < 1e-7:
-                    break
-            return hi
-        t, gap = t_new, g_new
+                    u1 = math.sqrt(far_x[k, i] ** 2 + far_y[k, j] ** 2) / r
+                    g += abs(h) / r * (u1 * e1 if u1 <= 1.0 else 0.6065306597126334)   # e^(−1/2)
+                # the Hessian's eigenvalues are h/r²·e·(1 − u²) and h/r²·e: at most |h|/r²·max(1, u²−1)·e,
+                # which falls for u ≥ √3
+                curv += abs(h) / (r * r) * ((u0 * u0 - 1.0) * e0 if u0 >= 1.7320508075688772 else 1.0)
+            grad_c = math.hypot(gcx, gcy)
+            g = min(g, grad_c + curv * half_diagonal)
+            taylor = centre - grad_c * half_diagonal - 0.5 * curv * half_diagonal * half_diagonal
+            out[i, j, 0] = max(d, taylor)
+            out[i, j, 1] = g
+    return out
+
+
+@njit(cache=True)
+def _ray_seabed_cells(ox, oy, od, dx, dy, dd, params, hills, lip, t_max, gap, floor, x0, y0, cell_m) -> float:
+    """:func:`_ray_seabed` (``gap``: the seabed's depth less the origin's) marching only through the
+    cells of ``floor`` (:func:`seabed_floor_cells`) where the ray gets as deep as the cell's bound,
+    with the cell's slope bound; the others are crossed in one step (2-D DDA).
+    """
+    if gap <= 0.0:
+        return 0.0
+    n = floor.shape[0]
+    fx, fy = (ox - x0) / cell_m, (oy - y0) / cell_m
+    i, j = int(math.floor(fx)), int(math.floor(fy))
+    if dx > _EPS:
+        tx, sx, ddx = (i + 1 - fx) * cell_m / dx, 1, cell_m / dx
+    elif dx < -_EPS:
+        tx, sx, ddx = (fx - i) * cell_m / -dx, -1, cell_m / -dx
+    else:
+        tx, sx, ddx = math.inf, 0, math.inf
+    if dy > _EPS:
+        ty, sy, ddy = (j + 1 - fy) * cell_m / dy, 1, cell_m / dy
+    elif dy < -_EPS:
+        ty, sy, ddy = (fy - j) * cell_m / -dy, -1, cell_m / -dy
+    else:
+        ty, sy, ddy = math.inf, 0, math.inf
+    t_in, t_known, gap_known = 0.0, 0.0, gap
+    while t_in < t_max:
+        t_out = min(tx, ty, t_max)
+        deepest = od + dd * (t_out if dd > 0.0 else t_in)
+        if not (0 <= i < n and 0 <= j < n) or deepest >= floor[i, j, 0]:
+            if t_known != t_in:
+                gap_known = seabed_depth_kernel(params, hills, ox + t_in * dx, oy + t_in * dy) - (od + t_in * dd)
+                if gap_known <= 0.0:
+                    return t_in
+            bound = min(lip, floor[i, j, 1]) if 0 <= i < n and 0 <= j < n else lip
+            hit, gap_known = _march_seabed(ox, oy, od, dx, dy, dd, params, hills, bound, t_in, gap_known, t_out)
+            if hit < math.inf:
+                return hit
+            t_known = t_out
+        t_in = t_out
+        if tx <= ty:
+            i += sx
+            tx += ddx
+        else:
+            j += sy
+            ty += ddy
     return math.inf
 
 
@@ -154,6 +296,14 @@ def cast_kernel(circles, edges, poly_index, poly_depths, boxes, spheres, sb_para
     out = np.empty(n)
     ox, oy, od = origin_xyz[0], origin_xyz[1], -origin_xyz[2]
     lip = lipschitz(sb_params, hills) if has_seabed else 0.0
+    # a fan over hills: the bounds of the seabed's depth on cells round the sensor, shared by its beams
+    cells = has_seabed and with_seabed and hills.shape[0] > 0 and n >= FLOOR_CELLS_MIN_BEAMS \
+        and range_max_m <= FLOOR_CELLS_MAX_REACH_M
+    c = FLOOR_CELL_M
+    m = int(math.ceil(2.0 * range_max_m / c)) + 2 if cells else 0
+    x0, y0 = ox - range_max_m - c, oy - range_max_m - c
+    floor = seabed_floor_cells(sb_params, hills, x0, y0, c, m)
+    gap0 = seabed_depth_kernel(sb_params, hills, ox, oy) - od if cells else 0.0
     for i in prange(n):
         dx, dy, dd = dirs_xyz[i, 0], dirs_xyz[i, 1], -dirs_xyz[i, 2]
         t_max = range_max_m
@@ -172,7 +322,10 @@ def cast_kernel(circles, edges, poly_index, poly_depths, boxes, spheres, sb_para
             for s in range(spheres.shape[0]):
                 best = min(best, _ray_sphere(ox, oy, od, dx, dy, dd, spheres[s]))
         if has_seabed and with_seabed:
-            best = min(best, _ray_seabed(ox, oy, od, dx, dy, dd, sb_params, hills, lip, min(best, t_max)))
+            t_sb = min(best, t_max)
+            best = min(best, _ray_seabed_cells(ox, oy, od, dx, dy, dd, sb_params, hills, lip, t_sb, gap0, floor, x0, y0,
+                                         c)
+                       if cells else _ray_seabed(ox, oy, od, dx, dy, dd, sb_params, hills, lip, t_sb))
         out[i] = best if best <= t_max else math.inf
     return out
 
