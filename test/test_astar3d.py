@@ -267,3 +267,30 @@ def test_shortcut_keeps_line_of_sight_and_is_never_longer():
         assert A3.path_length3d_m(pts) <= A3.path_length3d_m(full) + 1e-9
         for a, b in zip(pts[:-1], pts[1:]):
             assert np.all(np.isfinite(mult[tuple(traverse_voxels(spec, a, b).T)]))
+
+
+def test_compiled_multipliers_and_blocking_equal_numpys():
+    """step_multipliers3d's one pass (into a contiguous grid or the workspace's padded view) and
+    block_where give numpy's ``lut[codes]``, depth limits and ``mult[mask] = inf`` to the bit.
+    """
+    spec = VoxelSpec.from_bounds(0.0, 0.0, 6.0, 5.0, 4.0, 0.25)
+    rng = np.random.default_rng(5)
+    codes = rng.choice(np.array([0, 0, 3, 50, 97, 98, 99, LETHAL, UNKNOWN, VIRTUAL, VISITED], np.int8), size=spec.shape)
+    mask = rng.random(spec.shape) < 0.2
+    for cfg, marks in [(A3.AStar3DConfig(min_depth_m=0.6, max_depth_m=3.1), True),
+                       (A3.AStar3DConfig(unknown_cost=0.5, soft_cost_weight=2.0, min_depth_m=0.0), False)]:
+        want = A3._lut(cfg, marks)[codes.view(np.uint8)]
+        want[A3._depth_limited_layers(spec, cfg)] = np.inf
+        got = A3.step_multipliers3d(codes, spec, cfg, marks)
+        np.testing.assert_array_equal(got, want)
+        ws = A3.AStar3DWorkspace()
+        view = A3.step_multipliers3d(codes, spec, cfg, marks, out=ws.prepare(spec.shape))
+        np.testing.assert_array_equal(view, want)
+        assert np.all(np.isinf(ws.padded[0])) and np.all(np.isinf(ws.padded[:, :, -1]))   # the ring stays
+        want[mask] = np.inf
+        A3.block_where(got, mask)
+        A3.block_where(view, mask)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(view, want)
+    with pytest.raises(ValueError, match='mask shape'):
+        A3.block_where(got, mask[:-1])

@@ -233,14 +233,16 @@ def nearest_passable(mult: np.ndarray, cell: tuple[int, ...], radius_cells: int)
 def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...],
                         extra_blocked: np.ndarray | None, escape_penalty: float, goal_tolerance_m: float,
                         goal_radius_cells: int, multipliers: Callable[[bool], np.ndarray],
-                        find: Callable[[np.ndarray, tuple[int, ...], bool], R], word: str = 'cell') -> R:
+                        find: Callable[[np.ndarray, tuple[int, ...], bool], R], word: str = 'cell',
+                        block: Callable[[np.ndarray, np.ndarray], None] | None = None) -> R:
     """The attempts of :func:`plan_on_costmap` (and of its 3-D twin), on a grid or on voxels.
 
     With the visit marks, then (if any) without; with ``extra_blocked``, then without.  In each:
     ``multipliers(marks_block)`` (a grid to change), the extra mask impassable, the blocked patch
     around an impassable start passable at ``escape_penalty``, an impassable goal replaced by the
     nearest passable cell within ``goal_radius_cells``; then ``find(mult, target, escaped)`` (A*).  The
-    first that finds a path gives it (its flags set); else the last failure is raised.
+    first that finds a path gives it (its flags set); else the last failure is raised.  ``block(mult,
+    mask)``, when given, makes the mask's cells impassable (a compiled pass for voxel grids).
     """
     last_error: PlanningError | None = None
     has_marks = bool((costmap == VISITED).any())
@@ -249,7 +251,10 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
     for marks_block, use_extra in attempts:
         mult = multipliers(marks_block)
         if use_extra:
-            mult[extra_blocked] = IMPASSABLE
+            if block is not None:
+                block(mult, extra_blocked)
+            else:
+                mult[extra_blocked] = IMPASSABLE
         escaped = not np.isfinite(mult[start])
         if escaped:
             blocked = ~np.isfinite(mult) & (costmap != LETHAL)

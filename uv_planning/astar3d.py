@@ -62,7 +62,7 @@ from uv_planning.grid import SOFT_MAX, UNKNOWN, VIRTUAL, VISITED
 from uv_planning.voxel import VoxelSpec, _dda
 
 __all__ = ['HEURISTICS', 'AStar3DConfig', 'AStar3DWorkspace', 'PlanResult3D', 'astar3d', 'heuristic_cost3d',
-           'step_multipliers3d', 'plan_on_costmap3d', 'path_cost3d', 'path_length3d_m',
+           'step_multipliers3d', 'block_where', 'plan_on_costmap3d', 'path_cost3d', 'path_length3d_m',
            'cells_to_world', 'shortcut3d', 'PlanningError', 'StartOccupied', 'GoalOccupied', 'NoPath', 'Timeout']
 
 IMPASSABLE = np.inf
@@ -262,11 +262,42 @@ def step_multipliers3d(costmap3d: np.ndarray, spec: VoxelSpec, config: AStar3DCo
     lut = _lut(config, visit_marks_block)
     idx = np.ascontiguousarray(costmap3d, np.int8).view(np.uint8)
     if out is None:
-        out = lut[idx]
-    else:
-        out[...] = lut[idx]
-    out[_depth_limited_layers(spec, config)] = IMPASSABLE
+        out = np.empty(spec.shape, np.float32)
+    _lut_fill(idx, lut, _depth_limited_layers(spec, config), out)
     return out
+
+
+@njit(cache=True)
+def _lut_fill(codes: np.ndarray, lut: np.ndarray, layer_blocked: np.ndarray, out: np.ndarray) -> None:
+    """``out = lut[codes]`` (any strides), the ``layer_blocked`` layers impassable: one pass, no
+    temporary (7× numpy's fancy indexing on the 3.2 M voxels of a 50 m window).
+    """
+    nz, ny, nx = codes.shape
+    for k in range(nz):
+        if layer_blocked[k]:
+            out[k, :, :] = IMPASSABLE
+            continue
+        for r in range(ny):
+            for c in range(nx):
+                out[k, r, c] = lut[codes[k, r, c]]
+
+
+@njit(cache=True)
+def _block_where(mult: np.ndarray, mask: np.ndarray) -> None:
+    """``mult[mask] = inf`` for (nz, ny, nx) grids of any strides (one pass, no index arrays)."""
+    nz, ny, nx = mult.shape
+    for k in range(nz):
+        for r in range(ny):
+            for c in range(nx):
+                if mask[k, r, c]:
+                    mult[k, r, c] = IMPASSABLE
+
+
+def block_where(mult: np.ndarray, mask: np.ndarray) -> None:
+    """Voxels of ``mask`` impassable in the multiplier grid ``mult`` (``mult[mask] = inf``)."""
+    if mult.shape != mask.shape:
+        raise ValueError(f'mask shape {mask.shape} is not the grid\'s {mult.shape}')
+    _block_where(mult, mask)
 
 
 def plan_on_costmap3d(costmap3d: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int],
@@ -302,7 +333,7 @@ def plan_on_costmap3d(costmap3d: np.ndarray, start: tuple[int, int, int], goal: 
         lambda mult, target, escaped: _search(ws, start, target, config.heuristic, config.vertical_weight,
                                               min(h_scale, config.escape_penalty) if escaped else h_scale,
                                               config.allow_corner_cutting, config.max_expansions),
-        word='voxel')
+        word='voxel', block=block_where)
 
 
 def path_cost3d(step_mult: np.ndarray, cells: np.ndarray, vertical_weight: float = 1.0) -> float:

@@ -617,7 +617,7 @@ class VoxelPlanner:
         result = A3.plan_on_costmap3d(costmap, start, goal_v, spec, cfg, self.margin3d, self.workspace)
         mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
-            mult[self.margin3d] = A3.IMPASSABLE
+            A3.block_where(mult, self.margin3d)
         held = (A3.path_cost3d(mult, self.cells[from_index:], cfg.vertical_weight) + self.tail_cost
                 if len(self.cells) and not held_blocked else math.inf)
         way = result.cells if result.escaped_start or not self.cfg3d.shortcut else A3.shortcut3d(mult, result.cells)
@@ -770,4 +770,8 @@ def warm_kernels3d() -> None:
     for h in ('octile', 'paper'):
         res = A3.plan_on_costmap3d(np.zeros(spec.shape, np.int8), (0, 0, 0), (3, 3, 3), spec,
                                    A3.AStar3DConfig(heuristic=h, min_depth_m=0.0))
-    A3.shortcut3d(A3.step_multipliers3d(cost, spec, cfg), res.cells)
+    none = np.zeros(spec.shape, bool)
+    A3.plan_on_costmap3d(np.zeros(spec.shape, np.int8), (0, 0, 0), (3, 3, 3), spec, cfg, none)
+    mult = A3.step_multipliers3d(cost, spec, cfg)
+    A3.block_where(mult, none)
+    A3.shortcut3d(mult, res.cells)
