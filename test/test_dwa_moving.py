@@ -30,6 +30,7 @@ from uv_planning.moving import (
     PredictedClearanceCritic,
     SafestRollout,
     band_cells,
+    band_mask,
     band_voxels,
     predicted_clearance_numpy,
     with_band,
@@ -279,6 +280,25 @@ def test_3d_band_voxels_follow_the_track_in_depth():
     assert int((ds <= 1.5).sum()) == len(k)
     cost = with_band(np.zeros(spec.shape, np.int8), (k, r, c), 80)
     assert cost.max() == 80
+
+
+def test_3d_band_voxels_equal_band_mask_over_the_grid():
+    """The compiled band (a box per track) holds the voxels :func:`band_mask` finds over the whole
+    grid, in the same order, for oblique, vertical and standing tracks near the grid's edges.
+    """
+    spec = VoxelSpec.from_bounds(-3.0, -4.0, 17.0, 6.0, 8.0, 0.25)
+    tracks = [Track(1, 0.0, (5.0, 0.3, -2.1), (0.7, -0.4, -0.2), 0.6),
+              Track(2, 0.0, (16.0, 5.5, -7.5), (0.0, 0.0, 0.3), 1.1),
+              Track(3, 0.0, (-2.0, -3.7, -0.4), (0.0, 0.0, 0.0), 0.4)]
+    xs, ys, zs = spec.voxel_to_world(*np.indices(spec.shape).reshape(3, -1))
+    centres = np.stack([xs, ys, zs], axis=1)
+    for t in tracks:
+        one = TrackSet.of(0.0, [t])
+        k, r, c = band_voxels(spec, one, 5.0, 1.7)
+        want = np.flatnonzero(band_mask(centres, one, 5.0, 1.7, vertical=True))
+        np.testing.assert_array_equal(np.ravel_multi_index((k, r, c), spec.shape), want)
+    k, r, c = band_voxels(spec, TrackSet.of(0.0, tracks), 5.0, 1.7)
+    assert len(k) == sum(len(band_voxels(spec, TrackSet.of(0.0, [t]), 5.0, 1.7)[0]) for t in tracks)
 
 
 def test_band_cells_equal_the_brute_force_band():

@@ -562,30 +562,57 @@ def band_cells(spec: GridSpec, tracks: TrackSet, band_s: float, reach_m: float) 
 
 def band_voxels(spec: VoxelSpec, tracks: TrackSet, band_s: float, reach_m: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(k, rows, cols) of the voxels in the tracks' bands (:func:`band_mask`, in 3-D)."""
+    """(k, rows, cols) of the voxels in the tracks' bands (:func:`band_mask`, in 3-D), each looked
+    for only in its band's bounding box, by one compiled loop (:func:`_band_box`).
+    """
     ks, rows, cols = [], [], []
     for t in tracks.tracks:
-        p, v = np.asarray(t.position_m), np.asarray(t.velocity_mps)
+        p, v = np.asarray(t.position_m, float), np.asarray(t.velocity_mps, float)
         ends = np.stack([p, p + v * band_s])
         grow = reach_m + t.radius_m + spec.resolution
         lo, hi = ends.min(axis=0) - grow, ends.max(axis=0) + grow
         k_a, r0, c0 = spec.world_to_voxel(lo[0], lo[1], hi[2])      # z up: the top is the shallowest layer
         k_b, r1, c1 = spec.world_to_voxel(hi[0], hi[1], lo[2])
-        kk, rr, cc = np.meshgrid(_box(min(k_a, k_b), max(k_a, k_b), spec.nz), _box(r0, r1, spec.ny),
-                                 _box(c0, c1, spec.nx), indexing='ij')
-        kk, rr, cc = kk.ravel(), rr.ravel(), cc.ravel()
-        if not len(kk):
+        k0, k1 = max(int(min(k_a, k_b)), 0), min(int(max(k_a, k_b)), spec.nz - 1)
+        r0, r1 = max(int(r0), 0), min(int(r1), spec.ny - 1)
+        c0, c1 = max(int(c0), 0), min(int(c1), spec.nx - 1)
+        if k0 > k1 or r0 > r1 or c0 > c1:
             continue
-        x, y, z = spec.voxel_to_world(kk, rr, cc)
-        ok = band_mask(np.stack([x, y, z], axis=1), TrackSet.of(tracks.stamp_s, [t]), band_s, reach_m,
-                       vertical=True)
-        ks.append(kk[ok])
-        rows.append(rr[ok])
-        cols.append(cc[ok])
+        found = _band_box(k0, k1, r0, r1, c0, c1, spec.origin_x, spec.origin_y, spec.depth_min, spec.resolution,
+                          p, v * band_s, reach_m + t.radius_m)
+        ks.append(found[0])
+        rows.append(found[1])
+        cols.append(found[2])
     if not ks:
         z = np.zeros(0, np.int64)
         return z, z, z
     return np.concatenate(ks), np.concatenate(rows), np.concatenate(cols)
+
+
+@njit(cache=True)
+def _band_box(k0: int, k1: int, r0: int, r1: int, c0: int, c1: int, origin_x: float, origin_y: float,
+              depth_min: float, res: float, p: np.ndarray, seg: np.ndarray, within_m: float) -> tuple:
+    """(k, rows, cols) of the voxels of the inclusive box whose centre lies within ``within_m`` [m]
+    of the segment ``p`` → ``p + seg`` (:func:`band_mask`'s test for one track, voxel by voxel).
+    """
+    n = (k1 - k0 + 1) * (r1 - r0 + 1) * (c1 - c0 + 1)
+    ok_k, ok_r, ok_c = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    L2 = seg[0] * seg[0] + seg[1] * seg[1] + seg[2] * seg[2]
+    m = 0
+    for k in range(k0, k1 + 1):
+        qz = -(depth_min + (k + 0.5) * res) - p[2]
+        for r in range(r0, r1 + 1):
+            qy = origin_y + (r + 0.5) * res - p[1]
+            for c in range(c0, c1 + 1):
+                qx = origin_x + (c + 0.5) * res - p[0]
+                u = 0.0
+                if L2 > 1e-12:
+                    u = min(max((qx * seg[0] + qy * seg[1] + qz * seg[2]) / L2, 0.0), 1.0)
+                ex, ey, ez = qx - u * seg[0], qy - u * seg[1], qz - u * seg[2]
+                if math.sqrt(ex * ex + ey * ey + ez * ez) <= within_m:
+                    ok_k[m], ok_r[m], ok_c[m] = k, r, c
+                    m += 1
+    return ok_k[:m], ok_r[:m], ok_c[:m]
 
 
 def with_band(costmap: np.ndarray, index: tuple[np.ndarray, ...], band_cost: int) -> np.ndarray:

@@ -53,7 +53,7 @@ from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.tiles import SparseTiles, shift_window
-from uv_planning.tracks import TrackSet
+from uv_planning.tracks import Track, TrackSet
 from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 from uv_planning.voxel_edt import squared_distance_in_box
 
@@ -775,3 +775,4 @@ def warm_kernels3d() -> None:
     mult = A3.step_multipliers3d(cost, spec, cfg)
     A3.block_where(mult, none)
     A3.shortcut3d(mult, res.cells)
+    band_voxels(spec, TrackSet.of(0.0, [Track(0, 0.0, (1.0, 1.0, -1.0), (0.1, 0.0, 0.0), 0.2)]), 1.0, 0.5)
