@@ -106,10 +106,15 @@ def timed_ms(f, items) -> tuple[float, list]:
     return 1e3 * statistics.median(times), out
 
 
+#: The clock of the sim-alone figure: wall time, or the process's CPU time (``--cpu``).
+CLOCK = {'now': time.perf_counter}
+
+
 def sim_alone(scene, mission, worlds, sim_s: float, three_d: bool) -> float:
-    """Simulated seconds per wall second of the simulator ticking at 50 Hz with its sensors, carried
-    along the route at 1 m/s in five stretches.
+    """Simulated seconds per wall (``--cpu``: CPU) second of the simulator ticking at 50 Hz with its
+    sensors, carried along the route at 1 m/s in five stretches.
     """
+    now = CLOCK['now']
     model = VehicleModel(VehicleParams())
     cfg = SimConfig(tick_s=TICK_S, substeps=2, command_timeout_s=0.5, vehicle_radius_m=0.5,
                     collision_behavior='continue', radar_rate_hz=10.0,
@@ -122,7 +127,7 @@ def sim_alone(scene, mission, worlds, sim_s: float, three_d: bool) -> float:
     per = ticks // len(starts)
     wall = 0.0
     for x, y, z, yaw in starts:
-        t0 = time.perf_counter()
+        t0 = now()
         for k in range(per):
             d = k * TICK_S                                   # 1 m/s along the heading
             model.set_pose_enu(x + d * math.cos(yaw), y + d * math.sin(yaw), z, yaw)
@@ -133,7 +138,7 @@ def sim_alone(scene, mission, worlds, sim_s: float, three_d: bool) -> float:
                 sim.sonar_points()
             if Output.ALTITUDE in step.due:
                 sim.altitude_m()
-        wall += time.perf_counter() - t0
+        wall += now() - t0
     return per * len(starts) * TICK_S / wall
 
 
@@ -190,8 +195,9 @@ def print_table(rows: list[dict]) -> None:
     print(f'Machine: {os.uname().machine}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; '
           f'medians over poses along each route')
     print()
+    unit = 'sim s / CPU s' if CLOCK['now'] is time.process_time else '× real time'
     print('| scene | obstacles | area [m²] | scan near / whole [ms] | clearance near / whole [ms] '
-          '| ping near / whole [ms] | sim alone near / whole [× real time] | beams differing |')
+          f'| ping near / whole [ms] | sim alone near / whole [{unit}] | beams differing |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- |')
     for r in rows:
         ping = f'{r["ping_near_ms"]:.2f} / {r["ping_whole_ms"]:.2f}' if 'ping_near_ms' in r else '—'
@@ -224,7 +230,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--poses', type=int, default=200)
     ap.add_argument('--sim-s', type=float, default=20.0, help='simulated seconds of the sim-alone figure')
     ap.add_argument('--short', action='store_true', help='60 poses, 6 s of simulation')
+    ap.add_argument('--cpu', action='store_true',
+                    help='time the simulator alone in process CPU time (less moved by other processes)')
     args = ap.parse_args(argv)
+    if args.cpu:
+        CLOCK['now'] = time.process_time
     n, sim_s = (60, 6.0) if args.short else (args.poses, args.sim_s)
     rows = [measure(s, n, sim_s) for s in args.scenes]
     print_table(rows)
