@@ -1,7 +1,9 @@
 """The rolling voxel window (issue 26, 3-D): cost per step on a 2 km world against the 3-D box_trap's
 world, measured side by side in one run; printed only.
 
-    python bench/bench_voxel_window.py [--pings N]
+    python bench/bench_voxel_window.py [--pings N] [--cpu]
+
+(``--cpu``: every figure in the process's CPU time, less moved by other processes than wall time.)
 
 mapper:  one 64 × 16-beam sonar ping (90° × 45° fan ahead, 20 m range, a flat seabed at 16 m, the
          other beams returning at 8–25 m) into LogOddsVoxelMap, the vehicle moving 0.3 m per ping
@@ -105,6 +107,9 @@ def stats(ms: list[float]) -> str:
 
 def main() -> None:
     pings = int(sys.argv[sys.argv.index('--pings') + 1]) if '--pings' in sys.argv else 150
+    if '--cpu' in sys.argv:
+        time.perf_counter = time.process_time          # the timings below read it at each call
+        print('(times in process CPU time)')
     warm_kernels3d()
     small = VoxelSpec.from_bounds(-10.0, -10.0, 25.0, 25.0, 20.0, RES)
     big = VoxelSpec.from_bounds(0.0, 0.0, 2000.0, 2000.0, 20.0, RES)
