@@ -46,6 +46,11 @@ mapper:
     free_depth_m: 0.25                  # such a return's cell and the one this far beyond it along the beam were free (a surface's own cells and noise are not) [m] [0 .. 10]
     vacated_after_s: 1.5                # a track's returns this old count as vacated when the map now holds them (to free_depth_m) free [s] [0.05 .. 60]
     unproven_flag_s: 3.0                # a track not yet seen moving keeps its returns out of the static map this long from its start, then they confirm static like any wall's [s] [0 .. 600]
+    motion_window_s: 0.0                 # and (3-D) once straight-line fits to its cluster centres over the last two windows this long give agreeing velocities (a static surface's centroid jumps and slides with the view); 0 = not asked [s] [0 .. 10]
+    motion_agreement: 0.5               # the two windows' velocities agree when they differ by less than this share of the faster plus motion_agreement_mps, and both exceed min_speed_mps [0 .. 10]
+    motion_agreement_mps: 0.1           # the absolute part of that difference [m/s] [0 .. 10]
+    motion_agreeing_readings: 2         # readings in a row whose windows agree [1 .. 1000]
+    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (a seabed's footprint at the range limit moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
     # The radar's mount where no /tf_static gives one (vehicle_sim publishes it; a real vehicle's
     # robot_state_publisher would): the mapper integrates scans in base_link, in any frame /tf_static
     # places, and in radar_frame at this mount.  Floats: write 0.0, not 0.

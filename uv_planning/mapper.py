@@ -322,7 +322,7 @@ class Mapper:
             t0 = time.perf_counter()
             points, index = self.map.returns_xyz(reading, pose, mount)
             step = self.tracker.step(points, self.map.static_occupied(points), pose.position, t_s,
-                                     self.map.observed_free)
+                                     self.map.observed_free, pose.yaw)
             moving = np.zeros(reading.beam_count, bool)
             moving[index[step.moving]] = True
             out.tracks.append(TrackPublication(reading.stamp, step.tracks))

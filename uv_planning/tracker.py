@@ -107,6 +107,61 @@ class TrackerConfig:
     unproven_flag_s: float = setting(3.0, 'a track not yet seen moving keeps its returns out of the static map '
                                      'this long from its start, then they confirm static like any wall\'s [s]',
                                      0.0, 600.0)
+    motion_window_s: float = setting(0.0, 'and (3-D) once straight-line fits to its cluster centres over the last two '
+                                     'windows this long give agreeing velocities (a static surface\'s centroid jumps '
+                                     'and slides with the view); 0 = not asked [s]', 0.0, 10.0)
+    motion_agreement: float = setting(0.5, 'the two windows\' velocities agree when they differ by less than this '
+                                      'share of the faster plus motion_agreement_mps, and both exceed '
+                                      'min_speed_mps', 0.0, 10.0)
+    motion_agreement_mps: float = setting(0.1, 'the absolute part of that difference [m/s]', 0.0, 10.0)
+    motion_agreeing_readings: int = setting(2, 'readings in a row whose windows agree', 1, 1000)
+    sensor_motion_share: float = setting(0.3, 'and whose velocity differs from that of its point fixed in the '
+                                         'sensor\'s frame (a seabed\'s footprint at the range limit moves with '
+                                         'the sensor) by more than this share of it plus motion_agreement_mps',
+                                         0.0, 10.0)
+
+
+def window_velocity(stamps_s: np.ndarray, centres_m: np.ndarray, t0_s: float, t1_s: float) -> np.ndarray | None:
+    """The velocity [m/s] of the least-squares straight line through the centres (k, 3) [m] stamped
+    (k,) [s] in [t0_s, t1_s]; None with fewer than 3 of them or spanning less than 0.6 of the window.
+    """
+    eps = 1e-9
+    sel = (stamps_s >= t0_s - eps) & (stamps_s <= t1_s + eps)
+    if np.count_nonzero(sel) < 3:
+        return None
+    t, c = stamps_s[sel], centres_m[sel]
+    if t[-1] - t[0] < 0.6 * (t1_s - t0_s):
+        return None
+    dt = t - t.mean()
+    return (dt @ (c - c.mean(axis=0))) / float(dt @ dt)
+
+
+def steady_velocity(stamps_s: np.ndarray, centres_m: np.ndarray, t_s: float, window_s: float,
+                    share: float, absolute_mps: float, min_speed_mps: float) -> np.ndarray | None:
+    """The velocity [m/s] of the straight-line fit to the centres over [t − w, t] when it agrees
+    with the fit over [t − 2w, t − w] (:func:`window_velocity`): they differ by less than ``share``
+    of the faster plus ``absolute_mps`` [m/s], and both exceed ``min_speed_mps`` [m/s]; else None.
+    A thing moving at constant velocity gives two equal fits; a static surface's centroid, jumping
+    as beams enter and leave it and sliding with the view, seldom gives two.
+    """
+    v1 = window_velocity(stamps_s, centres_m, t_s - 2.0 * window_s, t_s - window_s)
+    v2 = window_velocity(stamps_s, centres_m, t_s - window_s, t_s)
+    if v1 is None or v2 is None:
+        return None
+    s1, s2 = float(np.linalg.norm(v1)), float(np.linalg.norm(v2))
+    if min(s1, s2) > min_speed_mps and float(np.linalg.norm(v1 - v2)) < share * max(s1, s2) + absolute_mps:
+        return v2
+    return None
+
+
+def sensor_frame_velocity(at_xyz: np.ndarray, sensor_xyz: np.ndarray, sensor_mps: np.ndarray,
+                          yaw_rate_radps: float) -> np.ndarray:
+    """The velocity [m/s] of the point ``at_xyz`` [m] fixed in the sensor's frame (the sensor at
+    ``sensor_xyz`` [m] moving at ``sensor_mps`` [m/s], turning at ``yaw_rate_radps`` [rad/s] about
+    z): where a sensor-fixed beam's return on a flat seabed at the range limit goes.
+    """
+    r = at_xyz - sensor_xyz
+    return sensor_mps + yaw_rate_radps * np.array([-r[1], r[0], 0.0])
 
 
 def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarray | None = None,
@@ -238,6 +293,9 @@ class _TrackState:
     history: deque = field(default_factory=deque)    # (stamp [s], its cluster's points) back to vacated_after_s
     evidence: float = 0.0           # running share of returns in free space or vacated (motion evidence)
     proven: bool = False            # the evidence reached motion_evidence once: it may be moving
+    seen_free: bool = False         # the evidence reached motion_evidence once (latched)
+    centres: deque = field(default_factory=deque)    # (stamp [s], cluster centroid (3,) [m]) back to 2 motion_window_s
+    agreeing: int = 0               # readings in a row whose windows' velocities agreed (motion_window_s)
     roundness: float = 0.0          # running share of its clusters a circle (sphere) fitted
     round_radius_m: float = 0.0     # the fitted radius, running mean [m]
 
@@ -263,6 +321,7 @@ class Tracker:
         self.last_s = -math.inf
         self.moving_started = 0         # tracks published as moving, since the start (a statistic)
         self._axes = np.diag([1.0, 1.0, 1.0 if dims == 3 else 0.0])
+        self._sensor: deque = deque()   # (stamp [s], sensor position (3,) [m], yaw [rad] or None) of the last readings
 
     def configure(self, config: TrackerConfig) -> None:
         """New parameters (the tracks are kept)."""
@@ -376,12 +435,22 @@ class Tracker:
             out.append(Cluster(pts, free, centroid, size, sight, fit, n_fresh))
         return out
 
+    def _sensor_motion(self) -> tuple[np.ndarray, float]:
+        """The sensor's velocity [m/s] and yaw rate [rad/s] over its last ``motion_window_s``."""
+        if len(self._sensor) < 2 or self._sensor[-1][0] <= self._sensor[0][0]:
+            return np.zeros(3), 0.0
+        (t0, p0, y0), (t1, p1, y1) = self._sensor[0], self._sensor[-1]
+        dt = t1 - t0
+        turn = 0.0 if y0 is None or y1 is None else math.remainder(y1 - y0, math.tau)
+        return (p1 - p0) / dt, turn / dt
+
     def step(self, points_xyz: np.ndarray, static: np.ndarray, sensor_xyz: np.ndarray,
-             t_s: float, free_at: FreeAt | None = None) -> TrackerOutput:
+             t_s: float, free_at: FreeAt | None = None, sensor_yaw_rad: float | None = None) -> TrackerOutput:
         """One reading: returns (n, 3) [m] in ``map``, ``static`` (n,) whether each is in a confirmed
         static occupied cell, the sensor's position (3,) [m], the stamp [s]; ``free_at``: whether
         ``map`` points lie in cells the map holds as free, before this reading (the motion evidence;
-        None: every track counts as seen moving).  A reading older than the last one only reads the
+        None: every track counts as seen moving); ``sensor_yaw_rad``: the sensor's yaw [rad] (its
+        turn rate, for ``motion_window_s``; None: not turning).  A reading older than the last one only reads the
         tracks (no filter runs backwards).
         """
         cfg = self.config
@@ -392,6 +461,9 @@ class Tracker:
             return TrackerOutput(self.track_set(self.last_s), moving)
         self.last_s = t_s
         sensor = np.asarray(sensor_xyz, float).reshape(3)
+        self._sensor.append((t_s, sensor, sensor_yaw_rad))
+        while len(self._sensor) > 2 and t_s - self._sensor[1][0] >= cfg.motion_window_s:
+            self._sensor.popleft()
         fresh = None if free_at is None else self._free_deep(pts, sensor, free_at)
         found = self.clusters(pts, static, sensor, fresh)
         # association: Hungarian on distance to each track's prediction, gated
@@ -456,7 +528,33 @@ class Tracker:
         if t_s - then_s >= cfg.vacated_after_s:
             share = max(share, float(np.mean(self._free_deep(then, sensor_xyz, free_at))))
         tr.evidence = (1.0 - EVIDENCE_SMOOTHING) * tr.evidence + EVIDENCE_SMOOTHING * share
-        tr.proven = tr.proven or tr.evidence >= cfg.motion_evidence
+        tr.seen_free = tr.seen_free or tr.evidence >= cfg.motion_evidence
+        steady = self._moves_steadily(tr, c, t_s, sensor_xyz)
+        tr.proven = tr.proven or (tr.seen_free and steady)
+
+    def _moves_steadily(self, tr: _TrackState, c: Cluster, t_s: float, sensor_xyz: np.ndarray) -> bool:
+        """Whether the track's centres of the last two ``motion_window_s`` windows gave agreeing
+        velocities (:func:`steady_velocity`) unlike the sensor frame's there
+        (:func:`sensor_frame_velocity`) for ``motion_agreeing_readings`` readings in a row (always,
+        with ``motion_window_s`` 0).
+        """
+        cfg = self.config
+        if cfg.motion_window_s <= 0.0:
+            return True
+        tr.centres.append((t_s, c.centroid_m))
+        while t_s - tr.centres[0][0] > 2.0 * cfg.motion_window_s + 1e-9:
+            tr.centres.popleft()
+        stamps = np.array([s for s, _ in tr.centres])
+        centres = np.array([p for _, p in tr.centres])
+        v = steady_velocity(stamps, centres, t_s, cfg.motion_window_s, cfg.motion_agreement,
+                            cfg.motion_agreement_mps, cfg.min_speed_mps)
+        agree = False
+        if v is not None:
+            frame = sensor_frame_velocity(c.centroid_m, sensor_xyz, *self._sensor_motion())
+            agree = float(np.linalg.norm(v - frame)) > (cfg.sensor_motion_share * float(np.linalg.norm(frame))
+                                                       + cfg.motion_agreement_mps)
+        tr.agreeing = tr.agreeing + 1 if agree else 0
+        return tr.agreeing >= cfg.motion_agreeing_readings
 
     def track_set(self, t_s: float) -> TrackSet:
         """The confirmed moving tracks predicted to ``t_s`` [s]."""

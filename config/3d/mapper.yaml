@@ -52,6 +52,13 @@ mapper:
     free_depth_m: 0.0                   # such a return's cell and the one this far beyond it along the beam were free (a surface's own cells and noise are not) [m] [0 .. 10]
     vacated_after_s: 1.5                # a track's returns this old count as vacated when the map now holds them (to free_depth_m) free [s] [0.05 .. 60]
     unproven_flag_s: 3.0                # a track not yet seen moving keeps its returns out of the static map this long from its start, then they confirm static like any wall's [s] [0 .. 600]
+    # 3-D: a track is moving only once its centres' velocity is also steady over two 0.8 s windows (the sonar's
+    # grazing beams let a round solid's limb or a sloping seabed return into voxels held free; their centroid jumps).
+    motion_window_s: 0.8                 # and (3-D) once straight-line fits to its cluster centres over the last two windows this long give agreeing velocities (a static surface's centroid jumps and slides with the view); 0 = not asked [s] [0 .. 10]
+    motion_agreement: 0.5               # the two windows' velocities agree when they differ by less than this share of the faster plus motion_agreement_mps, and both exceed min_speed_mps [0 .. 10]
+    motion_agreement_mps: 0.1           # the absolute part of that difference [m/s] [0 .. 10]
+    motion_agreeing_readings: 2         # readings in a row whose windows agree [1 .. 1000]
+    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (a seabed's footprint at the range limit moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
     mode: "3d"                          # 2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and /map and /costmap as the layer at the vehicle's depth
     depth_max_m: 20.0                   # 3-D: the voxel map spans depths [0, this] [m] [0.1 .. 11000]
     sonar_range_max_m: 20.0             # 3-D: returns farther than this clear up to it and mark nothing [m] [0.1 .. 1000]
