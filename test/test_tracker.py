@@ -237,3 +237,112 @@ def test_walls_seen_for_the_first_time_make_no_moving_track_with_the_motion_evid
     on = track_scene(fig3d, duration_s=40.0, speed_mps=1.0)
     assert off.false_tracks > 0
     assert on.false_tracks == 0 and on.samples == 0
+
+
+# ---- steady motion (3-D): a static surface's sliding centroid is not a moving thing ---------------
+
+def test_window_fits_give_a_line_s_velocity_and_refuse_a_jumping_centroid():
+    from uv_planning.tracker import steady_velocity, window_velocity
+    t = np.arange(0.0, 1.61, 0.2)
+    v = np.array([-0.6, 0.2, 0.1])
+    line = np.array([5.0, 1.0, -6.0]) + t[:, None] * v
+    assert np.allclose(window_velocity(t, line, 0.8, 1.6), v)
+    assert np.allclose(steady_velocity(t, line, 1.6, 0.8, 0.5, 0.1, 0.15), v)
+    jumps = line + np.where((np.arange(len(t)) % 2)[:, None] == 1, 0.8, 0.0) * np.array([0.0, 1.0, 0.0])
+    jumps[5:] += np.array([0.0, 0.0, 1.5])        # the centroid jumps to another part of the surface
+    assert steady_velocity(t, jumps, 1.6, 0.8, 0.5, 0.1, 0.15) is None
+    assert steady_velocity(t, np.zeros((len(t), 3)), 1.6, 0.8, 0.5, 0.1, 0.15) is None    # standing still
+
+
+def test_sensor_frame_velocity_is_the_sensor_s_plus_its_turn():
+    from uv_planning.tracker import sensor_frame_velocity
+    v = sensor_frame_velocity(np.array([10.0, 0.0, -8.0]), np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1)
+    assert np.allclose(v, [1.0, 1.0, 0.0])        # 10 m ahead, turning left at 0.1 rad/s
+
+
+def tracker_3d_config(**overrides) -> TrackerConfig:
+    """The tracker's parameters of ``config/3d/mapper.yaml``."""
+    cfg = Path(__file__).resolve().parent.parent / 'config' / '3d' / 'mapper.yaml'
+    values = yaml.safe_load(cfg.read_text())['mapper']['ros__parameters']
+    names = set(TrackerConfig.__dataclass_fields__)
+    return TrackerConfig(**{**{k: v for k, v in values.items() if k in names}, **overrides})
+
+
+def sonar_drive(tmp_path, obstacles, seabed, config, duration_s=25.0, speed_mps=1.0, yaw_rate_radps=0.0,
+                depth_m=6.0):
+    """A sonar (the simulator's, 5 Hz) driven from (0, 0) along x at ``speed_mps``, turning at
+    ``yaw_rate_radps``, on a scene, with a stand-in for the map: a 0.25 m voxel hit by returns not
+    flagged moving in 2 readings is static, and every voxel not hit yet counts as held free (the
+    worst case for the free-space evidence: any grazing beam held it free). Returns the tracker,
+    the scene, and per reading (stamp [s], the published tracks).
+    """
+    from uv_sim.sonar import Sonar, SonarConfig
+    data = {'name': 's', 'bounds': {'x_min': -5.0, 'y_min': -25.0, 'x_max': 45.0, 'y_max': 25.0},
+            'start': {'x': 0.0, 'y': 0.0, 'yaw': 0.0, 'depth': depth_m},
+            'goal': {'x': 40.0, 'y': 0.0, 'depth': depth_m}, 'seabed': seabed, 'obstacles': obstacles}
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump(data))
+    scene = parse_scene(yaml.safe_load(path.read_text()))
+    worlds, sonar = Worlds(scene), Sonar(SonarConfig(range_max_m=20.0, noise_sigma_m=0.02, seed=1))
+    tracker, out = Tracker(config, 3), []
+    hits: dict[tuple[int, int, int], set[int]] = {}     # voxel → the readings that hit it, not flagged moving
+
+    def keys(p):
+        return [tuple(k) for k in np.floor(p / 0.25).astype(int)]
+
+    pos, yaw, rate = np.array([0.0, 0.0, -depth_m]), 0.0, 5.0
+    for k in range(1, int(duration_s * rate) + 1):
+        t = k / rate
+        yaw += yaw_rate_radps / rate
+        pos = pos + speed_mps / rate * np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        pts = sonar.points(worlds.at(t).solids, pos, np.array([0.0, 0.0, yaw]))[:, :3].astype(float)
+        c, s = math.cos(yaw), math.sin(yaw)
+        world_pts = pos + pts @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
+        static = np.array([len(hits.get(key, ())) >= 2 for key in keys(world_pts)], bool)
+        step = tracker.step(world_pts, static, pos, t,
+                            lambda p: np.array([key not in hits for key in keys(p)], bool), yaw)
+        for key, moving in zip(keys(world_pts), step.moving):
+            if not moving:
+                hits.setdefault(key, set()).add(k)
+        out.append((t, step.tracks))
+    return tracker, scene, out
+
+
+LIMBS = [{'type': 'sphere', 'center': [12.0, 4.0, 6.0], 'radius': 1.5},      # beside the lane, at its depth
+         {'type': 'sphere', 'center': [22.0, -3.0, 3.0], 'radius': 1.0}]     # and above it
+DEEP = {'depth': 40.0}                                                       # the seabed out of range
+
+
+@pytest.mark.parametrize('yaw_rate', [0.0, 0.03])
+def test_round_solids_limbs_seen_from_a_moving_turning_sonar_give_no_moving_track(tmp_path, yaw_rate):
+    # Nothing moves: every moving track is false. Passing two spheres while turning, their limbs'
+    # returns come into voxels not hit before and slide with the view: the free-space evidence
+    # alone (motion_window_s 0) makes moving tracks of them; their centres' velocity is not steady
+    # over two windows, or is the sensor frame's, so with it none.
+    old, _, _ = sonar_drive(tmp_path, LIMBS, DEEP, tracker_3d_config(motion_window_s=0.0), yaw_rate_radps=yaw_rate)
+    new, _, _ = sonar_drive(tmp_path, LIMBS, DEEP, tracker_3d_config(), yaw_rate_radps=yaw_rate)
+    assert new.moving_started == 0
+    if yaw_rate > 0.0:
+        assert old.moving_started > 0
+
+
+def test_a_vehicle_at_the_same_depth_is_proven_moving_within_a_few_readings(tmp_path):
+    # Head-on at the same depth (the other vehicle at 0.6 m/s, this one at 1 m/s), past the limbs:
+    # proven moving within 12 readings (2.4 s) of its first return, its velocity within 0.2 m/s of
+    # the truth, and nothing else moving.
+    mover = {'type': 'sphere', 'center': [36.0, 0.5, 6.0], 'radius': 0.8, 'motion': {'velocity': [-0.6, 0.0, 0.0]}}
+    tracker, scene, out = sonar_drive(tmp_path, [*LIMBS, mover], DEEP, tracker_3d_config())
+    i = len(LIMBS)
+    first_seen = first_moving = None
+    for t, tracks in out:
+        pos = np.array([t * 1.0, 0.0, -6.0])
+        centre = true_centre(scene, i, t)
+        if first_seen is None and np.linalg.norm(centre - pos) - 0.8 <= 20.0:
+            first_seen = t
+        for tr in tracks.tracks:
+            assert np.linalg.norm(np.asarray(tr.position_m) - centre) < 2.0       # no false track
+            if first_moving is None:
+                first_moving = t
+                assert np.linalg.norm(np.asarray(tr.velocity_mps) - true_velocity(scene, i, t)) < 0.2
+    assert first_seen is not None and first_moving is not None
+    assert first_moving - first_seen <= 12 / 5.0 + 1e-9
