@@ -35,6 +35,14 @@ one not seen moving keeps its returns out of the static map for ``unproven_flag_
 start and then lets them confirm static like any wall's, so that a wall's cells become static and
 its clusters stop being tracked.
 
+**Steady motion** (``motion_window_s`` > 0; the 3-D config).  The sonar's sparse beams graze round
+solids' limbs and sloping seabeds, so a static surface there does return into voxels the map held
+free.  Its cluster's centroid, though, jumps as beams enter and leave it, or moves with the sensor
+(the footprint of the fan's edge on a seabed).  So seen moving also needs, at the same reading,
+straight-line fits to the track's centroids over the last two windows to give agreeing velocities
+(:func:`steady_velocity`), the latest unlike that of the track's point fixed in the sensor's frame
+(:func:`sensor_frame_velocity`), for ``motion_agreeing_readings`` readings in a row.
+
 Its output (:class:`TrackerOutput`): the confirmed moving tracks (speed above ``min_speed_mps``,
 with hysteresis) as a :class:`uv_planning.tracks.TrackSet`, and per return whether it belongs to a
 moving thing (a confirmed moving track, a tentative one not yet known to stand still, or a track
