@@ -50,7 +50,7 @@ mapper:
     motion_agreement: 0.5               # the two windows' velocities agree when they differ by less than this share of the faster plus motion_agreement_mps, and both exceed min_speed_mps [0 .. 10]
     motion_agreement_mps: 0.1           # the absolute part of that difference [m/s] [0 .. 10]
     motion_agreeing_readings: 2         # readings in a row whose windows agree [1 .. 1000]
-    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (a seabed's footprint at the range limit moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
+    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (the footprint of the fan's edge on a seabed moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
     # The radar's mount where no /tf_static gives one (vehicle_sim publishes it; a real vehicle's
     # robot_state_publisher would): the mapper integrates scans in base_link, in any frame /tf_static
     # places, and in radar_frame at this mount.  Floats: write 0.0, not 0.

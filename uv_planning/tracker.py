@@ -124,8 +124,8 @@ class TrackerConfig:
     motion_agreement_mps: float = setting(0.1, 'the absolute part of that difference [m/s]', 0.0, 10.0)
     motion_agreeing_readings: int = setting(2, 'readings in a row whose windows agree', 1, 1000)
     sensor_motion_share: float = setting(0.3, 'and whose velocity differs from that of its point fixed in the '
-                                         'sensor\'s frame (a seabed\'s footprint at the range limit moves with '
-                                         'the sensor) by more than this share of it plus motion_agreement_mps',
+                                         'sensor\'s frame (the footprint of the fan\'s edge on a seabed moves '
+                                         'with the sensor) by more than this share of it plus motion_agreement_mps',
                                          0.0, 10.0)
 
 
@@ -166,7 +166,7 @@ def sensor_frame_velocity(at_xyz: np.ndarray, sensor_xyz: np.ndarray, sensor_mps
                           yaw_rate_radps: float) -> np.ndarray:
     """The velocity [m/s] of the point ``at_xyz`` [m] fixed in the sensor's frame (the sensor at
     ``sensor_xyz`` [m] moving at ``sensor_mps`` [m/s], turning at ``yaw_rate_radps`` [rad/s] about
-    z): where a sensor-fixed beam's return on a flat seabed at the range limit goes.
+    z): where a sensor-fixed beam's return on a level seabed goes (the fan's edge there).
     """
     r = at_xyz - sensor_xyz
     return sensor_mps + yaw_rate_radps * np.array([-r[1], r[0], 0.0])
@@ -300,7 +300,7 @@ class _TrackState:
     was_moving: bool = False        # published as moving at least once
     history: deque = field(default_factory=deque)    # (stamp [s], its cluster's points) back to vacated_after_s
     evidence: float = 0.0           # running share of returns in free space or vacated (motion evidence)
-    proven: bool = False            # the evidence reached motion_evidence once: it may be moving
+    proven: bool = False            # seen moving (latched): seen_free and, with motion_window_s, moving steadily
     seen_free: bool = False         # the evidence reached motion_evidence once (latched)
     centres: deque = field(default_factory=deque)    # (stamp [s], cluster centroid (3,) [m]) back to 2 motion_window_s
     agreeing: int = 0               # readings in a row whose windows' velocities agreed (motion_window_s)

@@ -58,7 +58,7 @@ mapper:
     motion_agreement: 0.5               # the two windows' velocities agree when they differ by less than this share of the faster plus motion_agreement_mps, and both exceed min_speed_mps [0 .. 10]
     motion_agreement_mps: 0.1           # the absolute part of that difference [m/s] [0 .. 10]
     motion_agreeing_readings: 2         # readings in a row whose windows agree [1 .. 1000]
-    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (a seabed's footprint at the range limit moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
+    sensor_motion_share: 0.3            # and whose velocity differs from that of its point fixed in the sensor's frame (the footprint of the fan's edge on a seabed moves with the sensor) by more than this share of it plus motion_agreement_mps [0 .. 10]
     mode: "3d"                          # 2d: the grid from /scan; 3d: the voxel map from /sonar/points, /voxel_map, and /map and /costmap as the layer at the vehicle's depth
     depth_max_m: 20.0                   # 3-D: the voxel map spans depths [0, this] [m] [0.1 .. 11000]
     sonar_range_max_m: 20.0             # 3-D: returns farther than this clear up to it and mark nothing [m] [0.1 .. 1000]
