@@ -213,3 +213,88 @@ def test_a_goal_walled_off_beyond_the_window_is_no_path():
     planner.take_map(np.zeros((0, 3)))
     with pytest.raises(A2.PlanningError):
         planner.coarse_route(start, (180.0, 40.0, 5.0))
+
+
+# ---- 3-D routes: depth changes between waypoints over relief above the goal's depth (issue 26) ---------
+
+DEEP = VoxelSpec.from_bounds(0.0, 0.0, 200.0, 80.0, 30.0, 0.5)
+RIDGE = (100.0, 110.0, 0.0, 80.0, 8.0, 30.0)                   # x, y, depth ranges [m]: from the seabed up to 8 m
+
+
+def _box_distance(points_xyz, box):
+    """Exact distance [m] from ``map`` points (N, 3) to a solid box (x0, x1, y0, y1, d0, d1)."""
+    x0, x1, y0, y1, d0, d1 = box
+    p = np.column_stack([points_xyz[:, 0], points_xyz[:, 1], -points_xyz[:, 2]])
+    lo, hi = np.array([x0, y0, d0]), np.array([x1, y1, d1])
+    return np.linalg.norm(np.maximum(np.maximum(lo - p, p - hi), 0.0), axis=1)
+
+
+def _seen(planner, points, places):
+    """The planner's window at each place (x, y, depth) takes ``points`` (what its sonar would see there)."""
+    for place in places:
+        planner.progress(place, None)
+        planner.take_map(points)
+
+
+def test_route_climbs_over_a_ridge_above_the_goal_depth():
+    """The seabed_transit_3d defect: the next waypoint lies at 16 m beyond a ridge across the whole
+    world whose top is at 8 m. In plan view at the goal's depth every column is blocked (the 2.5-D
+    route had no way: NoPath), but over the ridge there is water: the geometry says a path keeps
+    the passing distance at depths 1–7 m. The plan climbs over it and comes down to the goal."""
+    planner = _planner(DEEP)
+    ridge = _box_points(*RIDGE)
+    _seen(planner, ridge, [(95.0, y, 5.0) for y in (15.0, 40.0, 65.0)])
+    start, goal = (40.0, 40.0, 16.0), (180.0, 40.0, 16.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    route = planner.coarse_route(start, goal)
+    assert route.shape[1] == 3
+    over = (route[:, 0] > 100.0 - 2.0) & (route[:, 0] < 110.0 + 2.0)
+    assert over.any() and route[over, 2].max() < 8.0 - 1.0       # over the top with the passing distance
+    found = planner.plan(start, goal, 0, False)
+    pts = found.points
+    assert np.allclose(pts[-1], [180.0, 40.0, -16.0])
+    assert np.linalg.norm(np.diff(pts, axis=0), axis=1).max() <= 0.25 + 1e-6
+    assert _box_distance(pts, RIDGE).min() >= 1.0 - 1e-6        # the whole /plan keeps the passing distance
+
+
+def test_a_seen_seabed_surface_is_not_passed_under():
+    """The sonar sees only the top of the ridge (its surface at 8 m): what lies under it is unknown,
+    and unknown is free. The route must not tunnel under the seen surface at the goal's 16 m (the
+    seabed is rock): every cell below a seen one in its column counts solid for the coarse route."""
+    planner = _planner(DEEP)
+    top = _box_points(100.0, 110.0, 0.0, 80.0, 8.0, 8.5)
+    _seen(planner, top, [(95.0, y, 5.0) for y in (15.0, 40.0, 65.0)])
+    start, goal = (40.0, 40.0, 16.0), (180.0, 40.0, 16.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    route = planner.coarse_route(start, goal)
+    dense = np.vstack([a + t * (b - a) for a, b in zip(route[:-1], route[1:]) for t in np.linspace(0, 1, 20)])
+    under = (dense[:, 0] > 100.0) & (dense[:, 0] < 110.0)
+    assert under.any() and dense[under, 2].max() < 8.0 - 1.0
+
+
+def test_plan_far_joins_where_the_fine_planner_reaches():
+    """A route (given) whose stretch in the window ends inside a closed cage of walls the coarse
+    route did not know: the refined part ends at the farthest route point the fine A* reached from
+    the vehicle, on a passable voxel before the cage, not NoPath; the route goes on from there."""
+    planner = _planner(DEEP)
+    start, goal = (40.0, 40.0, 10.0), (180.0, 40.0, 10.0)
+    planner.progress(start, None)
+    outer = _box_points(48.0, 60.0, 34.0, 46.0, 4.0, 16.0)
+    xyz = np.column_stack([outer[:, 0], outer[:, 1], -outer[:, 2]])
+    hollow = ((xyz[:, 0] > 49.0) & (xyz[:, 0] < 59.0) & (xyz[:, 1] > 35.0) & (xyz[:, 1] < 45.0)
+              & (xyz[:, 2] > 5.0) & (xyz[:, 2] < 15.0))
+    planner.take_map(outer[~hollow])                           # a shell 1 m thick, 12 m across, round (54, 40, 10)
+    route = np.array([[40.0, 40.0, 10.0], [180.0, 40.0, 10.0]])
+    found = planner._plan_far(start, goal, 0, False, route)
+    planner.adopt(found)
+    end = _last_held(planner)
+    assert end[0] < 48.0 - 1.0 and abs(end[1] - 40.0) < 1.0     # before the cage, on the route
+    assert np.allclose(found.points[-1], [180.0, 40.0, -10.0])
+    assert planner.blocked(0)                                  # a short refined part: replanned soon
+
+
+def _last_held(planner):
+    """The last held voxel's centre (x, y, z) [m]."""
+    return np.array(planner.vspec.voxel_to_world(*planner.cells[-1]))

@@ -169,6 +169,22 @@ class AStar3DWorkspace:
         self._generation += 2
         return self._generation
 
+    @property
+    def generation(self) -> int:
+        """The stamp of the last search (it grows with each one; it restarts when the buffers do)."""
+        return self._generation
+
+    def closed(self, cells: np.ndarray) -> np.ndarray:
+        """True for the voxels (N, 3) = (k, row, col) the last search closed: reached from its start
+        at their cost (after a NoPath: every voxel reachable from the start under its multipliers).
+        """
+        cells = np.asarray(cells, np.int64).reshape(-1, 3)
+        if self.shape is None or not len(cells):
+            return np.zeros(len(cells), bool)
+        _, ny, nx = self.shape
+        flat = ((cells[:, 0] + 1) * (ny + 2) + cells[:, 1] + 1) * (nx + 2) + cells[:, 2] + 1
+        return self.stamp[flat] == self._generation + 1
+
 
 def _check_heuristic(heuristic: str) -> int:
     if heuristic not in HEURISTICS:

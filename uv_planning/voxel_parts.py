@@ -47,7 +47,7 @@ from uv_common.config import setting
 from uv_planning import astar as A2
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
-from uv_planning.grid import layer_costmap
+from uv_planning.grid import VIRTUAL, layer_costmap
 from uv_planning.grid_parts import outside_map
 from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
@@ -56,6 +56,10 @@ from uv_planning.tiles import SparseTiles, shift_window
 from uv_planning.tracks import TrackSet
 from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 from uv_planning.voxel_edt import squared_distance_in_box
+
+#: The largest box the 3-D coarse route searches [coarse cells] (20 B each in its A* workspace: 120 MB);
+#: a larger one is shrunk round start and goal.
+COARSE_SEARCH_CELLS = 6_000_000
 
 
 @dataclass(frozen=True)
@@ -257,6 +261,7 @@ class VoxelPlanner:
         self.shifts = 0                            # times the window moved
         self.astar = cfg3d.astar
         self.workspace = A3.AStar3DWorkspace()
+        self.coarse_workspace = A3.AStar3DWorkspace()   # the coarse route's (its box's shape)
         self.deepest_seabed_m = -math.inf          # from the altimeter, confirmed: paths stay above it
         self.seabed_readings: deque[float] = deque(maxlen=cfg3d.seabed_confirm_readings)
         self.occupied3d: np.ndarray | None = None
@@ -401,68 +406,91 @@ class VoxelPlanner:
         return True
 
     def coarse_route(self, at: Place, goal: Place) -> np.ndarray:
-        """The route (M, 2) [m] from ``at`` to ``goal`` over the coarse layer, in plan view (2.5-D): a
-        coarse column is blocked when one of its cells within the planning margin of the goal's
-        depth is occupied, grown by the margin; unknown is free.  A* (octile) on the box of the
-        start and goal grown by a tenth of their distance (at least 20 m; half of it, then the whole
-        bounds when that box holds no way), clamped to the bounds.
+        """The route (M, 3) = (x, y, depth) [m] from ``at`` to ``goal`` over the coarse layer, in 3-D:
+        A* (octile, the vertical weight) on the coarse cells, blocked within the planning margin of
+        an occupied cell and outside the depth limits, unknown free; it climbs over what rises above
+        the goal's depth (a hill between waypoints at different depths).  First with every cell
+        below an occupied one in its column counted solid (the sonar sees the seabed's surface,
+        what lies under it is rock), then, if that leaves no way, without (a way under a floating
+        solid).  Each in the box of the start and goal grown by a tenth of their distance (at least
+        20 m; half of it, then the whole bounds when that box holds no way), clamped to the bounds
+        and to :data:`COARSE_SEARCH_CELLS`; the path's corners (the same polyline through the cells'
+        centres).
 
         Raises:
-            NoPath, Timeout: as A* ends (a route blocked all round in the box).
+            NoPath, Timeout: as A* ends (a route blocked all round in every box).
         """
-        w, cm = self.world, self.window.coarse_m
-        hc, wc = -(-w.ny // self.window.step), -(-w.nx // self.window.step)
+        w, step, cm = self.world, self.window.step, self.window.coarse_m
+        nzc, hc, wc = -(-w.nz // step), -(-w.ny // step), -(-w.nx // step)
 
-        def cell(p: Place) -> tuple[int, int]:
-            return (min(max(int(math.floor((p[1] - w.origin_y) / cm)), 0), hc - 1),
+        def cell(p: Place) -> tuple[int, int, int]:
+            k = int(math.floor((p[2] - w.depth_min) / cm)) if math.isfinite(p[2]) else 0
+            return (min(max(k, 0), nzc - 1),
+                    min(max(int(math.floor((p[1] - w.origin_y) / cm)), 0), hc - 1),
                     min(max(int(math.floor((p[0] - w.origin_x) / cm)), 0), wc - 1))
         s, g = cell(at), cell(goal)
-        span = math.hypot(g[0] - s[0], g[1] - s[1])
+        span = math.hypot(g[1] - s[1], g[2] - s[2])
         whole = max(hc, wc)
+        boxes: list[tuple[int, int, int, int]] = []
         for fraction in (0.1, 0.5, None):             # a box round start and goal; larger if it holds no way
             grow = whole if fraction is None else min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), whole)
-            try:
-                return self._coarse_route_in(s, g, grow, goal[2], hc, wc)
-            except A2.NoPath:
-                if grow >= whole:
-                    raise
-        raise AssertionError('unreachable')
+            while grow > 0:
+                box = (max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, hc),
+                       max(min(s[2], g[2]) - grow, 0), min(max(s[2], g[2]) + grow + 1, wc))
+                if nzc * (box[1] - box[0]) * (box[3] - box[2]) <= COARSE_SEARCH_CELLS:
+                    break
+                grow = int(grow * 0.8)
+            if box not in boxes:
+                boxes.append(box)
+        last: A2.PlanningError | None = None
+        for solid_below in (True, False):
+            for box in boxes:
+                try:
+                    return self._coarse_route_in(s, g, box, nzc, solid_below)
+                except A2.NoPath as exc:
+                    last = exc
+        assert last is not None
+        raise last
 
-    def _coarse_route_in(self, s: tuple[int, int], g: tuple[int, int], grow: int, depth: float,
-                         hc: int, wc: int) -> np.ndarray:
-        """:meth:`coarse_route` in the box of ``s`` and ``g`` (coarse cells) grown by ``grow`` cells."""
+    def _coarse_route_in(self, s: tuple[int, int, int], g: tuple[int, int, int], box: tuple[int, int, int, int],
+                         nzc: int, solid_below: bool) -> np.ndarray:
+        """:meth:`coarse_route` in the box (r0, r1, c0, c1) of coarse cells (``nzc`` layers)."""
         w, cm = self.world, self.window.coarse_m
-        r0, r1 = max(min(s[0], g[0]) - grow, 0), min(max(s[0], g[0]) + grow + 1, hc)
-        c0, c1 = max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, wc)
-        k0 = max(int(math.floor((depth - self.margin_m - w.depth_min) / cm)), 0)
-        k1 = max(int(math.floor((depth + self.margin_m - w.depth_min) / cm)) + 1, k0 + 1)
-        blocked = self.coarse.read((k0, r0, c0), (k1 - k0, r1 - r0, c1 - c0)).any(axis=0)
-        cells = np.argwhere(blocked)
-        if len(cells):                        # grown by the margin: a disk round each blocked cell
-            reach = self.margin_m / cm + 0.5
-            n = int(math.floor(reach))
-            dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
-            disk = np.column_stack([dr.ravel(), dc.ravel()])[(dr ** 2 + dc ** 2).ravel() < reach ** 2]
-            grown = (cells[:, None, :] + disk[None]).reshape(-1, 2)
-            h, wd = blocked.shape
-            ok = (grown[:, 0] >= 0) & (grown[:, 0] < h) & (grown[:, 1] >= 0) & (grown[:, 1] < wd)
-            blocked[grown[ok, 0], grown[ok, 1]] = True
+        r0, r1, c0, c1 = box
+        occ = self.coarse.read((0, r0, c0), (nzc, r1 - r0, c1 - c0))
+        if solid_below:
+            occ = np.logical_or.accumulate(occ, axis=0)
+        reach = self.margin_m / cm + 0.5                # cells whose centre is this close to an occupied one
+        blocked = squared_distance_voxels(np.ascontiguousarray(occ), reach + 1.0) < reach ** 2
+        layer = w.depth_min + (np.arange(nzc) + 0.5) * cm
+        allowed = np.flatnonzero((layer >= self.astar.min_depth_m) & (layer <= self.max_depth_m))
+        ks, kg = s[0], g[0]
+        if len(allowed):                                # the goal's layer within the limits (the start may leave)
+            kg = int(np.clip(kg, allowed[0], allowed[-1]))
+        sl, gl = (ks, s[1] - r0, s[2] - c0), (kg, g[1] - r0, g[2] - c0)
         free = int(math.ceil((self.margin_m + cm) / cm))
-        for p in (s, g):                      # the vehicle and the goal are the fine planner's to judge
-            a0, a1 = max(p[0] - r0 - free, 0), p[0] - r0 + free + 1
-            b0, b1 = max(p[1] - c0 - free, 0), p[1] - c0 + free + 1
-            rr, cc = np.ogrid[a0:a1, b0:b1]
-            near = (rr - (p[0] - r0)) ** 2 + (cc - (p[1] - c0)) ** 2 <= free ** 2
-            blocked[a0:a1, b0:b1] &= ~near[:blocked[a0:a1, b0:b1].shape[0], :blocked[a0:a1, b0:b1].shape[1]]
+        for p in (sl, gl):                              # the vehicle and the goal are the fine planner's to judge
+            lo = [max(a - free, 0) for a in p]
+            hi = [min(a + free + 1, n) for a, n in zip(p, blocked.shape)]
+            kk, rr, cc = np.ogrid[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+            ball = (kk - p[0]) ** 2 + (rr - p[1]) ** 2 + (cc - p[2]) ** 2 <= free ** 2
+            blocked[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] &= ~ball
         mult = np.where(blocked, np.float32(np.inf), np.float32(1.0))
-        res = A2.astar(mult, (s[0] - r0, s[1] - c0), (g[0] - r0, g[1] - c0), 'octile')
-        cells = res.cells + np.array([r0, c0])
+        limited = np.ones(nzc, bool)
+        limited[allowed] = False
+        mult[limited] = np.inf
+        if not np.isfinite(mult[gl]):
+            raise A2.NoPath(f'the coarse goal cell {g} is outside the depth limits')
+        res = A3.astar3d(mult, sl, gl, 'octile', self.astar.vertical_weight, max_expansions=self.astar.max_expansions,
+                         workspace=self.coarse_workspace)
+        cells = res.cells + np.array([0, r0, c0])
         turn = np.ones(len(cells), bool)                       # the corners only: the same polyline
         if len(cells) > 2:
             d = np.diff(cells, axis=0)
             turn[1:-1] = np.any(d[1:] != d[:-1], axis=1)
         cells = cells[turn]
-        return np.column_stack([w.origin_x + (cells[:, 1] + 0.5) * cm, w.origin_y + (cells[:, 0] + 0.5) * cm])
+        return np.column_stack([w.origin_x + (cells[:, 2] + 0.5) * cm, w.origin_y + (cells[:, 1] + 0.5) * cm,
+                                w.depth_min + (cells[:, 0] + 0.5) * cm])
 
     def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
         x0, y0, x1, y1 = self.vspec.grid.bounds
@@ -553,9 +581,9 @@ class VoxelPlanner:
     def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
         """A* from the vehicle's voxel to the goal's, shortcut, resampled, with the anticipated depth.
 
-        A goal beyond the rolling window: :meth:`coarse_route` to it, the voxel path to where the
-        route leaves the window (less the margin and two coarse cells), then the route on, at the
-        goal's depth.
+        A goal beyond the rolling window: :meth:`coarse_route` to it (3-D), the voxel path to where
+        the route leaves the window (less the margin and two coarse cells; :meth:`_plan_far`), then
+        the route on, at its own depths.
 
         Raises:
             PlanningError: A*'s typed failures.
@@ -570,7 +598,7 @@ class VoxelPlanner:
                 raise
             # in the window, but the way may lead out of it (round a wall that leaves it)
             route = self.coarse_route(at, goal)
-            if all(self._in_window(x, y, self._join_inset_m) for x, y in route):
+            if all(self._in_window(x, y, self._join_inset_m) for x, y in route[:, :2]):
                 raise
             return self._plan_far(at, goal, from_index, held_blocked, route)
 
@@ -581,6 +609,15 @@ class VoxelPlanner:
 
     def _plan_far(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
                   route: np.ndarray | None = None) -> Candidate:
+        """The voxel path to where the coarse ``route`` (M, 3) [m] leaves the window, then the route on.
+
+        The join is the last route point before the window's edge (less the join inset) on a voxel
+        passable with the margin (:meth:`_passable`), walking back toward the vehicle when the route
+        crosses one that is not there.  When the fine A* finds no way to it (the window knows more
+        than the coarse cells), the join moves to the farthest point of that stretch the search
+        reached from the vehicle (:meth:`uv_planning.astar3d.AStar3DWorkspace.closed`): the vehicle
+        goes on along the route and the next plan sees farther; NoPath only when it reached none.
+        """
         if route is None:
             route = self.coarse_route(at, goal)
         dense = resample_polyline(route, 0.5 * self.window.coarse_m)
@@ -588,15 +625,56 @@ class VoxelPlanner:
         e = self._join_inset_m
         inside = (dense[:, 0] >= x0 + e) & (dense[:, 0] < x1 - e) & (dense[:, 1] >= y0 + e) & (dense[:, 1] < y1 - e)
         j = max(int(np.argmin(inside)) if not inside.all() else len(dense), 1)
-        join = dense[j - 1]
-        # the route on from there: its corners after the join (the same polyline)
+        ok = self._passable(dense[:j])
+        ok[0] = False                                           # the vehicle's own point is no join
+        j_join = int(np.flatnonzero(ok)[-1]) if ok.any() else j - 1
+        generation = self.workspace.generation
+        try:
+            return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
+                                   self._route_after(route, dense, j_join, goal))
+        except (A3.NoPath, A3.GoalOccupied):
+            if self.workspace.generation == generation:         # no search ran: nothing known reached
+                raise
+            spec = self.vspec
+            k, r, c = spec.world_to_voxel(dense[:j, 0], dense[:j, 1], -dense[:j, 2])
+            reached = ok & spec.in_bounds(k, r, c)
+            reached[reached] = self.workspace.closed(np.column_stack([k, r, c])[reached])
+            if not reached.any():
+                raise
+            j_join = int(np.flatnonzero(reached)[-1])
+        return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
+                               self._route_after(route, dense, j_join, goal))
+
+    @staticmethod
+    def _join_place(dense: np.ndarray, i: int) -> Place:
+        return float(dense[i, 0]), float(dense[i, 1]), float(dense[i, 2])
+
+    @staticmethod
+    def _route_after(route: np.ndarray, dense: np.ndarray, i: int, goal: Place) -> np.ndarray:
+        """The route's corners (K, 3) = (x, y, z = −depth) [m] after point ``i`` of ``dense`` (its
+        resampling: the same polyline), the last one the goal itself.
+        """
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
         arc_dense = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
-        after = route[arc > arc_dense[j - 1] + 1e-9]
-        tail = np.column_stack([after, np.full(len(after), -goal[2])])
+        after = route[arc > arc_dense[i] + 1e-9]
+        tail = np.column_stack([after[:, :2], -after[:, 2]])
         if len(tail):
-            tail[-1, :2] = goal[0], goal[1]
-        return self._plan_fine(at, (float(join[0]), float(join[1]), goal[2]), from_index, held_blocked, tail)
+            tail[-1] = goal[0], goal[1], -goal[2]
+        return tail
+
+    def _passable(self, points: np.ndarray) -> np.ndarray:
+        """True for the points (N, 3) = (x, y, depth) [m] on a window voxel the fine A* may enter with
+        the margin: in the window, below the passing distance's band (costmap < 99), clear of the
+        margin, within the depth limits.
+        """
+        spec = self.vspec
+        k, r, c = spec.world_to_voxel(points[:, 0], points[:, 1], -points[:, 2])
+        out = spec.in_bounds(k, r, c)
+        kk, rr, cc = k[out], r[out], c[out]
+        depth = spec.layer_depth(kk)
+        out[out] = ((self.costmap3d[kk, rr, cc] < VIRTUAL) & ~self.margin3d[kk, rr, cc]
+                    & (depth >= self.astar.min_depth_m) & (depth <= self.max_depth_m))
+        return out
 
     def _plan_fine(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
                    tail: np.ndarray | None) -> Candidate:
