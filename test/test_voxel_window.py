@@ -298,3 +298,43 @@ def test_plan_far_joins_where_the_fine_planner_reaches():
 def _last_held(planner):
     """The last held voxel's centre (x, y, z) [m]."""
     return np.array(planner.vspec.voxel_to_world(*planner.cells[-1]))
+
+
+def test_seabed_transit_route_from_where_it_failed():
+    """config/scenes/long/seabed_transit_3d.yaml, its coarse layer as the sonar would leave it (the
+    seabed's surface and the solids, 1 m cells) between the first waypoint and the second: from the
+    pose where the 2.5-D route ended the run with NoPath ((188, -1) at 10 m; at the waypoint's 16 m
+    the hills close every column round it), the 3-D route reaches the waypoint, and the scene's own
+    distance says every point of it keeps the passing distance (2 m)."""
+    import yaml
+
+    from uv_planning import astar3d as A3
+    from uv_planning.dwa import DwaConfig
+    from uv_planning.navigator import NavigatorConfig
+    from uv_planning.voxel_parts import Nav3DConfig, VoxelPlanner, resample_polyline
+    from uv_sim.scene import parse_scene
+    with open('config/scenes/long/seabed_transit_3d.yaml') as f:
+        scene = parse_scene(yaml.safe_load(f))
+    b = scene.bounds
+    world = VoxelSpec.from_bounds(b.x_min, b.y_min, b.x_max, b.y_max, 39.0, 0.25)
+    planner = VoxelPlanner(Nav3DConfig(spec=world, window=VoxelWindow.of(world, 50.0, 1.0),
+                                       astar=A3.AStar3DConfig(min_depth_m=1.0)))
+    planner.configure(NavigatorConfig(dwa=DwaConfig(passing_distance_m=2.0), planning_margin_m=0.3))
+    c0, c1 = 170 - 15, 350 - 15                                 # the coarse columns of x 170–350 m
+    xs = b.x_min + np.arange(c0, c1) + 0.5
+    ys = b.y_min + np.arange(90) + 0.5
+    ds = np.arange(39) + 0.5
+    seabed = scene.seabed.depth_at(*np.meshgrid(xs, ys))
+    solid = ds[:, None, None] >= seabed[None] - 0.5
+    occ = solid & ~np.roll(solid, 1, axis=0)                    # the surface the sonar sees
+    k, r, c = np.nonzero(np.ones(occ.shape, bool))
+    centres = np.column_stack([xs[c], ys[r], -ds[k]])
+    occ |= (scene.distance_3d(centres, with_seabed=False) < 0.5).reshape(occ.shape)
+    planner.coarse.write((0, 0, c0), occ, 'set')
+    planner.deepest_seabed_m = 37.0
+    at, goal = (188.0, -1.0, 10.0), (333.333, -8.422, 16.0)
+    route = planner.coarse_route(at, goal)
+    assert np.allclose(route[-1], [333.5, -8.5, 16.5])          # the waypoint's coarse cell
+    dense = resample_polyline(route, 0.25)[3:]                  # from the first cell off the vehicle's
+    clearance = scene.distance_3d(np.column_stack([dense[:, :2], -dense[:, 2]]))
+    assert clearance.min() >= 2.0
