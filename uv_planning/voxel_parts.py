@@ -26,7 +26,8 @@ window samples at the depths its rollouts are expected to have.
 Long missions (issue 26): with a :class:`~uv_planning.voxel.VoxelWindow` (bounds larger than
 ``window_size_m``) the planner's voxel grid is a window that follows the vehicle
 (:meth:`VoxelPlanner.follow`), a coarse layer in sparse tiles keeps what left it, and a goal beyond
-it is reached by the coarse route (:meth:`VoxelPlanner.coarse_route`, 2.5-D) refined in the window.
+it is reached by the coarse route (:meth:`VoxelPlanner.coarse_route`, A* in 3-D on the coarse cells: it
+climbs over what rises above the goal's depth) refined in the window.
 
 The visited-cell marks of the 2-D costmap are not carried by ``/voxel_map`` (occupied centres only):
 the 3-D planner plans without them (a □ trap is left over the top).
