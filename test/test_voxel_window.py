@@ -338,3 +338,19 @@ def test_seabed_transit_route_from_where_it_failed():
     dense = resample_polyline(route, 0.25)[3:]                  # from the first cell off the vehicle's
     clearance = scene.distance_3d(np.column_stack([dense[:, :2], -dense[:, 2]]))
     assert clearance.min() >= 2.0
+
+
+def test_a_box_too_large_for_the_search_merges_layers(monkeypatch):
+    """Over COARSE_SEARCH_CELLS the coarse layers are merged (a merged layer occupied where one of
+    its own is): the route still climbs over the ridge, clear of it by the passing distance."""
+    from uv_planning import voxel_parts
+    monkeypatch.setattr(voxel_parts, 'COARSE_SEARCH_CELLS', 60_000)     # the box holds ~190 k cells
+    planner = _planner(DEEP)
+    _seen(planner, _box_points(*RIDGE), [(95.0, y, 5.0) for y in (15.0, 40.0, 65.0)])
+    start, goal = (40.0, 40.0, 16.0), (180.0, 40.0, 16.0)
+    planner.progress(start, None)
+    planner.take_map(np.zeros((0, 3)))
+    route = planner.coarse_route(start, goal)
+    dense = np.vstack([a + t * (b - a) for a, b in zip(route[:-1], route[1:]) for t in np.linspace(0, 1, 20)])
+    assert abs(dense[-1, 0] - 180.0) < 1.0
+    assert _box_distance(np.column_stack([dense[:, :2], -dense[:, 2]]), RIDGE).min() >= 1.0

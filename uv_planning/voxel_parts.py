@@ -58,9 +58,9 @@ from uv_planning.tracks import TrackSet
 from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
 from uv_planning.voxel_edt import squared_distance_in_box
 
-#: The largest box the 3-D coarse route searches [coarse cells] (20 B each in its A* workspace: 120 MB);
-#: a larger one is shrunk round start and goal.
-COARSE_SEARCH_CELLS = 6_000_000
+#: The most cells the 3-D coarse route searches (20 B each in its A* workspace, made per route: 40 MB);
+#: a larger box has its layers merged in twos, threes, ... (a merged layer occupied where one of its own is).
+COARSE_SEARCH_CELLS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -262,7 +262,6 @@ class VoxelPlanner:
         self.shifts = 0                            # times the window moved
         self.astar = cfg3d.astar
         self.workspace = A3.AStar3DWorkspace()
-        self.coarse_workspace = A3.AStar3DWorkspace()   # the coarse route's (its box's shape)
         self.deepest_seabed_m = -math.inf          # from the altimeter, confirmed: paths stay above it
         self.seabed_readings: deque[float] = deque(maxlen=cfg3d.seabed_confirm_readings)
         self.occupied3d: np.ndarray | None = None
@@ -414,9 +413,9 @@ class VoxelPlanner:
         below an occupied one in its column counted solid (the sonar sees the seabed's surface,
         what lies under it is rock), then, if that leaves no way, without (a way under a floating
         solid).  Each in the box of the start and goal grown by a tenth of their distance (at least
-        20 m; half of it, then the whole bounds when that box holds no way), clamped to the bounds
-        and to :data:`COARSE_SEARCH_CELLS`; the path's corners (the same polyline through the cells'
-        centres).
+        20 m; half of it, then the whole bounds when that box holds no way), clamped to the bounds,
+        its layers merged when it holds more than :data:`COARSE_SEARCH_CELLS`; the path's corners
+        (the same polyline through the cells' centres).
 
         Raises:
             NoPath, Timeout: as A* ends (a route blocked all round in every box).
@@ -435,12 +434,8 @@ class VoxelPlanner:
         boxes: list[tuple[int, int, int, int]] = []
         for fraction in (0.1, 0.5, None):             # a box round start and goal; larger if it holds no way
             grow = whole if fraction is None else min(max(int(math.ceil(20.0 / cm)), int(fraction * span)), whole)
-            while grow > 0:
-                box = (max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, hc),
-                       max(min(s[2], g[2]) - grow, 0), min(max(s[2], g[2]) + grow + 1, wc))
-                if nzc * (box[1] - box[0]) * (box[3] - box[2]) <= COARSE_SEARCH_CELLS:
-                    break
-                grow = int(grow * 0.8)
+            box = (max(min(s[1], g[1]) - grow, 0), min(max(s[1], g[1]) + grow + 1, hc),
+                   max(min(s[2], g[2]) - grow, 0), min(max(s[2], g[2]) + grow + 1, wc))
             if box not in boxes:
                 boxes.append(box)
         last: A2.PlanningError | None = None
@@ -458,14 +453,21 @@ class VoxelPlanner:
         """:meth:`coarse_route` in the box (r0, r1, c0, c1) of coarse cells (``nzc`` layers)."""
         w, cm = self.world, self.window.coarse_m
         r0, r1, c0, c1 = box
-        occ = self.coarse.read((0, r0, c0), (nzc, r1 - r0, c1 - c0))
+        # a box too large for the search: layers merged by fz (a layer occupied where one of its own is)
+        fz = max(int(math.ceil(nzc * (r1 - r0) * (c1 - c0) / COARSE_SEARCH_CELLS)), 1)
+        if fz == 1:
+            occ = self.coarse.read((0, r0, c0), (nzc, r1 - r0, c1 - c0))
+        else:
+            occ = np.stack([self.coarse.read((k, r0, c0), (min(fz, nzc - k), r1 - r0, c1 - c0)).any(axis=0)
+                            for k in range(0, nzc, fz)])
         if solid_below:
             occ = np.logical_or.accumulate(occ, axis=0)
         reach = self.margin_m / cm + 0.5                # cells whose centre is this close to an occupied one
         blocked = squared_distance_voxels(np.ascontiguousarray(occ), reach + 1.0) < reach ** 2
-        layer = w.depth_min + (np.arange(nzc) + 0.5) * cm
+        nzc = len(occ)
+        layer = w.depth_min + (np.arange(nzc) + 0.5) * fz * cm
         allowed = np.flatnonzero((layer >= self.astar.min_depth_m) & (layer <= self.max_depth_m))
-        ks, kg = s[0], g[0]
+        ks, kg = min(s[0] // fz, nzc - 1), min(g[0] // fz, nzc - 1)
         if len(allowed):                                # the goal's layer within the limits (the start may leave)
             kg = int(np.clip(kg, allowed[0], allowed[-1]))
         sl, gl = (ks, s[1] - r0, s[2] - c0), (kg, g[1] - r0, g[2] - c0)
@@ -482,8 +484,8 @@ class VoxelPlanner:
         mult[limited] = np.inf
         if not np.isfinite(mult[gl]):
             raise A2.NoPath(f'the coarse goal cell {g} is outside the depth limits')
-        res = A3.astar3d(mult, sl, gl, 'octile', self.astar.vertical_weight, max_expansions=self.astar.max_expansions,
-                         workspace=self.coarse_workspace)
+        res = A3.astar3d(mult, sl, gl, 'octile', self.astar.vertical_weight * fz,
+                         max_expansions=self.astar.max_expansions)
         cells = res.cells + np.array([0, r0, c0])
         turn = np.ones(len(cells), bool)                       # the corners only: the same polyline
         if len(cells) > 2:
@@ -491,7 +493,7 @@ class VoxelPlanner:
             turn[1:-1] = np.any(d[1:] != d[:-1], axis=1)
         cells = cells[turn]
         return np.column_stack([w.origin_x + (cells[:, 2] + 0.5) * cm, w.origin_y + (cells[:, 1] + 0.5) * cm,
-                                w.depth_min + (cells[:, 0] + 0.5) * cm])
+                                w.depth_min + (cells[:, 0] + 0.5) * fz * cm])
 
     def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
         x0, y0, x1, y1 = self.vspec.grid.bounds
