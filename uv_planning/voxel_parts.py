@@ -48,7 +48,7 @@ from uv_common.config import setting
 from uv_planning import astar as A2
 from uv_planning import astar3d as A3
 from uv_planning.dwa import BrakingClearance, DwaConfig, PathReference, stitch_to_path
-from uv_planning.grid import VIRTUAL, layer_costmap
+from uv_planning.grid import LETHAL, VIRTUAL, layer_costmap
 from uv_planning.grid_parts import outside_map
 from uv_planning.moving import band_mask, band_voxels, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
@@ -442,15 +442,20 @@ class VoxelPlanner:
         for solid_below in (True, False):
             for box in boxes:
                 try:
-                    return self._coarse_route_in(s, g, box, nzc, solid_below)
+                    route = self._coarse_route_in(s, g, box, nzc, solid_below, (at[2], goal[2]))
+                    route[0] = at[0], at[1], route[0, 2] if not math.isfinite(at[2]) else at[2]
+                    return route
                 except A2.NoPath as exc:
                     last = exc
         assert last is not None
         raise last
 
     def _coarse_route_in(self, s: tuple[int, int, int], g: tuple[int, int, int], box: tuple[int, int, int, int],
-                         nzc: int, solid_below: bool) -> np.ndarray:
-        """:meth:`coarse_route` in the box (r0, r1, c0, c1) of coarse cells (``nzc`` layers)."""
+                         nzc: int, solid_below: bool, depths_m: tuple[float, float]) -> np.ndarray:
+        """:meth:`coarse_route` in the box (r0, r1, c0, c1) of coarse cells (``nzc`` layers); with merged
+        layers, each corner at the depth running from the start's to the goal's (``depths_m`` [m]) along
+        the route, within its merged layer.
+        """
         w, cm = self.world, self.window.coarse_m
         r0, r1, c0, c1 = box
         # a box too large for the search: layers merged by fz (a layer occupied where one of its own is)
@@ -492,8 +497,15 @@ class VoxelPlanner:
             d = np.diff(cells, axis=0)
             turn[1:-1] = np.any(d[1:] != d[:-1], axis=1)
         cells = cells[turn]
-        return np.column_stack([w.origin_x + (cells[:, 2] + 0.5) * cm, w.origin_y + (cells[:, 1] + 0.5) * cm,
-                                w.depth_min + (cells[:, 0] + 0.5) * fz * cm])
+        route = np.column_stack([w.origin_x + (cells[:, 2] + 0.5) * cm, w.origin_y + (cells[:, 1] + 0.5) * cm,
+                                 w.depth_min + (cells[:, 0] + 0.5) * fz * cm])
+        if fz > 1 and len(route) > 1 and all(math.isfinite(d) for d in depths_m):
+            arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route[:, :2], axis=0).T))])
+            want = depths_m[0] + (depths_m[1] - depths_m[0]) * arc / max(arc[-1], 1e-9)
+            top = w.depth_min + cells[:, 0] * fz * cm
+            route[:, 2] = np.clip(want, np.maximum(top + 0.5 * cm, self.astar.min_depth_m),
+                                  np.minimum(top + (fz - 0.5) * cm, max(self.max_depth_m, self.astar.min_depth_m)))
+        return route
 
     def _in_window(self, x: float, y: float, inset_m: float = 0.0) -> bool:
         x0, y0, x1, y1 = self.vspec.grid.bounds
@@ -616,10 +628,13 @@ class VoxelPlanner:
 
         The join is the last route point before the window's edge (less the join inset) on a voxel
         passable with the margin (:meth:`_passable`), walking back toward the vehicle when the route
-        crosses one that is not there.  When the fine A* finds no way to it (the window knows more
-        than the coarse cells), the join moves to the farthest point of that stretch the search
-        reached from the vehicle (:meth:`uv_planning.astar3d.AStar3DWorkspace.closed`): the vehicle
-        goes on along the route and the next plan sees farther; NoPath only when it reached none.
+        crosses one that is not there.  The voxel A* runs in a tube round that stretch of the route
+        (:meth:`_corridor`: its work bounded by the tube, not the window), then, if that finds no
+        way, in the whole window.  When one finds no way to the join (the window knows more than
+        the coarse cells), the join moves to the farthest point of the stretch that search reached
+        from the vehicle (:meth:`uv_planning.astar3d.AStar3DWorkspace.closed`) if it is two coarse
+        cells on: the vehicle goes on along the route and the next plan sees farther; NoPath only
+        when the whole window's search reached none.
         """
         if route is None:
             route = self.coarse_route(at, goal)
@@ -631,22 +646,50 @@ class VoxelPlanner:
         ok = self._passable(dense[:j])
         ok[0] = False                                           # the vehicle's own point is no join
         j_join = int(np.flatnonzero(ok)[-1]) if ok.any() else j - 1
-        generation = self.workspace.generation
-        try:
-            return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
-                                   self._route_after(route, dense, j_join, goal))
-        except (A3.NoPath, A3.GoalOccupied):
-            if self.workspace.generation == generation:         # no search ran: nothing known reached
-                raise
-            spec = self.vspec
-            k, r, c = spec.world_to_voxel(dense[:j, 0], dense[:j, 1], -dense[:j, 2])
-            reached = ok & spec.in_bounds(k, r, c)
-            reached[reached] = self.workspace.closed(np.column_stack([k, r, c])[reached])
-            if not reached.any():
-                raise
-            j_join = int(np.flatnonzero(reached)[-1])
-        return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
-                               self._route_after(route, dense, j_join, goal))
+        k, r, c = self.vspec.world_to_voxel(dense[:j, 0], dense[:j, 1], -dense[:j, 2])
+        on_grid = self.vspec.in_bounds(k, r, c)
+        voxels = np.column_stack([k, r, c])
+        here = np.array([np.clip(v, 0, n - 1) for v, n in
+                         zip(self.vspec.world_to_voxel(at[0], at[1], -at[2]), self.vspec.shape)], np.int64)
+        corridor = self._corridor(np.vstack([here[None], voxels[on_grid]]))
+        attempts = [corridor, None]               # in a tube round the route (bounded work), else the window
+        for i, tube in enumerate(attempts):
+            generation = self.workspace.generation
+            try:
+                return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
+                                       self._route_after(route, dense, j_join, goal), tube)
+            except (A3.NoPath, A3.GoalOccupied) as exc:
+                error = exc
+                if self.workspace.generation == generation:     # no search ran: nothing known reached
+                    if i + 1 < len(attempts):
+                        continue
+                    raise
+            reached = ok & on_grid
+            reached[reached] = self.workspace.closed(voxels[reached])
+            far = np.flatnonzero(reached)
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense[:j], axis=0), axis=1))])
+            if len(far) and arc[far[-1]] >= self.window.coarse_m * 2.0:     # on along the route: go there
+                j_reached = int(far[-1])
+                return self._plan_fine(at, self._join_place(dense, j_reached), from_index, held_blocked,
+                                       self._route_after(route, dense, j_reached, goal), tube)
+            if i + 1 == len(attempts):
+                raise error
+        raise AssertionError('unreachable')
+
+    def _corridor(self, voxels: np.ndarray) -> np.ndarray:
+        """Mask of the window's voxels within twice the join inset of the route's voxels (N, 3)."""
+        spec = self.vspec
+        n = int(math.ceil(2.0 * self._join_inset_m / spec.resolution))
+        out = np.zeros(spec.shape, bool)
+        if not len(voxels):
+            return out
+        lo = np.maximum(voxels.min(axis=0) - n, 0)
+        hi = np.minimum(voxels.max(axis=0) + n + 1, spec.shape)
+        seed = np.zeros(tuple(hi - lo), bool)
+        seed[tuple((voxels - lo).T)] = True
+        box = tuple(slice(a, b) for a, b in zip(lo, hi))
+        out[box] = squared_distance_voxels(seed, n + 1.0) <= n * n
+        return out
 
     @staticmethod
     def _join_place(dense: np.ndarray, i: int) -> Place:
@@ -680,8 +723,10 @@ class VoxelPlanner:
         return out
 
     def _plan_fine(self, at: Place, goal: Place, from_index: int, held_blocked: bool,
-                   tail: np.ndarray | None) -> Candidate:
-        """A* in the window to ``goal``, then the coarse ``tail`` (K, 3) [m] when given."""
+                   tail: np.ndarray | None, corridor: np.ndarray | None = None) -> Candidate:
+        """A* in the window to ``goal``, then the coarse ``tail`` (K, 3) [m] when given; only through
+        the voxels of ``corridor`` (a mask of the window) when given (the rest counts as occupied).
+        """
         spec = self.vspec
         start = tuple(int(v) for v in spec.world_to_voxel(at[0], at[1], -at[2]))
         goal_v = tuple(int(v) for v in spec.world_to_voxel(goal[0], goal[1], -goal[2]))
@@ -695,7 +740,8 @@ class VoxelPlanner:
         band = (band_voxels(self.vspec, self.tracks, self.band_s, self.margin_m) if len(self.tracks)
                 else (np.zeros(0, np.int64),) * 3)
         costmap = with_band(self.costmap3d, band, self.band_cost)
-        result = A3.plan_on_costmap3d(costmap, start, goal_v, spec, cfg, self.margin3d, self.workspace)
+        searched = costmap if corridor is None else np.where(corridor, costmap, np.int8(LETHAL))
+        result = A3.plan_on_costmap3d(searched, start, goal_v, spec, cfg, self.margin3d, self.workspace)
         mult = A3.step_multipliers3d(costmap, spec, cfg)
         if not result.ignored_extra_blocked:
             mult[self.margin3d] = A3.IMPASSABLE
