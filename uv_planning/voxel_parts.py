@@ -677,18 +677,20 @@ class VoxelPlanner:
         raise AssertionError('unreachable')
 
     def _corridor(self, voxels: np.ndarray) -> np.ndarray:
-        """Mask of the window's voxels within twice the join inset of the route's voxels (N, 3)."""
+        """Mask of the window's voxels within twice the join inset of the route's voxels (N, 3), along
+        each axis (boxes round every few of them: a few slice writes).
+        """
         spec = self.vspec
         n = int(math.ceil(2.0 * self._join_inset_m / spec.resolution))
         out = np.zeros(spec.shape, bool)
         if not len(voxels):
             return out
-        lo = np.maximum(voxels.min(axis=0) - n, 0)
-        hi = np.minimum(voxels.max(axis=0) + n + 1, spec.shape)
-        seed = np.zeros(tuple(hi - lo), bool)
-        seed[tuple((voxels - lo).T)] = True
-        box = tuple(slice(a, b) for a, b in zip(lo, hi))
-        out[box] = squared_distance_voxels(seed, n + 1.0) <= n * n
+        every = max(n // 8, 1)                   # the route's points are at most 2 voxels apart
+        keep = np.zeros(len(voxels), bool)
+        keep[::every] = True
+        keep[-1] = True
+        for k, r, c in voxels[keep].tolist():
+            out[max(k - n, 0):k + n + 1, max(r - n, 0):r + n + 1, max(c - n, 0):c + n + 1] = True
         return out
 
     @staticmethod
