@@ -354,3 +354,23 @@ def test_a_box_too_large_for_the_search_merges_layers(monkeypatch):
     dense = np.vstack([a + t * (b - a) for a, b in zip(route[:-1], route[1:]) for t in np.linspace(0, 1, 20)])
     assert abs(dense[-1, 0] - 180.0) < 1.0
     assert _box_distance(np.column_stack([dense[:, :2], -dense[:, 2]]), RIDGE).min() >= 1.0
+
+
+def test_seabed_bound_judges_only_goals_in_the_window():
+    """The altimeter's seabed bound is local: over a hill (seabed at 15 m) the next waypoint at 16 m
+    far beyond the window, over another seabed, is not refused (it was: the mission ended there);
+    the same depth inside the window still is."""
+    planner = _planner(DEEP)
+    at = (40.0, 40.0, 7.0)
+    planner.progress(at, None)
+    planner.take_map(np.zeros((0, 3)))
+    for _ in range(5):
+        planner.observe_altitude(7.0, 8.0)                     # the seabed confirmed at 15 m
+    assert planner.max_depth_m == pytest.approx(14.0)
+    assert planner.goal_problem((180.0, 40.0, 16.0)) is None
+    assert 'below the seabed bound' in planner.goal_problem((50.0, 40.0, 16.0))
+    found = planner.plan(at, (180.0, 40.0, 16.0), 0, False)
+    assert np.allclose(found.points[-1], [180.0, 40.0, -16.0])
+    planner.adopt(found)
+    refined = planner.vspec.voxel_to_world(*planner.cells.T)[2]
+    assert -refined.min() <= 14.0 + 0.25                       # in the window, above the bound

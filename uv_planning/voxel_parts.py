@@ -548,7 +548,8 @@ class VoxelPlanner:
 
     def goal_problem(self, goal: Place) -> str | None:
         """Off the voxel grid horizontally ("outside the map"), or its depth (when known) shallower than
-        ``min_depth_m``, below the grid, or below the seabed bound, by more than the goal tolerance.
+        ``min_depth_m``, below the grid, or below the seabed bound (a goal in the window, or any without
+        one), by more than the goal tolerance.
         """
         problem = outside_map(self.world.grid.bounds, goal)
         depth, tol = goal[2], self.astar.goal_tolerance_m
@@ -558,7 +559,10 @@ class VoxelPlanner:
             return f'depth {depth:.6g} m is shallower than min_depth_m {self.astar.min_depth_m:g} m'
         if depth > self.vspec.depth_max + tol:
             return f'depth {depth:.6g} m is below the voxel map (deepest {self.vspec.depth_max:g} m)'
-        if depth > self.max_depth_m + tol:
+        # the seabed bound is what the altimeter saw here: a goal beyond the rolling window (a long
+        # mission's next waypoint, over another seabed) is judged once it is in the window
+        near = self.window is None or self._in_window(goal[0], goal[1])
+        if near and depth > self.max_depth_m + tol:
             return (f'depth {depth:.6g} m is below the seabed bound (seabed at {self.deepest_seabed_m:.2f} m '
                     f'less the passing distance {self.passing_m:g} m)')
         return None
