@@ -68,6 +68,8 @@ def test_separate_processes_with_the_real_config_files(tmp_path):
     (['--params-dir', '/no/such/dir'], 'no such folder'),
     (['--timeout-s', 'nan'], 'positive number'),
     (['--timeout-s', '0'], 'positive number'),
+    (['--wall-timeout-s', '0'], 'positive number'),
+    (['--wall-timeout-s', 'inf'], 'positive number'),
     (['--plot', 'x.png'], '--plot needs --bag'),
     (['--bag', '/proc/uv_bag'], 'cannot write'),
     (['--bag', 'BAG', '--plot', '/no/such/dir/x.png'], 'does not exist'),

@@ -30,6 +30,9 @@ from uv_sim.tools.run_config import (
 )
 
 
+WALL_TIMEOUT_S = 900.0      # a run's wall-clock limit by default [s]
+
+
 def declared_parameters() -> dict[str, list[Any]]:
     """The parameter rows (``uv_common.ros.Param``) each node declares."""
     from uv_control import regulator_node
@@ -42,7 +45,7 @@ def declared_parameters() -> dict[str, list[Any]]:
 
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                  overrides: dict[str, dict[str, Any]] | None = None, timeout_s: float = 240.0,
-                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0,
+                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = WALL_TIMEOUT_S,
                  bag_dir: str | Path | None = None, storage: str = 'mcap', truth_tracks: bool = False
                  ) -> ScenarioResult:
     """Run a scene end to end in this process under simulated time; see the module docstring.

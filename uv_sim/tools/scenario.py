@@ -7,11 +7,12 @@ without collision, 1 not reached, 2 bad input.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 
 from uv_sim.tools.run_config import BadInput, check_run_inputs, parse_overrides
-from uv_sim.tools.runner import run_scenario
+from uv_sim.tools.runner import WALL_TIMEOUT_S, run_scenario
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -23,6 +24,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='override one parameter (repeatable)')
     ap.add_argument('--timeout-s', type=float, default=240.0, help='simulated-time limit [s]')
+    ap.add_argument('--wall-timeout-s', type=float, default=WALL_TIMEOUT_S,
+                    help='wall-clock limit [s] (a long mission on a loaded machine needs more)')
     ap.add_argument('--bag', help='record every topic into this rosbag2 folder (MCAP)')
     ap.add_argument('--plot', help='write a picture of the run (needs --bag)')
     ap.add_argument('--json', action='store_true', help='print only the result JSON on stdout')
@@ -31,8 +34,11 @@ def main(argv: list[str] | None = None) -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     try:
         check_run_inputs(args.timeout_s, args.bag, args.plot)
+        if not (math.isfinite(args.wall_timeout_s) and args.wall_timeout_s > 0.0):
+            raise BadInput(f'--wall-timeout-s {args.wall_timeout_s}: want a positive number of seconds')
         result = run_scenario(args.scene, args.params_dir, parse_overrides(args.set),
-                              args.timeout_s, quiet=args.quiet or args.json, bag_dir=args.bag)
+                              args.timeout_s, quiet=args.quiet or args.json, bag_dir=args.bag,
+                              wall_timeout_s=args.wall_timeout_s)
         if args.plot:
             from uv_sim.tools.plot_run import plot_bag
             plot_bag(args.bag, args.plot, args.scene)
