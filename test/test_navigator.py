@@ -247,3 +247,24 @@ def test_the_parts_are_chosen_once_from_the_mode_parameter():
     assert isinstance(deep.planner, VoxelPlanner) and isinstance(deep.clearance, DepthClearance)
     assert deep.planner.astar.max_expansions == flat.planner.astar.max_expansions == 5_000_000
     assert deep.planner.astar.goal_tolerance_m == flat.planner.astar.goal_tolerance_m == deep.cfg.goal_tolerance_m
+
+
+def test_the_local_plan_never_runs_past_an_obstacle_sensed_after_the_path_was_planned():
+    """The path was planned before a post was seen; the post, now sensed, stands 0.3 m from it,
+    beyond the rollouts' reach but within the stretch of path the local plan continues with.  The
+    regulator drives a local plan at full speed up to its end, so no point of it may pass the
+    post closer than the passing distance (the truth: distance to the disc)."""
+    passing = 1.0
+    cfg = NavigatorConfig(dwa=DwaConfig(passing_distance_m=passing), planning_margin_m=0.1, replan_rate_hz=0.0)
+    nav = grid_navigator(cfg)
+    nav.take_map(0.0, GridMap(FREE, SPEC), 0.0)
+    assert nav.set_goal(9.5, 5.05, 0.0, (0.5, 5.05)).plan is not None     # straight east along y = 5.05
+    centre, radius = np.array([5.5, 5.65]), 0.3
+    x, y = SPEC.cell_to_world(*np.indices(SPEC.shape))
+    post = FREE.copy()
+    post[np.hypot(x - centre[0], y - centre[1]) <= radius] = LETHAL
+    nav.take_map(0.1, GridMap(post, SPEC), 0.1)                          # sensed now, no replan yet
+    local = nav.step(0.1, Pose(0.5, 5.05, 0.0, 1.0, 0.0, 0.1)).local
+    assert len(local) > 2 and local[-1][0] > 2.0                         # it goes on east ...
+    clearance = np.hypot(local[:, 0] - centre[0], local[:, 1] - centre[1]) - radius
+    assert clearance.min() >= passing - 0.1, (clearance.min(), local[-1])   # ... short of the post

@@ -483,6 +483,29 @@ def end_on_goal(traj: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     return np.vstack([traj[:i + 1], [goal_xy[0], goal_xy[1], yaw]])
 
 
+def admitted_part(points_xy: np.ndarray, rollout_points: int, field: ClearanceField, passing_distance_m: float
+                  ) -> np.ndarray:
+    """The local plan ``points_xy`` (N, 2) [m] (its first ``rollout_points`` the chosen rollout's,
+    which the dynamic window admitted) up to the first point after them that comes closer to a
+    sensed obstacle than the window's limit: the passing distance, or (the vehicle, at the plan's
+    first point, inside it already) no closer than now.
+
+    Why: the regulator follows the plan at its own speed and slows only toward the plan's end
+    (eq. 9), so a plan continued along the A* path past an obstacle sensed after that path was
+    planned would drive the vehicle there at full speed whatever speed the window chose.  Cut
+    there, the plan ends where the window's admission ends, and the vehicle brakes before it.
+    """
+    pts = np.asarray(points_xy, float)
+    kept = max(int(rollout_points), 1)
+    if len(pts) <= kept:
+        return pts
+    here = float(field.sample(pts[:1, 0], pts[:1, 1])[0])
+    limit = min(passing_distance_m, here - 1e-3)
+    d = field.sample(pts[kept:, 0], pts[kept:, 1])
+    bad = np.flatnonzero(d < limit)
+    return pts if not len(bad) else pts[:kept + int(bad[0])]
+
+
 def stitch_to_path(traj_xy: np.ndarray, path: PathReference, goal_xy: np.ndarray,
                    extend_m: float = 4.0, spacing_m: float = 0.3) -> np.ndarray:
     """The local plan: the chosen rollout, then ``extend_m`` more of the A* path from the point

@@ -29,7 +29,7 @@ import numpy as np
 from uv_planning import astar as A
 from uv_planning.astar_kernel import STRAIGHT_COST
 from uv_planning.coarse import CoarseLayer, coarse_route
-from uv_planning.dwa import DistanceField, PathReference, stitch_to_path
+from uv_planning.dwa import DistanceField, DwaConfig, PathReference, admitted_part, stitch_to_path
 from uv_planning.grid import LETHAL, UNKNOWN, GridSpec, ObstacleDistance
 from uv_planning.moving import band_cells, band_mask, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
@@ -331,13 +331,22 @@ class GridPlanner:
 
 
 class FlatClearance:
-    """The 2-D distance field, the window as configured, the rollout stitched to the path."""
+    """The 2-D distance field, the window as configured, the rollout stitched to the path and cut
+    where the path comes closer to a sensed obstacle than the window admits
+    (:func:`uv_planning.dwa.admitted_part`).
+    """
+
+    def __init__(self) -> None:
+        self.passing_distance_m = DwaConfig().passing_distance_m
+        self.last_field: DistanceField | None = None
 
     def configure(self, cfg: NavigatorConfig, own: None = None) -> None:
-        """Nothing of its own."""
+        """The passing distance [m] the local plan keeps."""
+        self.passing_distance_m = cfg.dwa.passing_distance_m
 
     def field(self, obstacle_distance: DistanceField) -> DistanceField:
-        """The costmap's distance field, as it is."""
+        """The costmap's distance field, as it is (kept for the local plan's cut)."""
+        self.last_field = obstacle_distance
         return obstacle_distance
 
     def checks(self) -> None:
@@ -349,8 +358,14 @@ class FlatClearance:
         return None
 
     def local_plan(self, traj_xy: np.ndarray, pose: Pose, route: Route, goal_xy: np.ndarray) -> np.ndarray:
-        """The rollout, then the next part of the path (:func:`uv_planning.dwa.stitch_to_path`)."""
-        return stitch_to_path(traj_xy, route.reference, goal_xy)
+        """The rollout, then the next part of the path (:func:`uv_planning.dwa.stitch_to_path`) up to
+        where it comes closer to a sensed obstacle than the window's limit
+        (:func:`uv_planning.dwa.admitted_part`).
+        """
+        plan = stitch_to_path(traj_xy, route.reference, goal_xy)
+        if self.last_field is None:
+            return plan
+        return admitted_part(plan, len(traj_xy), self.last_field, self.passing_distance_m)
 
     def with_vertical(self, points: np.ndarray, pose: Pose | None, route: Route | None) -> np.ndarray:
         """As they are: the node publishes them at its planning depth."""
