@@ -6,8 +6,8 @@ tracker published as moving is false there (no obstacle of these scenes moves).
     python scripts/false_tracks.py --set mapper.track_moving_obstacles=false   # an override
     python scripts/false_tracks.py --long transit_1km field_56x140   # the long missions (config/scenes/long)
 
-One line per scene: reached, time to goal [s], replans, least clearance [m], and the tracks the
-tracker published as moving (``Tracker.moving_started``).
+One line per scene: reached, time to goal [s], path length [m], replans, least clearance [m], wall
+time [s], and the tracks the tracker published as moving (``Tracker.moving_started``).
 """
 
 import argparse
@@ -62,8 +62,8 @@ def main() -> None:
         node, _, name = key.partition('.')
         overrides.setdefault(node, {})[name] = yaml.safe_load(value)
     mapper_module.Tracker = CountedTracker
-    print('| scene | reached | time to goal [s] | replans | min clearance [m] | moving tracks |')
-    print('| --- | --- | --- | --- | --- | --- |')
+    print('| scene | reached | time to goal [s] | path [m] | replans | min clearance [m] | wall [s] | moving tracks |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- |')
     for f, params in scenes(args.long):
         if args.names and f.stem not in args.names:
             continue
@@ -72,8 +72,8 @@ def main() -> None:
                          wall_timeout_s=4.0 * LONG_TIMEOUT_S if args.long else 900.0)
         started = sum(t.moving_started for t in TRACKERS) if TRACKERS else '—'
         t = f'{r.time_to_goal_s:.1f}' if r.time_to_goal_s is not None else '—'
-        print(f'| {f.stem} | {"yes" if r.reached_goal else "no (" + r.end_reason + ")"} | {t} | {r.replans} '
-              f'| {r.min_clearance_m:.2f} | {started} |', flush=True)
+        print(f'| {f.stem} | {"yes" if r.reached_goal else "no (" + r.end_reason + ")"} | {t} | {r.path_length_m:.0f} '
+              f'| {r.replans} | {r.min_clearance_m:.2f} | {r.wall_time_s:.0f} | {started} |', flush=True)
 
 
 if __name__ == '__main__':

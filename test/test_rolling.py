@@ -303,3 +303,26 @@ def test_the_coarse_route_stays_within_the_scene_bounds():
     assert free.points[:, 1].min() < -50.0                        # without bounds: round the south end
     route = coarse_route(layer, (440.0, -40.0), (560.0, -40.0), 2.3, A.AStarConfig(), bounds)
     assert route.points[:, 1].min() >= -50.0 and route.points[:, 1].max() > 12.0
+
+
+def test_a_route_along_the_scene_edge_is_refined_by_the_fine_astar():
+    """The window spans the scene's whole width (20 m); the route north runs along the scene's
+    west edge, past a post 2.6 m from it.  The edge the window shares with the scene is no window
+    edge: the fine A* refines the route up to the window's north end, and every point of the plan
+    in the window keeps the passing distance plus the planning margin from the post (the truth:
+    distance to its segment), as the fine A* does, not the coarse route's 1 m cells.
+    """
+    world = GridSpec.from_bounds(0.0, 0.0, 20.0, 200.0, 0.1)
+    post = ((2.6, 20.0), (2.6, 20.2))
+    full, _ = world_costmap(world, [post])
+    gp = grid_planner(world)
+    gp.take_map(cut(full, world, (0, 0), shape=(600, 200)))          # x 0 .. 20, y 0 .. 60
+    cand = gp.plan((0.8, 5.0), (0.8, 190.0), 0, False)
+    assert 'coarse points' in cand.summary and np.allclose(cand.points[-1], (0.8, 190.0))
+    fine = len(cand.cells.cells)
+    assert cand.points[fine - 1, 1] > 50.0                            # joined near the window's north end
+    pts = cand.points[cand.points[:, 1] < 60.0]
+    (x0, y0), (x1, y1) = post
+    t = np.clip((pts[:, 1] - y0) / (y1 - y0), 0.0, 1.0)
+    gap = np.hypot(pts[:, 0] - x0, pts[:, 1] - (y0 + t * (y1 - y0))) - 0.15
+    assert gap.min() >= gp.margin_m - 0.15, gap.min()

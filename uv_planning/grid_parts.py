@@ -284,10 +284,9 @@ class GridPlanner:
         at_xy = spec.cell_to_world(*start)
         route = coarse_route(self.coarse, (float(at_xy[0]), float(at_xy[1])), (goal[0], goal[1]),
                              self.margin_m, self.astar, self.world_bounds)
-        inset = JOIN_INSET_CELLS * self.coarse_m
-        x0, y0, x1, y1 = spec.bounds
+        x0, y0, x1, y1 = self._join_box(spec)
         p = route.points
-        inside = (p[:, 0] >= x0 + inset) & (p[:, 0] < x1 - inset) & (p[:, 1] >= y0 + inset) & (p[:, 1] < y1 - inset)
+        inside = (p[:, 0] >= x0) & (p[:, 0] < x1) & (p[:, 1] >= y0) & (p[:, 1] < y1)
         out = np.flatnonzero(~inside)
         first_out = int(out[0]) if len(out) else len(p)
         error: A.PlanningError | None = None
@@ -314,6 +313,22 @@ class GridPlanner:
                                      f'{result.expansions} + {route.expansions} expansions')
         assert error is not None
         raise error
+
+    def _join_box(self, spec: GridSpec) -> tuple[float, float, float, float]:
+        """Where the coarse route may be joined (x0, y0, x1, y1) [m]: the window less
+        ``JOIN_INSET_CELLS`` coarse cells on each side where the window ends inside the scene's
+        bounds.  A side the window shares with the bounds (within a coarse cell) is no edge the
+        route leaves the window by (the map ends there, the route stays within it): a route along
+        the scene's edge is refined by the fine A* like any other, not joined at the vehicle.
+        """
+        inset = JOIN_INSET_CELLS * self.coarse_m
+        x0, y0, x1, y1 = spec.bounds
+        if self.world_bounds is None:
+            return x0 + inset, y0 + inset, x1 - inset, y1 - inset
+        wx0, wy0, wx1, wy1 = self.world_bounds
+        near = self.coarse_m
+        return (-math.inf if x0 <= wx0 + near else x0 + inset, -math.inf if y0 <= wy0 + near else y0 + inset,
+                math.inf if x1 >= wx1 - near else x1 - inset, math.inf if y1 >= wy1 - near else y1 - inset)
 
     def adopt(self, candidate: Candidate) -> None:
         """Hold its cells, their values now, and the cost of its coarse rest."""
