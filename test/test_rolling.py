@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from uv_planning.dwa import DwaConfig
 from uv_planning.grid import (
     GridSpec,
     coarse_step_problem,
@@ -326,3 +327,26 @@ def test_a_route_along_the_scene_edge_is_refined_by_the_fine_astar():
     t = np.clip((pts[:, 1] - y0) / (y1 - y0), 0.0, 1.0)
     gap = np.hypot(pts[:, 0] - x0, pts[:, 1] - (y0 + t * (y1 - y0))) - 0.15
     assert gap.min() >= gp.margin_m - 0.15, gap.min()
+
+
+def test_a_post_sensed_on_the_held_route_beyond_the_join_blocks_the_path():
+    """The route north leaves the window 2 m past the join; a post is sensed on it there while the
+    vehicle stands still (its window does not move): the held path is blocked, so it is replanned.
+    A post as near the join but off the route (the truth: its distance to the rest's points) does
+    not block it.
+    """
+    world = GridSpec.from_bounds(0.0, 0.0, 20.0, 200.0, 0.1)
+    free, _ = world_costmap(world, [])
+    for post, blocks in (((10.3, 59.6), True), ((17.5, 59.6), False)):
+        gp = grid_planner(world)
+        gp.take_map(cut(free, world, (0, 0), shape=(600, 200)))
+        cand = gp.plan((10.0, 5.0), (10.0, 190.0), 0, False)
+        gp.adopt(cand)
+        rest = cand.points[len(cand.cells.cells):]
+        assert not gp.blocked(0) and rest[0, 1] < 60.0 < rest[-1, 1]
+        seen, _ = world_costmap(world, [(post, (post[0], post[1] + 0.2))])
+        gp.take_map(cut(seen, world, (0, 0), shape=(600, 200)))
+        in_window = rest[rest[:, 1] < 60.0]
+        near = np.hypot(in_window[:, 0] - post[0], in_window[:, 1] - post[1]).min() - 0.15
+        assert bool(near < DwaConfig().passing_distance_m) is blocks
+        assert gp.blocked(0) is blocks, (post, near)

@@ -22,7 +22,7 @@ dynamic window samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -58,6 +58,7 @@ class GridPath:
 
     cells: np.ndarray
     rest_cost: float = 0.0
+    rest: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))   # the route's points beyond [m]
 
 
 def outside_map(bounds: tuple[float, float, float, float], goal: Place) -> str | None:
@@ -88,6 +89,9 @@ class GridPlanner:
         self.coarse: CoarseLayer | None = None                # on the first costmap's lattice
         self.remembered: np.ndarray | None = None              # window blocks unseen since they entered
         self.rest_cost = 0.0                                   # the held plan's coarse rest
+        self.rest = np.zeros((0, 2))                           # its points [m]
+        self.rest_clear = np.zeros(0, bool)                    # ... that kept the passing distance when adopted
+        self.passing_m = 0.0                                   # the passing distance [m]
         self.window_moves = 0
         self.raw_costmap: np.ndarray | None = None             # as received (self.costmap: as planned on)
         self.workspace = A.AStarWorkspace()
@@ -109,6 +113,7 @@ class GridPlanner:
         self.astar = replace(astar if astar is not None else self.astar, goal_tolerance_m=cfg.goal_tolerance_m)
         self.workspace = A.AStarWorkspace()
         self.margin_m = cfg.dwa.passing_distance_m + cfg.planning_margin_m
+        self.passing_m = cfg.dwa.passing_distance_m
         self.band_s, self.band_cost = cfg.moving.band_s, cfg.moving.band_cost
         if self.distance_m is not None:
             self.margin_mask = self.distance_m < self.margin_m
@@ -245,8 +250,24 @@ class GridPlanner:
         return int(j), float(d)
 
     def blocked(self, from_index: int) -> bool:
-        """:func:`uv_planning.replanning.path_blocked` on the held cells."""
-        return path_blocked(self.costmap, self.cells, self.planned_values, from_index)
+        """:func:`uv_planning.replanning.path_blocked` on the held cells, or a point of the held
+        coarse route's rest that lies in the window, and kept the passing distance from the sensed
+        obstacles when the plan was adopted, does not any more (a vehicle that stopped there moves
+        no window, so nothing else would replan it).
+        """
+        return (path_blocked(self.costmap, self.cells, self.planned_values, from_index)
+                or bool((self.rest_clear & ~self._rest_keeps_passing()).any()))
+
+    def _rest_keeps_passing(self) -> np.ndarray:
+        """(M,) whether each point of the held rest is off the window or keeps the passing distance."""
+        if not len(self.rest) or self.distance_m is None:
+            return np.ones(len(self.rest), bool)
+        r, c = self.spec.world_to_cell(self.rest[:, 0], self.rest[:, 1])
+        r, c = np.asarray(r, np.int64), np.asarray(c, np.int64)
+        inside = np.asarray(self.spec.in_bounds(r, c), bool)
+        out = np.ones(len(self.rest), bool)
+        out[inside] = self.distance_m[r[inside], c[inside]] >= self.passing_m
+        return out
 
     def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
         """A* from the vehicle's cell to the goal's (see :func:`uv_planning.astar.plan_on_costmap`).
@@ -307,7 +328,7 @@ class GridPlanner:
             rest_m = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest]))
             rest_cost = rest_m / spec.resolution * STRAIGHT_COST
             return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost + rest_cost,
-                             held_cost=held, cells=GridPath(result.cells, rest_cost),
+                             held_cost=held, cells=GridPath(result.cells, rest_cost, rest),
                              summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
                                      f'({route.length_m:.0f} m route), cost {result.cost + rest_cost:.0f}, '
                                      f'{result.expansions} + {route.expansions} expansions')
@@ -336,6 +357,8 @@ class GridPlanner:
         if not isinstance(held, GridPath):
             held = GridPath(np.asarray(held, np.int64))
         self.cells, self.rest_cost = held.cells, held.rest_cost
+        self.rest = np.asarray(held.rest, float).reshape(-1, 2)
+        self.rest_clear = self._rest_keeps_passing()
         self.planned_values = self.costmap[self.cells[:, 0], self.cells[:, 1]]
 
     def drop(self) -> None:
@@ -343,6 +366,7 @@ class GridPlanner:
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.rest_cost = 0.0
+        self.rest, self.rest_clear = np.zeros((0, 2)), np.zeros(0, bool)
 
 
 class FlatClearance:

@@ -29,7 +29,6 @@ from uv_sim.tools.run_config import (
     scenario_parameters,
 )
 
-
 WALL_TIMEOUT_S = 900.0      # a run's wall-clock limit by default [s]
 
 
