@@ -42,6 +42,13 @@ def test_walled_off_goal_is_not_reached_and_the_vehicle_stops():
     assert r.exit_code == 1
 
 
+def test_a_run_past_its_wall_clock_limit_ends_with_that_reason():
+    """The limit holds while messages keep coming (the executor's spin may not return between them)."""
+    r = run_scenario(SCENES / 'fig3a.yaml', timeout_s=200.0, wall_timeout_s=0.5)
+    assert r.end_reason == 'wall-clock timeout' and not r.reached_goal, r.to_json()
+    assert 0.5 <= r.wall_time_s < 5.0 and r.sim_time_s < 30.0, r.to_json()
+
+
 def test_bad_input_is_refused(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('bounds: {x_min: 0}\n')

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,7 @@ class Monitor:
         self.unreachable_since: float | None = None
         self.dropped_statuses = 0                  # /diagnostics statuses that did not parse
         self.ended: str | None = None              # the end reason, once found: later messages are ignored
-        self._watch: tuple[float, Any] | None = None   # (timeout_s, future) while callbacks watch
+        self._watch: tuple[float, Any, float] | None = None   # (timeout_s, future, wall deadline) while callbacks watch
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', LATCHED)   # a restarted planner keeps it
         if subscribe_odom:       # else the caller hands it each /odom (in one process: the simulator)
             node.create_subscription(Odometry, '/odom', self.on_odom, RELIABLE_10, raw=True)
@@ -105,12 +106,14 @@ class Monitor:
         r.reached_goal, r.time_to_goal_s = True, self.t
         r.waypoints_reached = r.waypoints_total
 
-    def watch(self, timeout_s: float, future: Any) -> None:
+    def watch(self, timeout_s: float, future: Any, wall_deadline_s: float = math.inf) -> None:
         """From now on each message checks :meth:`end_reason` itself and completes ``future``: with
         the reason when the run is over, with None when the goal must be (re)sent (the caller then
-        polls, since whether the planner listens is graph state no message announces).
+        polls, since whether the planner listens is graph state no message announces).  Past
+        ``wall_deadline_s`` (``time.monotonic()`` [s]) the reason is "wall-clock timeout": the
+        executor's spin may not come back while messages keep coming, so the messages check it.
         """
-        self._watch = (timeout_s, future)
+        self._watch = (timeout_s, future, wall_deadline_s)
 
     def polling(self) -> bool:
         """True while :meth:`send_goal` may act: the planner has not reported a goal."""
@@ -119,8 +122,10 @@ class Monitor:
     def _check(self) -> None:
         if self._watch is None:
             return
-        timeout_s, future = self._watch
+        timeout_s, future, deadline_s = self._watch
         reason = self.end_reason(timeout_s)
+        if reason is None and time.monotonic() > deadline_s:
+            reason = 'wall-clock timeout'
         if reason is not None or self.polling():
             self.ended = reason
             self._watch = None

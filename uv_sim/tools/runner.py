@@ -172,7 +172,7 @@ def _spin(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: flo
             reason = monitor.end_reason(timeout_s)
         else:
             future = future_type()
-            monitor.watch(timeout_s, future)
+            monitor.watch(timeout_s, future, wall0 + wall_timeout_s)
             left = wall_timeout_s - (time.monotonic() - wall0)
             executor.spin_until_future_complete(future, timeout_sec=max(min(left, 2.0), 0.0) + 0.01)
             reason = future.result() if future.done() else None
