@@ -22,14 +22,14 @@ dynamic window samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from uv_planning import astar as A
 from uv_planning.astar_kernel import STRAIGHT_COST
 from uv_planning.coarse import CoarseLayer, coarse_route
-from uv_planning.dwa import DistanceField, PathReference, stitch_to_path
+from uv_planning.dwa import DistanceField, DwaConfig, PathReference, admitted_part, stitch_to_path
 from uv_planning.grid import LETHAL, UNKNOWN, GridSpec, ObstacleDistance
 from uv_planning.moving import band_cells, band_mask, with_band
 from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
@@ -58,6 +58,7 @@ class GridPath:
 
     cells: np.ndarray
     rest_cost: float = 0.0
+    rest: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))   # the route's points beyond [m]
 
 
 def outside_map(bounds: tuple[float, float, float, float], goal: Place) -> str | None:
@@ -88,6 +89,9 @@ class GridPlanner:
         self.coarse: CoarseLayer | None = None                # on the first costmap's lattice
         self.remembered: np.ndarray | None = None              # window blocks unseen since they entered
         self.rest_cost = 0.0                                   # the held plan's coarse rest
+        self.rest = np.zeros((0, 2))                           # its points [m]
+        self.rest_clear = np.zeros(0, bool)                    # ... that kept the passing distance when adopted
+        self.passing_m = 0.0                                   # the passing distance [m]
         self.window_moves = 0
         self.raw_costmap: np.ndarray | None = None             # as received (self.costmap: as planned on)
         self.workspace = A.AStarWorkspace()
@@ -109,6 +113,7 @@ class GridPlanner:
         self.astar = replace(astar if astar is not None else self.astar, goal_tolerance_m=cfg.goal_tolerance_m)
         self.workspace = A.AStarWorkspace()
         self.margin_m = cfg.dwa.passing_distance_m + cfg.planning_margin_m
+        self.passing_m = cfg.dwa.passing_distance_m
         self.band_s, self.band_cost = cfg.moving.band_s, cfg.moving.band_cost
         if self.distance_m is not None:
             self.margin_mask = self.distance_m < self.margin_m
@@ -245,8 +250,24 @@ class GridPlanner:
         return int(j), float(d)
 
     def blocked(self, from_index: int) -> bool:
-        """:func:`uv_planning.replanning.path_blocked` on the held cells."""
-        return path_blocked(self.costmap, self.cells, self.planned_values, from_index)
+        """:func:`uv_planning.replanning.path_blocked` on the held cells, or a point of the held
+        coarse route's rest that lies in the window, and kept the passing distance from the sensed
+        obstacles when the plan was adopted, does not any more (a vehicle that stopped there moves
+        no window, so nothing else would replan it).
+        """
+        return (path_blocked(self.costmap, self.cells, self.planned_values, from_index)
+                or bool((self.rest_clear & ~self._rest_keeps_passing()).any()))
+
+    def _rest_keeps_passing(self) -> np.ndarray:
+        """(M,) whether each point of the held rest is off the window or keeps the passing distance."""
+        if not len(self.rest) or self.distance_m is None:
+            return np.ones(len(self.rest), bool)
+        r, c = self.spec.world_to_cell(self.rest[:, 0], self.rest[:, 1])
+        r, c = np.asarray(r, np.int64), np.asarray(c, np.int64)
+        inside = np.asarray(self.spec.in_bounds(r, c), bool)
+        out = np.ones(len(self.rest), bool)
+        out[inside] = self.distance_m[r[inside], c[inside]] >= self.passing_m
+        return out
 
     def plan(self, at: Place, goal: Place, from_index: int, held_blocked: bool) -> Candidate:
         """A* from the vehicle's cell to the goal's (see :func:`uv_planning.astar.plan_on_costmap`).
@@ -284,10 +305,9 @@ class GridPlanner:
         at_xy = spec.cell_to_world(*start)
         route = coarse_route(self.coarse, (float(at_xy[0]), float(at_xy[1])), (goal[0], goal[1]),
                              self.margin_m, self.astar, self.world_bounds)
-        inset = JOIN_INSET_CELLS * self.coarse_m
-        x0, y0, x1, y1 = spec.bounds
+        x0, y0, x1, y1 = self._join_box(spec)
         p = route.points
-        inside = (p[:, 0] >= x0 + inset) & (p[:, 0] < x1 - inset) & (p[:, 1] >= y0 + inset) & (p[:, 1] < y1 - inset)
+        inside = (p[:, 0] >= x0) & (p[:, 0] < x1) & (p[:, 1] >= y0) & (p[:, 1] < y1)
         out = np.flatnonzero(~inside)
         first_out = int(out[0]) if len(out) else len(p)
         error: A.PlanningError | None = None
@@ -308,12 +328,28 @@ class GridPlanner:
             rest_m = A.path_length_m(np.concatenate([pts[len(x) - 1:len(x)], rest]))
             rest_cost = rest_m / spec.resolution * STRAIGHT_COST
             return Candidate(points=pts, route=Route(PathReference(pts), np.zeros(0)), cost=result.cost + rest_cost,
-                             held_cost=held, cells=GridPath(result.cells, rest_cost),
+                             held_cost=held, cells=GridPath(result.cells, rest_cost, rest),
                              summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
                                      f'({route.length_m:.0f} m route), cost {result.cost + rest_cost:.0f}, '
                                      f'{result.expansions} + {route.expansions} expansions')
         assert error is not None
         raise error
+
+    def _join_box(self, spec: GridSpec) -> tuple[float, float, float, float]:
+        """Where the coarse route may be joined (x0, y0, x1, y1) [m]: the window less
+        ``JOIN_INSET_CELLS`` coarse cells on each side where the window ends inside the scene's
+        bounds.  A side the window shares with the bounds (within a coarse cell) is no edge the
+        route leaves the window by (the map ends there, the route stays within it): a route along
+        the scene's edge is refined by the fine A* like any other, not joined at the vehicle.
+        """
+        inset = JOIN_INSET_CELLS * self.coarse_m
+        x0, y0, x1, y1 = spec.bounds
+        if self.world_bounds is None:
+            return x0 + inset, y0 + inset, x1 - inset, y1 - inset
+        wx0, wy0, wx1, wy1 = self.world_bounds
+        near = self.coarse_m
+        return (-math.inf if x0 <= wx0 + near else x0 + inset, -math.inf if y0 <= wy0 + near else y0 + inset,
+                math.inf if x1 >= wx1 - near else x1 - inset, math.inf if y1 >= wy1 - near else y1 - inset)
 
     def adopt(self, candidate: Candidate) -> None:
         """Hold its cells, their values now, and the cost of its coarse rest."""
@@ -321,6 +357,8 @@ class GridPlanner:
         if not isinstance(held, GridPath):
             held = GridPath(np.asarray(held, np.int64))
         self.cells, self.rest_cost = held.cells, held.rest_cost
+        self.rest = np.asarray(held.rest, float).reshape(-1, 2)
+        self.rest_clear = self._rest_keeps_passing()
         self.planned_values = self.costmap[self.cells[:, 0], self.cells[:, 1]]
 
     def drop(self) -> None:
@@ -328,16 +366,26 @@ class GridPlanner:
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.rest_cost = 0.0
+        self.rest, self.rest_clear = np.zeros((0, 2)), np.zeros(0, bool)
 
 
 class FlatClearance:
-    """The 2-D distance field, the window as configured, the rollout stitched to the path."""
+    """The 2-D distance field, the window as configured, the rollout stitched to the path and cut
+    where the path comes closer to a sensed obstacle than the window admits
+    (:func:`uv_planning.dwa.admitted_part`).
+    """
+
+    def __init__(self) -> None:
+        self.passing_distance_m = DwaConfig().passing_distance_m
+        self.last_field: DistanceField | None = None
 
     def configure(self, cfg: NavigatorConfig, own: None = None) -> None:
-        """Nothing of its own."""
+        """The passing distance [m] the local plan keeps."""
+        self.passing_distance_m = cfg.dwa.passing_distance_m
 
     def field(self, obstacle_distance: DistanceField) -> DistanceField:
-        """The costmap's distance field, as it is."""
+        """The costmap's distance field, as it is (kept for the local plan's cut)."""
+        self.last_field = obstacle_distance
         return obstacle_distance
 
     def checks(self) -> None:
@@ -349,8 +397,14 @@ class FlatClearance:
         return None
 
     def local_plan(self, traj_xy: np.ndarray, pose: Pose, route: Route, goal_xy: np.ndarray) -> np.ndarray:
-        """The rollout, then the next part of the path (:func:`uv_planning.dwa.stitch_to_path`)."""
-        return stitch_to_path(traj_xy, route.reference, goal_xy)
+        """The rollout, then the next part of the path (:func:`uv_planning.dwa.stitch_to_path`) up to
+        where it comes closer to a sensed obstacle than the window's limit
+        (:func:`uv_planning.dwa.admitted_part`).
+        """
+        plan = stitch_to_path(traj_xy, route.reference, goal_xy)
+        if self.last_field is None:
+            return plan
+        return admitted_part(plan, len(traj_xy), self.last_field, self.passing_distance_m)
 
     def with_vertical(self, points: np.ndarray, pose: Pose | None, route: Route | None) -> np.ndarray:
         """As they are: the node publishes them at its planning depth."""

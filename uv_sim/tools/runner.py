@@ -29,6 +29,8 @@ from uv_sim.tools.run_config import (
     scenario_parameters,
 )
 
+WALL_TIMEOUT_S = 900.0      # a run's wall-clock limit by default [s]
+
 
 def declared_parameters() -> dict[str, list[Any]]:
     """The parameter rows (``uv_common.ros.Param``) each node declares."""
@@ -42,7 +44,7 @@ def declared_parameters() -> dict[str, list[Any]]:
 
 def run_scenario(scene_file: str | Path, params_dir: str | Path | None = None,
                  overrides: dict[str, dict[str, Any]] | None = None, timeout_s: float = 240.0,
-                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = 900.0,
+                 quiet: bool = True, unreachable_s: float = 5.0, wall_timeout_s: float = WALL_TIMEOUT_S,
                  bag_dir: str | Path | None = None, storage: str = 'mcap', truth_tracks: bool = False
                  ) -> ScenarioResult:
     """Run a scene end to end in this process under simulated time; see the module docstring.
@@ -170,7 +172,7 @@ def _spin(executor: Any, monitor: Monitor, timeout_s: float, wall_timeout_s: flo
             reason = monitor.end_reason(timeout_s)
         else:
             future = future_type()
-            monitor.watch(timeout_s, future)
+            monitor.watch(timeout_s, future, wall0 + wall_timeout_s)
             left = wall_timeout_s - (time.monotonic() - wall0)
             executor.spin_until_future_complete(future, timeout_sec=max(min(left, 2.0), 0.0) + 0.01)
             reason = future.result() if future.done() else None
