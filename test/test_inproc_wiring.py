@@ -77,3 +77,20 @@ def test_polled_odom_fed_in_process_gets_every_message_in_order(ros):
     assert ros.spin_until(lambda: len(over_dds) >= len(got), 10)          # /odom still published on DDS
     assert over_dds[:len(got)] == got
     assert polled.lost == 0
+
+
+def test_in_one_process_the_regulator_has_no_wall_clock_watchdog(ros):
+    """The regulator's steady-clock watchdog guards against the clock owner's death; in one process
+    the owner is this process, so wiring turns it off (a stalled, loaded process then gives the run
+    a fast machine gives), and a parameter change does not bring it back."""
+    from rclpy.parameter import Parameter as P
+
+    from uv_control.regulator_node import RegulatorNode
+    from uv_sim.tools.runner import wire_in_process
+    sim = _sim(ros)
+    reg = ros.add(RegulatorNode(context=ros.context, parameter_overrides=[P('use_sim_time', value=True)]))
+    assert reg.watchdog is not None                                       # on its own, under sim time
+    wire_in_process([sim, reg])
+    assert reg.watchdog is None
+    assert reg.set_parameters([P('watchdog_timeout_s', value=0.5)])[0].successful
+    assert reg.watchdog is None

@@ -71,6 +71,7 @@ class RegulatorNode(rc.GuardedNode):
         self.create_subscription(Float64, '/speed_limit', self.on_speed_limit, rc.LATCHED)
         self.timer = self.create_timer(1.0 / self.p['control_rate_hz'], self.tick)
         self.watchdog = None
+        self.clock_owner_here = False          # the sim-time owner runs in this process (run_scenario)
         self.start_watchdog()
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
         self.add_post_set_parameters_callback(lambda _: (self.load_parameters(), self.start_watchdog()))
@@ -118,7 +119,7 @@ class RegulatorNode(rc.GuardedNode):
         ``odom_timeout_s`` check stops the thrusters: no watchdog timer then.
         """
         period_s = self.supervisor.cfg.watchdog_look_s()
-        wanted = bool(self.get_parameter('use_sim_time').value)
+        wanted = bool(self.get_parameter('use_sim_time').value) and not self.clock_owner_here
         if self.watchdog is not None:
             if wanted and abs(self.watchdog.timer_period_ns - period_s * 1e9) < 1.0:
                 return
@@ -127,6 +128,14 @@ class RegulatorNode(rc.GuardedNode):
         if wanted:
             self.watchdog = self.create_timer(period_s, self.check_watchdog,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def clock_in_process(self) -> None:
+        """The sim-time owner runs in this process (one process, :func:`uv_sim.tools.runner.wire_in_process`):
+        it cannot die while this node lives, so the steady-clock watchdog is off; a stall of the
+        whole process (a loaded machine) then leaves the run as it would be on a fast one.
+        """
+        self.clock_owner_here = True
+        self.start_watchdog()
 
     def now_s(self) -> float:
         """Node time [s] (sim time under use_sim_time)."""

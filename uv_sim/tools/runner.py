@@ -126,12 +126,15 @@ def wire_in_process(nodes: Sequence[Any]) -> None:
     """In one process the simulator (the first node) sets the other nodes' clocks each tick
     (:class:`uv_common.ros.ClockDriver`: no ``/clock`` round trip) and hands its ``/odom`` bytes
     straight to the nodes' polled ``/odom`` inputs (:meth:`uv_common.ros.PolledInput.feed_locally`:
-    no DDS hop).  ``/clock`` and ``/odom`` are still published for whatever else listens.
+    no DDS hop).  ``/clock`` and ``/odom`` are still published for whatever else listens.  A node's
+    watchdog on the clock owner's death (the regulator's) is turned off: the owner is this process.
     """
     from uv_common.ros import ClockDriver
     sim, driver = nodes[0], ClockDriver()
     for node in nodes[1:]:
         driver.drive(node)
+        if hasattr(node, 'clock_in_process'):        # a wall-clock watchdog on the clock owner: moot here
+            node.clock_in_process()
         for polled in getattr(node, 'polled_inputs', ()):
             if polled.topic == '/odom' and polled.raw:
                 sim.odom_taps.append(polled.feed_locally())
