@@ -242,6 +242,18 @@ def seabed_floor_cells(params, hills, x0, y0, cell_m, n) -> np.ndarray:
 
 
 @njit(cache=True)
+def _dda_axis(f: float, i: int, d: float, cell_m: float) -> tuple[float, int, float]:
+    """One axis of a 2-D DDA from cell coordinate ``f`` (in cell ``i``) along direction component
+    ``d``: the ray length [m] to the first cell border, the cell step (±1, 0) and the length per cell [m].
+    """
+    if d > _EPS:
+        return (i + 1 - f) * cell_m / d, 1, cell_m / d
+    if d < -_EPS:
+        return (f - i) * cell_m / -d, -1, cell_m / -d
+    return math.inf, 0, math.inf
+
+
+@njit(cache=True)
 def _ray_seabed_cells(ox, oy, od, dx, dy, dd, params, hills, lip, t_max, gap, floor, x0, y0, cell_m) -> float:
     """:func:`_ray_seabed` (``gap``: the seabed's depth less the origin's) marching only through the
     cells of ``floor`` (:func:`seabed_floor_cells`) where the ray gets as deep as the cell's bound,
@@ -252,18 +264,8 @@ def _ray_seabed_cells(ox, oy, od, dx, dy, dd, params, hills, lip, t_max, gap, fl
     n = floor.shape[0]
     fx, fy = (ox - x0) / cell_m, (oy - y0) / cell_m
     i, j = int(math.floor(fx)), int(math.floor(fy))
-    if dx > _EPS:
-        tx, sx, ddx = (i + 1 - fx) * cell_m / dx, 1, cell_m / dx
-    elif dx < -_EPS:
-        tx, sx, ddx = (fx - i) * cell_m / -dx, -1, cell_m / -dx
-    else:
-        tx, sx, ddx = math.inf, 0, math.inf
-    if dy > _EPS:
-        ty, sy, ddy = (j + 1 - fy) * cell_m / dy, 1, cell_m / dy
-    elif dy < -_EPS:
-        ty, sy, ddy = (fy - j) * cell_m / -dy, -1, cell_m / -dy
-    else:
-        ty, sy, ddy = math.inf, 0, math.inf
+    tx, sx, ddx = _dda_axis(fx, i, dx, cell_m)
+    ty, sy, ddy = _dda_axis(fy, j, dy, cell_m)
     t_in, t_known, gap_known = 0.0, 0.0, gap
     while t_in < t_max:
         t_out = min(tx, ty, t_max)
