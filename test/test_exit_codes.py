@@ -27,11 +27,12 @@ NODES = {
 }
 
 
-def start(name: str, *ros_args: str) -> subprocess.Popen:
+def start(name: str, *ros_args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
+    """The node ``name`` as a process, its stdout and stderr piped (``env``: added to ours)."""
     module, extra = NODES[name]
     return subprocess.Popen(
         [sys.executable, '-c', f'from {module} import main; main()', '--ros-args', *ros_args, *extra],
-        cwd=ROOT, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        cwd=ROOT, env={**os.environ, **(env or {})}, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def finish(proc: subprocess.Popen, timeout_s: float = 20.0) -> tuple[int, str]:
@@ -162,9 +163,9 @@ RUNNING_LINE = {'vehicle_sim': 'scene "', 'mapper': 'passing distance', 'planner
 class Proc:
     """A node process whose stderr is read by a thread as it comes."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, env: dict[str, str] | None = None) -> None:
         self.name = name
-        self.proc = start(name, '--params-file', str(CONFIG / f'{name}.yaml'), *SYSTEM_ARGS[name])
+        self.proc = start(name, '--params-file', str(CONFIG / f'{name}.yaml'), *SYSTEM_ARGS[name], env=env)
         self.lines: list[str] = []
         self.reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stderr), daemon=True)
         self.reader.start()

@@ -5,13 +5,17 @@ and reaches the goal.
 One drive of ``fig3a`` (the simulator owning time at 3x real time), the faults one after the other
 (one row of :data:`FAULTS` each).  The truth is the simulator's own ``/odom``: "moving" is a
 horizontal speed above 0.3 m/s, "stopped" below 0.05 m/s (thrust off: the drag stops the vehicle),
-"reached" within 0.6 m of the scene's goal and slower than 0.1 m/s.
+"reached" within 0.6 m of the scene's goal and slower than 0.1 m/s.  The nodes talk over UDP
+loopback (:data:`uv_common.ros.KILLABLE_PROCESS_ENV`): with Fast DDS's shared memory, a SIGKILL
+can leave ``/odom`` silent for the others (seen once on a loaded CI machine: the vehicle stopped
+and the probe's last ``/odom`` stood for 120 s).
 """
 
 from __future__ import annotations
 
 import math
 import signal
+import time
 from dataclasses import dataclass
 
 import pytest
@@ -42,15 +46,19 @@ def test_a_node_stopped_or_killed_while_driving_stops_the_vehicle_which_then_rea
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
 
-    from uv_common.ros import LATCHED, RELIABLE_10
+    from uv_common.ros import KILLABLE_PROCESS_ENV, LATCHED, RELIABLE_10
     from uv_sim.scene import load_scene
     scene = load_scene(SCENES / 'fig3a.yaml')
-    procs = {name: Proc(name) for name in ('vehicle_sim', 'mapper', 'planner', 'regulator')}
+    procs = {name: Proc(name, KILLABLE_PROCESS_ENV) for name in ('vehicle_sim', 'mapper', 'planner', 'regulator')}
     h = ros.node('fault_probe')
     odom: list[tuple[float, float, float]] = []          # x, y [m], horizontal speed [m/s]
-    h.create_subscription(Odometry, '/odom', lambda m: odom.append((
-        m.pose.pose.position.x, m.pose.pose.position.y, math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y))),
-        RELIABLE_10)
+    odom_wall_s = [0.0]                                   # when the last /odom came [s, monotonic]
+
+    def on_odom(m: Odometry) -> None:
+        odom.append((m.pose.pose.position.x, m.pose.pose.position.y,
+                     math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)))
+        odom_wall_s[0] = time.monotonic()
+    h.create_subscription(Odometry, '/odom', on_odom, RELIABLE_10)
     goal = PoseStamped()
     goal.header.frame_id = 'map'
     goal.pose.position.x, goal.pose.position.y = scene.goal.x, scene.goal.y
@@ -74,8 +82,10 @@ def test_a_node_stopped_or_killed_while_driving_stops_the_vehicle_which_then_rea
                 procs[f.node].proc.send_signal(signal.SIGCONT)
             else:
                 procs[f.node].proc.wait(10)
-                procs[f.node] = Proc(f.node)
-        assert ros.spin_until(reached, 120), (odom[-1] if odom else None)
+                procs[f.node] = Proc(f.node, KILLABLE_PROCESS_ENV)
+        assert ros.spin_until(reached, 120), (odom[-1] if odom else None, len(odom),
+                                              f'last /odom {time.monotonic() - odom_wall_s[0]:.1f} s ago',
+                                              {n: p.lines[-8:] for n, p in procs.items()})
     finally:
         for p in procs.values():
             if p.proc.poll() is None:

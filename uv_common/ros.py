@@ -44,6 +44,10 @@ RELIABLE_1 = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 SENSOR = qos_profile_sensor_data
+# The environment of node processes that a test or a fault plan may SIGKILL: DDS over UDP loopback
+# only.  Fast DDS's shared-memory transport can leave a topic stalled or broken for the other
+# participants when one is killed mid-write (eProsima/Fast-DDS#5469); other RMWs ignore it.
+KILLABLE_PROCESS_ENV = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)

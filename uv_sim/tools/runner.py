@@ -276,15 +276,19 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
     """The deployment shape: each node its own OS process, as ``ros2 run uv_navigation <node>
     --ros-args --params-file config/<node>.yaml`` starts it; this process only watches.  ``faults``
     are done to the processes on the way (the :class:`FaultPlan` is appended to ``fault_plan``), their
-    times counted from when the vehicle first goes at ``faults_after_mps`` [m/s] (0: from the start).
+    times counted from when the vehicle first goes at ``faults_after_mps`` [m/s] (0: from the start);
+    with faults the processes talk over UDP loopback only (:data:`~uv_common.ros.KILLABLE_PROCESS_ENV`).
     ``truth_tracks``: one more process publishes ``/obstacles`` from the scene's truth.
     """
+    import os
     import shutil
     import subprocess
 
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
+
+    from uv_common.ros import KILLABLE_PROCESS_ENV
 
     scene = load_scene_input(scene_file)
     params_dir = check_params_dir(params_dir, declared_parameters())
@@ -323,10 +327,11 @@ def run_as_processes(scene_file: str | Path, real_time_factor: float = 10.0,
             commands.append(('truth_tracks', [sys.executable, '-m', 'uv_sim.tools.truth_tracks_node',
                                               str(scene_file)]))
         by_name = dict(commands)
+        env = {**os.environ, **(KILLABLE_PROCESS_ENV if faults else {})}
 
         def start(name: str) -> subprocess.Popen:
             out = open(logs / f'{name}.log', 'a') if logs else subprocess.DEVNULL  # noqa: SIM115
-            proc = subprocess.Popen(by_name[name], stdout=out, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(by_name[name], stdout=out, stderr=subprocess.STDOUT, env=env)
             procs.append(proc)
             return proc
 
