@@ -242,3 +242,36 @@ def test_ctrl_c_exits_0_quietly_while_starting_and_running(ros, when, twice, aft
     for name, (code, err) in ctrl_c_round(ros, when, twice, after_s).items():
         assert code == 0, (name, err)
         assert 'Traceback' not in err and 'FATAL' not in err and 'ERROR' not in err, (name, err)
+
+
+def test_the_slow_start_notice_speaks_once_and_only_while_numba_compiles():
+    """A start-up that a loaded machine slows says nothing (so a bad parameter stays the one FATAL
+    line, as CI once saw it not be); a real compile past ``after_s`` says so, once."""
+    import numba
+
+    from uv_common.ros import SlowStartNotice
+
+    class Log:
+        def __init__(self) -> None:
+            self.lines: list[str] = []
+
+        def info(self, text: str) -> None:
+            self.lines.append(text)
+
+    quiet = Log()
+    n = SlowStartNotice(quiet, after_s=0.0)
+    n.start()
+    n.stop()
+    assert quiet.lines == [] and n._timer is None            # nothing compiled: nothing said
+
+    told = Log()
+    n = SlowStartNotice(told, after_s=0.0)
+    n.start()
+    try:
+        numba.njit(lambda x: x + 1)(1)                        # a fresh function: a real compile
+        assert n._timer is not None
+        n._timer.join(10.0)
+        numba.njit(lambda x: x * 2)(1)
+    finally:
+        n.stop()
+    assert told.lines == [SlowStartNotice.TEXT]

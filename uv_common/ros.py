@@ -17,6 +17,7 @@ import signal
 import struct
 import sys
 import threading
+import time
 import traceback
 import warnings
 from collections import deque
@@ -547,6 +548,71 @@ def route_warnings(logger: Any) -> None:
     warnings.showwarning = show
 
 
+class SlowStartNotice:
+    """One INFO line when a node is still being built ``after_s`` [s of wall time] into its start-up
+    while numba compiles a kernel (a first start on a fresh install compiles them, up to a minute).
+
+    Only a real compile says so (numba's ``numba:compile`` event; loading from the cache is no
+    compile): a start-up that a loaded machine merely slows says nothing, so a bad parameter
+    stays the one FATAL line.
+    """
+
+    TEXT = ('still starting: compiling the numba kernels (a first start on a fresh install compiles '
+            'them, up to a minute; later starts load them from the cache in seconds)')
+
+    def __init__(self, logger: Any, after_s: float = 1.0) -> None:
+        self.logger, self.after_s = logger, after_s
+        self.t0_s = time.monotonic()
+        self.said = self.stopped = False
+        self._timer: threading.Timer | None = None
+        self._listener: Any = None
+        self._lock = threading.Lock()
+
+    def start(self) -> None:
+        """Listen for numba's compiles from now on (nothing without numba)."""
+        try:
+            from numba.core import event
+        except ImportError:
+            return
+        notice = self
+
+        class Compiles(event.Listener):
+            def on_start(self, ev: Any) -> None:
+                notice._compiling()
+
+            def on_end(self, ev: Any) -> None:
+                pass
+
+        self._listener = Compiles()
+        event.register('numba:compile', self._listener)
+
+    def _compiling(self) -> None:
+        with self._lock:
+            if self.stopped or self.said or self._timer is not None:
+                return
+            self._timer = threading.Timer(max(self.after_s - (time.monotonic() - self.t0_s), 0.0), self._say)
+            self._timer.daemon = True
+            self._timer.start()
+
+    def _say(self) -> None:
+        with self._lock:
+            if self.stopped or self.said:
+                return
+            self.said = True
+        self.logger.info(self.TEXT)
+
+    def stop(self) -> None:
+        """The node is built (or failed): no notice from now on."""
+        with self._lock:
+            self.stopped = True
+            if self._timer is not None:
+                self._timer.cancel()
+        if self._listener is not None:
+            from numba.core import event
+            event.unregister('numba:compile', self._listener)
+            self._listener = None
+
+
 def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
               fatal: tuple[type[BaseException], ...] = (), name: str = 'uv_navigation') -> int:
     """The ``main()`` of every node: init, build, spin until Ctrl-C or shutdown, clean up.
@@ -558,11 +624,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
     logger = rclpy.logging.get_logger(name)
     route_warnings(logger)
     _Interrupt.install()
-    # a first start on a fresh install compiles the numba kernels (up to a minute): say so
-    slow = threading.Timer(1.0, lambda: logger.info(
-        'still starting: compiling or loading the numba kernels (a first start on a fresh install '
-        'compiles them, up to a minute; later starts load them from the cache in seconds)'))
-    slow.daemon = True
+    slow = SlowStartNotice(logger)     # a first start on a fresh install compiles for up to a minute
     slow.start()
     try:
         rclpy.init(args=args)
@@ -585,7 +647,7 @@ def spin_main(factory: Callable[..., Node], args: list[str] | None = None,
         _try_shutdown()
         return 2
     finally:
-        slow.cancel()
+        slow.stop()
     executor, code = None, 0
     try:
         executor = make_executor()
