@@ -157,10 +157,16 @@ class ClearanceField(Protocol):
 class DistanceField:
     """Distance [m] to the nearest sensed obstacle, sampled at world points (0 off the grid)."""
 
-    def __init__(self, spec: GridSpec, distance_m: np.ndarray) -> None:
+    def __init__(self, spec: GridSpec, distance_m: np.ndarray, bordered: np.ndarray | None = None) -> None:
+        """``bordered``: ``distance_m`` inside a ring of 0, (H + 2, W + 2), C-contiguous, when the
+        caller holds it (:attr:`uv_planning.grid.ObstacleDistance.bordered`; else it is made here).
+        """
         self.spec = spec
         self.distance_m = distance_m
-        self._bordered = np.pad(distance_m, 1).ravel()     # a ring of 0 off the grid
+        if bordered is None or bordered.shape != (distance_m.shape[0] + 2, distance_m.shape[1] + 2) \
+                or not bordered.flags.c_contiguous or bordered.dtype != np.asarray(distance_m).dtype:
+            bordered = np.pad(distance_m, 1)
+        self._bordered = bordered.ravel()                   # a ring of 0 off the grid
 
     def sample(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance [m] at world points [m] (any shape), 0 off the grid."""

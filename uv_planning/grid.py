@@ -194,7 +194,12 @@ class ObstacleDistance:
         self.occupied = np.zeros(spec.shape, bool)
         self.column_cells = np.full(spec.shape, self.infinity, np.int64)   # to the nearest in the column
         self.squared_cells = np.full(spec.shape, self.infinity ** 2, np.int64)
-        self.distance_m = np.full(spec.shape, np.inf)
+        self.row_max = np.full(h, self.infinity ** 2, np.int64)          # each row's largest squared_cells
+        # The field [m] lives inside a ring of 0 (what the dynamic window samples off the grid):
+        # ``bordered`` is (h + 2, w + 2), ``distance_m`` its interior (a view, updated in place).
+        self.bordered = np.zeros((h + 2, w + 2))
+        self.distance_m = self.bordered[1:h + 1, 1:w + 1]
+        self.distance_m[:] = np.inf
         self.count = 0                                        # occupied cells
 
     def update(self, occupied: np.ndarray) -> np.ndarray:
@@ -209,11 +214,30 @@ class ObstacleDistance:
         if len(changed_cols) == 0:
             return rows
         self.occupied = occupied.copy()
-        self.count = int(occupied.sum())
-        _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
-                              self.distance_m, rows, self.infinity, float(self.spec.resolution),
-                              self.count == 0)
+        self.count = int(np.count_nonzero(occupied))
+        self._update_rows(changed_cols, rows)
         return rows
+
+    def take_codes(self, values: np.ndarray, code: int) -> np.ndarray:
+        """:meth:`update` with the cells of ``values`` (int8 codes, ``spec.shape``) equal to ``code``
+        occupied (the mask made once, taken without a copy); the rows whose distances changed.
+        """
+        values = np.asarray(values)
+        if values.shape != self.spec.shape:
+            raise ValueError(f'grid of shape {values.shape} on a grid of shape {self.spec.shape}')
+        occupied = values == code
+        changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
+        rows = np.zeros(self.spec.height, np.bool_)
+        if len(changed_cols):
+            self.occupied = occupied
+            self.count = int(np.count_nonzero(occupied))
+            self._update_rows(changed_cols, rows)
+        return rows
+
+    def _update_rows(self, changed_cols: np.ndarray, rows: np.ndarray) -> None:
+        _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
+                              self.distance_m, self.row_max, rows, self.infinity, float(self.spec.resolution),
+                              self.count == 0)
 
     def distances(self, occupied: np.ndarray) -> np.ndarray:
         """The distance field [m] of :func:`obstacle_distance_m` on ``occupied`` (a new array)."""
@@ -242,17 +266,19 @@ class ObstacleDistance:
         had = np.flatnonzero(self.occupied.any(axis=0)) - dc if dr else np.zeros(0, np.int64)
         had = had[(had >= 0) & (had < w)]                 # those columns, where they are now
         self.occupied = shift_window(self.occupied, (dr, dc), False)
-        self.count = int(self.occupied.sum())
+        self.count = int(np.count_nonzero(self.occupied))
         inf = self.infinity
         if self.count == 0:
             self.column_cells[:] = inf
             self.squared_cells[:] = inf ** 2
+            self.row_max[:] = inf ** 2
             self.distance_m[:] = np.inf
             rows[:] = True
             return rows
         self.column_cells = shift_window(self.column_cells, (dr, dc), inf)
         self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
-        self.distance_m = shift_window(self.distance_m, (dr, dc), np.inf)
+        self.row_max = shift_window(self.row_max, (dr,), inf ** 2)    # rows entering: redone below
+        self.distance_m[:] = shift_window(self.distance_m, (dr, dc), np.inf)   # in place: the ring stays
         if dc:
             rows[:] = True
         elif dr > 0:
@@ -260,7 +286,7 @@ class ObstacleDistance:
         else:
             rows[:min(-dr, h)] = True
         _update_distance_rows(self.occupied, had.astype(np.int64), self.column_cells, self.squared_cells,
-                              self.distance_m, rows, inf, float(self.spec.resolution), False)
+                              self.distance_m, self.row_max, rows, inf, float(self.spec.resolution), False)
         return rows
 
 
@@ -269,12 +295,16 @@ FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distance
 
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
-                          dist_m: np.ndarray, rows: np.ndarray, infinity: int, res: float,
+                          dist_m: np.ndarray, row_max: np.ndarray, rows: np.ndarray, infinity: int, res: float,
                           empty: bool) -> None:
     """Recompute the column distances ``g`` of ``cols``, then the squared distances ``d2`` and
-    distances ``dist_m`` [m] of every row where ``g`` changed, marked in ``rows``.
+    distances ``dist_m`` [m] of every row where a change of ``g`` can change them, marked in
+    ``rows``; ``row_max`` holds each row's largest ``d2``.
 
-    A row where ``g`` only decreased takes the minimum with the changed columns' parabolas (the
+    A column's parabola ``(u − c)² + g²`` of a row lies above the row's ``d2`` everywhere when
+    ``g² > row_max`` (before the change, for a ``g`` that grew) or ``g² >= row_max`` (after, for one
+    that fell): such a change leaves the row's lower envelope as it is, and the row is skipped.
+    A row where ``g`` only fell takes the minimum with the changed columns' parabolas (the
     others' are in ``d2`` already) when they are few (``FELL_COLUMNS_MAX``: each costs a pass over
     the row); one where it grew somewhere, or with more changed columns, gets the whole row pass
     (one pass, the same values), and so does every row marked in ``rows`` on entry (forced).
@@ -300,13 +330,16 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
             elif nxt < infinity:
                 nxt += 1
             v = min(col[r], nxt)
-            if v != g[r, c]:
-                if v > g[r, c]:
-                    grew[r] = True
-                else:
+            old = g[r, c]
+            if v != old:
+                if v > old:
+                    if empty or old * old <= row_max[r]:
+                        grew[r] = True
+                        rows[r] = True
+                elif empty or v * v < row_max[r]:
                     fell[r, ci] = True
+                    rows[r] = True
                 g[r, c] = v
-                rows[r] = True
     s = np.empty(w, np.int64)
     t = np.empty(w, np.int64)
     for r in range(h):
@@ -324,6 +357,10 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     if v < d2[r, u]:
                         d2[r, u] = v
                         dist_m[r, u] = math.sqrt(float(v)) * res
+            top = 0
+            for u in range(w):
+                top = max(top, d2[r, u])
+            row_max[r] = top
             continue
         q = 0
         s[0] = 0
@@ -341,8 +378,10 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     q += 1
                     s[q] = u
                     t[q] = sep + 1
+        top = 0
         for u in range(w - 1, -1, -1):
             v = (u - s[q]) ** 2 + gr[s[q]] ** 2
+            top = max(top, v)
             if empty:
                 d2[r, u] = v
                 dist_m[r, u] = math.inf
@@ -351,6 +390,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                 dist_m[r, u] = math.sqrt(float(v)) * res
             if u == t[q]:
                 q -= 1
+        row_max[r] = top
 
 
 # ---- distances to costs: the one step from a distance field to the costmap codes --------------------

@@ -71,6 +71,19 @@ def outside_map(bounds: tuple[float, float, float, float], goal: Place) -> str |
             f'y {y_min:g} .. {y_max:g} m)')
 
 
+def changed_box(last: np.ndarray | None, values: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The box (r0, r1, c0, c1) of the cells where ``values`` differs from ``last`` (the same grid),
+    (0, 0, 0, 0) when none does; None without a ``last`` of that shape.
+    """
+    if last is None or last.shape != values.shape:
+        return None
+    diff = last != values
+    rows, cols = np.flatnonzero(diff.any(axis=1)), np.flatnonzero(diff.any(axis=0))
+    if len(rows) == 0:
+        return 0, 0, 0, 0
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
 class GridPlanner:
     """A* on the costmap, the planning margin, the path's cells (see the module docstring)."""
 
@@ -100,6 +113,7 @@ class GridPlanner:
         self.distance_m: np.ndarray | None = None
         self.margin_mask: np.ndarray | None = None
         self.obstacle_field: ObstacleDistance | None = None   # kept from costmap to costmap
+        self.held_blocks: tuple[np.ndarray, np.ndarray, tuple] | None = None   # the last costmap's coarse blocks
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
         self.margin_m = 0.0                                    # passing distance + planning margin [m]
@@ -140,13 +154,18 @@ class GridPlanner:
     @property
     def obstacle_distance(self) -> DistanceField:
         """The distance field [m] to the sensed cells of the last costmap."""
-        return DistanceField(self.spec, self.distance_m)
+        return DistanceField(self.spec, self.distance_m, self.obstacle_field.bordered)
 
     def take_map(self, world_map: GridMap) -> bool:
         """Use this costmap: the coarse layer, the distance to its sensed cells and the planning
         margin.  True (plan anew) on a grid of another size or resolution (the path dropped), or on a
         window moved while the path held runs beyond it (its join must move); a window moved by whole
         cells keeps the path's cells, re-indexed.
+
+        What follows the costmap is updated where it changed: the coarse blocks in the box of cells
+        that differ from the last costmap (all of them when the window moved), the distance field
+        in the rows a changed sensed cell can reach (:meth:`ObstacleDistance.take_codes`, in place)
+        and the margin in those rows; each the same as computed from the whole costmap anew.
         """
         values, spec = world_map.values, world_map.spec
         moved = self._window_shift(spec)
@@ -158,13 +177,20 @@ class GridPlanner:
             self.cells = self.cells - np.array(moved, np.int64)
             if self.obstacle_field is not None:
                 self.obstacle_field.shift(moved[0], moved[1], spec)
+        last = self.raw_costmap if moved is None and not other else None
         self.raw_costmap = values
-        values = self._take_coarse(values, spec, moved, other)
+        values = self._take_coarse(values, spec, moved, other, changed_box(last, values))
         self.costmap, self.spec = values, spec
+        whole = moved is not None or self.margin_mask is None
         if self.obstacle_field is None or self.obstacle_field.spec != spec:
             self.obstacle_field = ObstacleDistance(spec)
-        self.distance_m = self.obstacle_field.distances(values == LETHAL)
-        self.margin_mask = self.distance_m < self.margin_m
+            whole = True
+        rows = self.obstacle_field.take_codes(values, LETHAL)
+        self.distance_m = self.obstacle_field.distance_m        # the field's own, kept up to date in place
+        if whole or self.margin_mask.shape != spec.shape:
+            self.margin_mask = self.distance_m < self.margin_m
+        elif rows.any():
+            self.margin_mask[rows] = self.distance_m[rows] < self.margin_m
         return other or (moved is not None and self.rest_cost > 0.0)
 
     def _window_shift(self, spec: GridSpec) -> tuple[int, int] | None:
@@ -181,9 +207,11 @@ class GridPlanner:
         return int(r), int(c)
 
     def _take_coarse(self, values: np.ndarray, spec: GridSpec, moved: tuple[int, int] | None,
-                     other: bool) -> np.ndarray:
+                     other: bool, changed: tuple[int, int, int, int] | None = None) -> np.ndarray:
         """Write the window into the coarse layer; the costmap to plan on: blocks unseen since they
         entered the window that the coarse layer holds as sensed are sensed (module docstring).
+        ``changed``: the box (r0, r1, c0, c1) of the cells that differ from the last costmap on the
+        same grid (None: not known, every block anew), (0, 0, 0, 0) when none do.
         """
         if self.coarse_m <= 0.0:
             return values
@@ -201,7 +229,7 @@ class GridPlanner:
                 self.remembered[:] = False
             else:
                 self.remembered = shift_window(self.remembered, (moved[0] // k, moved[1] // k), True)
-        blocks = self.coarse.blocks(values, spec)
+        blocks = self._blocks(values, spec, k, changed)
         self.remembered &= ~blocks[1]
         written = self.coarse.write(values, spec, keep=self.remembered, blocks=blocks)
         walls = self.remembered & (written == LETHAL)
@@ -211,6 +239,25 @@ class GridPlanner:
         out = values.copy()
         out[fine & (values == UNKNOWN)] = LETHAL
         return out
+
+    def _blocks(self, values: np.ndarray, spec: GridSpec, k: int,
+                changed: tuple[int, int, int, int] | None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`CoarseLayer.blocks` of ``values``: those of the last costmap with the blocks over
+        the ``changed`` box recomputed (all of them when it is None or the grid is another).
+        """
+        held = self.held_blocks
+        if changed is None or held is None or held[2] != (spec.shape, k):
+            blocks = self.coarse.blocks(values, spec)
+        else:
+            coarse, seen = held[0].copy(), held[1].copy()
+            r0, r1, c0, c1 = changed
+            if r1 > r0:
+                b0, b1, d0, d1 = r0 // k, -(-r1 // k), c0 // k, -(-c1 // k)
+                part, part_seen = self.coarse.blocks(values[b0 * k:b1 * k, d0 * k:d1 * k], spec)
+                coarse[b0:b1, d0:d1], seen[b0:b1, d0:d1] = part, part_seen
+            blocks = (coarse, seen)
+        self.held_blocks = (blocks[0], blocks[1], (spec.shape, k))
+        return blocks
 
     def take_tracks(self, tracks: TrackSet) -> None:
         """The moving obstacles now (``tracks`` at the time of the call): their bands

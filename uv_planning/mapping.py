@@ -396,6 +396,11 @@ class OccupancyMapper(LogOddsCells):
         self.spec = spec
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
         self.shifts = 0                                      # times the window moved
+        # The last costmap and what changed since (``costmap``): the box of cells whose log-odds,
+        # occupancy or distance may have changed, and the marks it was drawn with; None: all anew.
+        self._cost_held: np.ndarray | None = None
+        self._cost_dirty: tuple[int, int, int, int] | None = None
+        self._marks_held: CellMarks | None = None
 
     def follow(self, x_m: float, y_m: float) -> bool:
         """Move the window (a rolling map) so that it stays round (x, y) [m]; True when it moved."""
@@ -407,6 +412,7 @@ class OccupancyMapper(LogOddsCells):
         shift = (new[0] - self.corner[0], new[1] - self.corner[1])
         self.corner, self.spec = new, self.rolling.window(new)
         self.shift_cells(shift)
+        self._cost_held = None                    # every cell moved: the next costmap is drawn anew
         h, w = self.spec.shape
         k = self._cap_cells()
         for axis, d in enumerate(shift):          # the cells within the cap of the edge that lost
@@ -474,6 +480,7 @@ class OccupancyMapper(LogOddsCells):
         mrow, mcol = mrow[keep], mcol[keep]
         miss[mrow, mcol] = False
         f32 = np.float32
+        self._touch(r0, r1, c0, c1)            # log-odds and occupancy change only in the scan's box
         box = _apply_beams(self.log_odds, self.occupied, miss, hits, r0, c0, float(cfg.log_odds_miss),
                            float(cfg.log_odds_hit), f32(cfg.log_odds_min), f32(cfg.log_odds_max),
                            f32(cfg.occupied_threshold))
@@ -527,6 +534,7 @@ class OccupancyMapper(LogOddsCells):
         """
         cfg = self.config
         miss &= ~hits
+        self._touch(win[0].start, win[0].stop, win[1].start, win[1].stop)
         lo = self.log_odds[win]
         lo += cfg.log_odds_miss * miss + cfg.log_odds_hit * hits
         np.clip(lo, cfg.log_odds_min, cfg.log_odds_max, out=lo)
@@ -568,6 +576,11 @@ class OccupancyMapper(LogOddsCells):
         patch = ObstacleDistance(GridSpec(0.0, 0.0, self.spec.resolution, t1 - t0, s1 - s0))
         near = patch.distances(self.occupied[s0:s1, t0:t1])[a0 - s0:a1 - s0, b0 - t0:b1 - t0]
         self.distance_m[a0:a1, b0:b1] = np.minimum(near, self.max_distance_m)
+        self._touch(a0, a1, b0, b1)
+
+    def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """Cells in rows [r0, r1) × cols [c0, c1) may have changed: the next costmap redraws them."""
+        self._cost_dirty = _union_box(self._cost_dirty, (r0, r1, c0, c1))
 
     # ---- visits and outputs ------------------------------------------------------------------
 
@@ -584,10 +597,38 @@ class OccupancyMapper(LogOddsCells):
         return out
 
     def costmap(self) -> np.ndarray:
-        """``/costmap`` values (int8, (H, W)) as in the module docstring (:func:`~uv_planning.grid.layer_costmap`)."""
+        """``/costmap`` values (int8, (H, W)) as in the module docstring (:func:`~uv_planning.grid.layer_costmap`).
+
+        Drawn where something changed since the last one: the box of cells whose log-odds,
+        occupancy or distance changed (the scans' boxes, the distance updates) and the coarse cells
+        whose visit mark changed; the rest is the last costmap's (every cell a function of its own
+        values, so the same as drawn whole: :meth:`costmap_numpy`).  A moved window or new
+        parameters draw it whole.
+        """
         cfg = self.config
-        return layer_costmap(self.distance_m, self.occupied, cfg.passing_distance_m, cfg.soft_cost_distance_m,
-                             self.log_odds, cfg.free_threshold, self.visits.cell_marks(cfg.visit_mark_threshold))
+        marks = self.visits.cell_marks(cfg.visit_mark_threshold)
+        held, box = self._cost_held, self._cost_dirty
+        if held is not None and held.shape == self.spec.shape:
+            moved = _marks_changed(self._marks_held, marks)
+            box = _WHOLE if moved == _WHOLE else _union_box(box, moved)
+        self._cost_dirty, self._marks_held = None, marks
+        if held is None or held.shape != self.spec.shape or box == _WHOLE:
+            held = layer_costmap(self.distance_m, self.occupied, cfg.passing_distance_m, cfg.soft_cost_distance_m,
+                                 self.log_odds, cfg.free_threshold, marks)
+        elif box is not None:
+            h, w = self.spec.shape
+            r0, r1, c0, c1 = max(box[0], 0), min(box[1], h), max(box[2], 0), min(box[3], w)
+            if r0 < r1 and c0 < c1:
+                part = None if marks is None else CellMarks(marks.coarse, marks.rows[r0:r1], marks.cols[c0:c1])
+                win = (slice(r0, r1), slice(c0, c1))
+                held[win] = layer_costmap(self.distance_m[win], self.occupied[win], cfg.passing_distance_m,
+                                          cfg.soft_cost_distance_m, self.log_odds[win], cfg.free_threshold, part)
+        self._cost_held = held
+        return held.copy()
+
+    def forget_costmap(self) -> None:
+        """Draw the next costmap whole (after writing the per-cell arrays directly, as tests do)."""
+        self._cost_held = None
 
     def costmap_numpy(self) -> np.ndarray:
         """:meth:`costmap` in numpy (the reference of the compiled form)."""
@@ -610,6 +651,7 @@ class OccupancyMapper(LogOddsCells):
             self.max_distance_m = config.max_distance_m
             self.distance_m[:] = self.max_distance_m
             self._update_distance(0, self.spec.height, 0, self.spec.width)
+        self._cost_held = None                    # any threshold may have changed
 
     @staticmethod
     def sensor_mount(mount: Mount) -> PlanarMount | str:
@@ -687,6 +729,30 @@ class MapLayers:
     occupancy: np.ndarray | None = None
     points: np.ndarray | None = None
     grid: GridSpec | None = None
+
+
+#: A box that stands for every cell (:func:`_marks_changed` when the marks' layout changed).
+_WHOLE = (-1, -1, -1, -1)
+
+
+def _marks_changed(old: CellMarks | None, new: CellMarks | None) -> tuple[int, int, int, int] | None:
+    """The box of fine cells whose visit mark differs between two :class:`CellMarks` of the same
+    fine grid (None: none; :data:`_WHOLE`: not comparable, redraw all).
+    """
+    if old is None and new is None:
+        return None
+    if old is None or new is None or old.coarse.shape != new.coarse.shape \
+            or not np.array_equal(old.rows, new.rows) or not np.array_equal(old.cols, new.cols):
+        return _WHOLE
+    diff = old.coarse != new.coarse
+    if not diff.any():
+        return None
+    cr, cc = np.flatnonzero(diff.any(axis=1)), np.flatnonzero(diff.any(axis=0))
+    r = np.flatnonzero((new.rows >= cr[0]) & (new.rows <= cr[-1]))
+    c = np.flatnonzero((new.cols >= cc[0]) & (new.cols <= cc[-1]))
+    if len(r) == 0 or len(c) == 0:
+        return None
+    return int(r[0]), int(r[-1]) + 1, int(c[0]), int(c[-1]) + 1
 
 
 def _union_box(a: tuple[int, ...] | None, b: tuple[int, ...] | None) -> tuple[int, ...] | None:
