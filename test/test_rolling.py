@@ -350,3 +350,36 @@ def test_a_post_sensed_on_the_held_route_beyond_the_join_blocks_the_path():
         near = np.hypot(in_window[:, 0] - post[0], in_window[:, 1] - post[1]).min() - 0.15
         assert bool(near < DwaConfig().passing_distance_m) is blocks
         assert gp.blocked(0) is blocks, (post, near)
+
+
+def test_planner_intake_follows_changes_and_equals_the_whole_recomputation():
+    """The planner takes each costmap where it changed (the distance field in place in the rows a
+    changed sensed cell reaches, the margin in those rows, the coarse blocks in the changed box):
+    after every costmap of a rolling mapper driven along the corridor — cells appearing, fading,
+    the window moving — each equals its whole recomputation from that costmap, bit for bit, and
+    the dynamic window's field samples what a field made anew samples (0 off the grid).
+    """
+    from uv_planning.dwa import DistanceField
+    from uv_planning.grid import LETHAL
+    from uv_planning.grid_parts import GridMap
+    cfg = MapperConfig()
+    rolling = OccupancyMapper(WORLD, cfg, rolling_grid(WORLD, 20.0, 1.0))
+    gp = grid_planner(WORLD)
+    rng = np.random.default_rng(2)
+    moves = 0
+    for _ in drive([rolling], steps=60):
+        layers = rolling.layers(None, False)
+        before = gp.spec
+        gp.take_map(GridMap(layers.costmap, layers.grid))
+        moves += before is not None and before != gp.spec
+        spec = gp.spec
+        occupied = gp.costmap == LETHAL
+        want = obstacle_distance_m(occupied, spec)
+        assert np.array_equal(gp.distance_m, want)
+        assert np.array_equal(gp.margin_mask, want < gp.margin_m)
+        coarse, seen = gp.coarse.blocks(gp.raw_costmap, spec)
+        assert np.array_equal(gp.held_blocks[0], coarse) and np.array_equal(gp.held_blocks[1], seen)
+        x = rng.uniform(spec.origin_x - 1.0, spec.origin_x + spec.width * spec.resolution + 1.0, 500)
+        y = rng.uniform(spec.origin_y - 1.0, spec.origin_y + spec.height * spec.resolution + 1.0, 500)
+        assert np.array_equal(gp.obstacle_distance.sample(x, y), DistanceField(spec, want).sample(x, y))
+    assert moves >= 10                                 # the window moved along

@@ -318,6 +318,8 @@ class TrackerOutput:
     moving: np.ndarray
 
 
+_POSITION, _VELOCITY = np.arange(3), np.arange(3, 6)      # the state's halves (x, v)
+
 class Tracker:
     """Clusters, associates and filters returns into tracks (module docstring)."""
 
@@ -341,9 +343,10 @@ class Tracker:
         """The track's state and covariance predicted to ``t_s`` [s] (constant velocity)."""
         dt = max(t_s - tr.stamp_s, 0.0)
         f = np.eye(6)
-        f[:3, 3:] = dt * np.eye(3)
+        f[_POSITION, _VELOCITY] = dt
         g = np.array([[dt ** 4 / 4.0, dt ** 3 / 2.0], [dt ** 3 / 2.0, dt ** 2]]) * self.config.accel_noise_mps2 ** 2
-        qm = np.kron(g, self._axes)                 # white acceleration on each axis (not z in 2-D)
+        # white acceleration on each axis (not z in 2-D): the Kronecker product g ⊗ axes, written out
+        qm = np.multiply.outer(g, self._axes).transpose(0, 2, 1, 3).reshape(6, 6)
         return f @ tr.x, f @ tr.p @ f.T + qm
 
     def _measure(self, tr: _TrackState, c: Cluster) -> tuple[np.ndarray, float]:
