@@ -189,3 +189,17 @@ def test_margin_gives_way_where_only_the_passing_distance_fits():
     assert res.ignored_extra_blocked
     assert np.all(cm[res.cells[:, 0], res.cells[:, 1]] != LETHAL)
     assert res.cost == pytest.approx(A.path_cost(A.step_multipliers(cm, A.AStarConfig()), res.cells))
+
+
+@pytest.mark.parametrize('marks_block', [True, False])
+def test_compiled_step_multipliers_equal_numpy(marks_block):
+    """The compiled multipliers are numpy's, bit for bit, on every int8 code, in 2-D and 3-D."""
+    from uv_planning.astar import step_multipliers_numpy
+    rng = np.random.default_rng(9)
+    grids = [np.arange(-128, 128, dtype=np.int8).reshape(16, 16),
+             rng.integers(-1, 101, (40, 33)).astype(np.int8), rng.integers(-1, 101, (4, 9, 7)).astype(np.int8)]
+    for cfg in (A.AStarConfig(), A.AStarConfig(soft_cost_weight=3.7, unknown_cost=1.3)):
+        for g in grids:
+            got, want = A.step_multipliers(g, cfg, marks_block), step_multipliers_numpy(g, cfg, marks_block)
+            assert got.shape == want.shape and got.dtype == want.dtype
+            assert got.tobytes() == want.tobytes()

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
+from numba import njit
 
 from uv_common.config import setting
 from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, run_search, trace
@@ -193,7 +194,38 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
 
 def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True
                      ) -> np.ndarray:
-    """Per-cell step-cost multiplier from costmap values (see the module docstring)."""
+    """Per-cell step-cost multiplier from costmap values (see the module docstring): one compiled
+    pass over int8 codes, the same floats as :func:`step_multipliers_numpy`.
+    """
+    costmap = np.asarray(costmap)
+    if costmap.dtype != np.int8:
+        return step_multipliers_numpy(costmap, config, visit_marks_block)
+    flat = np.ascontiguousarray(costmap).reshape(-1)
+    out = _step_multipliers(flat, float(config.soft_cost_weight), float(config.unknown_cost),
+                            VISITED if visit_marks_block else VIRTUAL)
+    return out.reshape(costmap.shape)
+
+
+@njit(cache=True)
+def _step_multipliers(codes: np.ndarray, weight: float, unknown_cost: float, blocked_from: int) -> np.ndarray:
+    """:func:`step_multipliers_numpy`'s assignments cell by cell, in its order of precedence."""
+    out = np.empty(codes.shape[0])
+    for i in range(codes.shape[0]):
+        c = np.int16(codes[i])
+        v = 1.0
+        if c > 0 and c < VISITED:
+            v = 1.0 + weight * float(c) / 97.0
+        if c == UNKNOWN:
+            v = unknown_cost
+        if c >= blocked_from:
+            v = IMPASSABLE
+        out[i] = v
+    return out
+
+
+def step_multipliers_numpy(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True
+                           ) -> np.ndarray:
+    """:func:`step_multipliers` in numpy (its reference)."""
     c = costmap.astype(np.int16)
     mult = np.ones(c.shape)
     soft = (c > 0) & (c < VISITED)

@@ -16,13 +16,14 @@ def warm_kernels(three_d: bool = False) -> None:
     """Run every 2-D planning kernel once (A*, mapper, distance field, DWA); the 3-D ones too with
     ``three_d``.
     """
-    from uv_planning.astar import astar
+    from uv_planning.astar import AStarConfig, astar, step_multipliers
     from uv_planning.dwa import DistanceField, PathReference, rollout
     from uv_planning.grid import GridSpec, ObstacleDistance
     from uv_planning.mapping import MapperConfig, OccupancyMapper
     grid = np.ones((4, 4))
     for heuristic in ('octile', 'paper'):
         astar(grid, (0, 0), (3, 3), heuristic=heuristic)
+    step_multipliers(np.zeros((2, 2), np.int8), AStarConfig())
     spec = GridSpec(0.0, 0.0, 0.5, 8, 8)
     mapper = OccupancyMapper(spec, MapperConfig())
     mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
