@@ -51,3 +51,33 @@ def test_mapper_field_equals_capped_whole_grid_transform():
         want = np.minimum(obstacle_distance_m(m.occupied, spec), m.max_distance_m).astype(np.float32) \
             if m.occupied.any() else np.full(spec.shape, m.max_distance_m, np.float32)
         np.testing.assert_array_equal(m.distance_m, want)
+
+
+@pytest.mark.parametrize('density', [0.0005, 0.01, 0.08])
+def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transform(density):
+    """A few cells appear and vanish at each step (the rows a grown column reaches redone cell by
+    cell, or whole when that costs more; rows no change can reach skipped), and the grid moves now
+    and then: after every step the field is scipy's transform of the cells, bit for bit.
+    """
+    from uv_planning.tiles import shift_window
+    rng = np.random.default_rng(int(density * 1e4))
+    shape = (90, 70)
+    spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
+    occ = rng.random(shape) < density
+    occ[45, 35] = True
+    field = ObstacleDistance(spec)
+    field.update(occ)
+    for step in range(120):
+        if step % 17 == 16:
+            move = (int(rng.integers(-3, 4)), int(rng.integers(-3, 4)))
+            spec = GridSpec(spec.origin_x + move[1] * 0.1, spec.origin_y + move[0] * 0.1, 0.1, shape[1], shape[0])
+            field.shift(move[0], move[1], spec)
+            occ = shift_window(occ, move, False)
+        else:
+            on = np.argwhere(occ)
+            for r, c in on[rng.permutation(len(on))[:int(rng.integers(0, 3))]]:
+                occ[r, c] = False                      # vanish (a column's distances grow)
+            for _ in range(int(rng.integers(0, 3))):
+                occ[rng.integers(0, shape[0]), rng.integers(0, shape[1])] = True
+            field.update(occ)
+        np.testing.assert_array_equal(field.distance_m, obstacle_distance_m(occ, spec))

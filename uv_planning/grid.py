@@ -294,6 +294,45 @@ FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distance
 
 
 @njit(cache=True)
+def _regrow_row(d2: np.ndarray, dist_m: np.ndarray, g: np.ndarray, cols: np.ndarray, old_g: np.ndarray,
+                res: float, budget: int) -> bool:
+    """In one row, the cells whose squared distance ``d2`` was a grown column's parabola before
+    (``old_g`` its value then, −1 for the columns that did not grow) get the lower envelope of the
+    new column distances ``g`` anew, each by a search outward from the cell that stops once no
+    farther column can be nearer; False (the row left partly redone, to be redone whole) when
+    that takes more than ``budget`` steps.
+    """
+    w = d2.shape[0]
+    nc = cols.shape[0]
+    work = 0
+    for u in range(w):
+        cur = d2[u]
+        stale = False
+        for ci in range(nc):
+            og = old_g[ci]
+            if og >= 0 and (u - cols[ci]) * (u - cols[ci]) + og * og == cur:
+                stale = True
+                break
+        if not stale:
+            continue
+        best = g[u] * g[u]
+        k = 1
+        while k * k < best and (u - k >= 0 or u + k < w):
+            if u - k >= 0:
+                best = min(best, k * k + g[u - k] * g[u - k])
+            if u + k < w:
+                best = min(best, k * k + g[u + k] * g[u + k])
+            k += 1
+        work += k
+        if work > budget:
+            return False
+        if best != cur:
+            d2[u] = best
+            dist_m[u] = math.sqrt(float(best)) * res
+    return True
+
+
+@njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, row_max: np.ndarray, rows: np.ndarray, infinity: int, res: float,
                           empty: bool) -> None:
@@ -311,8 +350,10 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
     """
     h, w = occupied.shape
     nc = cols.shape[0]
+    forced = rows.copy()
     grew = rows.copy()
     fell = np.zeros((h, nc), np.bool_)
+    old_g = np.full((h, nc), -1, np.int64)      # a grown column's value before, where it counts
     col = np.empty(h, np.int64)
     for ci in range(nc):
         c = cols[ci]
@@ -336,6 +377,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     if empty or old * old <= row_max[r]:
                         grew[r] = True
                         rows[r] = True
+                        old_g[r, ci] = old
                 elif empty or v * v < row_max[r]:
                     fell[r, ci] = True
                     rows[r] = True
@@ -346,7 +388,10 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
         if not rows[r]:
             continue
         gr = g[r]
-        if not grew[r] and not empty and nc <= FELL_COLUMNS_MAX:
+        few = not empty and nc <= FELL_COLUMNS_MAX and not forced[r]
+        if few and grew[r] and not _regrow_row(d2[r], dist_m[r], gr, cols, old_g[r], res, 4 * w):
+            few = False                          # too many cells to redo one by one: the whole row
+        if few:
             for ci in range(nc):
                 if not fell[r, ci]:
                     continue
