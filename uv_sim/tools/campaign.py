@@ -37,6 +37,7 @@ import yaml
 from uv_sim.tools.run_config import NODE_NAMES, BadInput, check_overrides, check_params_dir, parse_overrides
 
 DEFAULT_DOMAINS = '1-101'
+PARQUET_EVERY_S = 60.0      # runs.parquet rewritten from runs.csv at most this often, and at the end [s]
 
 #: Set by SIGINT/SIGTERM: the runs loop stops, keeping every finished row.
 STOP = threading.Event()
@@ -185,6 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--domains', default=DEFAULT_DOMAINS, metavar='RANGES',
                     help=f'ROS domain ids the runs may take, one per run at a time (default {DEFAULT_DOMAINS})')
     ap.add_argument('--retry-failed', action='store_true', help='run again the rows that failed to run')
+    ap.add_argument('--fresh-processes', action='store_true',
+                    help='start each run as a fresh python process (default: forked from the worker\'s '
+                    'run server, which imported the package and loaded its kernels once)')
     ap.add_argument('--out', required=True, help='output folder (the same one again resumes)')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
     return ap
@@ -298,7 +302,7 @@ def plan(args: argparse.Namespace) -> Plan:
                     'config': config_label(combo), 'sweep': combo, 'overrides': over, 'params_dir': pdir,
                     'sim_timeout_s': args.timeout_s, 'time_limit_s': args.time_limit, 'domains': domains,
                     'passing_m': passing, 'skip_unsolvable': sc['generated'] and not args.run_unsolvable,
-                    'running_dir': str(out / '.running')})
+                    'running_dir': str(out / '.running'), 'fork': not args.fresh_processes})
     if len({s['key'] for s in specs}) != len(specs):
         raise BadInput('the same run is given twice (a scene listed twice?)')
     return Plan(specs, sweeps, out)
@@ -362,10 +366,13 @@ class Progress:
 
 
 def _client(args: argparse.Namespace) -> tuple[Any, Any]:
-    """A Dask client on a local cluster (worker processes of one thread) or the given scheduler.
+    """A Dask client on a local cluster or on the given scheduler.
 
-    A task whose worker dies is not rescheduled by Dask (``allowed-failures`` 0, for the local
-    cluster's scheduler): the campaign itself runs it once more.
+    The local cluster's workers are threads of this process, one thread each (no worker processes,
+    no nannies: a run is a process of its own, forked by its worker's run server, and the server is
+    the process a kill or the out-of-memory killer can take, which costs only its run).  A task whose
+    worker dies is not rescheduled by Dask (``allowed-failures`` 0, for the local cluster's
+    scheduler): the campaign itself runs it once more.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -374,16 +381,42 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
     dask.config.set({'distributed.scheduler.allowed-failures': 0,
                      'distributed.scheduler.worker-saturation': 1.0,
                      'distributed.admin.tick.limit': '60s',
-                     'distributed.scheduler.work-stealing': True})
+                     'distributed.scheduler.work-stealing': True,
+                     # the runs are processes of their own: no sampling profiler over the worker threads
+                     # (every 10 ms), and the system monitor less often (CPU the runs would not get)
+                     'distributed.worker.profile.enabled': False,
+                     'distributed.admin.system-monitor.interval': '2s'})
     if args.scheduler:
         try:
             return Client(args.scheduler, timeout='20s'), None
         except (OSError, TimeoutError, ValueError) as exc:
             raise BadInput(f'--scheduler {args.scheduler}: cannot connect ({exc})') from None
     n = args.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
-                           silence_logs=logging.CRITICAL, scheduler_port=0)
+    # memory_limit 0: no memory monitor (the workers' memory is small; the runs' is their own)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=None,
+                           memory_limit=0, silence_logs=logging.CRITICAL, scheduler_port=0)
     return Client(cluster), cluster
+
+
+def _run_servers(client: Any) -> None:
+    """Every worker (and each that joins later) starts its run server at once, so it warms while the
+    first runs are handed out (:mod:`uv_sim.tools.campaign_server`).
+    """
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class RunServers(WorkerPlugin):
+        name = 'uv-campaign-run-server'
+        idempotent = True
+
+        def setup(self, worker: Any) -> None:
+            from uv_sim.tools.campaign_run import start_server
+            worker.executors['default'].submit(start_server)      # in the thread that runs its runs
+
+        def teardown(self, worker: Any) -> None:
+            from uv_sim.tools.campaign_run import stop_all_servers
+            stop_all_servers()
+
+    client.register_plugin(RunServers())
 
 
 def run(args: argparse.Namespace) -> int:
@@ -404,6 +437,8 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     if todo:
         client, cluster = _client(args)
+        if not args.fresh_processes:
+            _run_servers(client)
         progress = Progress(len(todo), args.quiet)
         futures: dict[Any, dict[str, Any]] = {}
         try:
@@ -425,7 +460,7 @@ def run(args: argparse.Namespace) -> int:
                     submit(waiting.pop())
 
             top_up()
-            last_parquet = 0.0
+            last_parquet = time.monotonic()
 
             def _take(fut: Any) -> None:
                 nonlocal failed, last_parquet
@@ -440,7 +475,7 @@ def run(args: argparse.Namespace) -> int:
                 bad = row['status'] == campaign_run.STATUS_ERROR
                 failed += bad
                 progress.done(bad)
-                if time.monotonic() - last_parquet > 5.0:
+                if time.monotonic() - last_parquet > PARQUET_EVERY_S:
                     table.write_parquet()
                     last_parquet = time.monotonic()
 
@@ -462,6 +497,7 @@ def run(args: argparse.Namespace) -> int:
                 client.close(timeout=10)
                 if cluster is not None:
                     cluster.close(timeout=10)
+                campaign_run.stop_all_servers()          # the local workers' (their teardown did it)
             import shutil
             shutil.rmtree(p.out / '.running', ignore_errors=True)     # the runs' pid notes
     if table.rows:
