@@ -12,7 +12,10 @@ its user + system time: a run uses more than one core when this exceeds its wall
 executor threads, DDS's own threads), the machine's cores, and how busy the machine was outside
 this bench (``/proc/stat`` busy time less this bench's processes', in cores), the cores the
 campaign got (its CPU time over its wall time) and the CPU-bound ceiling (min(N, cores) cores
-over the campaign's CPU time per run, workers and start-up included).
+over the campaign's CPU time per run, workers and start-up included).  The serial rate the ratio is
+set against is the same campaign on one worker, measured the same way in the same run (the same
+kind of runs: forked from the run servers by default, fresh processes with ``--fresh``, which runs
+both pairs).
 """
 
 from __future__ import annotations
@@ -37,13 +40,14 @@ def busy_cores_total() -> tuple[float, float]:
     return (sum(fields[:8]) - idle) / tick, time.monotonic()
 
 
-def campaign(scene: str, runs: int, workers: int, out: Path, domains: str) -> dict[str, float]:
-    """One campaign as a process; its figures."""
+def campaign(scene: str, runs: int, workers: int, out: Path, domains: str, fresh: bool = False) -> dict[str, float]:
+    """One campaign as a process; its figures (``fresh``: each run a fresh process, not forked)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     busy0, t0 = busy_cores_total()
     before = os.times()
     subprocess.run([sys.executable, '-m', 'uv_sim.tools.campaign', scene, '--repeats', str(runs), '--workers',
-                    str(workers), '--domains', domains, '--quiet', '--out', str(out)], cwd=ROOT, env=env,
+                    str(workers), '--domains', domains, '--quiet', '--out', str(out)]
+                   + (['--fresh-processes'] if fresh else []), cwd=ROOT, env=env,
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.monotonic() - t0
     after = os.times()
@@ -64,29 +68,42 @@ def main() -> None:
     ap.add_argument('--runs', type=int, default=6)
     ap.add_argument('--workers', type=int, default=2)
     ap.add_argument('--scene', default=str(ROOT / 'config/scenes/fig3a.yaml'))
-    ap.add_argument('--domains', default='1-101')
+    ap.add_argument('--domains', default='1-101', help='ROS domain ids the campaigns\' runs may take')
+    ap.add_argument('--fresh', action='store_true',
+                    help='also the same two campaigns with --fresh-processes (each run a new python process)')
     args = ap.parse_args()
+    modes = ['forked'] + (['fresh'] if args.fresh else [])
     with tempfile.TemporaryDirectory(prefix='bench_campaign_') as tmp:
         figures = {}
-        for n in (1, args.workers):
-            figures[n] = campaign(args.scene, args.runs, n, Path(tmp) / f'w{n}', args.domains)
-    one, many = figures[1], figures[args.workers]
-    ratio = many['per_min'] / one['per_min']
+        for mode in modes:
+            for n in (1, args.workers):
+                figures[mode, n] = campaign(args.scene, args.runs, n, Path(tmp) / f'{mode}{n}', args.domains,
+                                            fresh=mode == 'fresh')
     target = 0.85 * args.workers
-    print(f'Machine: {os.cpu_count()} cores; scene {Path(args.scene).stem}, {args.runs} runs per campaign\n')
-    print('| workers | campaign wall [s] | runs / min | run wall [s] | run CPU [s] | cores per run '
-          '| campaign CPU [s] | cores it got | other load [cores] | CPU-bound ceiling [runs / min] |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     cores = os.cpu_count() or 1
-    for n, f in figures.items():
+    print(f'Machine: {cores} cores; scene {Path(args.scene).stem}, {args.runs} runs per campaign\n')
+    print('| runs | workers | campaign wall [s] | runs / min | run wall [s] | run CPU [s] | cores per run '
+          '| campaign CPU [s] | fixed CPU [s] | cores it got | other load [cores] | CPU-bound ceiling [runs / min] |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    for (mode, n), f in figures.items():
         got = f['campaign_cpu_s'] / f['wall_s']
+        fixed = f['campaign_cpu_s'] - f['runs'] * f['run_cpu_s']
         ceiling = 60.0 * min(n, cores) * f['runs'] / f['campaign_cpu_s']
-        print(f'| {n} | {f["wall_s"]:.1f} | {f["per_min"]:.2f} | {f["run_wall_s"]:.1f} | {f["run_cpu_s"]:.1f} '
-              f'| {f["cores_per_run"]:.2f} | {f["campaign_cpu_s"]:.1f} | {got:.2f} | {f["others_cores"]:.2f} '
-              f'| {ceiling:.1f} |')
-    print(f'\n{args.workers} workers / 1: {ratio:.2f}x the serial rate (target {target:.2f}x = 0.85 x {args.workers}); '
-          f'one run takes {one["cores_per_run"]:.2f} cores while it runs alone, so {args.workers} at once '
-          f'want {args.workers * one["cores_per_run"]:.2f} of {os.cpu_count()} cores')
+        print(f'| {mode} | {n} | {f["wall_s"]:.1f} | {f["per_min"]:.2f} | {f["run_wall_s"]:.1f} | {f["run_cpu_s"]:.1f} '
+              f'| {f["cores_per_run"]:.2f} | {f["campaign_cpu_s"]:.1f} | {fixed:.1f} | {got:.2f} '
+              f'| {f["others_cores"]:.2f} | {ceiling:.1f} |')
+    print()
+    for mode in modes:
+        one, many = figures[mode, 1], figures[mode, args.workers]
+        print(f'{mode}: {args.workers} workers / 1: {many["per_min"] / one["per_min"]:.2f}x the serial rate '
+              f'(the same campaign on 1 worker, {mode} runs; target {target:.2f}x = 0.85 x {args.workers})')
+    if args.fresh:
+        fresh1 = figures['fresh', 1]['per_min']
+        print(f'forked on {args.workers} workers against fresh processes on 1: '
+              f'{figures["forked", args.workers]["per_min"] / fresh1:.2f}x; '
+              f'forked against fresh on 1 worker: {figures["forked", 1]["per_min"] / fresh1:.2f}x')
+    print('(run CPU: the run\'s own process; a forked run starts with the imports and kernels its run server '
+          'loaded once per worker, which count in the fixed CPU: the campaign\'s processes less the runs)')
 
 
 if __name__ == '__main__':

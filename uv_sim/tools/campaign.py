@@ -436,6 +436,8 @@ def run(args: argparse.Namespace) -> int:
     interrupted = False
     failed = 0
     if todo:
+        if not args.fresh_processes and not args.scheduler:
+            campaign_run.prestart_servers(min(args.workers or os.cpu_count() or 1, len(todo)))
         client, cluster = _client(args)
         if not args.fresh_processes:
             _run_servers(client)

@@ -18,7 +18,6 @@ import ctypes
 import fcntl
 import json
 import os
-import resource
 import signal
 import socket
 import subprocess
@@ -257,6 +256,7 @@ class RunServer:
 _LOCAL = threading.local()                 # the run server of this thread's worker (one thread a worker)
 _ALL: list[RunServer] = []                 # every run server this process started
 _ALL_LOCK = threading.Lock()
+_SPARE: list[RunServer] = []               # started before the workers, taken by their first runs
 _GONE = '\0the run server ended'     # the stderr of a run whose server died under it
 
 
@@ -268,11 +268,23 @@ def start_server() -> RunServer:
     if server is None or not server.alive():
         if server is not None:
             stop_server()
-        server = RunServer()
+        with _ALL_LOCK:
+            server = _SPARE.pop() if _SPARE else None
+        if server is None or not server.alive():
+            server = RunServer()
         _LOCAL.server = server
         with _ALL_LOCK:
             _ALL.append(server)
     return server
+
+
+def prestart_servers(n: int) -> None:
+    """Start ``n`` run servers now, for this process's workers to take (a local cluster's workers
+    are threads here): they warm while the cluster starts.
+    """
+    servers = [RunServer() for _ in range(n)]
+    with _ALL_LOCK:
+        _SPARE.extend(servers)
 
 
 def stop_server() -> None:
@@ -288,8 +300,9 @@ def stop_server() -> None:
 def stop_all_servers() -> None:
     """End every run server of this process (its workers end): a run still going is ended too."""
     with _ALL_LOCK:
-        servers = list(_ALL)
+        servers = list(_ALL) + list(_SPARE)
         _ALL.clear()
+        _SPARE.clear()
     for server in servers:
         server.close()
 
@@ -370,25 +383,21 @@ def _forked(spec: dict[str, Any], args: list[str], cwd: str, domain_id: int, row
 def _exec(spec: dict[str, Any], args: list[str], cwd: str, domain_id: int
           ) -> tuple[int | None, float | None, str, str]:
     """The run as a fresh ``python -m uv_sim.tools.scenario`` process: (exit code or None past
-    the time limit, CPU [s], stdout, stderr).
+    the time limit, CPU [s], stdout, stderr).  Its CPU is its own (``wait4``), not that of every
+    child of this process: the local cluster's workers are threads of one process.
     """
+    from uv_sim.tools.campaign_server import wait_run
     cmd = [sys.executable, '-m', 'uv_sim.tools.scenario'] + args
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    proc = subprocess.Popen(cmd, cwd=cwd, env=_source_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=_die_with_parent)
+    files = [Path(cwd) / 'run.out', Path(cwd) / 'run.err']
+    with files[0].open('wb') as out, files[1].open('wb') as err:
+        proc = subprocess.Popen(cmd, cwd=cwd, env=_source_env(domain_id), stdout=out, stderr=err,
+                                stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
     _note(spec, 'worker', os.getpid())
     _note(spec, 'run', proc.pid)
-    try:
-        out, err = proc.communicate(timeout=spec['time_limit_s'])
-        timed_out = False
-    except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        out, err = proc.communicate()
-        timed_out = True
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return (None if timed_out else proc.returncode), cpu, out, err
+    status, cpu = wait_run(proc.pid, spec['time_limit_s'])
+    proc.returncode = 0 if status is None else os.waitstatus_to_exitcode(status)    # reaped: Popen must not wait
+    text = [f.read_text(encoding='utf-8', errors='replace') for f in files]
+    return (None if status is None else proc.returncode), cpu, text[0], text[1]
 
 
 def _last_json(out: str) -> dict[str, Any] | None:

@@ -159,6 +159,33 @@ def _wait(pid: int, lines: Lines) -> tuple[int, float] | None:
             os.close(pidfd)
 
 
+def wait_run(pid: int, time_limit_s: float) -> tuple[int | None, float]:
+    """Wait for the child ``pid`` up to ``time_limit_s`` [s] of wall time, then kill its process
+    group; (its wait status, None when it was killed at the limit; its CPU [s]).
+    """
+    import time
+    deadline = time.monotonic() + time_limit_s
+    try:
+        pidfd = os.pidfd_open(pid)
+    except (AttributeError, OSError):
+        pidfd = None
+    try:
+        while True:
+            done, status, usage = os.wait4(pid, os.WNOHANG)
+            if done:
+                return status, usage.ru_utime + usage.ru_stime
+            left = deadline - time.monotonic()
+            if left <= 0:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(pid, signal.SIGKILL)
+                _, _, usage = os.wait4(pid, 0)
+                return None, usage.ru_utime + usage.ru_stime
+            select.select([pidfd] if pidfd is not None else [], [], [], min(left, 0.05 if pidfd is None else left))
+    finally:
+        if pidfd is not None:
+            os.close(pidfd)
+
+
 def serve() -> None:
     """Warm up, say so, then run each request in a forked child until the input ends."""
     fd_in, fd_out = os.dup(PROTOCOL_IN), os.dup(PROTOCOL_OUT)
