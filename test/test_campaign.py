@@ -322,3 +322,35 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path):
     args = campaign.build_parser().parse_args([FIG3A, '--repeats', '6', '--out', str(out)])
     left = [s for s in campaign.plan(args).specs if s['key'] not in {r['key'] for r in kept}]
     assert len(left) == 6 - len(kept)                      # a rerun runs only the rest
+
+
+def test_the_run_server_forks_a_run_that_exits_with_its_own_code_and_output(tmp_path):
+    """The worker's run server (imports and kernels loaded once) forks each run: a bad scene gives
+    run_scenario's exit 2 and its one line on the run's own stderr file; the server then runs the
+    next request, and ends when its input closes."""
+    from uv_sim.tools.campaign_run import RunServer
+    server = RunServer()
+    try:
+        for i in range(2):
+            req = {'argv': ['--scene', str(tmp_path / 'no_such_scene.yaml'), '--json'], 'cwd': str(tmp_path),
+                   'env': {'ROS_DOMAIN_ID': '150'}, 'stdout': str(tmp_path / f'out{i}'),
+                   'stderr': str(tmp_path / f'err{i}')}
+            pids = []
+            code, cpu = server.run(req, 120.0, pids.append)
+            assert code == 2 and cpu is not None and cpu >= 0.0
+            assert pids and pids[0] != server.proc.pid
+            err = (tmp_path / f'err{i}').read_text().strip().splitlines()
+            assert len(err) == 1 and err[0].startswith('run_scenario: '), err
+    finally:
+        server.close()
+    assert server.proc.returncode == 0
+
+
+def test_fresh_processes_past_the_time_limit_are_killed_with_their_cpu(tmp_path):
+    out = tmp_path / 'out'
+    code, stdout, err = finish(start_campaign(FIG3A, '--workers', '1', '--time-limit', '2', '--fresh-processes',
+                                              '--out', str(out)), 120)
+    assert code == 1, err
+    (row,) = rows(out)
+    assert row['status'] == 'error' and 'time limit' in row['error'], row
+    assert 2.0 <= float(row['run_wall_s']) < 6.0 and float(row['run_cpu_s']) > 0.0, row

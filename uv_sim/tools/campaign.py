@@ -496,10 +496,10 @@ def run(args: argparse.Namespace) -> int:
             with _quiet_shutdown():
                 for f in list(futures):
                     f.cancel()
+                campaign_run.stop_all_servers()          # this process's (the local workers'): runs ended
                 client.close(timeout=10)
                 if cluster is not None:
                     cluster.close(timeout=10)
-                campaign_run.stop_all_servers()          # the local workers' (their teardown did it)
             import shutil
             shutil.rmtree(p.out / '.running', ignore_errors=True)     # the runs' pid notes
     if table.rows:

@@ -240,10 +240,14 @@ class RunServer:
             return None, None
         return os.waitstatus_to_exitcode(int(msg['status'])), float(msg['cpu_s'])
 
-    def close(self) -> None:
-        """End the server (its input closed: it ends a run still going), reaped."""
+    def end(self) -> None:
+        """Close the server's input (it ends a run still going and exits), not waiting for it."""
         with contextlib.suppress(OSError):
             self.proc.stdin.close()
+
+    def close(self) -> None:
+        """End the server (its input closed: it ends a run still going), reaped."""
+        self.end()
         try:
             self.proc.wait(timeout=5.0)
         except subprocess.TimeoutExpired:
@@ -303,6 +307,8 @@ def stop_all_servers() -> None:
         servers = list(_ALL) + list(_SPARE)
         _ALL.clear()
         _SPARE.clear()
+    for server in servers:
+        server.end()
     for server in servers:
         server.close()
 

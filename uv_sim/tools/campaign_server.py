@@ -199,7 +199,7 @@ def serve() -> None:
     while True:
         req = lines.read()
         if req is None:
-            return
+            os._exit(0)                       # the worker went: nothing to flush, no interpreter teardown
         sys.stdout.flush()
         sys.stderr.flush()
         server = os.getpid()
@@ -209,7 +209,7 @@ def serve() -> None:
         send(fd_out, {'pid': pid})
         ended = _wait(pid, lines)
         if ended is None:
-            return
+            os._exit(0)
         send(fd_out, {'status': ended[0], 'cpu_s': round(ended[1], 3)})
 
 
