@@ -6,12 +6,15 @@
                  [--time-limit S] --out DIR
 
 Every run is ``run_scenario`` on one scene with one set of parameters, as its own process in its
-own ROS domain, on a Dask worker (``uv_sim.tools.campaign_run``); a local cluster of ``--workers``
-processes of one thread by default, a running scheduler with ``--scheduler``.  A run whose worker
-dies is run once more, then recorded as failed; a run past its time limit is killed.  Rows go to
-``DIR/runs.csv`` as they come and to ``DIR/runs.parquet``; the same ``--out`` again runs only what is
-missing.  Exit codes: 0 the campaign ran (whatever the runs did; also after Ctrl-C, which keeps
-every finished row), 1 some runs failed to run, 2 bad input.
+own ROS domain, on a Dask worker (``uv_sim.tools.campaign_run``), forked from the worker's run
+server (``uv_sim.tools.campaign_server``: the package imported and its kernels loaded once per
+worker) unless ``--fresh-processes``; a local cluster of ``--workers`` workers of one thread (threads
+of this process: a run is a process of its own) by default, a running scheduler with
+``--scheduler``.  A run whose worker (or run server) dies is run once more, then recorded as
+failed; a run past its time limit is killed.  Rows go to ``DIR/runs.csv`` as they come and to
+``DIR/runs.parquet``; the same ``--out`` again runs only what is missing.  Exit codes: 0 the
+campaign ran (whatever the runs did; also after Ctrl-C, which keeps every finished row), 1 some
+runs failed to run, 2 bad input.
 """
 
 from __future__ import annotations
