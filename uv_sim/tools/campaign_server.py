@@ -5,9 +5,12 @@ A run started as ``python -m uv_sim.tools.scenario`` spends about 2 s of CPU bef
 step (importing rclpy, numpy, scipy, numba and the nodes, loading numba's cached kernels); a run
 forked from this server starts with all of that done.  Each run is still a process of its own: a
 new session (its process group is its pid), its own ``ROS_DOMAIN_ID`` in its environment before
-``rclpy.init`` (nothing here initialises rclpy or starts a thread, so the fork is clean), its own
-working folder, stdout and stderr files; it is killed (``PR_SET_PDEATHSIG``) when this server
-dies, and this server ends its run and exits when its worker goes (end of file on its input).
+``rclpy.init`` (nothing here initialises rclpy, opens DDS or runs Python threads; the threads the
+libraries start at import — OpenBLAS's idle pools of numpy and scipy, rclpy's signal-handler
+thread — are not carried into the child, which needs none of them: a run ends by itself or by
+SIGKILL, and leaves with ``os._exit``), its own working folder, stdout and stderr files; it is
+killed (``PR_SET_PDEATHSIG``) when this server dies, and this server ends its run and exits when
+its worker goes (end of file on its input).
 What the run does is ``run_scenario``'s ``main`` with the same arguments, so its result is the one
 ``run_scenario`` gives alone.
 
