@@ -20,6 +20,7 @@ runs failed to run, 2 bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import glob
 import hashlib
@@ -40,6 +41,7 @@ import yaml
 from uv_sim.tools.run_config import NODE_NAMES, BadInput, check_overrides, check_params_dir, parse_overrides
 
 DEFAULT_DOMAINS = '1-101'
+RUN_SERVER_PLUGIN = 'uv-campaign-run-server'      # the Dask worker plugin that starts the run servers
 PARQUET_EVERY_S = 60.0      # runs.parquet rewritten from runs.csv at most this often, and at the end [s]
 
 #: Set by SIGINT/SIGTERM: the runs loop stops, keeping every finished row.
@@ -408,7 +410,7 @@ def _run_servers(client: Any) -> None:
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class RunServers(WorkerPlugin):
-        name = 'uv-campaign-run-server'
+        name = RUN_SERVER_PLUGIN
         idempotent = True
 
         def setup(self, worker: Any) -> None:
@@ -500,6 +502,10 @@ def run(args: argparse.Namespace) -> int:
                 for f in list(futures):
                     f.cancel()
                 campaign_run.stop_all_servers()          # this process's (the local workers'): runs ended
+                if args.scheduler and not args.fresh_processes:
+                    # the user's workers outlive the campaign: their servers (this campaign's code) end
+                    with contextlib.suppress(Exception):
+                        client.unregister_worker_plugin(RUN_SERVER_PLUGIN)
                 client.close(timeout=10)
                 if cluster is not None:
                     cluster.close(timeout=10)
