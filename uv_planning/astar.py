@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
@@ -68,6 +68,37 @@ class NoPath(PlanningError):
 
 class Timeout(PlanningError):
     """The expansion budget ran out."""
+
+
+class LastFailure:
+    """The last of several attempts' typed failures, kept without its traceback and raised once.
+
+    An exception kept past its ``except`` block (``error = exc``) makes a reference cycle: the
+    exception → its traceback → the frame → the local → the exception.  The cycle holds every frame
+    of the failed search, and so its arrays (a window's step multipliers and masks: megabytes), until
+    the cyclic collector runs, which a long spin seldom does (``uv_sim.tools.runner`` raises its
+    thresholds): on ``field_56x140`` in one process that held hundreds of MB (README, "Long
+    missions").  Kept here, the failure holds no frame; raised, no local of a frame holds it, so it
+    is freed by its reference count once handled.
+    """
+
+    __slots__ = ('error',)
+
+    def __init__(self) -> None:
+        self.error: PlanningError | None = None
+
+    def keep(self, exc: PlanningError) -> None:
+        """Keep ``exc`` (the latest failure) without its traceback."""
+        self.error = exc.with_traceback(None)
+
+    def raise_it(self) -> NoReturn:
+        """Raise the kept failure (one must be kept)."""
+        error, self.error = self.error, None
+        assert error is not None
+        try:
+            raise error
+        finally:
+            del error
 
 
 #: The goal tolerance [m]: the navigator's parameter (its one home of range and description) and the
@@ -244,7 +275,7 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
     first that finds a path gives it (its flags set); else the last failure is raised.  ``block(mult,
     mask)``, when given, makes the mask's cells impassable (a compiled pass for voxel grids).
     """
-    last_error: PlanningError | None = None
+    last_error = LastFailure()
     has_marks = bool((costmap == VISITED).any())
     attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
                 for extra in ((True, False) if extra_blocked is not None else (False,))]
@@ -263,20 +294,19 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
         if not np.isfinite(mult[goal]):
             target = nearest_passable(mult, goal, goal_radius_cells)
             if target is None:
-                last_error = GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
-                                          'are impassable')
+                last_error.keep(GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
+                                             'are impassable'))
                 continue
         try:
             result = find(mult, target, escaped)
         except (NoPath, GoalOccupied) as exc:
-            last_error = exc
+            last_error.keep(exc)
             continue
         result.ignored_visit_marks = not marks_block
         result.ignored_extra_blocked = extra_blocked is not None and not use_extra
         result.escaped_start = escaped
         return result
-    assert last_error is not None
-    raise last_error
+    last_error.raise_it()
 
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],

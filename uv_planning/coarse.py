@@ -137,19 +137,18 @@ def coarse_route(layer: CoarseLayer, start_xy: tuple[float, float], goal_xy: tup
     dist_m = math.hypot(goal_xy[0] - start_xy[0], goal_xy[1] - start_xy[1])
     pad = int(math.ceil(max(BOX_MARGIN_M, BOX_MARGIN_FRACTION * dist_m) / layer.cell_m))
     cfg = replace(config, goal_tolerance_m=max(config.goal_tolerance_m, 1.5 * layer.cell_m))
-    error: A.PlanningError | None = None
+    error = A.LastFailure()
     for _ in range(BOX_WIDENINGS + 1):
         lo = (min(s[0], g[0]) - pad, min(s[1], g[1]) - pad)
         shape = (abs(s[0] - g[0]) + 2 * pad + 1, abs(s[1] - g[1]) + 2 * pad + 1)
-        if shape[0] * shape[1] > MAX_BOX_CELLS and error is not None:
+        if shape[0] * shape[1] > MAX_BOX_CELLS and error.error is not None:
             break
         try:
             return _route_in_box(layer, lo, shape, s, g, goal_xy, margin_m, cfg, bounds)
         except (A.NoPath, A.GoalOccupied) as exc:
-            error = exc
+            error.keep(exc)
         pad *= 3
-    assert error is not None
-    raise error
+    error.raise_it()
 
 
 def _route_in_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int], s: tuple[int, int],

@@ -310,7 +310,7 @@ class GridPlanner:
         inside = (p[:, 0] >= x0) & (p[:, 0] < x1) & (p[:, 1] >= y0) & (p[:, 1] < y1)
         out = np.flatnonzero(~inside)
         first_out = int(out[0]) if len(out) else len(p)
-        error: A.PlanningError | None = None
+        error = A.LastFailure()
         for t in range(JOIN_TRIES):
             j = max(first_out - 1 - t * JOIN_BACK_POINTS, 0)
             join = tuple(int(v) for v in spec.world_to_cell(p[j, 0], p[j, 1]))
@@ -318,7 +318,7 @@ class GridPlanner:
                 result = A.plan_on_costmap(costmap, start, join, spec.resolution, self.astar,
                                            self.margin_mask, self.workspace)
             except (A.NoPath, A.GoalOccupied) as exc:
-                error = exc
+                error.keep(exc)
                 if j == 0:
                     break
                 continue
@@ -332,8 +332,7 @@ class GridPlanner:
                              summary=f'{len(x)} cells to the join then {len(rest)} coarse points '
                                      f'({route.length_m:.0f} m route), cost {result.cost + rest_cost:.0f}, '
                                      f'{result.expansions} + {route.expansions} expansions')
-        assert error is not None
-        raise error
+        error.raise_it()
 
     def _join_box(self, spec: GridSpec) -> tuple[float, float, float, float]:
         """Where the coarse route may be joined (x0, y0, x1, y1) [m]: the window less

@@ -438,7 +438,7 @@ class VoxelPlanner:
                    max(min(s[2], g[2]) - grow, 0), min(max(s[2], g[2]) + grow + 1, wc))
             if box not in boxes:
                 boxes.append(box)
-        last: A2.PlanningError | None = None
+        last = A2.LastFailure()
         for solid_below in (True, False):
             for box in boxes:
                 try:
@@ -446,9 +446,8 @@ class VoxelPlanner:
                     route[0] = at[0], at[1], route[0, 2] if not math.isfinite(at[2]) else at[2]
                     return route
                 except A2.NoPath as exc:
-                    last = exc
-        assert last is not None
-        raise last
+                    last.keep(exc)
+        last.raise_it()
 
     def _coarse_route_in(self, s: tuple[int, int, int], g: tuple[int, int, int], box: tuple[int, int, int, int],
                          nzc: int, solid_below: bool, depths_m: tuple[float, float]) -> np.ndarray:
@@ -657,13 +656,14 @@ class VoxelPlanner:
                          zip(self.vspec.world_to_voxel(at[0], at[1], -at[2]), self.vspec.shape)], np.int64)
         corridor = self._corridor(np.vstack([here[None], voxels[on_grid]]))
         attempts = [corridor, None]               # in a tube round the route (bounded work), else the window
+        error = A2.LastFailure()
         for i, tube in enumerate(attempts):
             generation = self.workspace.generation
             try:
                 return self._plan_fine(at, self._join_place(dense, j_join), from_index, held_blocked,
                                        self._route_after(route, dense, j_join, goal), tube)
             except (A3.NoPath, A3.GoalOccupied) as exc:
-                error = exc
+                error.keep(exc)
                 if self.workspace.generation == generation:     # no search ran: nothing known reached
                     if i + 1 < len(attempts):
                         continue
@@ -677,7 +677,7 @@ class VoxelPlanner:
                 return self._plan_fine(at, self._join_place(dense, j_reached), from_index, held_blocked,
                                        self._route_after(route, dense, j_reached, goal), tube)
             if i + 1 == len(attempts):
-                raise error
+                error.raise_it()
         raise AssertionError('unreachable')
 
     def _corridor(self, voxels: np.ndarray) -> np.ndarray:
