@@ -12,6 +12,7 @@ calls return are exactly what those cycles hold (counted objects, no timing).
 import ast
 import gc
 import types
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -110,8 +111,8 @@ def test_a_planner_driven_over_many_window_shifts_holds_no_failed_searches(no_co
         if c % 40:
             continue
         x = 5.0 + c * world.resolution
-        kinds.add(failure_kind(lambda: gp.plan((x, 20.0), (205.0, 0.0), 0, False)))
-        kinds.add(failure_kind(lambda: gp.plan((x, 20.0), (50.0 + c * world.resolution, 0.0), 0, False)))
+        kinds.add(failure_kind(partial(gp.plan, (x, 20.0), (205.0, 0.0), 0, False)))
+        kinds.add(failure_kind(partial(gp.plan, (x, 20.0), (50.0 + c * world.resolution, 0.0), 0, False)))
     assert gp.window_moves >= 30
     assert 'NoPath' in kinds and '' in kinds                      # both failures and plans happened
     assert len(planning_frames()) == before

@@ -39,7 +39,16 @@ from typing import Any, NoReturn, TypeVar
 import numpy as np
 
 from uv_common.config import setting
-from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, run_search, trace
+from uv_planning.astar_kernel import (
+    DIAGONAL_COST,
+    GRID_STEPS,
+    HEURISTICS,
+    STRAIGHT_COST,
+    grid_moves,
+    run_search,
+    sparse_search,
+    trace,
+)
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 IMPASSABLE = np.inf
@@ -187,8 +196,12 @@ class AStarWorkspace:
 
 def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
           heuristic: str = 'octile', allow_corner_cutting: bool = False,
-          max_expansions: int = 5_000_000, workspace: AStarWorkspace | None = None) -> PlanResult:
-    """A* between two cells of a multiplier grid (``inf`` impassable).
+          max_expansions: int = 5_000_000, workspace: AStarWorkspace | None = None,
+          sparse: bool = False) -> PlanResult:
+    """A* between two cells of a multiplier grid (``inf`` impassable).  ``sparse``: g and the parents
+    kept only for the cells reached (:func:`uv_planning.astar_kernel.sparse_search`: the same path,
+    cost and expansions), not in a workspace over the grid (24 bytes a cell): for a large grid that
+    a search crosses touching few of its cells (the coarse route over a mission).
 
     Raises:
         StartOccupied / GoalOccupied: the cell is off the grid or impassable.
@@ -202,6 +215,13 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
             raise exc(f'{name} cell ({r}, {c}) is impassable')
     if heuristic not in HEURISTICS:
         raise ValueError(f'unknown heuristic {heuristic!r}; expected one of {sorted(HEURISTICS)}')
+    if sparse:
+        status, cost, expansions, flat = sparse_search(
+            step_mult, start[0] * w + start[1], goal[0] * w + goal[1], HEURISTICS[heuristic],
+            allow_corner_cutting, max_expansions, GRID_STEPS)
+        _raise_status(status, start, goal, expansions, max_expansions)
+        return PlanResult(cells=np.stack([flat // w, flat % w], axis=1), cost=float(cost),
+                          expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
     ws = workspace if workspace is not None else AStarWorkspace()
     generation = ws.prepare(step_mult)
     pw = w + 2
@@ -209,13 +229,19 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     status, cost, expansions, ws.heap = run_search(
         ws.padded.ravel(), h + 2, pw, *ws.moves, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
         HEURISTICS[heuristic], 1.0, 1.0, allow_corner_cutting, max_expansions)
+    _raise_status(status, start, goal, expansions, max_expansions)
+    flat = trace(ws.parent, g)
+    return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
+                      expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
+
+
+def _raise_status(status: int, start: tuple[int, int], goal: tuple[int, int], expansions: int,
+                  max_expansions: int) -> None:
+    """The search's end as the typed failure (status 1 no path, 2 the budget), or nothing (found)."""
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} cells expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    flat = trace(ws.parent, g)
-    return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
-                      expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
 
 
 # --------------------------------------------------------------------------------------------
@@ -312,7 +338,7 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                     resolution_m: float, config: AStarConfig,
                     extra_blocked: np.ndarray | None = None,
-                    workspace: AStarWorkspace | None = None) -> PlanResult:
+                    workspace: AStarWorkspace | None = None, sparse: bool = False) -> PlanResult:
     """Plan from ``start`` to ``goal`` (cells) on ``/costmap`` values.
 
     * Start on a virtual obstacle or visited mark (the vehicle drifted inside the passing
@@ -325,7 +351,8 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
       GoalOccupied.
     * Visited marks that leave no path are ignored (so they never cut the vehicle off).
 
-    Pass the same ``workspace`` to every call on one map to reuse its buffers.
+    Pass the same ``workspace`` to every call on one map to reuse its buffers; ``sparse``: no
+    workspace, the search's state kept only for the cells it reaches (see :func:`astar`).
     """
     h, w = costmap.shape
     if not (0 <= start[0] < h and 0 <= start[1] < w):
@@ -338,7 +365,7 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         costmap, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
         int(config.goal_tolerance_m / resolution_m), lambda marks_block: step_multipliers(costmap, config, marks_block),
         lambda mult, target, escaped: astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
-                                            config.max_expansions, workspace))
+                                            config.max_expansions, workspace, sparse))
 
 
 def path_cost(step_mult: np.ndarray, cells: np.ndarray) -> float:

@@ -30,7 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
 STRAIGHT_COST = 10.0
 DIAGONAL_COST = 14.0
@@ -253,6 +254,100 @@ def search(mult: np.ndarray, py: int, px: int, off: np.ndarray, cost: np.ndarray
                 size += 1
     # Step 2d: the open list is empty and the goal was not reached.
     return 1, np.inf, expansions, heap
+
+
+#: The 8 moves (drow, dcol) in :func:`grid_moves` order (straight, then diagonal).
+GRID_STEPS = np.array([[-1, 0], [1, 0], [0, -1], [0, 1], [-1, -1], [-1, 1], [1, -1], [1, 1]], np.int64)
+
+
+@njit(cache=True)
+def sparse_search(mult: np.ndarray, start: int, goal: int, kind: int, allow_corner_cutting: bool,
+                  max_expansions: int, moves: np.ndarray):
+    """:func:`search` on the 2-D grid ``mult`` (rows × cols, not padded, off it impassable) with
+    ``g``, the parents and the open/closed marks in hash maps of the cells the search reaches
+    instead of arrays over the grid: memory follows the expansions, not the grid.  The same steps,
+    move order (``moves``: :data:`GRID_STEPS`), heap keys and tie stack: the same path, cost and
+    expansions as :func:`search` with :func:`grid_moves`.  Cells are ``row * cols + col``.
+    Returns ``(status, g_goal, expansions, path cells)`` (status as :func:`search`'s).
+    """
+    h, w = mult.shape
+    g = Dict.empty(key_type=types.int64, value_type=types.float64)
+    parent = Dict.empty(key_type=types.int64, value_type=types.int64)
+    closed = Dict.empty(key_type=types.int64, value_type=types.boolean)
+    f_bits = np.empty(1)
+    f_key = f_bits.view(np.int64)
+    gr, gc = goal // w, goal % w
+    heap = np.empty(1 << 12, np.int64)
+    stack = np.empty(256, np.int64)
+    top = 0
+    g[start], parent[start] = 0.0, -1
+    f_bits[0] = grid_heuristic(start // w - gr, start % w - gc, kind)
+    heap[0], heap[1] = f_key[0], start
+    size = 1
+    f_cur = heap[0]
+    expansions = 0
+    while size > 0 or top > 0:
+        if top > 0 and (size == 0 or f_cur <= heap[0]):
+            top -= 1
+            cur = stack[top]
+        else:
+            f_cur = heap[0]
+            cur = heap_pop(heap, size)
+            size -= 1
+        if cur in closed:
+            continue
+        closed[cur] = True
+        g_cur = g[cur]
+        if cur == goal:
+            return 0, g_cur, expansions, _trace_map(parent, goal)
+        expansions += 1
+        if expansions > max_expansions:
+            return 2, np.inf, expansions, np.zeros(0, np.int64)
+        if 2 * size + 2 * 8 + 8 > heap.shape[0]:
+            heap = grown(heap, 2 * size)
+        if top + 8 > stack.shape[0]:
+            stack = grown(stack, top)
+        cr, cc = cur // w, cur % w
+        for m in range(8):
+            dr, dc = moves[m, 0], moves[m, 1]
+            nr, nc = cr + dr, cc + dc
+            if nr < 0 or nr >= h or nc < 0 or nc >= w:
+                continue
+            mu = mult[nr, nc]
+            nb = nr * w + nc
+            if mu == np.inf or nb in closed:
+                continue
+            diagonal = dr != 0 and dc != 0
+            if diagonal and not allow_corner_cutting and (mult[cr + dr, cc] == np.inf or mult[cr, cc + dc] == np.inf):
+                continue
+            g_new = g_cur + (DIAGONAL_COST if diagonal else STRAIGHT_COST) * mu
+            if nb in g and g_new >= g[nb]:
+                continue
+            g[nb], parent[nb] = g_new, cur
+            f_bits[0] = g_new + grid_heuristic(nr - gr, nc - gc, kind)
+            if f_key[0] == f_cur:
+                stack[top] = nb
+                top += 1
+            else:
+                heap_sift_up(heap, size, f_key[0], nb)
+                size += 1
+    return 1, np.inf, expansions, np.zeros(0, np.int64)
+
+
+@njit(cache=True)
+def _trace_map(parent, goal: int) -> np.ndarray:
+    """:func:`trace` through a hash map of parents."""
+    count = 1
+    cur = goal
+    while parent[cur] >= 0:
+        cur = parent[cur]
+        count += 1
+    out = np.empty(count, np.int64)
+    cur = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
 
 
 @njit(cache=True)

@@ -10,11 +10,13 @@ it saw outside the window is kept here, coarsely:
   sensed wall or a visit mark anywhere in the block is kept); one the window sees nothing of keeps
   what it held when ``keep`` says so (the planner keeps the blocks that entered the window unseen)
   and is unknown otherwise.
-* :func:`coarse_route`: A* (:func:`uv_planning.astar.plan_on_costmap`, the same fallbacks) over
-  the coarse cells of a box round start and goal: sensed (100) and visited (98) blocks impassable,
-  unknown free (``unknown_cost``), the planning margin in coarse cells as the extra blocked mask;
-  then the path is shortened where a straight line stays clear of the blocked cells, and resampled
-  at one point per coarse cell.  A box too small (no path) is widened a few times.
+* :func:`coarse_route`: A* (:func:`uv_planning.astar.plan_on_costmap`, the same fallbacks; its
+  state kept only for the cells it reaches, so a box of millions of cells it crosses costs what it
+  expands) over the coarse cells of a box round start and goal, within the scene's bounds: sensed
+  (100) and visited (98) blocks impassable, unknown free (``unknown_cost``), the planning margin in
+  coarse cells as the extra blocked mask; then the path is shortened where a straight line stays
+  clear of the blocked cells, and resampled at one point per coarse cell.  A box too small (no
+  path) is widened a few times.
 """
 
 from __future__ import annotations
@@ -138,17 +140,40 @@ def coarse_route(layer: CoarseLayer, start_xy: tuple[float, float], goal_xy: tup
     pad = int(math.ceil(max(BOX_MARGIN_M, BOX_MARGIN_FRACTION * dist_m) / layer.cell_m))
     cfg = replace(config, goal_tolerance_m=max(config.goal_tolerance_m, 1.5 * layer.cell_m))
     error = A.LastFailure()
+    tried: tuple[tuple[int, int], tuple[int, int]] | None = None
     for _ in range(BOX_WIDENINGS + 1):
         lo = (min(s[0], g[0]) - pad, min(s[1], g[1]) - pad)
         shape = (abs(s[0] - g[0]) + 2 * pad + 1, abs(s[1] - g[1]) + 2 * pad + 1)
         if shape[0] * shape[1] > MAX_BOX_CELLS and error.error is not None:
             break
-        try:
-            return _route_in_box(layer, lo, shape, s, g, goal_xy, margin_m, cfg, bounds)
-        except (A.NoPath, A.GoalOccupied) as exc:
-            error.keep(exc)
+        box = clip_box(layer, lo, shape, (s, g), bounds, margin_m)
+        if box != tried:                                # clipped to the bounds, a wider box may be the same
+            tried = box
+            try:
+                return _route_in_box(layer, *box, s, g, goal_xy, margin_m, cfg, bounds)
+            except (A.NoPath, A.GoalOccupied) as exc:
+                error.keep(exc)
         pad *= 3
     error.raise_it()
+
+
+def clip_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int],
+             keep: tuple[tuple[int, int], ...], bounds: tuple[float, float, float, float] | None,
+             margin_m: float) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The box (lo, shape) of coarse cells less what lies beyond ``bounds`` by more than the margin's
+    reach (those cells are impassable, and no margin of theirs reaches a cell within the bounds: the
+    route is the same), the cells ``keep`` (start, goal) always in it.
+    """
+    if bounds is None:
+        return lo, shape
+    k = int(math.ceil((margin_m + 0.5 * layer.cell_m) / layer.cell_m)) + 1
+    r_lo, c_lo = layer.cell(bounds[0], bounds[1])
+    r_hi, c_hi = layer.cell(bounds[2], bounds[3])
+    r0 = max(lo[0], min([r_lo - k] + [p[0] for p in keep]))
+    c0 = max(lo[1], min([c_lo - k] + [p[1] for p in keep]))
+    r1 = min(lo[0] + shape[0] - 1, max([r_hi + k] + [p[0] for p in keep]))
+    c1 = min(lo[1] + shape[1] - 1, max([c_hi + k] + [p[1] for p in keep]))
+    return (r0, c0), (r1 - r0 + 1, c1 - c0 + 1)
 
 
 def _route_in_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int], s: tuple[int, int],
@@ -174,7 +199,9 @@ def _route_in_box(layer: CoarseLayer, lo: tuple[int, int], shape: tuple[int, int
                | ((cols < bounds[0]) | (cols > bounds[2]))[None, :])
         off[start] = False
         costmap[off] = LETHAL                           # the map's end: no margin round it
-    result = A.plan_on_costmap(costmap, start, goal, layer.cell_m, cfg, extra)
+        del off
+    del codes, lethal                                   # the search's peak is its multipliers (8 bytes a cell)
+    result = A.plan_on_costmap(costmap, start, goal, layer.cell_m, cfg, extra, sparse=True)
     blocked = costmap >= (VISITED if not result.ignored_visit_marks else LETHAL)
     if extra is not None and not result.ignored_extra_blocked:
         blocked = blocked | extra
