@@ -3,7 +3,8 @@
 The planner's first route on the 2 km scene crosses a box of millions of coarse cells; A*'s
 workspace over it (24 bytes a cell) made the planner's peak memory 1.39× fig3d's.  The coarse
 search keeps its state only for the cells it reaches (the same path, cost and expansions as the
-dense search: compared on random grids), and the box is clipped to the bounds (the same route).
+dense search: compared on random grids), reads float32 multipliers where they are exact, and the
+box is clipped to the bounds (the same route).
 Bytes are counted by tracemalloc (numpy's arrays), no timing.
 """
 
@@ -22,7 +23,7 @@ def random_grid(rng):
     m = np.ones((h, w))
     m[rng.random((h, w)) < rng.uniform(0.0, 0.45)] = np.inf
     soft = rng.random((h, w)) < 0.2
-    m[soft & np.isfinite(m)] = rng.choice([1.2, 3.0, 7.5])
+    m[soft & np.isfinite(m)] = rng.choice([1.5, 3.0, 7.5])     # exact in float32 too
     s = (int(rng.integers(0, h)), int(rng.integers(0, w)))
     g = (int(rng.integers(0, h)), int(rng.integers(0, w)))
     m[s] = m[g] = 1.0
@@ -46,6 +47,7 @@ def test_the_sparse_search_is_the_dense_one(heuristic):
         for cut in (False, True):
             dense = outcome(m, s, g, heuristic, cut, False)
             assert outcome(m, s, g, heuristic, cut, True) == dense
+            assert outcome(m.astype(np.float32), s, g, heuristic, cut, True) == dense
             found += not isinstance(dense[0], str)
     assert found >= 30                                            # paths, not only failures
 
@@ -70,7 +72,7 @@ def test_the_first_route_on_a_2km_scene_costs_bytes_per_box_cell_not_a_workspace
     finally:
         tracemalloc.stop()
     assert route.box_cells > 1_000_000
-    assert peak <= 16 * route.box_cells                          # 37 bytes a cell with the dense workspace
+    assert peak <= 10 * route.box_cells                          # 37 bytes a cell with the dense workspace
     assert route.length_m == pytest.approx(950.0 * 2 ** 0.5, abs=2.0)   # straight, the post off the line
 
 

@@ -248,11 +248,11 @@ def _raise_status(status: int, start: tuple[int, int], goal: tuple[int, int], ex
 # The costmap around it
 # --------------------------------------------------------------------------------------------
 
-def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True
-                     ) -> np.ndarray:
-    """Per-cell step-cost multiplier from costmap values (see the module docstring)."""
-    c = costmap.astype(np.int16)
-    mult = np.ones(c.shape)
+def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True,
+                     dtype: type = np.float64) -> np.ndarray:
+    """Per-cell step-cost multiplier from costmap values (see the module docstring), as ``dtype``."""
+    c = costmap if costmap.dtype == np.int8 else costmap.astype(np.int16)
+    mult = np.ones(c.shape, dtype)
     soft = (c > 0) & (c < VISITED)
     mult[soft] = 1.0 + config.soft_cost_weight * c[soft] / 97.0
     mult[c == UNKNOWN] = config.unknown_cost
@@ -361,11 +361,23 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         raise GoalOccupied(f'goal cell {goal} is off the {h}×{w} grid')
     if costmap[start] > VIRTUAL:
         raise StartOccupied(f'start cell {start} is a sensed obstacle')
+    dtype = np.float32 if sparse and exact_in_float32(costmap, config) else np.float64
     return plan_with_fallbacks(
         costmap, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
-        int(config.goal_tolerance_m / resolution_m), lambda marks_block: step_multipliers(costmap, config, marks_block),
+        int(config.goal_tolerance_m / resolution_m),
+        lambda marks_block: step_multipliers(costmap, config, marks_block, dtype),
         lambda mult, target, escaped: astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
                                             config.max_expansions, workspace, sparse))
+
+
+def exact_in_float32(costmap: np.ndarray, config: AStarConfig) -> bool:
+    """Every step multiplier of ``costmap`` exact in float32 (no soft cost; the unknown cost and the
+    escape penalty float32 numbers): the sparse search then reads 4 bytes a cell, not 8, and adds in
+    float64 as before (the same sums, the same path).
+    """
+    return (float(np.float32(config.unknown_cost)) == config.unknown_cost
+            and float(np.float32(config.escape_penalty)) == config.escape_penalty
+            and not bool(((costmap > 0) & (costmap < VISITED)).any()))
 
 
 def path_cost(step_mult: np.ndarray, cells: np.ndarray) -> float:
