@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from uv_planning import astar as A
+from uv_planning.astar_kernel import GRID_STEPS, sparse_search
 from uv_planning.coarse import CoarseLayer, _route_in_box, clip_box, coarse_route
 from uv_planning.grid import GridSpec
 
@@ -74,6 +75,21 @@ def test_the_first_route_on_a_2km_scene_costs_bytes_per_box_cell_not_a_workspace
     assert route.box_cells > 1_000_000
     assert peak <= 10 * route.box_cells                          # 37 bytes a cell with the dense workspace
     assert route.length_m == pytest.approx(950.0 * 2 ** 0.5, abs=2.0)   # straight, the post off the line
+
+
+def test_the_sparse_search_makes_pages_only_along_its_way():
+    """A 1 200 × 1 200 free grid crossed corner to corner: the pages of 32 × 32 cells the search
+    makes (17 bytes a cell: g, parent, mark) lie round its way, not over the 1.44 M cells.
+    """
+    n = 1200
+    mult = np.ones((n, n), np.float32)
+    mult[600, 500:700] = np.inf                                   # a wall across the way
+    status, cost, expansions, path, pages = sparse_search(mult, 0, n * n - 1, A.HEURISTICS['octile'], False,
+                                                          5_000_000, GRID_STEPS)
+    assert status == 0 and path[0] == 0 and path[-1] == n * n - 1
+    dense = A.astar(mult.astype(np.float64), (0, 0), (n - 1, n - 1))
+    assert cost == pytest.approx(dense.cost, abs=0.0) and expansions == dense.expansions
+    assert pages * 32 * 32 * 17 < 0.2 * 24 * n * n                 # the dense workspace: 24 bytes a cell
 
 
 def test_the_box_clipped_to_the_bounds_gives_the_same_route():

@@ -216,7 +216,7 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     if heuristic not in HEURISTICS:
         raise ValueError(f'unknown heuristic {heuristic!r}; expected one of {sorted(HEURISTICS)}')
     if sparse:
-        status, cost, expansions, flat = sparse_search(
+        status, cost, expansions, flat, _ = sparse_search(
             step_mult, start[0] * w + start[1], goal[0] * w + goal[1], HEURISTICS[heuristic],
             allow_corner_cutting, max_expansions, GRID_STEPS)
         _raise_status(status, start, goal, expansions, max_expansions)

@@ -30,8 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
+from numba import njit
 
 STRAIGHT_COST = 10.0
 DIAGONAL_COST = 14.0
@@ -260,28 +259,51 @@ def search(mult: np.ndarray, py: int, px: int, off: np.ndarray, cost: np.ndarray
 GRID_STEPS = np.array([[-1, 0], [1, 0], [0, -1], [0, 1], [-1, -1], [-1, 1], [1, -1], [1, 1]], np.int64)
 
 
+PAGE_BITS = 5                      # the sparse search's pages: 32 × 32 cells
+
+
+@njit(cache=True)
+def _slot(table: np.ndarray, pages_w: int, r: int, c: int) -> int:
+    """The slot of cell (r, c) in the page pool, or -1 when its page has none yet."""
+    k = table[(r >> PAGE_BITS) * pages_w + (c >> PAGE_BITS)]
+    if k < 0:
+        return -1
+    return (k << (2 * PAGE_BITS)) + ((r & ((1 << PAGE_BITS) - 1)) << PAGE_BITS) + (c & ((1 << PAGE_BITS) - 1))
+
+
 @njit(cache=True)
 def sparse_search(mult: np.ndarray, start: int, goal: int, kind: int, allow_corner_cutting: bool,
                   max_expansions: int, moves: np.ndarray):
     """:func:`search` on the 2-D grid ``mult`` (rows × cols, not padded, off it impassable) with
-    ``g``, the parents and the open/closed marks in hash maps of the cells the search reaches
-    instead of arrays over the grid: memory follows the expansions, not the grid.  The same steps,
-    move order (``moves``: :data:`GRID_STEPS`), heap keys and tie stack: the same path, cost and
+    ``g``, the parents and the open/closed marks in pages of 32 × 32 cells made as the search
+    reaches them, instead of arrays over the grid: memory follows what the search touches (13 bytes
+    a cell of a touched page, 4 bytes per page of the grid), not the grid.  The same steps, move
+    order (``moves``: :data:`GRID_STEPS`), heap keys and tie stack: the same path, cost and
     expansions as :func:`search` with :func:`grid_moves`.  Cells are ``row * cols + col``.
-    Returns ``(status, g_goal, expansions, path cells)`` (status as :func:`search`'s).
+    Returns ``(status, g_goal, expansions, path cells, pages made)`` (status as :func:`search`'s).
     """
     h, w = mult.shape
-    g = Dict.empty(key_type=types.int64, value_type=types.float64)
-    parent = Dict.empty(key_type=types.int64, value_type=types.int64)
-    closed = Dict.empty(key_type=types.int64, value_type=types.boolean)
+    page = 1 << (2 * PAGE_BITS)
+    pages_w = (w + (1 << PAGE_BITS) - 1) >> PAGE_BITS
+    table = np.full(((h + (1 << PAGE_BITS) - 1) >> PAGE_BITS) * pages_w, -1, np.int64)
+    cap = 16
+    g = np.empty(cap * page)
+    parent = np.empty(cap * page, np.int64)
+    state = np.empty(cap * page, np.uint8)           # 0 unseen, 1 open, 2 closed (on made pages)
+    used = 0
     f_bits = np.empty(1)
     f_key = f_bits.view(np.int64)
     gr, gc = goal // w, goal % w
     heap = np.empty(1 << 12, np.int64)
     stack = np.empty(256, np.int64)
     top = 0
-    g[start], parent[start] = 0.0, -1
-    f_bits[0] = grid_heuristic(start // w - gr, start % w - gc, kind)
+    sr, sc = start // w, start % w
+    table[(sr >> PAGE_BITS) * pages_w + (sc >> PAGE_BITS)] = used
+    state[:page] = 0
+    used += 1
+    k = _slot(table, pages_w, sr, sc)
+    g[k], parent[k], state[k] = 0.0, -1, 1
+    f_bits[0] = grid_heuristic(sr - gr, sc - gc, kind)
     heap[0], heap[1] = f_key[0], start
     size = 1
     f_cur = heap[0]
@@ -294,60 +316,65 @@ def sparse_search(mult: np.ndarray, start: int, goal: int, kind: int, allow_corn
             f_cur = heap[0]
             cur = heap_pop(heap, size)
             size -= 1
-        if cur in closed:
+        cr, cc = cur // w, cur % w
+        k = _slot(table, pages_w, cr, cc)
+        if state[k] == 2:
             continue
-        closed[cur] = True
-        g_cur = g[cur]
+        state[k] = 2
+        g_cur = g[k]
         if cur == goal:
-            return 0, g_cur, expansions, _trace_map(parent, goal)
+            count = 1
+            while parent[k] >= 0:
+                p = parent[k]
+                k = _slot(table, pages_w, p // w, p % w)
+                count += 1
+            out = np.empty(count, np.int64)
+            node = goal
+            for i in range(count - 1, -1, -1):
+                out[i] = node
+                node = parent[_slot(table, pages_w, node // w, node % w)]
+            return 0, g_cur, expansions, out, used
         expansions += 1
         if expansions > max_expansions:
-            return 2, np.inf, expansions, np.zeros(0, np.int64)
+            return 2, np.inf, expansions, np.zeros(0, np.int64), used
         if 2 * size + 2 * 8 + 8 > heap.shape[0]:
             heap = grown(heap, 2 * size)
         if top + 8 > stack.shape[0]:
             stack = grown(stack, top)
-        cr, cc = cur // w, cur % w
+        if used + 8 > cap:                          # room for the pages of all 8 neighbours
+            g, parent, state = grown(g, used * page), grown(parent, used * page), grown(state, used * page)
+            cap *= 2
         for m in range(8):
             dr, dc = moves[m, 0], moves[m, 1]
             nr, nc = cr + dr, cc + dc
             if nr < 0 or nr >= h or nc < 0 or nc >= w:
                 continue
             mu = mult[nr, nc]
-            nb = nr * w + nc
-            if mu == np.inf or nb in closed:
+            if mu == np.inf:
+                continue
+            kn = _slot(table, pages_w, nr, nc)
+            if kn < 0:
+                table[(nr >> PAGE_BITS) * pages_w + (nc >> PAGE_BITS)] = used
+                state[used * page:(used + 1) * page] = 0
+                used += 1
+                kn = _slot(table, pages_w, nr, nc)
+            if state[kn] == 2:
                 continue
             diagonal = dr != 0 and dc != 0
             if diagonal and not allow_corner_cutting and (mult[cr + dr, cc] == np.inf or mult[cr, cc + dc] == np.inf):
                 continue
             g_new = g_cur + (DIAGONAL_COST if diagonal else STRAIGHT_COST) * mu
-            if nb in g and g_new >= g[nb]:
+            if state[kn] == 1 and g_new >= g[kn]:
                 continue
-            g[nb], parent[nb] = g_new, cur
+            g[kn], parent[kn], state[kn] = g_new, cur, 1
             f_bits[0] = g_new + grid_heuristic(nr - gr, nc - gc, kind)
             if f_key[0] == f_cur:
-                stack[top] = nb
+                stack[top] = nr * w + nc
                 top += 1
             else:
-                heap_sift_up(heap, size, f_key[0], nb)
+                heap_sift_up(heap, size, f_key[0], nr * w + nc)
                 size += 1
-    return 1, np.inf, expansions, np.zeros(0, np.int64)
-
-
-@njit(cache=True)
-def _trace_map(parent, goal: int) -> np.ndarray:
-    """:func:`trace` through a hash map of parents."""
-    count = 1
-    cur = goal
-    while parent[cur] >= 0:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
+    return 1, np.inf, expansions, np.zeros(0, np.int64), used
 
 
 @njit(cache=True)
