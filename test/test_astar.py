@@ -200,6 +200,8 @@ def test_compiled_step_multipliers_equal_numpy(marks_block):
              rng.integers(-1, 101, (40, 33)).astype(np.int8), rng.integers(-1, 101, (4, 9, 7)).astype(np.int8)]
     for cfg in (A.AStarConfig(), A.AStarConfig(soft_cost_weight=3.7, unknown_cost=1.3)):
         for g in grids:
-            got, want = A.step_multipliers(g, cfg, marks_block), step_multipliers_numpy(g, cfg, marks_block)
-            assert got.shape == want.shape and got.dtype == want.dtype
-            assert got.tobytes() == want.tobytes()
+            for dtype in (np.float64, np.float32):
+                got = A.step_multipliers(g, cfg, marks_block, dtype)
+                want = step_multipliers_numpy(g, cfg, marks_block, dtype)
+                assert got.shape == want.shape and got.dtype == want.dtype == dtype
+                assert got.tobytes() == want.tobytes()

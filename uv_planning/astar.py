@@ -34,13 +34,22 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 from numba import njit
 
 from uv_common.config import setting
-from uv_planning.astar_kernel import DIAGONAL_COST, HEURISTICS, STRAIGHT_COST, grid_moves, run_search, trace
+from uv_planning.astar_kernel import (
+    DIAGONAL_COST,
+    GRID_STEPS,
+    HEURISTICS,
+    STRAIGHT_COST,
+    grid_moves,
+    run_search,
+    sparse_search,
+    trace,
+)
 from uv_planning.grid import LETHAL, UNKNOWN, VIRTUAL, VISITED
 
 IMPASSABLE = np.inf
@@ -69,6 +78,37 @@ class NoPath(PlanningError):
 
 class Timeout(PlanningError):
     """The expansion budget ran out."""
+
+
+class LastFailure:
+    """The last of several attempts' typed failures, kept without its traceback and raised once.
+
+    An exception kept past its ``except`` block (``error = exc``) makes a reference cycle: the
+    exception → its traceback → the frame → the local → the exception.  The cycle holds every frame
+    of the failed search, and so its arrays (a window's step multipliers and masks: megabytes), until
+    the cyclic collector runs, which a long spin seldom does (``uv_sim.tools.runner`` raises its
+    thresholds): on ``field_56x140`` in one process that held hundreds of MB (README, "Long
+    missions").  Kept here, the failure holds no frame; raised, no local of a frame holds it, so it
+    is freed by its reference count once handled.
+    """
+
+    __slots__ = ('error',)
+
+    def __init__(self) -> None:
+        self.error: PlanningError | None = None
+
+    def keep(self, exc: PlanningError) -> None:
+        """Keep ``exc`` (the latest failure) without its traceback."""
+        self.error = exc.with_traceback(None)
+
+    def raise_it(self) -> NoReturn:
+        """Raise the kept failure (one must be kept)."""
+        error, self.error = self.error, None
+        assert error is not None
+        try:
+            raise error
+        finally:
+            del error
 
 
 #: The goal tolerance [m]: the navigator's parameter (its one home of range and description) and the
@@ -157,8 +197,12 @@ class AStarWorkspace:
 
 def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
           heuristic: str = 'octile', allow_corner_cutting: bool = False,
-          max_expansions: int = 5_000_000, workspace: AStarWorkspace | None = None) -> PlanResult:
-    """A* between two cells of a multiplier grid (``inf`` impassable).
+          max_expansions: int = 5_000_000, workspace: AStarWorkspace | None = None,
+          sparse: bool = False) -> PlanResult:
+    """A* between two cells of a multiplier grid (``inf`` impassable).  ``sparse``: g and the parents
+    kept only for the cells reached (:func:`uv_planning.astar_kernel.sparse_search`: the same path,
+    cost and expansions), not in a workspace over the grid (24 bytes a cell): for a large grid that
+    a search crosses touching few of its cells (the coarse route over a mission).
 
     Raises:
         StartOccupied / GoalOccupied: the cell is off the grid or impassable.
@@ -172,6 +216,13 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
             raise exc(f'{name} cell ({r}, {c}) is impassable')
     if heuristic not in HEURISTICS:
         raise ValueError(f'unknown heuristic {heuristic!r}; expected one of {sorted(HEURISTICS)}')
+    if sparse:
+        status, cost, expansions, flat, _ = sparse_search(
+            step_mult, start[0] * w + start[1], goal[0] * w + goal[1], HEURISTICS[heuristic],
+            allow_corner_cutting, max_expansions, GRID_STEPS)
+        _raise_status(status, start, goal, expansions, max_expansions)
+        return PlanResult(cells=np.stack([flat // w, flat % w], axis=1), cost=float(cost),
+                          expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
     ws = workspace if workspace is not None else AStarWorkspace()
     generation = ws.prepare(step_mult)
     pw = w + 2
@@ -179,37 +230,46 @@ def astar(step_mult: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     status, cost, expansions, ws.heap = run_search(
         ws.padded.ravel(), h + 2, pw, *ws.moves, ws.g, ws.parent, ws.stamp, generation, ws.heap, s, g,
         HEURISTICS[heuristic], 1.0, 1.0, allow_corner_cutting, max_expansions)
+    _raise_status(status, start, goal, expansions, max_expansions)
+    flat = trace(ws.parent, g)
+    return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
+                      expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
+
+
+def _raise_status(status: int, start: tuple[int, int], goal: tuple[int, int], expansions: int,
+                  max_expansions: int) -> None:
+    """The search's end as the typed failure (status 1 no path, 2 the budget), or nothing (found)."""
     if status == 1:
         raise NoPath(f'no path from {start} to {goal} ({expansions} cells expanded)')
     if status == 2:
         raise Timeout(f'expansion budget of {max_expansions} spent before reaching {goal}')
-    flat = trace(ws.parent, g)
-    return PlanResult(cells=np.stack([flat // pw - 1, flat % pw - 1], axis=1), cost=float(cost),
-                      expansions=int(expansions), goal_cell=(int(goal[0]), int(goal[1])))
 
 
 # --------------------------------------------------------------------------------------------
 # The costmap around it
 # --------------------------------------------------------------------------------------------
 
-def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True
-                     ) -> np.ndarray:
-    """Per-cell step-cost multiplier from costmap values (see the module docstring): one compiled
-    pass over int8 codes, the same floats as :func:`step_multipliers_numpy`.
+def step_multipliers(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True,
+                     dtype: type = np.float64) -> np.ndarray:
+    """Per-cell step-cost multiplier from costmap values (see the module docstring), as ``dtype``:
+    one compiled pass over int8 codes, the same floats as :func:`step_multipliers_numpy`.
     """
     costmap = np.asarray(costmap)
     if costmap.dtype != np.int8:
-        return step_multipliers_numpy(costmap, config, visit_marks_block)
+        return step_multipliers_numpy(costmap, config, visit_marks_block, dtype)
     flat = np.ascontiguousarray(costmap).reshape(-1)
-    out = _step_multipliers(flat, float(config.soft_cost_weight), float(config.unknown_cost),
-                            VISITED if visit_marks_block else VIRTUAL)
+    out = np.empty(flat.shape[0], dtype)
+    _step_multipliers(flat, float(config.soft_cost_weight), float(config.unknown_cost),
+                      VISITED if visit_marks_block else VIRTUAL, out)
     return out.reshape(costmap.shape)
 
 
 @njit(cache=True)
-def _step_multipliers(codes: np.ndarray, weight: float, unknown_cost: float, blocked_from: int) -> np.ndarray:
-    """:func:`step_multipliers_numpy`'s assignments cell by cell, in its order of precedence."""
-    out = np.empty(codes.shape[0])
+def _step_multipliers(codes: np.ndarray, weight: float, unknown_cost: float, blocked_from: int,
+                      out: np.ndarray) -> None:
+    """:func:`step_multipliers_numpy`'s assignments cell by cell, in its order of precedence, into
+    ``out`` (a value is rounded to ``out``'s dtype once, as numpy's assignment does).
+    """
     for i in range(codes.shape[0]):
         c = np.int16(codes[i])
         v = 1.0
@@ -220,14 +280,13 @@ def _step_multipliers(codes: np.ndarray, weight: float, unknown_cost: float, blo
         if c >= blocked_from:
             v = IMPASSABLE
         out[i] = v
-    return out
 
 
-def step_multipliers_numpy(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True
-                           ) -> np.ndarray:
+def step_multipliers_numpy(costmap: np.ndarray, config: AStarConfig, visit_marks_block: bool = True,
+                           dtype: type = np.float64) -> np.ndarray:
     """:func:`step_multipliers` in numpy (its reference)."""
     c = costmap.astype(np.int16)
-    mult = np.ones(c.shape)
+    mult = np.ones(c.shape, dtype)
     soft = (c > 0) & (c < VISITED)
     mult[soft] = 1.0 + config.soft_cost_weight * c[soft] / 97.0
     mult[c == UNKNOWN] = config.unknown_cost
@@ -276,7 +335,7 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
     first that finds a path gives it (its flags set); else the last failure is raised.  ``block(mult,
     mask)``, when given, makes the mask's cells impassable (a compiled pass for voxel grids).
     """
-    last_error: PlanningError | None = None
+    last_error = LastFailure()
     has_marks = bool((costmap == VISITED).any())
     attempts = [(marks, extra) for marks in ((True, False) if has_marks else (True,))
                 for extra in ((True, False) if extra_blocked is not None else (False,))]
@@ -295,26 +354,25 @@ def plan_with_fallbacks(costmap: np.ndarray, start: tuple[int, ...], goal: tuple
         if not np.isfinite(mult[goal]):
             target = nearest_passable(mult, goal, goal_radius_cells)
             if target is None:
-                last_error = GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
-                                          'are impassable')
+                last_error.keep(GoalOccupied(f'goal {word} {goal} and all {word}s within {goal_tolerance_m:g} m '
+                                             'are impassable'))
                 continue
         try:
             result = find(mult, target, escaped)
         except (NoPath, GoalOccupied) as exc:
-            last_error = exc
+            last_error.keep(exc)
             continue
         result.ignored_visit_marks = not marks_block
         result.ignored_extra_blocked = extra_blocked is not None and not use_extra
         result.escaped_start = escaped
         return result
-    assert last_error is not None
-    raise last_error
+    last_error.raise_it()
 
 
 def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                     resolution_m: float, config: AStarConfig,
                     extra_blocked: np.ndarray | None = None,
-                    workspace: AStarWorkspace | None = None) -> PlanResult:
+                    workspace: AStarWorkspace | None = None, sparse: bool = False) -> PlanResult:
     """Plan from ``start`` to ``goal`` (cells) on ``/costmap`` values.
 
     * Start on a virtual obstacle or visited mark (the vehicle drifted inside the passing
@@ -327,7 +385,8 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
       GoalOccupied.
     * Visited marks that leave no path are ignored (so they never cut the vehicle off).
 
-    Pass the same ``workspace`` to every call on one map to reuse its buffers.
+    Pass the same ``workspace`` to every call on one map to reuse its buffers; ``sparse``: no
+    workspace, the search's state kept only for the cells it reaches (see :func:`astar`).
     """
     h, w = costmap.shape
     if not (0 <= start[0] < h and 0 <= start[1] < w):
@@ -336,11 +395,23 @@ def plan_on_costmap(costmap: np.ndarray, start: tuple[int, int], goal: tuple[int
         raise GoalOccupied(f'goal cell {goal} is off the {h}×{w} grid')
     if costmap[start] > VIRTUAL:
         raise StartOccupied(f'start cell {start} is a sensed obstacle')
+    dtype = np.float32 if sparse and exact_in_float32(costmap, config) else np.float64
     return plan_with_fallbacks(
         costmap, start, goal, extra_blocked, config.escape_penalty, config.goal_tolerance_m,
-        int(config.goal_tolerance_m / resolution_m), lambda marks_block: step_multipliers(costmap, config, marks_block),
+        int(config.goal_tolerance_m / resolution_m),
+        lambda marks_block: step_multipliers(costmap, config, marks_block, dtype),
         lambda mult, target, escaped: astar(mult, start, target, config.heuristic, config.allow_corner_cutting,
-                                            config.max_expansions, workspace))
+                                            config.max_expansions, workspace, sparse))
+
+
+def exact_in_float32(costmap: np.ndarray, config: AStarConfig) -> bool:
+    """Every step multiplier of ``costmap`` exact in float32 (no soft cost; the unknown cost and the
+    escape penalty float32 numbers): the sparse search then reads 4 bytes a cell, not 8, and adds in
+    float64 as before (the same sums, the same path).
+    """
+    return (float(np.float32(config.unknown_cost)) == config.unknown_cost
+            and float(np.float32(config.escape_penalty)) == config.escape_penalty
+            and not bool(((costmap > 0) & (costmap < VISITED)).any()))
 
 
 def path_cost(step_mult: np.ndarray, cells: np.ndarray) -> float:

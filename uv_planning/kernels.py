@@ -23,7 +23,8 @@ def warm_kernels(three_d: bool = False) -> None:
     grid = np.ones((4, 4))
     for heuristic in ('octile', 'paper'):
         astar(grid, (0, 0), (3, 3), heuristic=heuristic)
-    step_multipliers(np.zeros((2, 2), np.int8), AStarConfig())
+    for dtype in (np.float64, np.float32):                # float32: the sparse coarse search's
+        step_multipliers(np.zeros((2, 2), np.int8), AStarConfig(), dtype=dtype)
     spec = GridSpec(0.0, 0.0, 0.5, 8, 8)
     mapper = OccupancyMapper(spec, MapperConfig())
     mapper.integrate_scan(2.0, 2.0, 0.0, np.array([0.0, math.pi / 2]), np.array([1.0, math.inf]), 2.0)
