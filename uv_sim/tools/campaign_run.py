@@ -14,7 +14,6 @@ loaded once per worker, not once per run); with the spec's ``fork`` false it is 
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import fcntl
 import json
 import os
@@ -32,6 +31,7 @@ from typing import Any
 import yaml
 
 from uv_sim.scene import SceneError, parse_scene
+from uv_sim.tools.campaign_server import die_with_parent
 from uv_sim.tools.result import THREE_D_KEYS, ScenarioResult
 from uv_sim.tools.scene_gen import optimal_length_m, static_part
 
@@ -74,12 +74,6 @@ def domain_lease(ids: Sequence[int], wait_s: float = 60.0) -> Iterator[int]:
         if time.monotonic() > deadline:
             raise NoDomainFree(f'all {len(ids)} ROS domain ids held by other runs for {wait_s:g} s')
         time.sleep(0.2)
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: SIGKILL when the worker that started it dies (Linux)."""
-    with contextlib.suppress(Exception):
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
 
 
 def command(spec: dict[str, Any], scene_file: str) -> list[str]:
@@ -183,7 +177,7 @@ class RunServer:
         self.proc = subprocess.Popen([sys.executable, '-m', 'uv_sim.tools.campaign_server'], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=_source_env(None),
                                      cwd=tempfile.gettempdir(), start_new_session=True,
-                                     preexec_fn=_die_with_parent)
+                                     preexec_fn=die_with_parent)
         self.lines = Lines(self.proc.stdout.fileno())
         self.ready = False
 
@@ -397,7 +391,7 @@ def _exec(spec: dict[str, Any], args: list[str], cwd: str, domain_id: int
     files = [Path(cwd) / 'run.out', Path(cwd) / 'run.err']
     with files[0].open('wb') as out, files[1].open('wb') as err:
         proc = subprocess.Popen(cmd, cwd=cwd, env=_source_env(domain_id), stdout=out, stderr=err,
-                                stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
+                                stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=die_with_parent)
     _note(spec, 'worker', os.getpid())
     _note(spec, 'run', proc.pid)
     status, cpu = wait_run(proc.pid, spec['time_limit_s'])

@@ -39,8 +39,8 @@ from typing import Any
 PROTOCOL_IN, PROTOCOL_OUT = 0, 1       # the worker's pipes (moved off 0 and 1 at start)
 
 
-def _die_with_parent() -> None:
-    """SIGKILL when the parent (this process's creator) dies (Linux)."""
+def die_with_parent() -> None:
+    """SIGKILL when the parent (this process's creator) dies (Linux; in a child before exec, too)."""
     with contextlib.suppress(Exception):
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
 
@@ -99,7 +99,7 @@ def _child(req: dict[str, Any], fds: tuple[int, int], server: int) -> None:
     code = 1
     try:
         os.setsid()
-        _die_with_parent()
+        die_with_parent()
         if os.getppid() != server:            # the server died before the line above
             os._exit(1)
         for fd in fds:
