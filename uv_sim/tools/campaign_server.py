@@ -135,14 +135,21 @@ def _child(req: dict[str, Any], fds: tuple[int, int], server: int) -> None:
         os._exit(code)
 
 
+def _pidfd(pid: int) -> int | None:
+    """A descriptor that ``select`` sees readable when the child ``pid`` ends, or None where the
+    system has none (then the callers poll).
+    """
+    try:
+        return os.pidfd_open(pid)
+    except (AttributeError, OSError):
+        return None
+
+
 def _wait(pid: int, lines: Lines) -> tuple[int, float] | None:
     """Wait for the run ``pid``; (wait status, CPU [s]), or None when the worker went first (the
     run is then killed).
     """
-    try:
-        pidfd = os.pidfd_open(pid)
-    except (AttributeError, OSError):
-        pidfd = None
+    pidfd = _pidfd(pid)
     try:
         while True:
             ready, _, _ = select.select([lines.fd] + ([pidfd] if pidfd is not None else []), [], [],
@@ -168,10 +175,7 @@ def wait_run(pid: int, time_limit_s: float) -> tuple[int | None, float]:
     """
     import time
     deadline = time.monotonic() + time_limit_s
-    try:
-        pidfd = os.pidfd_open(pid)
-    except (AttributeError, OSError):
-        pidfd = None
+    pidfd = _pidfd(pid)
     try:
         while True:
             done, status, usage = os.wait4(pid, os.WNOHANG)
