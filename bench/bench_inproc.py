@@ -21,7 +21,10 @@ reference gets the CPU in bursts the long loop does not, and it moved 3×).  ``C
 same in CPU time on both sides (sim / loop CPU × the reference's CPU time): what another process
 takes of the cores moves it less.  ``--against REV``
 runs the same scenes with the code of git revision ``REV`` (``git archive``) in turn with this
-tree's, so that the speed-up is measured under the same load.
+tree's, so that the speed-up is measured under the same load.  With ``--against adfe315`` (issue 17's
+last revision, whose fig3d factor on the issue writer's machine is known: 16–22×) the bench also
+prints this tree's factors scaled to that machine — the same code as the machine reference — which
+is what the issue's targets (fig3d 30×, box_trap 10×, on that machine) are judged on.
 """
 
 from __future__ import annotations
@@ -43,7 +46,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-TARGETS = {'fig3d': 30.0, 'box_trap': 10.0}      # × real time (issue 27)
+TARGETS = {'fig3d': 30.0, 'box_trap': 10.0}      # × real time on the issue writer's machine (issue 27)
+# The issue writer's machine, through code measured on it: issue 17's last revision ran fig3d in one
+# process at 16–22× real time there (issue 17's closing note, ``bench_cpu.py --inprocess-runs``: sim /
+# wall of the loop, as here).  ``--against WRITER_REV`` measures that code here in the same run.
+WRITER_REV, WRITER_FIG3D = 'adfe315', (16.0, 22.0)
 
 # Run in the child: the loop's wall and CPU time around the runner's _watch (both layouts of the
 # package: uv_sim.tools.runner now, uv_sim.runner before issue 22).
@@ -176,6 +183,26 @@ def main(argv: list[str] | None = None) -> None:
             cpu = statistics.median(r['loop_cpu_s'] for r in old) / statistics.median(r['loop_cpu_s'] for r in new)
             print(f'{scene}: this tree is {wall:.2f}× as fast as {args.against} in wall time, {cpu:.2f}× in loop CPU '
                   f'(medians of {len(new)} alternated runs)')
+        if args.against == WRITER_REV and 'fig3d' in args.scenes:
+            print(writer_equivalent(runs, args.scenes))
+
+
+def writer_equivalent(runs: dict[tuple[str, str], list[dict]], scenes: list[str]) -> str:
+    """This tree's factors as the issue writer's machine would give them: scaled by how much faster
+    that machine ran :data:`WRITER_REV`'s fig3d (:data:`WRITER_FIG3D`) than this one in this run.
+    """
+    here = statistics.median(r['rtf'] for r in runs[('fig3d', WRITER_REV)])
+    lo, hi = (w / here for w in WRITER_FIG3D)
+    lines = [f'the issue writer\'s machine ran {WRITER_REV}\'s fig3d at {WRITER_FIG3D[0]:g}–{WRITER_FIG3D[1]:g}× where '
+             f'this one ran it at {here:.1f}× in this run: {lo:.2f}–{hi:.2f}× as fast; this tree there:']
+    for scene in scenes:
+        med = statistics.median(r['rtf'] for r in runs[(scene, 'this tree')])
+        target = TARGETS.get(scene)
+        verdict = '' if target is None else (
+            f' (target {target:g}×: ' + ('met' if med * lo >= target else 'met at the upper end only'
+                                          if med * hi >= target else 'not met') + ')')
+        lines.append(f'  {scene}: {med * lo:.1f}–{med * hi:.1f}× real time{verdict}')
+    return '\n'.join(lines)
 
 
 if __name__ == '__main__':
