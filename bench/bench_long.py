@@ -9,8 +9,9 @@ Three parts, each against fig3d measured in the same run (figures from different
 on a shared machine: ``/work/shared/measured.md``):
 
 1. one process (``run_scenario --json`` in a fresh process): real-time factor = simulated / wall
-   seconds, the outcome, and the process's peak memory (RSS); target: each long scene at least 0.8×
-   fig3d's factor;
+   seconds, and simulated seconds per CPU second of the loop (less moved by other load), the outcome,
+   and the process's peak memory (RSS); target: each long scene at least 0.8× fig3d's factor (a 3-D
+   one against the 3-D reference, box_trap, measured in the same run when a 3-D scene is asked for);
 2. four processes at real time (``bench/bench_cpu.py``'s ``start_processes``: the nodes of this
    tree, ``vehicle_sim`` owning ``/clock`` at factor 1): each vehicle-side node's % of one core over
    a window once the vehicle drives, and every node's peak RSS (``VmHWM`` of ``/proc/<pid>/status``)
@@ -45,14 +46,23 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 LONG_SCENES = ['long/field_56x140', 'long/transit_1km', 'long/lawnmower_400m', 'long/seabed_transit_3d',
                'long/wide_2km']
 REFERENCE = 'fig3d'
+REFERENCE_3D = '3d/box_trap'           # a long 3-D scene is set against the 3-D reference scene
 MEMORY_SCENE = 'long/wide_2km'
 
-_WRAPPER = ('import resource, sys\n'
+_WRAPPER = ('import resource, sys, time\n'
+            'import uv_sim.tools.runner as R\n'
             'from uv_sim.tools.scenario import main\n'
+            'watch, loop = R._watch, []\n'
+            'def timed(*a, **k):\n'
+            '    c = time.process_time()\n'
+            '    try:\n        return watch(*a, **k)\n'
+            '    finally:\n        loop.append(time.process_time() - c)\n'
+            'R._watch = timed\n'
             'code = 0\n'
             'try:\n    main(sys.argv[1:])\n'
             'except SystemExit as e:\n    code = e.code\n'
             'print("MAXRSS_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n'
+            'print("LOOP_CPU_S", sum(loop), file=sys.stderr)\n'
             'sys.exit(code)\n')
 
 
@@ -87,15 +97,24 @@ def in_process(scene_file: Path, timeout_s: float, env: dict[str, str]) -> dict:
                           '--timeout-s', str(timeout_s), *three_d],
                          cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     rss = [int(line.split()[1]) for line in out.stderr.splitlines() if line.startswith('MAXRSS_KB')]
+    loop = [float(line.split()[1]) for line in out.stderr.splitlines() if line.startswith('LOOP_CPU_S')]
     lines = [line for line in out.stdout.strip().splitlines() if line.startswith('{')]
     if not lines:
-        tail = [line for line in out.stderr.strip().splitlines() if not line.startswith('MAXRSS_KB')][-1:]
+        tail = [line for line in out.stderr.strip().splitlines()
+                if not line.startswith(('MAXRSS_KB', 'LOOP_CPU_S'))][-1:]
         return {'error': f'exit {out.returncode}: {tail[0][:160] if tail else "no output"}',
                 'rss_mib': rss[0] / 1024 if rss else math.nan}
     r = json.loads(lines[-1])
     r['rtf'] = r['sim_time_s'] / r['wall_time_s'] if r['wall_time_s'] else math.nan
     r['rss_mib'] = rss[0] / 1024 if rss else math.nan
+    r['rtf_cpu'] = r['sim_time_s'] / loop[0] if loop and loop[0] > 0 else math.nan
     return r
+
+
+def reference_of(name: str, files: dict[str, tuple[Path, str]]) -> str:
+    """The reference scene a scene is set against: box_trap for a 3-D one, fig3d otherwise."""
+    from uv_sim.scene import load_scene
+    return REFERENCE_3D if name != REFERENCE_3D and load_scene(files[name][0]).is_3d else REFERENCE
 
 
 def last_line(log: Path) -> str:
@@ -152,29 +171,39 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory(prefix='bench_long_') as tmp_s:
         tmp = Path(tmp_s)
         files = {n: runnable(scene_path(n), tmp) for n in names}
+        if any(reference_of(n, files) == REFERENCE_3D for n in names) and REFERENCE_3D not in names:
+            names.insert(1, REFERENCE_3D)
+            files[REFERENCE_3D] = runnable(scene_path(REFERENCE_3D), tmp)
         if not (args.no_inprocess or args.sim_only):
             print()
             print(f'## One process (run_scenario, {"first " if args.short else "up to "}{timeout_s:g} s simulated)')
             print()
-            print('| scene | note | end | sim [s] | × real time | / fig3d (target >= 0.8) | peak RSS [MiB] | / fig3d |')
-            print('| --- | --- | --- | --- | --- | --- | --- | --- |')
+            print('(a 3-D scene against box_trap, every other against fig3d; sim / CPU: simulated seconds per '
+                  'CPU second of the loop, less moved by other load than the real-time factor)')
+            print()
+            print('| scene | note | end | sim [s] | × real time | / reference (target >= 0.8) | sim / CPU '
+                  '| / reference | peak RSS [MiB] | / reference |')
+            print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
             runs = {}
             for n in names:
                 r = in_process(files[n][0], timeout_s, env)
                 runs[n] = r
-                ref = runs[REFERENCE]
+                ref = runs.get(reference_of(n, files), {})
                 if 'error' in r:
-                    print(f'| {n} | {files[n][1]} | {r["error"]} | — | — | — | {fmt(r["rss_mib"], ".0f")} | — |',
-                          flush=True)
+                    print(f'| {n} | {files[n][1]} | {r["error"]} | — | — | — | — | — | {fmt(r["rss_mib"], ".0f")} '
+                          '| — |', flush=True)
                     continue
                 ratio = r['rtf'] / ref['rtf'] if 'rtf' in ref else math.nan
+                cpu_ratio = r['rtf_cpu'] / ref['rtf_cpu'] if 'rtf_cpu' in ref else math.nan
                 print(f'| {n} | {files[n][1]} | {r["end_reason"]} | {r["sim_time_s"]:.0f} | {r["rtf"]:.1f} | '
-                      f'{fmt(ratio, ".2f")} | {fmt(r["rss_mib"], ".0f")} | '
-                      f'{fmt(r["rss_mib"] / ref.get("rss_mib", math.nan), ".2f")} |', flush=True)
+                      f'{fmt(ratio, ".2f")} | {fmt(r["rtf_cpu"])} | {fmt(cpu_ratio, ".2f")} | '
+                      f'{fmt(r["rss_mib"], ".0f")} | {fmt(r["rss_mib"] / ref.get("rss_mib", math.nan), ".2f")} |',
+                      flush=True)
             figures['in_process'] = runs
         if not (args.no_processes or args.sim_only):
             log_root = Path(args.logs) if args.logs else tmp / 'logs'
-            procs_names = [REFERENCE] + [n for n in names[1:] if n in (MEMORY_SCENE, names[1])]
+            first = next((n for n in names[1:] if n != REFERENCE_3D), None)
+            procs_names = [REFERENCE] + [n for n in names[1:] if n in (MEMORY_SCENE, first)]
             print()
             print(f'## Four processes at real time (window {window_s:g} s after {args.settle_s:g} s driving)')
             print()
@@ -206,8 +235,9 @@ def main(argv: list[str] | None = None) -> None:
         print()
         print('## The simulator alone (bench_world_scale.py)')
         print()
-        sim_scenes = [REFERENCE] + [n for n in names[1:] if 'seabed' not in n] + ['3d/box_trap'] + \
-            [n for n in names[1:] if 'seabed' in n]
+        long_names = [n for n in names[1:] if n != REFERENCE_3D]
+        sim_scenes = [REFERENCE] + [n for n in long_names if 'seabed' not in n] + [REFERENCE_3D] + \
+            [n for n in long_names if 'seabed' in n]
         rows = [bench_world_scale.measure(s, 60 if args.short else 200, 6.0 if args.short else 20.0)
                 for s in sim_scenes]
         bench_world_scale.print_table(rows)
