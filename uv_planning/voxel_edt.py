@@ -7,6 +7,9 @@ With a cap of 17 voxels both boxes cover most of a 80 × 100 × 100 grid, and th
 the larger one did the second and third passes for voxels that were then thrown away.
 :func:`squared_distance_window` does each pass only where the next one reads it: the first along
 every row, keeping the window's columns; the second for the window's rows; the third for its layers.
+Each row keeps the span of its finite values (the columns within the cap of an occupied voxel), and
+the second and third passes take a row only over that span (session 10: 1.2× less CPU on a
+box_trap-like grid, ``bench/bench_voxel_update.py``).
 The values are those of :func:`uv_planning.voxel.squared_distance_voxels` cropped to the window,
 bit for bit (``test/test_voxel_edt.py``).
 """
@@ -34,7 +37,8 @@ def squared_distance_window(occ: np.ndarray, cap_voxels: float, k0: int, k1: int
     wc, hr = c1 - c0, r1 - r0
     a = np.empty((nz, ny, wc), np.float32)
     row = np.empty(nx, np.int64)
-    row_finite = np.zeros((nz, ny), np.bool_)
+    lo1 = np.full((nz, ny), wc, np.int64)               # each row's finite span [lo, hi) (empty: lo ≥ hi)
+    hi1 = np.zeros((nz, ny), np.int64)
     for k in range(nz):                                 # pass 1: along each row, the window's columns kept
         for r in range(ny):
             last = -(1 << 30)
@@ -50,28 +54,43 @@ def squared_distance_window(occ: np.ndarray, cap_voxels: float, k0: int, k1: int
                     dc = min(row[c], last - c)
                     if dc <= reach:
                         a[k, r, c - c0] = dc * dc
-                        row_finite[k, r] = True
+                        if hi1[k, r] == 0:
+                            hi1[k, r] = c - c0 + 1
+                        lo1[k, r] = c - c0
                     else:
                         a[k, r, c - c0] = inf
     b = np.empty((nz, hr, wc), np.float32)
+    lo2 = np.full((nz, hr), wc, np.int64)
+    hi2 = np.zeros((nz, hr), np.int64)
     layer_finite = np.zeros(nz, np.bool_)
     for k in range(nz):                                 # pass 2: the window's rows, rows within reach
         for r in range(r0, r1):
-            dst = b[k, r - r0]
+            i = r - r0
+            lo, hi = lo1[k, r], hi1[k, r]
+            dst = b[k, i]
             dst[:] = a[k, r]
             for dr in range(-reach, reach + 1):
                 q = r + dr
-                if dr != 0 and 0 <= q < ny and row_finite[k, q]:
-                    _min_plus(dst, a[k, q], np.float32(dr * dr))
-            layer_finite[k] |= row_finite[k, r] or dst.min() < inf
+                if dr != 0 and 0 <= q < ny and lo1[k, q] < hi1[k, q]:
+                    s0, s1 = lo1[k, q], hi1[k, q]      # only the source row's finite span
+                    _min_plus(dst[s0:s1], a[k, q, s0:s1], np.float32(dr * dr))
+                    lo, hi = min(lo, s0), max(hi, s1)
+            if lo < hi:
+                lo2[k, i], hi2[k, i] = lo, hi
+                layer_finite[k] = True
     out = np.empty((k1 - k0, hr, wc), np.float32)
     for k in range(k0, k1):                             # pass 3: the window's layers, layers within reach
-        o = out[k - k0].reshape(hr * wc)
-        o[:] = b[k].reshape(hr * wc)
+        j = k - k0
+        out[j] = b[k]
         for dk in range(-reach, reach + 1):
             q = k + dk
             if dk != 0 and 0 <= q < nz and layer_finite[q]:
-                _min_plus(o, b[q].reshape(hr * wc), np.float32(dk * dk))
+                w = np.float32(dk * dk)
+                for i in range(hr):
+                    s0, s1 = lo2[q, i], hi2[q, i]
+                    if s0 < s1:
+                        _min_plus(out[j, i, s0:s1], b[q, i, s0:s1], w)
+        o = out[j].reshape(hr * wc)
         for i in range(hr * wc):
             if o[i] > cap:
                 o[i] = inf
