@@ -52,6 +52,34 @@ def test_clusters_join_neighbours_and_split_gaps():
     assert cluster_points(far, 0.5, np.linalg.norm(far, axis=1), math.radians(4.0))[0] == 1
 
 
+def test_compiled_clusters_equal_the_kd_tree_pairs_components():
+    """cluster_points (compiled, binned) against the k-d tree's pairs within the joining distance and
+    components(): the same count and labels, with and without the range-scaled distance.
+    """
+    from scipy.spatial import cKDTree
+
+    def reference(pts, distance_m, ranges_m, angle_rad):
+        reach = max(distance_m, angle_rad * float(np.max(ranges_m)))
+        pairs = cKDTree(pts).query_pairs(reach, output_type='ndarray')
+        if len(pairs):
+            d = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1)
+            near = np.minimum(ranges_m[pairs[:, 0]], ranges_m[pairs[:, 1]])
+            pairs = pairs[d <= np.maximum(distance_m, angle_rad * near)]
+        return components(len(pts), pairs)
+
+    rng = np.random.default_rng(4)
+    for trial in range(200):
+        n = int(rng.integers(1, 300))
+        pts = rng.uniform(-10.0, 10.0, (n, 3)) * rng.choice([0.1, 1.0, 3.0])
+        if trial % 2:
+            pts[:, 2] = 0.0                                  # a 2-D scan's returns
+        ranges = np.linalg.norm(pts - [15.0, 0.0, 0.0], axis=1)
+        d, angle = float(rng.uniform(0.1, 2.0)), math.radians(float(rng.choice([0.0, 2.0, 4.0])))
+        count, labels = cluster_points(pts, d, ranges, angle)
+        ref_count, ref = reference(pts, d, ranges, angle)
+        assert count == ref_count and np.array_equal(labels, ref), trial
+
+
 def test_components_partition_as_scipy_does():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components

@@ -20,6 +20,7 @@ def warm_kernels(three_d: bool = False) -> None:
     from uv_planning.dwa import DistanceField, PathReference, rollout
     from uv_planning.grid import GridSpec, ObstacleDistance
     from uv_planning.mapping import MapperConfig, OccupancyMapper
+    from uv_planning.tracker import cluster_points
     grid = np.ones((4, 4))
     for heuristic in ('octile', 'paper'):
         astar(grid, (0, 0), (3, 3), heuristic=heuristic)
@@ -35,6 +36,7 @@ def warm_kernels(three_d: bool = False) -> None:
     rollout(0.0, 0.0, 0.0, np.ones(2), np.array([0.0, 0.5]), 0.2, 0.1)
     PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
     DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
+    cluster_points(np.zeros((2, 3)), 0.5, np.ones(2), 0.1)
     if three_d:
         from uv_planning.voxel_parts import warm_kernels3d
         warm_kernels3d()

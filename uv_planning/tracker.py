@@ -59,6 +59,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
@@ -176,19 +177,100 @@ def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarr
                    angle_rad: float = 0.0) -> tuple[int, np.ndarray]:
     """Connected components of the points (n, 3) [m] whose pairs closer than ``distance_m`` [m] join
     (or, with ``ranges_m`` (n,) [m] from the sensor, than ``angle_rad`` times the nearer one's range:
-    neighbouring beams of a sparse sensor far away): (count, label (n,) in 0 .. count − 1).
+    neighbouring beams of a sparse sensor far away): (count, label (n,) in 0 .. count − 1, numbered
+    in order of each component's smallest index).  Compiled (:func:`_cluster_kernel`: the points
+    binned in cubes of the largest joining distance, each pair judged once); points that are not
+    all finite take the k-d tree's pairs and :func:`components` as before (session 10; the same
+    partition, ``test/test_tracker.py``).
     """
     n = len(points_xyz)
     if n == 0:
         return 0, np.zeros(0, np.int64)
-    reach = distance_m if ranges_m is None or angle_rad <= 0.0 else \
-        max(distance_m, angle_rad * float(np.max(ranges_m)))
+    angle = angle_rad if ranges_m is not None and angle_rad > 0.0 else 0.0
+    reach = distance_m if angle == 0.0 else max(distance_m, angle * float(np.max(ranges_m)))
+    pts = np.asarray(points_xyz, np.float64)
+    ranges = np.zeros(n) if angle == 0.0 else np.asarray(ranges_m, np.float64)
+    if pts.ndim == 2 and pts.shape[1] <= 3 and reach > 0.0 and np.isfinite(reach) and np.all(np.isfinite(pts)) \
+            and np.all(np.isfinite(ranges)):
+        if pts.shape[1] < 3:
+            pts = np.hstack([pts, np.zeros((n, 3 - pts.shape[1]))])
+        labels = _cluster_kernel(np.ascontiguousarray(pts), ranges, float(distance_m), float(angle), float(reach))
+        return int(labels.max()) + 1, labels
     pairs = cKDTree(points_xyz).query_pairs(reach, output_type='ndarray')
     if reach > distance_m and len(pairs):
         d = np.linalg.norm(points_xyz[pairs[:, 0]] - points_xyz[pairs[:, 1]], axis=1)
         near = np.minimum(ranges_m[pairs[:, 0]], ranges_m[pairs[:, 1]])
         pairs = pairs[d <= np.maximum(distance_m, angle_rad * near)]
     return components(n, pairs)
+
+
+@njit(cache=True)
+def _find(parent: np.ndarray, i: int) -> int:
+    """The root of ``i`` (path halving)."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _cluster_kernel(pts: np.ndarray, ranges: np.ndarray, distance_m: float, angle_rad: float, reach_m: float
+                    ) -> np.ndarray:
+    """Labels (n,) of :func:`cluster_points`: two points join when their distance is at most
+    max(``distance_m``, ``angle_rad`` × the nearer range) (``angle_rad`` 0: ``distance_m``); the
+    points binned in cubes of side ``reach_m`` (the largest such distance), so each is compared with
+    those of the 27 cubes around its own.
+    """
+    n = pts.shape[0]
+    cell = np.empty((n, 3), np.int64)
+    for i in range(n):
+        for a in range(3):
+            cell[i, a] = int(math.floor(pts[i, a] / reach_m))
+    lo, span = cell[0].copy(), cell[0].copy()
+    for i in range(1, n):
+        for a in range(3):
+            lo[a] = min(lo[a], cell[i, a])
+            span[a] = max(span[a], cell[i, a])
+    for a in range(3):
+        span[a] = span[a] - lo[a] + 3                       # a margin cube on each side
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        key[i] = ((cell[i, 0] - lo[0] + 1) * span[1] + cell[i, 1] - lo[1] + 1) * span[2] + cell[i, 2] - lo[2] + 1
+    order = np.argsort(key, kind='mergesort')
+    sorted_keys = key[order]
+    parent = np.arange(n)
+    for i in range(n):
+        for da in range(-1, 2):
+            for db in range(-1, 2):
+                for dc in range(-1, 2):
+                    k = key[i] + (da * span[1] + db) * span[2] + dc
+                    m = np.searchsorted(sorted_keys, k)
+                    while m < n and sorted_keys[m] == k:
+                        j = order[m]
+                        m += 1
+                        if j <= i:
+                            continue
+                        dx, dy, dz = pts[i, 0] - pts[j, 0], pts[i, 1] - pts[j, 1], pts[i, 2] - pts[j, 2]
+                        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+                        limit = distance_m
+                        if angle_rad > 0.0:
+                            limit = max(distance_m, angle_rad * min(ranges[i], ranges[j]))
+                        if d <= limit:
+                            ri, rj = _find(parent, i), _find(parent, j)
+                            if ri < rj:
+                                parent[rj] = ri
+                            elif rj < ri:
+                                parent[ri] = rj
+    labels = np.empty(n, np.int64)
+    count = 0
+    for i in range(n):                                  # a root is its component's smallest index
+        r = _find(parent, i)
+        if r == i:
+            labels[i] = count
+            count += 1
+        else:
+            labels[i] = labels[r]
+    return labels
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
