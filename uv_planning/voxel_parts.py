@@ -42,6 +42,7 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from uv_common.config import setting
@@ -174,6 +175,27 @@ def resample_polyline(points: np.ndarray, spacing_m: float) -> np.ndarray:
     return np.vstack(out)
 
 
+@njit(cache=True)
+def _field_at(dist: np.ndarray, origin_x: float, origin_y: float, depth_min: float, res: float, x: np.ndarray,
+              y: np.ndarray, depth: np.ndarray, bias_m: float) -> np.ndarray:
+    """max(``dist`` [m] at the voxels of the points (x, y [m], depth [m, positive down]) − ``bias_m``,
+    0) (float32), 0 off the grid: ``VoxelSpec.world_to_voxel``'s indices, one pass.
+    """
+    nz, ny, nx = dist.shape
+    out = np.empty(x.shape[0], np.float32)
+    bias = np.float32(bias_m)
+    zero = np.float32(0.0)
+    for i in range(x.shape[0]):
+        v = zero
+        fc, fr, fk = (x[i] - origin_x) / res, (y[i] - origin_y) / res, (depth[i] - depth_min) / res
+        if math.isfinite(fc) and math.isfinite(fr) and math.isfinite(fk):
+            c, r, k = math.floor(fc), math.floor(fr), math.floor(fk)
+            if 0 <= k < nz and 0 <= r < ny and 0 <= c < nx:
+                v = dist[int(k), int(r), int(c)]
+        out[i] = max(v - bias, zero)
+    return out
+
+
 class DepthProfileField:
     """The 3-D distance field [m] sampled at the depths rollouts are expected to have.
 
@@ -204,8 +226,16 @@ class DepthProfileField:
         self._depths = None
 
     def at(self, x: np.ndarray, y: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
-        """Distance [m] at ``map`` points (depth positive down); 0 off the grid."""
-        k, r, c = self.spec.world_to_voxel(x, y, -np.asarray(depth_m, float))
+        """Distance [m] at ``map`` points (depth positive down); 0 off the grid (float32 field: one
+        compiled pass, :func:`_field_at`, the same values as the numpy way below).
+        """
+        x, y, depth_m = np.asarray(x, float), np.asarray(y, float), np.asarray(depth_m, float)
+        if self.distance_m.dtype == np.float32 and x.shape == y.shape == depth_m.shape:
+            sp = self.spec
+            out = _field_at(self.distance_m, sp.origin_x, sp.origin_y, sp.depth_min, sp.resolution,
+                            x.ravel(), y.ravel(), depth_m.ravel(), self.bias_m)
+            return out.reshape(x.shape)
+        k, r, c = self.spec.world_to_voxel(x, y, -depth_m)
         ok = self.spec.in_bounds(k, r, c)
         out = np.zeros(np.shape(ok), np.float32)
         out[ok] = self.distance_m[k[ok], r[ok], c[ok]]
@@ -909,3 +939,4 @@ def warm_kernels3d() -> None:
     A3.block_where(mult, none)
     A3.shortcut3d(mult, res.cells)
     band_voxels(spec, TrackSet.of(0.0, [Track(0, 0.0, (1.0, 1.0, -1.0), (0.1, 0.0, 0.0), 0.2)]), 1.0, 0.5)
+    DepthProfileField(spec, np.ones(spec.shape, np.float32), 0.1, 0.1).at(np.ones(2), np.ones(2), np.ones(2))
