@@ -147,3 +147,15 @@ def test_wrap_angle_scalars_and_arrays():
     assert got.shape == a.shape and np.all((got >= -math.pi) & (got < math.pi))
     np.testing.assert_allclose(np.cos(got), np.cos(a), atol=1e-12)
     np.testing.assert_allclose(np.sin(got), np.sin(a), atol=1e-12)
+
+
+def test_rotation_from_rpy_is_scipys_to_the_bit():
+    """rotation_matrix_from_rpy (plain floats, session 10) gives scipy's from_euler('ZYX') matrix exactly."""
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(11)
+    for trial in range(3000):
+        roll, pitch, yaw = rng.uniform(-math.pi, math.pi, 3) * rng.choice([1e-6, 1e-2, 1.0], 3)
+        if trial % 3 == 0:
+            roll = pitch = 0.0                                 # a yaw alone (the 2-D radar's turn)
+        want = Rotation.from_euler('ZYX', [yaw, pitch, roll]).as_matrix()
+        assert np.array_equal(rotation_matrix_from_rpy(roll, pitch, yaw), want), (roll, pitch, yaw)
