@@ -257,7 +257,7 @@ class DepthProfileField:
         d0 = self.depth_now_m
         if self.path is None or len(self.path_depth_m) == 0:
             return np.full((s, kk), d0)
-        _, end = self.path.tree.query(np.stack([x[:, -1], y[:, -1]], axis=1))
+        _, end = self.path.nearest(x[:, -1], y[:, -1])        # the KD-tree's answer, compiled
         frac = np.arange(1, kk + 1) / kk
         idx = np.rint(self.index_now + (np.asarray(end)[:, None] - self.index_now) * frac[None, :]).astype(np.int64)
         target = self.path_depth_m[np.clip(idx, 0, len(self.path_depth_m) - 1)]
