@@ -374,3 +374,10 @@ def test_a_vehicle_at_the_same_depth_is_proven_moving_within_a_few_readings(tmp_
                 assert np.linalg.norm(np.asarray(tr.velocity_mps) - true_velocity(scene, i, t)) < 0.2
     assert first_seen is not None and first_moving is not None
     assert first_moving - first_seen <= 12 / 5.0 + 1e-9
+
+
+def test_clusters_with_a_tiny_joining_distance_over_a_wide_cloud():
+    """More cubes than an int64 numbers: the k-d tree's way, the same answer (each point alone)."""
+    pts = np.array([[0.0, 0.0, 0.0], [1e6, 1e6, 1e6], [1e6, 1e6, 1e6 + 1e-10]])
+    count, labels = cluster_points(pts, 1e-9)
+    assert count == 2 and labels.tolist() == [0, 1, 1]

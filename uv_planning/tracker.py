@@ -180,8 +180,8 @@ def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarr
     neighbouring beams of a sparse sensor far away): (count, label (n,) in 0 .. count − 1, numbered
     in order of each component's smallest index).  Compiled (:func:`_cluster_kernel`: the points
     binned in cubes of the largest joining distance, each pair judged once); points that are not
-    all finite take the k-d tree's pairs and :func:`components` as before (session 10; the same
-    partition, ``test/test_tracker.py``).
+    all finite (or too many cubes to number) take the k-d tree's pairs and :func:`components`, as
+    before session 10 (the same partition, ``test/test_tracker.py``).
     """
     n = len(points_xyz)
     if n == 0:
@@ -189,9 +189,9 @@ def cluster_points(points_xyz: np.ndarray, distance_m: float, ranges_m: np.ndarr
     angle = angle_rad if ranges_m is not None and angle_rad > 0.0 else 0.0
     reach = distance_m if angle == 0.0 else max(distance_m, angle * float(np.max(ranges_m)))
     pts = np.asarray(points_xyz, np.float64)
-    ranges = np.zeros(n) if angle == 0.0 else np.asarray(ranges_m, np.float64)
+    ranges = np.zeros(n) if angle == 0.0 else np.ascontiguousarray(ranges_m, np.float64)
     if pts.ndim == 2 and pts.shape[1] <= 3 and reach > 0.0 and np.isfinite(reach) and np.all(np.isfinite(pts)) \
-            and np.all(np.isfinite(ranges)):
+            and np.all(np.isfinite(ranges)) and np.prod(np.ptp(pts, axis=0) / reach + 3.0) < 2.0 ** 52:
         if pts.shape[1] < 3:
             pts = np.hstack([pts, np.zeros((n, 3 - pts.shape[1]))])
         labels = _cluster_kernel(np.ascontiguousarray(pts), ranges, float(distance_m), float(angle), float(reach))
