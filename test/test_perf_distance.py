@@ -9,11 +9,17 @@ from uv_planning.grid import GridSpec, ObstacleDistance, obstacle_distance_m
 from uv_planning.mapping import MapperConfig, OccupancyMapper
 
 
+def capped(exact: np.ndarray, reach_m: float) -> np.ndarray:
+    """The capped field's truth: the exact distance where it is below the reach, the reach beyond."""
+    return np.minimum(exact, reach_m)
+
+
+@pytest.mark.parametrize('cap_m', [np.inf, 0.35, 1.2])
 @pytest.mark.parametrize('shape', [(1, 1), (1, 7), (9, 1), (23, 31), (64, 40)])
-def test_incremental_field_equals_whole_grid_transform(shape):
+def test_incremental_field_equals_whole_grid_transform(shape, cap_m):
     rng = np.random.default_rng(shape[0] * 100 + shape[1])
     spec = GridSpec(-1.0, 2.0, 0.1, shape[1], shape[0])
-    field = ObstacleDistance(spec)
+    field = ObstacleDistance(spec, cap_m)
     occ = np.zeros(shape, bool)
     for step in range(60):
         kind = step % 4
@@ -28,7 +34,7 @@ def test_incremental_field_equals_whole_grid_transform(shape):
             occ = rng.random(shape) < (0.0 if step % 12 == 2 else 0.05)
         # kind 3: unchanged
         got = field.distances(occ)
-        want = obstacle_distance_m(occ, spec)
+        want = capped(obstacle_distance_m(occ, spec), field.reach_m)
         np.testing.assert_array_equal(got, want)       # bit for bit, inf included
 
 
@@ -53,8 +59,19 @@ def test_mapper_field_equals_capped_whole_grid_transform():
         np.testing.assert_array_equal(m.distance_m, want)
 
 
+def test_capped_field_reach_is_the_cap_in_whole_cells():
+    spec = GridSpec(0.0, 0.0, 0.1, 50, 40)
+    assert ObstacleDistance(spec).reach_m == np.inf
+    assert ObstacleDistance(spec, 1.2).reach_m == pytest.approx(1.2)
+    assert ObstacleDistance(spec, 1.25).reach_m == pytest.approx(1.3)     # rounded up to whole cells
+    assert ObstacleDistance(spec, 100.0).reach_m == np.inf                # beyond the grid: no cap
+    field = ObstacleDistance(spec, 0.5)
+    np.testing.assert_array_equal(field.distance_m, 0.5)                  # empty: every cell at the reach
+
+
+@pytest.mark.parametrize('cap_m', [np.inf, 0.45, 2.0])
 @pytest.mark.parametrize('density', [0.0005, 0.01, 0.08])
-def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transform(density):
+def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transform(density, cap_m):
     """A few cells appear and vanish at each step (the rows a grown column reaches redone cell by
     cell, or whole when that costs more; rows no change can reach skipped), and the grid moves now
     and then: after every step the field is scipy's transform of the cells, bit for bit.
@@ -65,7 +82,7 @@ def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transfo
     spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
     occ = rng.random(shape) < density
     occ[45, 35] = True
-    field = ObstacleDistance(spec)
+    field = ObstacleDistance(spec, cap_m)
     field.update(occ)
     for step in range(120):
         if step % 17 == 16:
@@ -80,4 +97,4 @@ def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transfo
             for _ in range(int(rng.integers(0, 3))):
                 occ[rng.integers(0, shape[0]), rng.integers(0, shape[1])] = True
             field.update(occ)
-        np.testing.assert_array_equal(field.distance_m, obstacle_distance_m(occ, spec))
+        np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))

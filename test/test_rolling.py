@@ -170,7 +170,8 @@ def test_planner_window_moves_keep_the_path_cells_and_the_distance_field():
     x_after = gp.spec.cell_to_world(gp.cells[:, 0], gp.cells[:, 1])
     assert np.allclose(x_before, x_after)                         # the same places, re-indexed
     assert not gp.blocked(0)
-    want = obstacle_distance_m(occ[0:600, 30:630], gp.spec)
+    want = np.minimum(obstacle_distance_m(occ[0:600, 30:630], gp.spec), gp.obstacle_field.reach_m)
+    assert np.isfinite(gp.obstacle_field.reach_m)                 # capped at field_reach_m
     assert np.array_equal(gp.distance_m, want)
 
 
@@ -374,7 +375,7 @@ def test_planner_intake_follows_changes_and_equals_the_whole_recomputation():
         moves += before is not None and before != gp.spec
         spec = gp.spec
         occupied = gp.costmap == LETHAL
-        want = obstacle_distance_m(occupied, spec)
+        want = np.minimum(obstacle_distance_m(occupied, spec), gp.obstacle_field.reach_m)   # capped there
         assert np.array_equal(gp.distance_m, want)
         assert np.array_equal(gp.margin_mask, want < gp.margin_m)
         coarse, seen = gp.coarse.blocks(gp.raw_costmap, spec)

@@ -187,10 +187,18 @@ class ObstacleDistance:
     rows where those changed are updated: a few changed cells cost a few rows.
     """
 
-    def __init__(self, spec: GridSpec) -> None:
+    def __init__(self, spec: GridSpec, cap_m: float = math.inf) -> None:
+        """``cap_m`` [m]: distances of at least ``reach_m`` (``cap_m`` rounded up to whole cells) read
+        as ``reach_m``, every shorter one exact (the same floats); ``inf`` (default): no cap.
+        """
         self.spec = spec
         h, w = spec.shape
-        self.infinity = h + w                                 # beyond any distance in cells
+        self.cap_m = float(cap_m)
+        # Beyond any distance in cells, or the cap: the column distances saturate there, so a changed
+        # cell reaches the rows and columns within the cap of it, not the empty part of the grid.
+        self.infinity = h + w if not math.isfinite(cap_m) else min(h + w, max(int(math.ceil(cap_m / spec.resolution - 1e-9)), 1))
+        #: What a cell beyond every obstacle (or the cap) reads [m].
+        self.reach_m = math.inf if self.infinity == h + w else self.infinity * float(spec.resolution)
         self.occupied = np.zeros(spec.shape, bool)
         self.column_cells = np.full(spec.shape, self.infinity, np.int64)   # to the nearest in the column
         self.squared_cells = np.full(spec.shape, self.infinity ** 2, np.int64)
@@ -199,7 +207,7 @@ class ObstacleDistance:
         # ``bordered`` is (h + 2, w + 2), ``distance_m`` its interior (a view, updated in place).
         self.bordered = np.zeros((h + 2, w + 2))
         self.distance_m = self.bordered[1:h + 1, 1:w + 1]
-        self.distance_m[:] = np.inf
+        self.distance_m[:] = self.reach_m
         self.count = 0                                        # occupied cells
 
     def update(self, occupied: np.ndarray) -> np.ndarray:
@@ -237,7 +245,7 @@ class ObstacleDistance:
     def _update_rows(self, changed_cols: np.ndarray, rows: np.ndarray) -> None:
         _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
                               self.distance_m, self.row_max, rows, self.infinity, float(self.spec.resolution),
-                              self.count == 0)
+                              self.count == 0, self.reach_m)
 
     def distances(self, occupied: np.ndarray) -> np.ndarray:
         """The distance field [m] of :func:`obstacle_distance_m` on ``occupied`` (a new array)."""
@@ -272,13 +280,13 @@ class ObstacleDistance:
             self.column_cells[:] = inf
             self.squared_cells[:] = inf ** 2
             self.row_max[:] = inf ** 2
-            self.distance_m[:] = np.inf
+            self.distance_m[:] = self.reach_m
             rows[:] = True
             return rows
         self.column_cells = shift_window(self.column_cells, (dr, dc), inf)
         self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
         self.row_max = shift_window(self.row_max, (dr,), inf ** 2)    # rows entering: redone below
-        self.distance_m[:] = shift_window(self.distance_m, (dr, dc), np.inf)   # in place: the ring stays
+        self.distance_m[:] = shift_window(self.distance_m, (dr, dc), self.reach_m)   # in place: the ring stays
         if dc:
             rows[:] = True
         elif dr > 0:
@@ -286,7 +294,8 @@ class ObstacleDistance:
         else:
             rows[:min(-dr, h)] = True
         _update_distance_rows(self.occupied, had.astype(np.int64), self.column_cells, self.squared_cells,
-                              self.distance_m, self.row_max, rows, inf, float(self.spec.resolution), False)
+                              self.distance_m, self.row_max, rows, inf, float(self.spec.resolution), False,
+                              self.reach_m)
         return rows
 
 
@@ -335,7 +344,7 @@ def _regrow_row(d2: np.ndarray, dist_m: np.ndarray, g: np.ndarray, cols: np.ndar
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, row_max: np.ndarray, rows: np.ndarray, infinity: int, res: float,
-                          empty: bool) -> None:
+                          empty: bool, far_m: float) -> None:
     """Recompute the column distances ``g`` of ``cols``, then the squared distances ``d2`` and
     distances ``dist_m`` [m] of every row where a change of ``g`` can change them, marked in
     ``rows``; ``row_max`` holds each row's largest ``d2``.
@@ -397,7 +406,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     continue
                 c = cols[ci]
                 gc2 = gr[c] * gr[c]
-                for u in range(w):
+                for u in range(max(c - infinity, 0), min(c + infinity + 1, w)):   # d2 <= infinity² beyond
                     v = (u - c) * (u - c) + gc2
                     if v < d2[r, u]:
                         d2[r, u] = v
@@ -429,7 +438,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
             top = max(top, v)
             if empty:
                 d2[r, u] = v
-                dist_m[r, u] = math.inf
+                dist_m[r, u] = far_m
             elif v != d2[r, u]:                  # (values of an empty grid are never this small)
                 d2[r, u] = v
                 dist_m[r, u] = math.sqrt(float(v)) * res

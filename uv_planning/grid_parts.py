@@ -42,6 +42,21 @@ JOIN_TRIES = 6                # joins tried, each further back along the route, 
 JOIN_BACK_POINTS = 3          # route points (about a coarse cell apart) between two joins tried
 
 
+def field_reach_m(cfg: NavigatorConfig) -> float:
+    """How far [m] the planner's distance field must be exact: beyond it every reader answers the
+    same for any larger distance, so the field is capped there (:class:`ObstacleDistance`'s
+    ``cap_m``; a new obstacle then changes the cells within the cap of it, not the empty part of
+    the window).  Its readers: the planning margin (``< passing + planning margin``), the held
+    route's rest and the dynamic window's braking check and local plan's cut (``< passing
+    distance``), and the clearance critic, which saturates at ``passing + clearance margin +
+    lookahead``.  (The moving obstacles' fallback takes the rollout of the largest least of the
+    predicted and the static clearance: static clearances at or beyond the cap tie, to the slowest.)
+    """
+    d = cfg.dwa
+    return max(d.passing_distance_m + cfg.planning_margin_m,
+               d.passing_distance_m + d.clearance_margin_m + d.lookahead_m)
+
+
 @dataclass(frozen=True)
 class GridMap:
     """A ``/costmap``: int8 values (height, width) and their grid."""
@@ -113,6 +128,7 @@ class GridPlanner:
         self.distance_m: np.ndarray | None = None
         self.margin_mask: np.ndarray | None = None
         self.obstacle_field: ObstacleDistance | None = None   # kept from costmap to costmap
+        self.field_cap_m = math.inf                            # its cap (field_reach_m) [m]
         self.held_blocks: tuple[np.ndarray, np.ndarray, tuple] | None = None   # the last costmap's coarse blocks
         self.cells = np.zeros((0, 2), np.int64)
         self.planned_values = np.zeros(0, np.int8)
@@ -129,6 +145,11 @@ class GridPlanner:
         self.margin_m = cfg.dwa.passing_distance_m + cfg.planning_margin_m
         self.passing_m = cfg.dwa.passing_distance_m
         self.band_s, self.band_cost = cfg.moving.band_s, cfg.moving.band_cost
+        self.field_cap_m = field_reach_m(cfg)
+        if self.obstacle_field is not None and self.obstacle_field.cap_m != self.field_cap_m:
+            self.obstacle_field = ObstacleDistance(self.spec, self.field_cap_m)    # the same cells, capped anew
+            self.obstacle_field.take_codes(self.costmap, LETHAL)
+            self.distance_m = self.obstacle_field.distance_m
         if self.distance_m is not None:
             self.margin_mask = self.distance_m < self.margin_m
 
@@ -153,7 +174,9 @@ class GridPlanner:
 
     @property
     def obstacle_distance(self) -> DistanceField:
-        """The distance field [m] to the sensed cells of the last costmap."""
+        """The distance field [m] to the sensed cells of the last costmap, capped at
+        :func:`field_reach_m` (rounded up to whole cells: farther cells read that).
+        """
         return DistanceField(self.spec, self.distance_m, self.obstacle_field.bordered)
 
     def take_map(self, world_map: GridMap) -> bool:
@@ -183,7 +206,7 @@ class GridPlanner:
         self.costmap, self.spec = values, spec
         whole = moved is not None or self.margin_mask is None
         if self.obstacle_field is None or self.obstacle_field.spec != spec:
-            self.obstacle_field = ObstacleDistance(spec)
+            self.obstacle_field = ObstacleDistance(spec, self.field_cap_m)
             whole = True
         rows = self.obstacle_field.take_codes(values, LETHAL)
         self.distance_m = self.obstacle_field.distance_m        # the field's own, kept up to date in place
