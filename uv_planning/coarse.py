@@ -263,12 +263,15 @@ def _block_max(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
 
 def resample(points: np.ndarray, step_m: float) -> np.ndarray:
     """The polyline (N, 2) with points at most ``step_m`` [m] apart (its corners kept)."""
-    out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
-        n = max(int(math.ceil(math.hypot(*(b - a)) / step_m)), 1)
-        t = np.arange(1, n + 1)[:, None] / n
-        out.append(a + (b - a) * t)
-    return np.concatenate(out)
+    points = np.asarray(points, float)
+    if len(points) < 2:
+        return points[:1].copy()
+    a, d = points[:-1], points[1:] - points[:-1]
+    n = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / step_m).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(n)), n)                    # every new point's segment
+    j = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1
+    t = (j / n[seg])[:, None]                                # 1/n .. n/n along each segment
+    return np.concatenate([points[:1], a[seg] + d[seg] * t])
 
 
 @njit(cache=True)
