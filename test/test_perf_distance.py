@@ -98,3 +98,23 @@ def test_incremental_field_with_few_changes_and_shifts_equals_whole_grid_transfo
                 occ[rng.integers(0, shape[0]), rng.integers(0, shape[1])] = True
             field.update(occ)
         np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))
+
+
+@pytest.mark.parametrize('cap_m', [np.inf, 0.6, 3.0])
+def test_field_updated_in_boxes_equals_capped_whole_grid_transform(cap_m):
+    """Changes told by their box (``update_box``, as the mapper tells them after each scan): after
+    every step the field is scipy's transform capped at the reach, cell for cell.
+    """
+    rng = np.random.default_rng(11)
+    shape = (120, 100)
+    spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
+    field = ObstacleDistance(spec, cap_m)
+    occ = np.zeros(shape, bool)
+    for _ in range(80):
+        r0, c0 = int(rng.integers(0, shape[0] - 1)), int(rng.integers(0, shape[1] - 1))
+        r1, c1 = r0 + int(rng.integers(1, 30)), c0 + int(rng.integers(1, 30))
+        box = occ[r0:r1, c0:c1]
+        box[rng.random(box.shape) < 0.05] = True
+        box[rng.random(box.shape) < 0.3] = False
+        field.update_box(occ, r0, r1, c0, c1)
+        np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))

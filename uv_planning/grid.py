@@ -221,6 +221,7 @@ class ObstacleDistance:
         rows = np.zeros(self.spec.height, np.bool_)
         if len(changed_cols) == 0:
             return rows
+        rows[:] = self.count == 0                 # from an empty grid every cell changes: whole rows
         self.occupied = occupied.copy()
         self.count = int(np.count_nonzero(occupied))
         self._update_rows(changed_cols, rows)
@@ -237,12 +238,41 @@ class ObstacleDistance:
         changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
         rows = np.zeros(self.spec.height, np.bool_)
         if len(changed_cols):
+            rows[:] = self.count == 0             # from an empty grid every cell changes: whole rows
             self.occupied = occupied
             self.count = int(np.count_nonzero(occupied))
             self._update_rows(changed_cols, rows)
         return rows
 
+    def update_box(self, occupied: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """:meth:`update` when every change of ``occupied`` (``spec.shape``, not kept: its cells in the
+        box are copied) lies in rows [r0, r1) × cols [c0, c1): only the box is compared.  The rows
+        whose distances changed.
+        """
+        if occupied.shape != self.spec.shape:
+            raise ValueError(f'mask of shape {occupied.shape} on a grid of shape {self.spec.shape}')
+        h, w = self.spec.shape
+        r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        rows = np.zeros(h, np.bool_)
+        if r0 >= r1 or c0 >= c1:
+            return rows
+        new, old = occupied[r0:r1, c0:c1], self.occupied[r0:r1, c0:c1]
+        changed_cols = c0 + np.flatnonzero((new != old).any(axis=0))
+        if len(changed_cols):
+            rows[:] = self.count == 0             # from an empty grid every cell changes: whole rows
+            self.count += int(np.count_nonzero(new)) - int(np.count_nonzero(old))
+            old[:] = new
+            self._update_rows(changed_cols.astype(np.int64), rows)
+        return rows
+
     def _update_rows(self, changed_cols: np.ndarray, rows: np.ndarray) -> None:
+        """Columns ``changed_cols`` (ascending) anew, then the rows their change reaches (and those
+        marked in ``rows``: whole); ``rows`` marks them on return.
+        """
+        if math.isfinite(self.reach_m):
+            _update_capped_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
+                                self.distance_m, rows, self.infinity, float(self.spec.resolution))
+            return
         _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
                               self.distance_m, self.row_max, rows, self.infinity, float(self.spec.resolution),
                               self.count == 0, self.reach_m)
@@ -293,10 +323,99 @@ class ObstacleDistance:
             rows[max(h - dr, 0):] = True
         else:
             rows[:min(-dr, h)] = True
-        _update_distance_rows(self.occupied, had.astype(np.int64), self.column_cells, self.squared_cells,
-                              self.distance_m, self.row_max, rows, inf, float(self.spec.resolution), False,
-                              self.reach_m)
+        self._update_rows(had.astype(np.int64), rows)
         return rows
+
+
+@njit(cache=True)
+def _update_capped_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
+                        dist_m: np.ndarray, rows: np.ndarray, cap: int, res: float) -> None:
+    """:func:`_update_distance_rows` for a field capped at ``cap`` cells (the column distances ``g``
+    saturate there, so ``d2`` is the exact squared distance or ``cap²``, whichever is less): a
+    column whose ``g`` changed in a row changes that row's cells within ``cap − 1`` of it only,
+    which are recomputed from the columns within ``cap − 1`` of them (a row marked in ``rows`` on
+    entry: whole).  ``cols`` ascending; ``rows`` marks the rows that were redone.
+    """
+    h, w = occupied.shape
+    nc = cols.shape[0]
+    forced = rows.copy()
+    changed = np.zeros((h, nc), np.bool_)
+    col = np.empty(h, np.int64)
+    for ci in range(nc):
+        c = cols[ci]
+        prev = cap                               # pass down: distance to the nearest above, capped
+        for r in range(h):
+            if occupied[r, c]:
+                prev = 0
+            elif prev < cap:
+                prev += 1
+            col[r] = prev
+        nxt = cap                                # pass up: the nearest below
+        for r in range(h - 1, -1, -1):
+            if occupied[r, c]:
+                nxt = 0
+            elif nxt < cap:
+                nxt += 1
+            v = min(col[r], nxt)
+            if v != g[r, c]:
+                g[r, c] = v
+                changed[r, ci] = True
+                rows[r] = True
+    s = np.empty(w, np.int64)
+    t = np.empty(w, np.int64)
+    for r in range(h):
+        if not rows[r]:
+            continue
+        if forced[r]:
+            _row_segment(g[r], d2[r], dist_m[r], 0, w, 0, w - 1, res, s, t)
+            continue
+        ci = 0
+        while ci < nc:                           # the changed columns' reaches, merged
+            if not changed[r, ci]:
+                ci += 1
+                continue
+            a = max(cols[ci] - cap + 1, 0)
+            b = min(cols[ci] + cap - 1, w - 1)
+            ci += 1
+            while ci < nc and (not changed[r, ci] or cols[ci] - cap + 1 <= b + 1):
+                if changed[r, ci]:
+                    b = min(cols[ci] + cap - 1, w - 1)
+                ci += 1
+            # cells a..b from the columns within cap − 1 of them; none past b is written
+            _row_segment(g[r], d2[r], dist_m[r], max(a - cap + 1, 0), min(b + cap, w), a, b, res, s, t)
+
+
+@njit(cache=True)
+def _row_segment(gr: np.ndarray, d2r: np.ndarray, dist_r: np.ndarray, s0: int, s1: int, a: int, b: int,
+                 res: float, s: np.ndarray, t: np.ndarray) -> None:
+    """In one row, the lower envelope of the parabolas ``(u − i)² + gr[i]²`` of the columns i in
+    [s0, s1) (Meijster's row pass over them) written into ``d2r`` and ``dist_r`` [m] (``sqrt ·
+    res``, where it changed) at the cells [a, b] only; ``s``, ``t`` its stacks (at least s1 − s0 long).
+    """
+    q = 0
+    s[0] = s0
+    t[0] = s0
+    for u in range(s0 + 1, s1):
+        while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
+            q -= 1
+        if q < 0:
+            q = 0
+            s[0] = u
+        else:
+            i = s[q]
+            sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
+            if sep + 1 < s1:
+                q += 1
+                s[q] = u
+                t[q] = sep + 1
+    for u in range(s1 - 1, a - 1, -1):
+        if u <= b:
+            v = (u - s[q]) ** 2 + gr[s[q]] ** 2
+            if v != d2r[u]:
+                d2r[u] = v
+                dist_r[u] = math.sqrt(float(v)) * res
+        if u == t[q]:
+            q -= 1
 
 
 FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distances only fell is redone whole

@@ -394,6 +394,9 @@ class OccupancyMapper(LogOddsCells):
             spec = rolling.window(self.corner)
         super().__init__(spec.shape, spec, config, world=self.lattice)
         self.spec = spec
+        # The exact distance capped at max_distance_m, kept up to date where cells change (and moved
+        # with the window): ``distance_m`` is its float32 copy, with the cap exact.
+        self.field = ObstacleDistance(spec, self.max_distance_m)
         self.diagonal_m = math.hypot(spec.width, spec.height) * spec.resolution
         self.shifts = 0                                      # times the window moved
         # The last costmap and what changed since (``costmap``): the box of cells whose log-odds,
@@ -412,6 +415,7 @@ class OccupancyMapper(LogOddsCells):
         shift = (new[0] - self.corner[0], new[1] - self.corner[1])
         self.corner, self.spec = new, self.rolling.window(new)
         self.shift_cells(shift)
+        self.field.shift(shift[0], shift[1], self.spec)
         self._cost_held = None                    # every cell moved: the next costmap is drawn anew
         h, w = self.spec.shape
         k = self._cap_cells()
@@ -552,9 +556,11 @@ class OccupancyMapper(LogOddsCells):
         (or the cap ``max_distance_m`` did, in that box).
 
         The field is the exact distance capped at ``max_distance_m``, so only cells within the cap of
-        the box can change: those are recomputed (:meth:`_recompute`).  The cost follows the box,
-        not the grid.
+        the box can change: the capped field (:meth:`~uv_planning.grid.ObstacleDistance.update_box`)
+        redoes the columns that changed and, in the rows they reach, the cells within the cap of
+        them; those are copied (:meth:`_recompute`).  The cost follows the box, not the grid.
         """
+        self.field.update_box(self.occupied, r0, r1, c0, c1)
         k = self._cap_cells()
         self._recompute(r0 - k, r1 + k, c0 - k, c1 + k)
 
@@ -563,19 +569,14 @@ class OccupancyMapper(LogOddsCells):
         return int(math.ceil(self.max_distance_m / self.spec.resolution)) + 1
 
     def _recompute(self, r0: int, r1: int, c0: int, c1: int) -> None:
-        """The capped distance of the cells in rows [r0, r1) × cols [c0, c1) (clipped to the grid),
-        from the occupied cells within the cap of them: an exact transform of that patch
-        (:class:`~uv_planning.grid.ObstacleDistance`, the same floats as over the whole grid).
+        """The capped distance of the cells in rows [r0, r1) × cols [c0, c1) (clipped to the grid)
+        from the capped field (up to date: the same floats as a transform over the whole grid).
         """
         h, w = self.spec.shape
         a0, a1, b0, b1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
         if a0 >= a1 or b0 >= b1:
             return
-        k = self._cap_cells()
-        s0, s1, t0, t1 = max(a0 - k, 0), min(a1 + k, h), max(b0 - k, 0), min(b1 + k, w)
-        patch = ObstacleDistance(GridSpec(0.0, 0.0, self.spec.resolution, t1 - t0, s1 - s0))
-        near = patch.distances(self.occupied[s0:s1, t0:t1])[a0 - s0:a1 - s0, b0 - t0:b1 - t0]
-        self.distance_m[a0:a1, b0:b1] = np.minimum(near, self.max_distance_m)
+        self.distance_m[a0:a1, b0:b1] = np.minimum(self.field.distance_m[a0:a1, b0:b1], self.max_distance_m)
         self._touch(a0, a1, b0, b1)
 
     def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
@@ -649,6 +650,7 @@ class OccupancyMapper(LogOddsCells):
         if (config.passing_distance_m, config.soft_cost_distance_m) != (old.passing_distance_m,
                                                                         old.soft_cost_distance_m):
             self.max_distance_m = config.max_distance_m
+            self.field = ObstacleDistance(self.spec, self.max_distance_m)
             self.distance_m[:] = self.max_distance_m
             self._update_distance(0, self.spec.height, 0, self.spec.width)
         self._cost_held = None                    # any threshold may have changed
