@@ -118,3 +118,21 @@ def test_field_updated_in_boxes_equals_capped_whole_grid_transform(cap_m):
         box[rng.random(box.shape) < 0.3] = False
         field.update_box(occ, r0, r1, c0, c1)
         np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))
+
+
+@pytest.mark.parametrize('cap_m', [np.inf, 1.5])
+def test_field_taking_codes_equals_capped_whole_grid_transform(cap_m):
+    """``take_codes`` (the planner's intake: int8 costmap codes, the mask updated in one pass)."""
+    rng = np.random.default_rng(12)
+    shape = (80, 90)
+    spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
+    field = ObstacleDistance(spec, cap_m)
+    codes = np.zeros(shape, np.int8)
+    for step in range(60):
+        n = int(rng.integers(0, 6))
+        codes[rng.integers(0, shape[0], n), rng.integers(0, shape[1], n)] = rng.choice([-1, 0, 50, 99, 100], n)
+        if step % 20 == 19:
+            codes[:] = 0                                   # everything gone
+        field.take_codes(codes, 100)
+        assert np.array_equal(field.occupied, codes == 100) and field.count == np.count_nonzero(codes == 100)
+        np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(codes == 100, spec), field.reach_m))

@@ -30,3 +30,18 @@ def test_coarse_resample_keeps_corners_and_spacing():
             part = out[ends[i]:ends[i + 1] + 1] - a
             cross = part[:, 0] * d[1] - part[:, 1] * d[0]
             assert np.allclose(cross, 0.0, atol=1e-7 * max(lengths[i], 1.0) ** 2)
+
+
+def test_changed_box_is_the_box_of_the_differing_cells():
+    from uv_planning.grid_parts import changed_box
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 40, 2))
+        last = rng.integers(-1, 3, (h, w)).astype(np.int8)
+        new = last.copy()
+        for _ in range(int(rng.integers(0, 4))):
+            new[rng.integers(0, h), rng.integers(0, w)] = rng.integers(-1, 3)
+        rows, cols = np.nonzero(last != new)
+        want = (0, 0, 0, 0) if not len(rows) else (rows.min(), rows.max() + 1, cols.min(), cols.max() + 1)
+        assert tuple(changed_box(last, new)) == tuple(int(v) for v in want)
+    assert changed_box(None, new) is None

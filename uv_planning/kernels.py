@@ -37,6 +37,11 @@ def warm_kernels(three_d: bool = False) -> None:
     occupied[3, 4] = True
     capped.update_box(occupied, 3, 4, 4, 5)
     capped.shift(1, 1)
+    codes = np.zeros((8, 8), np.int8)
+    codes[2, 2] = 100
+    capped.take_codes(codes, 100)
+    from uv_planning.grid_parts import changed_box
+    changed_box(codes, np.zeros((8, 8), np.int8))
     rollout(0.0, 0.0, 0.0, np.ones(2), np.array([0.0, 0.5]), 0.2, 0.1)
     PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
     DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
