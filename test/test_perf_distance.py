@@ -136,3 +136,26 @@ def test_field_taking_codes_equals_capped_whole_grid_transform(cap_m):
         field.take_codes(codes, 100)
         assert np.array_equal(field.occupied, codes == 100) and field.count == np.count_nonzero(codes == 100)
         np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(codes == 100, spec), field.reach_m))
+
+
+@pytest.mark.parametrize('cap_m', [0.3, 1.1])
+def test_capped_field_moved_every_step_equals_capped_whole_grid_transform(cap_m):
+    """A capped field moved at every step, sideways, up and down and both (a sideways move redoes only
+    the cells within the cap of the edges), with a few cells changing: exact after every step.
+    """
+    from uv_planning.tiles import shift_window
+    rng = np.random.default_rng(int(cap_m * 10))
+    shape = (50, 64)
+    spec = GridSpec(0.0, 0.0, 0.1, shape[1], shape[0])
+    occ = rng.random(shape) < 0.02
+    field = ObstacleDistance(spec, cap_m)
+    field.update(occ)
+    for _ in range(60):
+        move = (int(rng.integers(-4, 5)), int(rng.integers(-15, 16)))
+        spec = GridSpec(spec.origin_x + move[1] * 0.1, spec.origin_y + move[0] * 0.1, 0.1, shape[1], shape[0])
+        field.shift(move[0], move[1], spec)
+        occ = shift_window(occ, move, False)
+        np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))
+        occ[rng.integers(0, shape[0], 3), rng.integers(0, shape[1], 3)] = True
+        field.update(occ)
+        np.testing.assert_array_equal(field.distance_m, capped(obstacle_distance_m(occ, spec), field.reach_m))

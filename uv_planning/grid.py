@@ -295,7 +295,8 @@ class ObstacleDistance:
 
         Only what the move can change is redone: the column distances of the columns that held an
         occupied cell (a vertical move), and the row pass of the rows entering (a vertical move) or
-        of every row (a horizontal move with occupied cells left: the entering columns' distances).
+        of every row (a horizontal move with occupied cells left: the entering columns' distances;
+        capped, only the cells within the cap of the edges).
         """
         if spec is not None:
             if spec.shape != self.spec.shape:
@@ -322,6 +323,20 @@ class ObstacleDistance:
         self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
         self.row_max = shift_window(self.row_max, (dr,), inf ** 2)    # rows entering: redone below
         self.distance_m[:] = shift_window(self.distance_m, (dr, dc), self.reach_m)   # in place: the ring stays
+        if dc and math.isfinite(self.reach_m):
+            # Capped: a horizontal move changes, in each row, the cells within the cap of the edge
+            # that lost columns and those that entered (free columns change nothing farther).
+            if dr > 0:
+                rows[max(h - dr, 0):] = True
+            elif dr < 0:
+                rows[:min(-dr, h)] = True
+            self._update_rows(had.astype(np.int64), rows)
+            k = inf - 1
+            bands = (0, min(k, w), max(w - dc, 0), w) if dc > 0 else (0, min(-dc, w), max(w - k, 0), w)
+            _redo_bands(self.column_cells, self.squared_cells, self.distance_m, np.array(bands, np.int64), inf,
+                        float(self.spec.resolution))
+            rows[:] = True
+            return rows
         if dc:
             rows[:] = True
         elif dr > 0:
@@ -388,6 +403,21 @@ def _update_capped_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d
                 ci += 1
             # cells a..b from the columns within cap − 1 of them; none past b is written
             _row_segment(g[r], d2[r], dist_m[r], max(a - cap + 1, 0), min(b + cap, w), a, b, res, s, t)
+
+
+@njit(cache=True)
+def _redo_bands(g: np.ndarray, d2: np.ndarray, dist_m: np.ndarray, bands: np.ndarray, cap: int, res: float) -> None:
+    """In every row, the cells of the column bands [bands[2i], bands[2i + 1]) recomputed from the
+    columns within ``cap − 1`` of them (the capped field's squared distances ``d2`` and ``dist_m`` [m]).
+    """
+    h, w = g.shape
+    s = np.empty(w, np.int64)
+    t = np.empty(w, np.int64)
+    for r in range(h):
+        for i in range(0, bands.shape[0], 2):
+            a, b = bands[i], bands[i + 1]
+            if a < b:
+                _row_segment(g[r], d2[r], dist_m[r], max(a - cap + 1, 0), min(b + cap - 1, w), a, b - 1, res, s, t)
 
 
 @njit(cache=True)
