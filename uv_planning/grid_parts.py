@@ -50,8 +50,9 @@ def field_reach_m(cfg: NavigatorConfig) -> float:
     the window).  Its readers: the planning margin (``< passing + planning margin``), the held
     route's rest and the dynamic window's braking check and local plan's cut (``< passing
     distance``), and the clearance critic, which saturates at ``passing + clearance margin +
-    lookahead``.  (The moving obstacles' fallback takes the rollout of the largest least of the
-    predicted and the static clearance: static clearances at or beyond the cap tie, to the slowest.)
+    lookahead``.  The moving obstacles' fallback (the rollout of the largest least of the
+    predicted and the static clearance) runs only when every rollout fails a check, so each one's
+    least is below the passing distance there: the cap changes none of its choices either.
     """
     d = cfg.dwa
     return max(d.passing_distance_m + cfg.planning_margin_m,
