@@ -199,6 +199,7 @@ class ObstacleDistance:
         self.infinity = h + w if not math.isfinite(cap_m) else min(h + w, max(int(math.ceil(cap_m / spec.resolution - 1e-9)), 1))
         #: What a cell beyond every obstacle (or the cap) reads [m].
         self.reach_m = math.inf if self.infinity == h + w else self.infinity * float(spec.resolution)
+        self.uncapped = not math.isfinite(self.reach_m)   # (capped, a first obstacle reaches only its cap)
         self.occupied = np.zeros(spec.shape, bool)
         self.column_cells = np.full(spec.shape, self.infinity, np.int64)   # to the nearest in the column
         self.squared_cells = np.full(spec.shape, self.infinity ** 2, np.int64)
@@ -221,7 +222,7 @@ class ObstacleDistance:
         rows = np.zeros(self.spec.height, np.bool_)
         if len(changed_cols) == 0:
             return rows
-        rows[:] = self.count == 0                 # from an empty grid every cell changes: whole rows
+        rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
         self.occupied = occupied.copy()
         self.count = int(np.count_nonzero(occupied))
         self._update_rows(changed_cols, rows)
@@ -244,7 +245,7 @@ class ObstacleDistance:
         else:                                     # one compiled pass, the mask updated in place
             changed_cols, delta = _take_code_cells(values, np.int8(code), self.occupied)
         if len(changed_cols):
-            rows[:] = self.count == 0             # from an empty grid every cell changes: whole rows
+            rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
             self.count += delta
             self._update_rows(changed_cols, rows)
         return rows
@@ -264,7 +265,7 @@ class ObstacleDistance:
         new, old = occupied[r0:r1, c0:c1], self.occupied[r0:r1, c0:c1]
         changed_cols = c0 + np.flatnonzero((new != old).any(axis=0))
         if len(changed_cols):
-            rows[:] = self.count == 0             # from an empty grid every cell changes: whole rows
+            rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
             self.count += int(np.count_nonzero(new)) - int(np.count_nonzero(old))
             old[:] = new
             self._update_rows(changed_cols.astype(np.int64), rows)
