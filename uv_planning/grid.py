@@ -236,15 +236,11 @@ class ObstacleDistance:
         if values.shape != self.spec.shape:
             raise ValueError(f'grid of shape {values.shape} on a grid of shape {self.spec.shape}')
         rows = np.zeros(self.spec.height, np.bool_)
-        if values.dtype != np.int8 or not values.flags.c_contiguous or not self.occupied.flags.c_contiguous:
-            occupied = values == code
-            changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
-            delta = int(np.count_nonzero(occupied)) - self.count
-            if len(changed_cols):
-                self.occupied = occupied
-        else:                                     # one compiled pass, the mask updated in place
-            changed_cols, delta = _take_code_cells(values, np.int8(code), self.occupied)
+        occupied = values == code
+        changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
         if len(changed_cols):
+            delta = int(np.count_nonzero(occupied)) - self.count
+            self.occupied = occupied
             rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
             self.count += delta
             self._update_rows(changed_cols, rows)
@@ -452,24 +448,6 @@ def _row_segment(gr: np.ndarray, d2r: np.ndarray, dist_r: np.ndarray, s0: int, s
                 dist_r[u] = math.sqrt(float(v)) * res
         if u == t[q]:
             q -= 1
-
-
-@njit(cache=True)
-def _take_code_cells(values: np.ndarray, code: np.int8, occupied: np.ndarray) -> tuple[np.ndarray, int]:
-    """``occupied`` set to ``values == code`` in place; the columns where it changed (ascending) and
-    the change of its count.
-    """
-    h, w = values.shape
-    changed = np.zeros(w, np.bool_)
-    delta = 0
-    for r in range(h):
-        for c in range(w):
-            v = values[r, c] == code
-            if v != occupied[r, c]:
-                occupied[r, c] = v
-                changed[c] = True
-                delta += 1 if v else -1
-    return np.flatnonzero(changed), delta
 
 
 FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distances only fell is redone whole

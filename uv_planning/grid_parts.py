@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numba import njit
 
 from uv_planning import astar as A
 from uv_planning.astar_kernel import STRAIGHT_COST
@@ -94,28 +93,11 @@ def changed_box(last: np.ndarray | None, values: np.ndarray) -> tuple[int, int, 
     """
     if last is None or last.shape != values.shape:
         return None
-    if last.dtype == values.dtype == np.int8 and last.flags.c_contiguous and values.flags.c_contiguous:
-        return _changed_box(last, values)
     diff = last != values
     rows, cols = np.flatnonzero(diff.any(axis=1)), np.flatnonzero(diff.any(axis=0))
     if len(rows) == 0:
         return 0, 0, 0, 0
     return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
-
-
-@njit(cache=True)
-def _changed_box(last: np.ndarray, values: np.ndarray) -> tuple[int, int, int, int]:
-    """:func:`changed_box` of two int8 grids of one shape, in one pass."""
-    h, w = values.shape
-    r0, r1, c0, c1 = h, 0, w, 0
-    for r in range(h):
-        for c in range(w):
-            if last[r, c] != values[r, c]:
-                r0, r1 = min(r0, r), r + 1
-                c0, c1 = min(c0, c), max(c1, c + 1)
-    if r1 == 0:
-        return 0, 0, 0, 0
-    return r0, r1, c0, c1
 
 
 class GridPlanner:
