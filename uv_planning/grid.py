@@ -196,7 +196,8 @@ class ObstacleDistance:
         self.cap_m = float(cap_m)
         # Beyond any distance in cells, or the cap: the column distances saturate there, so a changed
         # cell reaches the rows and columns within the cap of it, not the empty part of the grid.
-        self.infinity = h + w if not math.isfinite(cap_m) else min(h + w, max(int(math.ceil(cap_m / spec.resolution - 1e-9)), 1))
+        cap_cells = h + w if not math.isfinite(cap_m) else max(int(math.ceil(cap_m / spec.resolution - 1e-9)), 1)
+        self.infinity = min(h + w, cap_cells)
         #: What a cell beyond every obstacle (or the cap) reads [m].
         self.reach_m = math.inf if self.infinity == h + w else self.infinity * float(spec.resolution)
         self.uncapped = not math.isfinite(self.reach_m)   # (capped, a first obstacle reaches only its cap)
