@@ -187,10 +187,20 @@ class ObstacleDistance:
     rows where those changed are updated: a few changed cells cost a few rows.
     """
 
-    def __init__(self, spec: GridSpec) -> None:
+    def __init__(self, spec: GridSpec, cap_m: float = math.inf) -> None:
+        """``cap_m`` [m]: distances of at least ``reach_m`` (``cap_m`` rounded up to whole cells) read
+        as ``reach_m``, every shorter one exact (the same floats); ``inf`` (default): no cap.
+        """
         self.spec = spec
         h, w = spec.shape
-        self.infinity = h + w                                 # beyond any distance in cells
+        self.cap_m = float(cap_m)
+        # Beyond any distance in cells, or the cap: the column distances saturate there, so a changed
+        # cell reaches the rows and columns within the cap of it, not the empty part of the grid.
+        cap_cells = h + w if not math.isfinite(cap_m) else max(int(math.ceil(cap_m / spec.resolution - 1e-9)), 1)
+        self.infinity = min(h + w, cap_cells)
+        #: What a cell beyond every obstacle (or the cap) reads [m].
+        self.reach_m = math.inf if self.infinity == h + w else self.infinity * float(spec.resolution)
+        self.uncapped = not math.isfinite(self.reach_m)   # (capped, a first obstacle reaches only its cap)
         self.occupied = np.zeros(spec.shape, bool)
         self.column_cells = np.full(spec.shape, self.infinity, np.int64)   # to the nearest in the column
         self.squared_cells = np.full(spec.shape, self.infinity ** 2, np.int64)
@@ -199,7 +209,7 @@ class ObstacleDistance:
         # ``bordered`` is (h + 2, w + 2), ``distance_m`` its interior (a view, updated in place).
         self.bordered = np.zeros((h + 2, w + 2))
         self.distance_m = self.bordered[1:h + 1, 1:w + 1]
-        self.distance_m[:] = np.inf
+        self.distance_m[:] = self.reach_m
         self.count = 0                                        # occupied cells
 
     def update(self, occupied: np.ndarray) -> np.ndarray:
@@ -213,6 +223,7 @@ class ObstacleDistance:
         rows = np.zeros(self.spec.height, np.bool_)
         if len(changed_cols) == 0:
             return rows
+        rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
         self.occupied = occupied.copy()
         self.count = int(np.count_nonzero(occupied))
         self._update_rows(changed_cols, rows)
@@ -225,19 +236,49 @@ class ObstacleDistance:
         values = np.asarray(values)
         if values.shape != self.spec.shape:
             raise ValueError(f'grid of shape {values.shape} on a grid of shape {self.spec.shape}')
+        rows = np.zeros(self.spec.height, np.bool_)
         occupied = values == code
         changed_cols = np.flatnonzero((occupied != self.occupied).any(axis=0))
-        rows = np.zeros(self.spec.height, np.bool_)
         if len(changed_cols):
+            delta = int(np.count_nonzero(occupied)) - self.count
             self.occupied = occupied
-            self.count = int(np.count_nonzero(occupied))
+            rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
+            self.count += delta
             self._update_rows(changed_cols, rows)
         return rows
 
+    def update_box(self, occupied: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """:meth:`update` when every change of ``occupied`` (``spec.shape``, not kept: its cells in the
+        box are copied) lies in rows [r0, r1) × cols [c0, c1): only the box is compared.  The rows
+        whose distances changed.
+        """
+        if occupied.shape != self.spec.shape:
+            raise ValueError(f'mask of shape {occupied.shape} on a grid of shape {self.spec.shape}')
+        h, w = self.spec.shape
+        r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        rows = np.zeros(h, np.bool_)
+        if r0 >= r1 or c0 >= c1:
+            return rows
+        new, old = occupied[r0:r1, c0:c1], self.occupied[r0:r1, c0:c1]
+        changed_cols = c0 + np.flatnonzero((new != old).any(axis=0))
+        if len(changed_cols):
+            rows[:] = self.count == 0 and self.uncapped   # from an empty grid every cell changes: whole rows
+            self.count += int(np.count_nonzero(new)) - int(np.count_nonzero(old))
+            old[:] = new
+            self._update_rows(changed_cols.astype(np.int64), rows)
+        return rows
+
     def _update_rows(self, changed_cols: np.ndarray, rows: np.ndarray) -> None:
+        """Columns ``changed_cols`` (ascending) anew, then the rows their change reaches (and those
+        marked in ``rows``: whole); ``rows`` marks them on return.
+        """
+        if math.isfinite(self.reach_m):
+            _update_capped_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
+                                self.distance_m, rows, self.infinity, float(self.spec.resolution))
+            return
         _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
                               self.distance_m, self.row_max, rows, self.infinity, float(self.spec.resolution),
-                              self.count == 0)
+                              self.count == 0, self.reach_m)
 
     def distances(self, occupied: np.ndarray) -> np.ndarray:
         """The distance field [m] of :func:`obstacle_distance_m` on ``occupied`` (a new array)."""
@@ -252,7 +293,8 @@ class ObstacleDistance:
 
         Only what the move can change is redone: the column distances of the columns that held an
         occupied cell (a vertical move), and the row pass of the rows entering (a vertical move) or
-        of every row (a horizontal move with occupied cells left: the entering columns' distances).
+        of every row (a horizontal move with occupied cells left: the entering columns' distances;
+        capped, only the cells within the cap of the edges).
         """
         if spec is not None:
             if spec.shape != self.spec.shape:
@@ -272,22 +314,141 @@ class ObstacleDistance:
             self.column_cells[:] = inf
             self.squared_cells[:] = inf ** 2
             self.row_max[:] = inf ** 2
-            self.distance_m[:] = np.inf
+            self.distance_m[:] = self.reach_m
             rows[:] = True
             return rows
         self.column_cells = shift_window(self.column_cells, (dr, dc), inf)
         self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
         self.row_max = shift_window(self.row_max, (dr,), inf ** 2)    # rows entering: redone below
-        self.distance_m[:] = shift_window(self.distance_m, (dr, dc), np.inf)   # in place: the ring stays
+        self.distance_m[:] = shift_window(self.distance_m, (dr, dc), self.reach_m)   # in place: the ring stays
+        if dc and math.isfinite(self.reach_m):
+            # Capped: a horizontal move changes, in each row, the cells within the cap of the edge
+            # that lost columns and those that entered (free columns change nothing farther).
+            if dr > 0:
+                rows[max(h - dr, 0):] = True
+            elif dr < 0:
+                rows[:min(-dr, h)] = True
+            self._update_rows(had.astype(np.int64), rows)
+            k = inf - 1
+            bands = (0, min(k, w), max(w - dc, 0), w) if dc > 0 else (0, min(-dc, w), max(w - k, 0), w)
+            _redo_bands(self.column_cells, self.squared_cells, self.distance_m, np.array(bands, np.int64), inf,
+                        float(self.spec.resolution))
+            rows[:] = True
+            return rows
         if dc:
             rows[:] = True
         elif dr > 0:
             rows[max(h - dr, 0):] = True
         else:
             rows[:min(-dr, h)] = True
-        _update_distance_rows(self.occupied, had.astype(np.int64), self.column_cells, self.squared_cells,
-                              self.distance_m, self.row_max, rows, inf, float(self.spec.resolution), False)
+        self._update_rows(had.astype(np.int64), rows)
         return rows
+
+
+@njit(cache=True)
+def _update_capped_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
+                        dist_m: np.ndarray, rows: np.ndarray, cap: int, res: float) -> None:
+    """:func:`_update_distance_rows` for a field capped at ``cap`` cells (the column distances ``g``
+    saturate there, so ``d2`` is the exact squared distance or ``cap²``, whichever is less): a
+    column whose ``g`` changed in a row changes that row's cells within ``cap − 1`` of it only,
+    which are recomputed from the columns within ``cap − 1`` of them (a row marked in ``rows`` on
+    entry: whole).  ``cols`` ascending; ``rows`` marks the rows that were redone.
+    """
+    h, w = occupied.shape
+    nc = cols.shape[0]
+    forced = rows.copy()
+    changed = np.zeros((h, nc), np.bool_)
+    col = np.empty(h, np.int64)
+    for ci in range(nc):
+        c = cols[ci]
+        prev = cap                               # pass down: distance to the nearest above, capped
+        for r in range(h):
+            if occupied[r, c]:
+                prev = 0
+            elif prev < cap:
+                prev += 1
+            col[r] = prev
+        nxt = cap                                # pass up: the nearest below
+        for r in range(h - 1, -1, -1):
+            if occupied[r, c]:
+                nxt = 0
+            elif nxt < cap:
+                nxt += 1
+            v = min(col[r], nxt)
+            if v != g[r, c]:
+                g[r, c] = v
+                changed[r, ci] = True
+                rows[r] = True
+    s = np.empty(w, np.int64)
+    t = np.empty(w, np.int64)
+    for r in range(h):
+        if not rows[r]:
+            continue
+        if forced[r]:
+            _row_segment(g[r], d2[r], dist_m[r], 0, w, 0, w - 1, res, s, t)
+            continue
+        ci = 0
+        while ci < nc:                           # the changed columns' reaches, merged
+            if not changed[r, ci]:
+                ci += 1
+                continue
+            a = max(cols[ci] - cap + 1, 0)
+            b = min(cols[ci] + cap - 1, w - 1)
+            ci += 1
+            while ci < nc and (not changed[r, ci] or cols[ci] - cap + 1 <= b + 1):
+                if changed[r, ci]:
+                    b = min(cols[ci] + cap - 1, w - 1)
+                ci += 1
+            # cells a..b from the columns within cap − 1 of them; none past b is written
+            _row_segment(g[r], d2[r], dist_m[r], max(a - cap + 1, 0), min(b + cap, w), a, b, res, s, t)
+
+
+@njit(cache=True)
+def _redo_bands(g: np.ndarray, d2: np.ndarray, dist_m: np.ndarray, bands: np.ndarray, cap: int, res: float) -> None:
+    """In every row, the cells of the column bands [bands[2i], bands[2i + 1]) recomputed from the
+    columns within ``cap − 1`` of them (the capped field's squared distances ``d2`` and ``dist_m`` [m]).
+    """
+    h, w = g.shape
+    s = np.empty(w, np.int64)
+    t = np.empty(w, np.int64)
+    for r in range(h):
+        for i in range(0, bands.shape[0], 2):
+            a, b = bands[i], bands[i + 1]
+            if a < b:
+                _row_segment(g[r], d2[r], dist_m[r], max(a - cap + 1, 0), min(b + cap - 1, w), a, b - 1, res, s, t)
+
+
+@njit(cache=True)
+def _row_segment(gr: np.ndarray, d2r: np.ndarray, dist_r: np.ndarray, s0: int, s1: int, a: int, b: int,
+                 res: float, s: np.ndarray, t: np.ndarray) -> None:
+    """In one row, the lower envelope of the parabolas ``(u − i)² + gr[i]²`` of the columns i in
+    [s0, s1) (Meijster's row pass over them) written into ``d2r`` and ``dist_r`` [m] (``sqrt ·
+    res``, where it changed) at the cells [a, b] only; ``s``, ``t`` its stacks (at least s1 − s0 long).
+    """
+    q = 0
+    s[0] = s0
+    t[0] = s0
+    for u in range(s0 + 1, s1):
+        while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
+            q -= 1
+        if q < 0:
+            q = 0
+            s[0] = u
+        else:
+            i = s[q]
+            sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
+            if sep + 1 < s1:
+                q += 1
+                s[q] = u
+                t[q] = sep + 1
+    for u in range(s1 - 1, a - 1, -1):
+        if u <= b:
+            v = (u - s[q]) ** 2 + gr[s[q]] ** 2
+            if v != d2r[u]:
+                d2r[u] = v
+                dist_r[u] = math.sqrt(float(v)) * res
+        if u == t[q]:
+            q -= 1
 
 
 FELL_COLUMNS_MAX = 8          # changed columns above which a row whose distances only fell is redone whole
@@ -335,7 +496,7 @@ def _regrow_row(d2: np.ndarray, dist_m: np.ndarray, g: np.ndarray, cols: np.ndar
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, row_max: np.ndarray, rows: np.ndarray, infinity: int, res: float,
-                          empty: bool) -> None:
+                          empty: bool, far_m: float) -> None:
     """Recompute the column distances ``g`` of ``cols``, then the squared distances ``d2`` and
     distances ``dist_m`` [m] of every row where a change of ``g`` can change them, marked in
     ``rows``; ``row_max`` holds each row's largest ``d2``.
@@ -397,7 +558,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                     continue
                 c = cols[ci]
                 gc2 = gr[c] * gr[c]
-                for u in range(w):
+                for u in range(max(c - infinity, 0), min(c + infinity + 1, w)):   # d2 <= infinity² beyond
                     v = (u - c) * (u - c) + gc2
                     if v < d2[r, u]:
                         d2[r, u] = v
@@ -429,7 +590,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
             top = max(top, v)
             if empty:
                 d2[r, u] = v
-                dist_m[r, u] = math.inf
+                dist_m[r, u] = far_m
             elif v != d2[r, u]:                  # (values of an empty grid are never this small)
                 d2[r, u] = v
                 dist_m[r, u] = math.sqrt(float(v)) * res
