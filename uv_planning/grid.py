@@ -346,6 +346,54 @@ class ObstacleDistance:
 
 
 @njit(cache=True)
+def _row_envelope(gr: np.ndarray, s0: int, s1: int, s: np.ndarray, t: np.ndarray) -> int:
+    """Meijster's row pass over the columns [s0, s1) of one row (``gr``: each column's distance in
+    cells): the parabolas of the lower envelope in ``s`` and where each starts in ``t``; the index of
+    the last one.
+    """
+    q = 0
+    s[0] = s0
+    t[0] = s0
+    for u in range(s0 + 1, s1):
+        while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
+            q -= 1
+        if q < 0:
+            q = 0
+            s[0] = u
+        else:
+            i = s[q]
+            sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
+            if sep + 1 < s1:
+                q += 1
+                s[q] = u
+                t[q] = sep + 1
+    return q
+
+
+@njit(cache=True)
+def _column_cells(occupied: np.ndarray, c: int, cap: int, col: np.ndarray) -> None:
+    """``col[r]`` = cells from row ``r`` of column ``c`` to its nearest occupied cell in that column,
+    at most ``cap`` (the column pass of the distance transform: down, then up).
+    """
+    h = occupied.shape[0]
+    prev = cap                                   # pass down: the nearest above
+    for r in range(h):
+        if occupied[r, c]:
+            prev = 0
+        elif prev < cap:
+            prev += 1
+        col[r] = prev
+    nxt = cap                                    # pass up: the nearest below
+    for r in range(h - 1, -1, -1):
+        if occupied[r, c]:
+            nxt = 0
+        elif nxt < cap:
+            nxt += 1
+        if nxt < col[r]:
+            col[r] = nxt
+
+
+@njit(cache=True)
 def _update_capped_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                         dist_m: np.ndarray, rows: np.ndarray, cap: int, res: float) -> None:
     """:func:`_update_distance_rows` for a field capped at ``cap`` cells (the column distances ``g``
@@ -361,20 +409,9 @@ def _update_capped_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d
     col = np.empty(h, np.int64)
     for ci in range(nc):
         c = cols[ci]
-        prev = cap                               # pass down: distance to the nearest above, capped
+        _column_cells(occupied, c, cap, col)
         for r in range(h):
-            if occupied[r, c]:
-                prev = 0
-            elif prev < cap:
-                prev += 1
-            col[r] = prev
-        nxt = cap                                # pass up: the nearest below
-        for r in range(h - 1, -1, -1):
-            if occupied[r, c]:
-                nxt = 0
-            elif nxt < cap:
-                nxt += 1
-            v = min(col[r], nxt)
+            v = col[r]
             if v != g[r, c]:
                 g[r, c] = v
                 changed[r, ci] = True
@@ -425,22 +462,7 @@ def _row_segment(gr: np.ndarray, d2r: np.ndarray, dist_r: np.ndarray, s0: int, s
     [s0, s1) (Meijster's row pass over them) written into ``d2r`` and ``dist_r`` [m] (``sqrt ·
     res``, where it changed) at the cells [a, b] only; ``s``, ``t`` its stacks (at least s1 − s0 long).
     """
-    q = 0
-    s[0] = s0
-    t[0] = s0
-    for u in range(s0 + 1, s1):
-        while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
-            q -= 1
-        if q < 0:
-            q = 0
-            s[0] = u
-        else:
-            i = s[q]
-            sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
-            if sep + 1 < s1:
-                q += 1
-                s[q] = u
-                t[q] = sep + 1
+    q = _row_envelope(gr, s0, s1, s, t)
     for u in range(s1 - 1, a - 1, -1):
         if u <= b:
             v = (u - s[q]) ** 2 + gr[s[q]] ** 2
@@ -518,20 +540,9 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
     col = np.empty(h, np.int64)
     for ci in range(nc):
         c = cols[ci]
-        prev = infinity                          # pass down: distance to the nearest above
+        _column_cells(occupied, c, infinity, col)
         for r in range(h):
-            if occupied[r, c]:
-                prev = 0
-            elif prev < infinity:
-                prev += 1
-            col[r] = prev
-        nxt = infinity                           # pass up: the nearest below
-        for r in range(h - 1, -1, -1):
-            if occupied[r, c]:
-                nxt = 0
-            elif nxt < infinity:
-                nxt += 1
-            v = min(col[r], nxt)
+            v = col[r]
             old = g[r, c]
             if v != old:
                 if v > old:
@@ -568,22 +579,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
                 top = max(top, d2[r, u])
             row_max[r] = top
             continue
-        q = 0
-        s[0] = 0
-        t[0] = 0
-        for u in range(1, w):
-            while q >= 0 and (t[q] - s[q]) ** 2 + gr[s[q]] ** 2 > (t[q] - u) ** 2 + gr[u] ** 2:
-                q -= 1
-            if q < 0:
-                q = 0
-                s[0] = u
-            else:
-                i = s[q]
-                sep = (u * u - i * i + gr[u] * gr[u] - gr[i] * gr[i]) // (2 * (u - i))
-                if sep + 1 < w:
-                    q += 1
-                    s[q] = u
-                    t[q] = sep + 1
+        q = _row_envelope(gr, 0, w, s, t)
         top = 0
         for u in range(w - 1, -1, -1):
             v = (u - s[q]) ** 2 + gr[s[q]] ** 2
