@@ -47,6 +47,25 @@ def warm_kernels(three_d: bool = False) -> None:
     PathReference(np.array([[0.0, 0.0], [1.0, 0.0]])).nearest(np.zeros(2), np.ones(2))
     DistanceField(GridSpec(0.0, 0.0, 0.5, 4, 4), np.ones((4, 4))).sample(np.ones((2, 2)), np.ones((2, 2)))
     cluster_points(np.zeros((2, 3)), 0.5, np.ones(2), 0.1)
+    warm_coarse_route()
+    from uv_planning.moving import _predicted_clearance  # the moving obstacles' critic (no wrapper)
+    _predicted_clearance(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), False, np.zeros(1),
+                         np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1))
     if three_d:
         from uv_planning.voxel_parts import warm_kernels3d
         warm_kernels3d()
+
+
+def warm_coarse_route() -> None:
+    """The rolling window's coarse layer and route (blocks, margin stamps, the sparse search, the
+    shortcut) on a 6 × 6 m layer with a wall, so a goal beyond the window does not stall the first plan.
+    """
+    from uv_planning.astar import AStarConfig
+    from uv_planning.coarse import CoarseLayer, coarse_route
+    from uv_planning.grid import GridSpec
+    layer = CoarseLayer(1.0, 0.0, 0.0)
+    spec = GridSpec(0.0, 0.0, 0.5, 12, 12)
+    codes = np.zeros((12, 12), np.int8)
+    codes[6, 2:8] = 100                                   # a wall: the margin's stamps run
+    layer.write(codes, spec)
+    coarse_route(layer, (0.5, 0.5), (5.5, 5.5), 1.0, AStarConfig(), (0.0, 0.0, 6.0, 6.0))

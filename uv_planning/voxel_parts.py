@@ -56,7 +56,7 @@ from uv_planning.navigator import Candidate, NavigatorConfig, Place, Pose, Route
 from uv_planning.replanning import path_blocked
 from uv_planning.tiles import SparseTiles, shift_window
 from uv_planning.tracks import Track, TrackSet
-from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels
+from uv_planning.voxel import VoxelSpec, VoxelWindow, squared_distance_voxels, traverse_voxels
 from uv_planning.voxel_edt import squared_distance_in_box
 
 #: The most cells the 3-D coarse route searches (20 B each in its A* workspace, made per route: 40 MB);
@@ -929,6 +929,9 @@ def warm_kernels3d() -> None:
     vm = LogOddsVoxelMap(spec, MapperConfig(passing_distance_m=0.5, soft_cost_distance_m=0.0))
     vm.insert_cloud(np.array([[1.6, 1.6, -1.6]]), np.array([0.2, 0.2, -0.2]), 10.0)
     cost, _ = voxel_costmap(spec, vm.occupied, 0.5, 0.5, 1.0)
+    squared_distance_in_box(vm.occupied, (0, 1, 0, 1, 0, 1), 2.0)      # the windowed distance update
+    traverse_voxels(spec, np.full(3, 0.1), np.full(3, 1.9) * (1, 1, -1))
+    A3.heuristic_cost3d(1, 1, 1, 0, 1.0)
     cfg = A3.AStar3DConfig(min_depth_m=0.0)
     for h in ('octile', 'paper'):
         res = A3.plan_on_costmap3d(np.zeros(spec.shape, np.int8), (0, 0, 0), (3, 3, 3), spec,

@@ -130,6 +130,7 @@ class VehicleSimNode(rc.GuardedNode):
         self.p = p
         self.scene: Scene = load_scene(p['scene_file'])
         check_start_clearance(self.scene, p['vehicle_radius_m'])
+        self.scene_moves = self.scene.has_moving     # asked every tick: a scan of every obstacle's motion
         for pre in ('sonar', 'altimeter'):
             if p[f'{pre}_range_min_m'] >= p[f'{pre}_range_max_m']:
                 raise SceneError(f'{pre}_range_min_m ({p[f"{pre}_range_min_m"]:g}) must be below '
@@ -250,7 +251,7 @@ class VehicleSimNode(rc.GuardedNode):
             self.altitude_pub.publish(self.altitude_range())
         if Output.DIAGNOSTICS in step.due:
             self.diag_pub.publish(rc.diagnostic_array(self, [self.diagnostic(step.command_rpm)]))
-        if self.scene.has_moving and step.time_s >= self.markers_next_s:   # where they are now (seabed once)
+        if self.scene_moves and step.time_s >= self.markers_next_s:   # where they are now (seabed once)
             self.markers_next_s = step.time_s + MARKERS_PERIOD_S
             self.marker_pub.publish(self.scene_markers(self.scene.at(step.time_s), with_seabed=False))
         if self.clock_driver is not None:      # last, as /clock's callbacks came after this tick's messages

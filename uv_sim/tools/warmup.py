@@ -49,3 +49,7 @@ def warm_sim_kernels3d(scene: Any) -> None:
     radar.scan_3d(scene.solids, float(pos[0]), float(pos[1]), float(pos[2]), 0.0)
     radar.scan_3d_rotated(scene.solids, pos, np.eye(3))
     scene.distance_3d(pos[None, :])
+    if scene.seabed is not None:                 # the run's altitude metric, the march's slope bound
+        from uv_sim.solids import seabed_distance
+        seabed_distance(scene.seabed, pos[None, :])
+        scene.seabed.max_gradient()
