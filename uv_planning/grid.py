@@ -272,13 +272,13 @@ class ObstacleDistance:
         """Columns ``changed_cols`` (ascending) anew, then the rows their change reaches (and those
         marked in ``rows``: whole); ``rows`` marks them on return.
         """
-        if math.isfinite(self.reach_m):
+        if not self.uncapped:
             _update_capped_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
                                 self.distance_m, rows, self.infinity, float(self.spec.resolution))
             return
         _update_distance_rows(self.occupied, changed_cols, self.column_cells, self.squared_cells,
                               self.distance_m, self.row_max, rows, self.infinity, float(self.spec.resolution),
-                              self.count == 0, self.reach_m)
+                              self.count == 0)
 
     def distances(self, occupied: np.ndarray) -> np.ndarray:
         """The distance field [m] of :func:`obstacle_distance_m` on ``occupied`` (a new array)."""
@@ -321,7 +321,7 @@ class ObstacleDistance:
         self.squared_cells = shift_window(self.squared_cells, (dr, dc), inf ** 2)
         self.row_max = shift_window(self.row_max, (dr,), inf ** 2)    # rows entering: redone below
         self.distance_m[:] = shift_window(self.distance_m, (dr, dc), self.reach_m)   # in place: the ring stays
-        if dc and math.isfinite(self.reach_m):
+        if dc and not self.uncapped:
             # Capped: a horizontal move changes, in each row, the cells within the cap of the edge
             # that lost columns and those that entered (free columns change nothing farther).
             if dr > 0:
@@ -518,7 +518,7 @@ def _regrow_row(d2: np.ndarray, dist_m: np.ndarray, g: np.ndarray, cols: np.ndar
 @njit(cache=True)
 def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray, d2: np.ndarray,
                           dist_m: np.ndarray, row_max: np.ndarray, rows: np.ndarray, infinity: int, res: float,
-                          empty: bool, far_m: float) -> None:
+                          empty: bool) -> None:
     """Recompute the column distances ``g`` of ``cols``, then the squared distances ``d2`` and
     distances ``dist_m`` [m] of every row where a change of ``g`` can change them, marked in
     ``rows``; ``row_max`` holds each row's largest ``d2``.
@@ -586,7 +586,7 @@ def _update_distance_rows(occupied: np.ndarray, cols: np.ndarray, g: np.ndarray,
             top = max(top, v)
             if empty:
                 d2[r, u] = v
-                dist_m[r, u] = far_m
+                dist_m[r, u] = math.inf
             elif v != d2[r, u]:                  # (values of an empty grid are never this small)
                 d2[r, u] = v
                 dist_m[r, u] = math.sqrt(float(v)) * res
